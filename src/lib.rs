@@ -1,0 +1,12 @@
+//! testlung — the core library of a mechatronic test lung with spontaneous
+//! breathing (bellow + voice coil actuator), after Lohse et al., "Robust Flow
+//! Control in a Mechatronic Test Lung with Spontaneous Breathing".
+//!
+//! SI units inside (m, m/s, kg, N, Pa, m³, m³/s, s); clinical units (hPa,
+//! L/s, L, mm, %) only at the edges, converted in [`units`]. Positive flow is
+//! into the test lung; the plate height `h` is measured from the lower end
+//! stop, positive up; positive duty and positive pressure push `h` up.
+
+pub mod control;
+pub mod params;
+pub mod units;

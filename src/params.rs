@@ -1,0 +1,357 @@
+//! Every parameter of the test lung, in SI, with the paper's values as defaults.
+//!
+//! One struct per concept; [`Params`] gathers them. The defaults are the
+//! numbers printed in the paper (section and equation given beside each), or
+//! a documented choice where the paper gives none. The user-facing names,
+//! clinical units and allowed ranges of these fields are declared once, in
+//! [`crate::variables`]; configuration files and the FMU both go through that
+//! table, so a range is never written twice.
+
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity, m/s².
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// Mechanical and electrical parameters of the bellow + voice coil actuator,
+/// as in (2)–(4) and section III-A of the paper. SI units.
+///
+/// Sign convention (DESIGN §2): `h` is the plate height above the lower end
+/// stop (m), positive up; volume grows with `h`; positive duty `u` and
+/// positive bellow pressure both push toward larger `h`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantParams {
+    /// Moving mass m (plate, coil, bellow), kg. Paper: 0.95 kg.
+    pub mass: f64,
+    /// Viscous damping d, N·s/m. Paper: 81 N·s/m.
+    pub damping: f64,
+    /// Bellow spring k, N/m (rest at h = 0). Paper: 157 N/m.
+    pub stiffness: f64,
+    /// Effective cross-section A of the bellow, m². Paper: 1.24e-2 m².
+    pub area: f64,
+    /// VCA force constant K_vc, N/A. Paper: 17 N/A.
+    pub force_constant: f64,
+    /// Supply voltage V_vc, V. Paper: 24 V.
+    pub supply_voltage: f64,
+    /// Coil resistance R_vc, Ω. Paper: 5.37 Ω.
+    pub coil_resistance: f64,
+}
+
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self {
+            mass: 0.95,
+            damping: 81.0,
+            stiffness: 157.0,
+            area: 1.24e-2,
+            force_constant: 17.0,
+            supply_voltage: 24.0,
+            coil_resistance: 5.37,
+        }
+    }
+}
+
+impl PlantParams {
+    /// Force of the VCA at full duty, N: K_vc·V_vc/R_vc (3). ≈ 75.98 N.
+    #[inline]
+    pub fn force_per_duty(&self) -> f64 {
+        self.force_constant * self.supply_voltage / self.coil_resistance
+    }
+}
+
+/// The virtual rig: the simulated hardware around the plant (DESIGN §3).
+/// Every non-ideal effect is a named field; [`RigParams::ideal`] turns all off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RigParams {
+    /// The true mechanics of the simulated hardware (may differ from the
+    /// design model in [`Params::plant`] to study robustness).
+    pub plant: PlantParams,
+    /// Gravitational acceleration acting on the moving mass, m/s² (0 = off).
+    pub gravity: f64,
+    /// Whether the identification aids of (5) — the virtual downward force
+    /// and the virtual spring, realised by the VCA — are active.
+    pub virtual_enabled: bool,
+    /// Virtual downward force F_vt, N. Paper: 5.3 N.
+    pub virtual_force: f64,
+    /// Virtual spring k_vt, N/m. Paper: 490 N/m.
+    pub virtual_spring: f64,
+    /// Rest length of the virtual spring, m. Paper: 16.6 mm (centre of stroke).
+    pub virtual_rest: f64,
+    /// Coulomb friction force F_c, N (0 = off). Default 2 N: the paper's model
+    /// error grew where the plate moved slowly, which points at friction of a
+    /// few newtons; 2 N is below the virtual force F_vt = 5.3 N that was
+    /// introduced to dominate it.
+    pub friction: f64,
+    /// Total stroke of the VCA between the hard end stops, m. Paper: 33 mm.
+    pub stroke: f64,
+    /// Safety margin kept at both ends of the stroke, m. Paper: 2 mm.
+    pub margin: f64,
+    /// Magnitude limit of the PWM duty (1 = ±100 %). The actuator saturates
+    /// there physically; commands beyond it are flagged as saturated.
+    pub duty_limit: f64,
+    /// Standard deviation of the height sensor noise, m. Default 0.02 mm.
+    pub noise_h: f64,
+    /// Standard deviation of the flow sensor noise, m³/s. Default 0.005 L/s
+    /// (SFM3300 class).
+    pub noise_flow: f64,
+    /// Standard deviation of the pressure sensor noise, Pa. Default 0.05 hPa.
+    pub noise_p: f64,
+    /// Seed of the sensor noise generator; equal seeds give equal runs.
+    pub seed: u64,
+    /// Transport delay of the actuator command, whole control steps.
+    /// Default 1 (the PWM is updated one sample after it is computed).
+    pub delay_steps: u32,
+}
+
+impl Default for RigParams {
+    fn default() -> Self {
+        Self {
+            plant: PlantParams::default(),
+            gravity: STANDARD_GRAVITY,
+            virtual_enabled: false,
+            virtual_force: 5.3,
+            virtual_spring: 490.0,
+            virtual_rest: 16.6e-3,
+            friction: 2.0,
+            stroke: 33e-3,
+            margin: 2e-3,
+            duty_limit: 1.0,
+            noise_h: 0.02e-3,
+            noise_flow: 0.005e-3,
+            noise_p: 5.0,
+            seed: 1,
+            delay_steps: 1,
+        }
+    }
+}
+
+impl RigParams {
+    /// The ideal rig: the nominal linear plant alone — no gravity, no virtual
+    /// forces, no friction, no noise, no delay. End stops and the duty limit
+    /// stay (they are geometry and electrics, not imperfections).
+    pub fn ideal() -> Self {
+        Self {
+            gravity: 0.0,
+            virtual_enabled: false,
+            friction: 0.0,
+            noise_h: 0.0,
+            noise_flow: 0.0,
+            noise_p: 0.0,
+            delay_steps: 0,
+            ..Self::default()
+        }
+    }
+    /// Lower edge of the working range (margin above the lower stop), m.
+    pub fn h_min_safe(&self) -> f64 {
+        self.margin
+    }
+    /// Upper edge of the working range (margin below the upper stop), m.
+    pub fn h_max_safe(&self) -> f64 {
+        self.stroke - self.margin
+    }
+}
+
+/// One-compartment lung (14): p_aw = R·V̇ + V/C + p_mus. SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LungParams {
+    /// Airway resistance R, Pa·s/m³. Paper: 1.0 hPa·s/L = 1e5 Pa·s/m³.
+    pub resistance: f64,
+    /// Compliance C, m³/Pa. Paper: 1.5e-2 L/hPa = 1.5e-7 m³/Pa.
+    pub compliance: f64,
+}
+
+impl Default for LungParams {
+    fn default() -> Self {
+        Self { resistance: 1e5, compliance: 1.5e-7 }
+    }
+}
+
+/// Spontaneous breathing effort p_mus (15)–(17). SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EffortParams {
+    /// Whether the muscles act at all (off: p_mus ≡ 0, a passive lung).
+    pub enabled: bool,
+    /// Amplitude p̂_mus, Pa. Paper: 10 hPa.
+    pub amplitude: f64,
+    /// Breathing rate f_mus, breaths per second (Hz). Paper: 15 /min.
+    pub rate: f64,
+    /// Inspiratory time T_i, s. Paper: 1.3 s.
+    pub t_insp: f64,
+    /// Expiratory time T_e, s. Paper: 1.5 s.
+    pub t_exp: f64,
+}
+
+impl Default for EffortParams {
+    fn default() -> Self {
+        Self { enabled: true, amplitude: 1000.0, rate: 15.0 / 60.0, t_insp: 1.3, t_exp: 1.5 }
+    }
+}
+
+/// Which controller closes the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The paper's McFarlane–Glover H∞ loop-shaping controller (default).
+    Hinf,
+    /// The paper's discarded baseline: PI on the flow error only.
+    Pi,
+    /// No mechatronics: the measured flow equals the reference.
+    Ideal,
+}
+
+impl ControllerKind {
+    /// All kinds with their names, for parsing and help texts.
+    pub const ALL: [(ControllerKind, &'static str); 3] =
+        [(ControllerKind::Hinf, "hinf"), (ControllerKind::Pi, "pi"), (ControllerKind::Ideal, "ideal")];
+    /// The name used in files and on the command line.
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
+    }
+    /// Parse a name; the error lists the allowed names.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .iter()
+            .find(|(_, n)| *n == s)
+            .map(|(k, _)| *k)
+            .ok_or_else(|| format!("unknown controller `{s}`: allowed are hinf, pi, ideal"))
+    }
+}
+
+/// How the reduced controller is obtained from the full-order one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReductionMethod {
+    /// Balanced truncation.
+    Truncate,
+    /// Balanced residualization, matching the DC gain (MATLAB `balred` default).
+    MatchDc,
+}
+
+/// Loop-shaping design inputs (12)–(13) and the PI baseline's gains. SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControlParams {
+    pub kind: ControllerKind,
+    /// Maximum height h_max of the scaling D_e (12), m. Paper: 0.035 m.
+    pub h_scale: f64,
+    /// Maximum flow V̇_max of the scaling D_e (12), m³/s. Paper: 1.8 L/s.
+    pub flow_scale: f64,
+    /// Height weight gain (13). Paper: 1.77 (5 dB).
+    pub w_h_gain: f64,
+    /// Height weight low-pass time constant (13), s. Paper: 80 s.
+    pub w_h_tau: f64,
+    /// Flow weight gain (13). Paper: 17.8 (25 dB).
+    pub w_f_gain: f64,
+    /// Flow weight zero time constant (13), s. Paper: 0.02 s.
+    pub w_f_zero: f64,
+    /// Flow weight pole time constant (13), s. Paper: 2.0 s.
+    pub w_f_tau: f64,
+    /// γ = factor·γ_min; 1 gives the optimal (order-five) controller.
+    pub gamma_factor: f64,
+    /// Order of the reduced controller (paper: 3); 0 keeps the full order.
+    pub order: u32,
+    /// Reduction method.
+    pub reduction: ReductionMethod,
+    /// PI baseline: proportional gain on the flow error, duty per m³/s.
+    pub pi_kp: f64,
+    /// PI baseline: integral gain on the flow error, duty per m³.
+    pub pi_ki: f64,
+    /// Feed-forward of the measured bellow pressure force p_bel·A (off by
+    /// default: the paper leaves the pressure to the feedback loop).
+    pub pressure_feedforward: bool,
+}
+
+impl Default for ControlParams {
+    fn default() -> Self {
+        Self {
+            kind: ControllerKind::Hinf,
+            h_scale: 0.035,
+            flow_scale: 1.8e-3,
+            w_h_gain: 1.77,
+            w_h_tau: 80.0,
+            w_f_gain: 17.8,
+            w_f_zero: 0.02,
+            w_f_tau: 2.0,
+            gamma_factor: 1.0,
+            order: 3,
+            reduction: ReductionMethod::MatchDc,
+            pi_kp: 0.3 / 1e-3,
+            pi_ki: 3.0 / 1e-3,
+            pressure_feedforward: false,
+        }
+    }
+}
+
+/// Where the reference flow comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlowSource {
+    /// The lung model (14)–(17) driven by the measured airway pressure.
+    LungModel,
+    /// A recorded flow replayed from a CSV file.
+    Replay,
+}
+
+/// Reference settings: flow source, replay file and the height schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceParams {
+    pub source: FlowSource,
+    /// CSV file with columns time (s) and flow; empty when not replaying.
+    pub replay_file: String,
+    /// Whether the replay file's flow column is in L/min (else L/s).
+    pub replay_lpm: bool,
+    /// Scale applied to the recorded flow. Paper: 1/3.
+    pub replay_scale: f64,
+    /// Start of the replayed window in the recording, s.
+    pub replay_start: f64,
+    /// Length of the replayed window, s (0 = to the end of the recording).
+    pub replay_length: f64,
+    /// Whether the replay starts again at the end of the window.
+    pub replay_loop: bool,
+    /// Height set-point schedule: (time s, h* m), piecewise constant, sorted.
+    pub h_schedule: Vec<(f64, f64)>,
+}
+
+impl Default for ReferenceParams {
+    fn default() -> Self {
+        Self {
+            source: FlowSource::LungModel,
+            replay_file: String::new(),
+            replay_lpm: false,
+            replay_scale: 1.0 / 3.0,
+            replay_start: 0.0,
+            replay_length: 0.0,
+            replay_loop: true,
+            h_schedule: vec![(0.0, 16.6e-3)],
+        }
+    }
+}
+
+/// Simulation settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SimParams {
+    /// Control and integration step Ts, s. Default 1 ms; 0.1 ms allowed.
+    pub ts: f64,
+    /// Run length, s.
+    pub duration: f64,
+    /// Constant airway pressure of the stand-alone experiment, Pa. Paper: 5 hPa.
+    pub p_aw: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        Self { ts: 1e-3, duration: 300.0, p_aw: 500.0 }
+    }
+}
+
+/// All parameters of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct Params {
+    /// The nominal design model (used for synthesis and feed-forward).
+    pub plant: PlantParams,
+    /// The simulated hardware.
+    pub rig: RigParams,
+    pub lung: LungParams,
+    pub effort: EffortParams,
+    pub control: ControlParams,
+    pub reference: ReferenceParams,
+    pub sim: SimParams,
+}

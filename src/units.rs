@@ -1,0 +1,195 @@
+//! Clinical units at the edges, SI inside: the one place where they convert.
+//!
+//! Everything inside the core is SI (m, m/s, kg, N, Pa, m³, m³/s, s). Users,
+//! the FMU interface, CSV files, plots and configuration files speak the
+//! paper's clinical units: hPa, L/s, L, mm, % of PWM duty, and the derived
+//! hPa·s/L (resistance) and L/hPa (compliance). Every conversion between the
+//! two worlds goes through this module, and each unit carries its SI factor
+//! once, so the FMU's `UnitDefinitions` are generated from the same numbers.
+
+/// A unit of the user-facing edge and its relation to SI:
+/// `si_value = value * factor + offset` (offset is 0 for every unit here).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    /// Symbol as written in files, plots and the FMU (`"hPa"`, `"L/s"`, …).
+    pub symbol: &'static str,
+    /// Multiply a value in this unit by `factor` to get SI.
+    pub factor: f64,
+    /// Exponents of the SI base units (kg, m, s, A, K, mol, cd, rad) of the
+    /// SI unit this unit is a multiple of; used for FMI `BaseUnit`.
+    pub base: BaseUnit,
+}
+
+/// Exponents of the SI base units, as FMI 2.0 `<BaseUnit>` spells them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BaseUnit {
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub a: i32,
+    pub rad: i32,
+}
+
+const PASCAL: BaseUnit = BaseUnit { kg: 1, m: -1, s: -2, a: 0, rad: 0 };
+const CUBIC_METRE_PER_SECOND: BaseUnit = BaseUnit { kg: 0, m: 3, s: -1, a: 0, rad: 0 };
+const CUBIC_METRE: BaseUnit = BaseUnit { kg: 0, m: 3, s: 0, a: 0, rad: 0 };
+const METRE: BaseUnit = BaseUnit { kg: 0, m: 1, s: 0, a: 0, rad: 0 };
+const DIMENSIONLESS: BaseUnit = BaseUnit { kg: 0, m: 0, s: 0, a: 0, rad: 0 };
+
+/// Hectopascal: 1 hPa = 100 Pa (≈ 1.02 cmH₂O).
+pub const HPA: Unit = Unit { symbol: "hPa", factor: 100.0, base: PASCAL };
+/// Litre per second: 1 L/s = 1e-3 m³/s.
+pub const L_PER_S: Unit = Unit { symbol: "L/s", factor: 1e-3, base: CUBIC_METRE_PER_SECOND };
+/// Litre per minute (recorded flows are often stored in L/min).
+pub const L_PER_MIN: Unit = Unit { symbol: "L/min", factor: 1e-3 / 60.0, base: CUBIC_METRE_PER_SECOND };
+/// Litre: 1 L = 1e-3 m³.
+pub const LITRE: Unit = Unit { symbol: "L", factor: 1e-3, base: CUBIC_METRE };
+/// Millimetre: 1 mm = 1e-3 m.
+pub const MM: Unit = Unit { symbol: "mm", factor: 1e-3, base: METRE };
+/// Percent of the PWM duty range: 100 % = duty 1.
+pub const PERCENT: Unit = Unit { symbol: "%", factor: 1e-2, base: DIMENSIONLESS };
+/// Resistance hPa·s/L = 1e5 Pa·s/m³.
+pub const HPA_S_PER_L: Unit = Unit {
+    symbol: "hPa.s/L",
+    factor: 100.0 / 1e-3,
+    base: BaseUnit { kg: 1, m: -4, s: -1, a: 0, rad: 0 },
+};
+/// Compliance L/hPa = 1e-5 m³/Pa.
+pub const L_PER_HPA: Unit = Unit {
+    symbol: "L/hPa",
+    factor: 1e-3 / 100.0,
+    base: BaseUnit { kg: -1, m: 4, s: 2, a: 0, rad: 0 },
+};
+/// Breaths per minute: 1 /min = 1/60 Hz.
+pub const PER_MIN: Unit = Unit { symbol: "1/min", factor: 1.0 / 60.0, base: BaseUnit { kg: 0, m: 0, s: -1, a: 0, rad: 0 } };
+
+// SI units that appear unchanged at the edge (declared so the FMU can list them).
+/// Second.
+pub const SECOND: Unit = Unit { symbol: "s", factor: 1.0, base: BaseUnit { kg: 0, m: 0, s: 1, a: 0, rad: 0 } };
+/// Kilogram.
+pub const KG: Unit = Unit { symbol: "kg", factor: 1.0, base: BaseUnit { kg: 1, m: 0, s: 0, a: 0, rad: 0 } };
+/// Newton.
+pub const NEWTON: Unit = Unit { symbol: "N", factor: 1.0, base: BaseUnit { kg: 1, m: 1, s: -2, a: 0, rad: 0 } };
+/// Newton per metre (spring constant).
+pub const N_PER_M: Unit = Unit { symbol: "N/m", factor: 1.0, base: BaseUnit { kg: 1, m: 0, s: -2, a: 0, rad: 0 } };
+/// Newton second per metre (damping constant).
+pub const N_S_PER_M: Unit = Unit { symbol: "N.s/m", factor: 1.0, base: BaseUnit { kg: 1, m: 0, s: -1, a: 0, rad: 0 } };
+/// Square metre.
+pub const M2: Unit = Unit { symbol: "m2", factor: 1.0, base: BaseUnit { kg: 0, m: 2, s: 0, a: 0, rad: 0 } };
+/// Newton per ampere (VCA force constant).
+pub const N_PER_A: Unit = Unit { symbol: "N/A", factor: 1.0, base: BaseUnit { kg: 1, m: 1, s: -2, a: -1, rad: 0 } };
+/// Volt.
+pub const VOLT: Unit = Unit { symbol: "V", factor: 1.0, base: BaseUnit { kg: 1, m: 2, s: -3, a: -1, rad: 0 } };
+/// Ohm.
+pub const OHM: Unit = Unit { symbol: "Ohm", factor: 1.0, base: BaseUnit { kg: 1, m: 2, s: -3, a: -2, rad: 0 } };
+/// Metre per second squared (gravity).
+pub const M_PER_S2: Unit = Unit { symbol: "m/s2", factor: 1.0, base: BaseUnit { kg: 0, m: 1, s: -2, a: 0, rad: 0 } };
+/// Dimensionless ratio (scale factors, γ factor).
+pub const ONE: Unit = Unit { symbol: "1", factor: 1.0, base: DIMENSIONLESS };
+
+/// Every unit above, for the FMU's `UnitDefinitions` and the docs.
+pub const ALL: &[Unit] = &[
+    HPA, L_PER_S, L_PER_MIN, LITRE, MM, PERCENT, HPA_S_PER_L, L_PER_HPA, PER_MIN, SECOND, KG, NEWTON, N_PER_M,
+    N_S_PER_M, M2, N_PER_A, VOLT, OHM, M_PER_S2, ONE,
+];
+
+impl Unit {
+    /// Convert a value given in this unit to SI.
+    #[inline]
+    pub fn to_si(self, value: f64) -> f64 {
+        value * self.factor
+    }
+    /// Convert an SI value to this unit.
+    #[inline]
+    pub fn from_si(self, si: f64) -> f64 {
+        si / self.factor
+    }
+}
+
+/// Find a unit by its symbol.
+pub fn by_symbol(symbol: &str) -> Option<Unit> {
+    ALL.iter().copied().find(|u| u.symbol == symbol)
+}
+
+// Short helpers for the edges; each is exactly one of the conversions above.
+/// hPa → Pa.
+#[inline]
+pub fn hpa(v: f64) -> f64 {
+    HPA.to_si(v)
+}
+/// Pa → hPa.
+#[inline]
+pub fn to_hpa(pa: f64) -> f64 {
+    HPA.from_si(pa)
+}
+/// L/s → m³/s.
+#[inline]
+pub fn lps(v: f64) -> f64 {
+    L_PER_S.to_si(v)
+}
+/// m³/s → L/s.
+#[inline]
+pub fn to_lps(si: f64) -> f64 {
+    L_PER_S.from_si(si)
+}
+/// L → m³.
+#[inline]
+pub fn litre(v: f64) -> f64 {
+    LITRE.to_si(v)
+}
+/// m³ → L.
+#[inline]
+pub fn to_litre(si: f64) -> f64 {
+    LITRE.from_si(si)
+}
+/// mm → m.
+#[inline]
+pub fn mm(v: f64) -> f64 {
+    MM.to_si(v)
+}
+/// m → mm.
+#[inline]
+pub fn to_mm(si: f64) -> f64 {
+    MM.from_si(si)
+}
+/// % → duty (1 = 100 %).
+#[inline]
+pub fn percent(v: f64) -> f64 {
+    PERCENT.to_si(v)
+}
+/// duty → %.
+#[inline]
+pub fn to_percent(duty: f64) -> f64 {
+    PERCENT.from_si(duty)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_and_known_values() {
+        assert_eq!(hpa(10.0), 1000.0);
+        assert!((to_lps(1.8e-3) - 1.8).abs() < 1e-12);
+        assert!((L_PER_MIN.to_si(60.0) - 1e-3).abs() < 1e-15);
+        assert!((HPA_S_PER_L.to_si(1.0) - 1e5).abs() < 1e-6);
+        assert!((L_PER_HPA.to_si(1.5e-2) - 1.5e-7).abs() < 1e-20);
+        assert_eq!(to_mm(0.0166), 16.6);
+        assert_eq!(to_percent(-1.0), -100.0);
+        for u in ALL {
+            let x = 3.7;
+            assert!((u.from_si(u.to_si(x)) - x).abs() < 1e-12, "{}", u.symbol);
+        }
+    }
+
+    #[test]
+    fn symbols_are_unique() {
+        for (i, a) in ALL.iter().enumerate() {
+            for b in &ALL[i + 1..] {
+                assert_ne!(a.symbol, b.symbol);
+            }
+        }
+        assert_eq!(by_symbol("L/s"), Some(L_PER_S));
+        assert_eq!(by_symbol("furlong"), None);
+    }
+}
