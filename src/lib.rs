@@ -9,4 +9,5 @@
 
 pub mod control;
 pub mod params;
+pub mod plant;
 pub mod units;
