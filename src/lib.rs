@@ -8,6 +8,7 @@
 //! stop, positive up; positive duty and positive pressure push `h` up.
 
 pub mod control;
+pub mod lung;
 pub mod params;
 pub mod plant;
 pub mod units;

@@ -14,7 +14,12 @@
 //! paper's PI baseline.
 
 pub mod discrete;
+pub mod loopshaping;
+pub mod lti;
 pub mod pi;
+pub mod reduction;
+pub mod riccati;
+pub mod synthesis;
 
 /// Index of the height channel in error/measurement pairs.
 pub const H: usize = 0;

@@ -1,0 +1,347 @@
+//! The one-compartment lung with spontaneous breathing, (14)–(17).
+//!
+//! `p_aw = R·V̇ + V/C + p_mus`: airway pressure `p_aw` (Pa), resistance `R`
+//! (Pa·s/m³), compliance `C` (m³/Pa), lung volume `V` above the relaxed
+//! volume (m³), flow `V̇` (m³/s, positive into the lung) and muscle pressure
+//! `p_mus` (Pa, negative while the muscles pull air in).
+//!
+//! The muscle pressure (15)–(17) repeats with period `1/f_mus`:
+//! - `0 < t ≤ T_i`: `p_mus = −p̂ (1 − e^{−5t/T_i})`
+//! - `T_i < t ≤ T_i + T_e`: `p_mus = −p̂ e^{−4(t−T_i)/T_e}`
+//! - otherwise 0.
+//!
+//! As a reference for a sampled actuator the lung reports, at step `k`, the
+//! **mean flow over the coming step**, `(V(t_{k+1}) − V(t_k))/Ts`, with
+//! `p_aw(t_k)` held over the step: a plate that delivers this mean flow in
+//! every step reproduces the lung's volume exactly, and sums of flow·Ts are
+//! volumes without quadrature error. The volume is integrated with the
+//! classical RK4 method; because (15)–(17) jump at `T_i` (by p̂·e⁻⁵) and at
+//! `T_i + T_e`, each stage takes the one-sided limit of `p_mus` on its side
+//! of a grid point, so jumps that fall on the grid cost no accuracy.
+//!
+//! The breath phase lives on the integer step grid: the period is
+//! `N = round(1/(f_mus·Ts))` steps and the phase of step `k` is `k mod N`,
+//! so results are exactly reproducible however long a run is. (With a
+//! period that is not a multiple of Ts the breath is N·Ts long, within Ts/2
+//! of the set period.) `p_mus` is tabulated at every half step of one breath
+//! when the parameters change, so a step evaluates no exponential.
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::{EffortParams, LungParams};
+
+/// A parameter outside its allowed range, with the key and the range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{name} = {value} {unit} is out of range: {allowed}")]
+pub struct ParamError {
+    pub name: &'static str,
+    pub value: f64,
+    pub unit: &'static str,
+    pub allowed: String,
+}
+
+/// Check that the lung mechanics are physical: R > 0, C > 0, both finite.
+pub fn validate_lung(p: &LungParams) -> Result<(), ParamError> {
+    if !(p.resistance > 0.0 && p.resistance.is_finite()) {
+        return Err(ParamError {
+            name: "lung.resistance",
+            value: crate::units::HPA_S_PER_L.from_si(p.resistance),
+            unit: "hPa.s/L",
+            allowed: "R > 0".into(),
+        });
+    }
+    if !(p.compliance > 0.0 && p.compliance.is_finite()) {
+        return Err(ParamError {
+            name: "lung.compliance",
+            value: crate::units::L_PER_HPA.from_si(p.compliance),
+            unit: "L/hPa",
+            allowed: "C > 0".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Check the effort timing: f_mus > 0, T_i > 0, T_e > 0, T_i + T_e ≤ 1/f_mus,
+/// and at least two steps per breath at step `ts`.
+pub fn validate_effort(e: &EffortParams, ts: f64) -> Result<(), ParamError> {
+    let err = |name, value: f64, unit, allowed: String| Err(ParamError { name, value, unit, allowed });
+    if !(e.amplitude.is_finite() && e.amplitude >= 0.0) {
+        return err("effort.amplitude", crate::units::to_hpa(e.amplitude), "hPa", "p̂_mus ≥ 0".into());
+    }
+    if !(e.rate > 0.0 && e.rate.is_finite()) {
+        return err("effort.rate", e.rate * 60.0, "1/min", "f_mus > 0".into());
+    }
+    let period = 1.0 / e.rate;
+    if !(e.t_insp > 0.0 && e.t_insp.is_finite()) {
+        return err("effort.t_insp", e.t_insp, "s", "T_i > 0".into());
+    }
+    if !(e.t_exp > 0.0 && e.t_exp.is_finite()) {
+        return err("effort.t_exp", e.t_exp, "s", "T_e > 0".into());
+    }
+    if e.t_insp + e.t_exp > period * (1.0 + 1e-12) {
+        return err(
+            "effort.t_insp + effort.t_exp",
+            e.t_insp + e.t_exp,
+            "s",
+            format!("T_i + T_e ≤ 1/f_mus = {period} s (f_mus = {} /min)", e.rate * 60.0),
+        );
+    }
+    if period < 2.0 * ts {
+        return err("effort.rate", e.rate * 60.0, "1/min", format!("a breath must last at least two steps of {ts} s"));
+    }
+    Ok(())
+}
+
+/// Muscle pressure (15)–(17) at time `t` (s) since the start of the breath, Pa.
+/// The intervals are closed on the right as in the paper (left-continuous).
+pub fn p_mus(e: &EffortParams, t: f64) -> f64 {
+    p_mus_sided(e, t, false)
+}
+
+/// `p_mus` at `t` as the limit from the right (`right = true`) or the paper's
+/// left-continuous value (`false`); they differ only at the jumps.
+fn p_mus_sided(e: &EffortParams, t: f64, right: bool) -> f64 {
+    if !e.enabled {
+        return 0.0;
+    }
+    let (ti, te) = (e.t_insp, e.t_exp);
+    let inside = |a: f64, b: f64| if right { t >= a && t < b } else { t > a && t <= b };
+    if inside(0.0, ti) {
+        -e.amplitude * (1.0 - (-5.0 * t / ti).exp())
+    } else if inside(ti, ti + te) {
+        -e.amplitude * (-4.0 * (t - ti) / te).exp()
+    } else {
+        0.0
+    }
+}
+
+/// `p_mus` of one breath tabulated for the RK4 stages of every step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MuscleProfile {
+    /// Steps per breath N.
+    period_steps: u64,
+    /// Per step j of the breath: [p_mus(t_j) (paper's value, reported),
+    /// p_mus(t_j⁺) (stage 1), p_mus(t_j + Ts/2) (stages 2, 3),
+    /// p_mus(t_{j+1}) (stage 4, limit from the left)].
+    table: Vec<[f64; 4]>,
+}
+
+impl MuscleProfile {
+    /// Tabulate for step `ts` (s). Validate `e` first.
+    pub fn new(e: &EffortParams, ts: f64) -> Self {
+        let n = ((1.0 / (e.rate * ts)).round() as u64).max(2);
+        let table = (0..n)
+            .map(|j| {
+                let t = j as f64 * ts;
+                [p_mus(e, t), p_mus_sided(e, t, true), p_mus(e, t + 0.5 * ts), p_mus(e, t + ts)]
+            })
+            .collect();
+        Self { period_steps: n, table }
+    }
+    /// Steps per breath.
+    pub fn period_steps(&self) -> u64 {
+        self.period_steps
+    }
+    /// The four tabulated values of step `k` (see the field doc), Pa.
+    #[inline]
+    pub fn at(&self, k: u64) -> [f64; 4] {
+        self.table.get((k % self.period_steps) as usize).copied().unwrap_or([0.0; 4])
+    }
+}
+
+/// The lung model as a reference generator: given the measured airway
+/// pressure at each step, it produces the flow the simulated patient draws.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Lung {
+    params: LungParams,
+    effort: EffortParams,
+    profile: MuscleProfile,
+    ts: f64,
+    /// Lung volume above the relaxed volume, m³.
+    volume: f64,
+    /// Step counter (time = k·Ts).
+    k: u64,
+}
+
+/// One evaluation of the lung at a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LungOutput {
+    /// Flow into the lung, m³/s.
+    pub flow: f64,
+    /// Muscle pressure, Pa.
+    pub p_mus: f64,
+    /// Lung volume above relaxed, m³.
+    pub volume: f64,
+}
+
+impl Lung {
+    /// A lung at rest for airway pressure `p_aw0` (V = C·p_aw0, so the first
+    /// reference flow is zero rather than a start-up transient).
+    pub fn new(params: LungParams, effort: EffortParams, ts: f64, p_aw0: f64) -> Result<Self, ParamError> {
+        validate_lung(&params)?;
+        validate_effort(&effort, ts)?;
+        let profile = MuscleProfile::new(&effort, ts);
+        let volume = params.compliance * (p_aw0 - profile.at(0)[0]);
+        Ok(Self { params, effort, profile, ts, volume, k: 0 })
+    }
+
+    /// Change R and C mid-run (the volume is kept).
+    pub fn set_mechanics(&mut self, params: LungParams) -> Result<(), ParamError> {
+        validate_lung(&params)?;
+        self.params = params;
+        Ok(())
+    }
+    /// Change the effort mid-run (re-tabulates; the step counter is kept).
+    pub fn set_effort(&mut self, effort: EffortParams) -> Result<(), ParamError> {
+        validate_effort(&effort, self.ts)?;
+        self.profile = MuscleProfile::new(&effort, self.ts);
+        self.effort = effort;
+        Ok(())
+    }
+    pub fn mechanics(&self) -> &LungParams {
+        &self.params
+    }
+    pub fn effort(&self) -> &EffortParams {
+        &self.effort
+    }
+    /// Steps per breath.
+    pub fn period_steps(&self) -> u64 {
+        self.profile.period_steps()
+    }
+    /// Current step index.
+    pub fn step_index(&self) -> u64 {
+        self.k
+    }
+
+    #[inline]
+    fn dvdt(&self, p_aw: f64, p_mus: f64, v: f64) -> f64 {
+        (p_aw - p_mus - v / self.params.compliance) / self.params.resistance
+    }
+
+    /// Volume increment over the coming step with `p_aw` (Pa) held (RK4).
+    #[inline]
+    fn increment(&self, p_aw: f64) -> (f64, f64) {
+        let h = self.ts;
+        let [now, m0, m1, m2] = self.profile.at(self.k);
+        let v = self.volume;
+        let k1 = self.dvdt(p_aw, m0, v);
+        let k2 = self.dvdt(p_aw, m1, v + 0.5 * h * k1);
+        let k3 = self.dvdt(p_aw, m1, v + 0.5 * h * k2);
+        let k4 = self.dvdt(p_aw, m2, v + h * k3);
+        (h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), now)
+    }
+
+    /// Reference flow (mean over the coming step), muscle pressure and volume
+    /// now, for the airway pressure `p_aw` (Pa). Pure: the lung stays put.
+    #[inline]
+    pub fn output(&self, p_aw: f64) -> LungOutput {
+        let (dv, p_mus) = self.increment(p_aw);
+        LungOutput { flow: dv / self.ts, p_mus, volume: self.volume }
+    }
+
+    /// [`Lung::output`] and then advance one step with the same `p_aw`.
+    #[inline]
+    pub fn step(&mut self, p_aw: f64) -> LungOutput {
+        let (dv, p_mus) = self.increment(p_aw);
+        let out = LungOutput { flow: dv / self.ts, p_mus, volume: self.volume };
+        self.volume += dv;
+        self.k += 1;
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::units;
+
+    #[test]
+    fn pressure_step_follows_first_order_solution() {
+        let lung = LungParams::default();
+        let effort = EffortParams { enabled: false, ..EffortParams::default() };
+        let mut l = Lung::new(lung, effort, 1e-3, 0.0).unwrap();
+        let dp = units::hpa(10.0);
+        let tau = lung.resistance * lung.compliance;
+        for k in 1..=200 {
+            l.step(dp);
+            let t = k as f64 * 1e-3;
+            let exact = lung.compliance * dp * (1.0 - (-t / tau).exp());
+            let got = l.output(dp).volume;
+            assert!(((got - exact) / exact).abs() < 1e-6, "t={t}: {got} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn muscle_pressure_matches_paper_equations() {
+        let e = EffortParams::default();
+        assert_eq!(p_mus(&e, 0.0), 0.0);
+        assert!((p_mus(&e, 1.3) - -1000.0 * (1.0 - (-5.0f64).exp())).abs() < 1e-9);
+        assert!((p_mus(&e, 1.3 + 1e-9) - -1000.0).abs() < 1e-3);
+        assert!((p_mus(&e, 2.8) - -1000.0 * (-4.0f64).exp()).abs() < 1e-9);
+        assert_eq!(p_mus(&e, 3.5), 0.0);
+        let prof = MuscleProfile::new(&e, 1e-3);
+        assert_eq!(prof.period_steps(), 4000);
+        assert_eq!(prof.at(4000 + 650)[0], p_mus(&e, 0.65));
+        assert_eq!(prof.at(650)[2], p_mus(&e, 0.6505));
+        // at T_i the reported value is the paper's (inspiration branch), the
+        // first RK4 stage uses the limit from the right (expiration branch)
+        assert_eq!(prof.at(1300)[0], p_mus(&e, 1.3));
+        assert_eq!(prof.at(1300)[1], -1000.0);
+    }
+
+    #[test]
+    fn validation_names_parameter_and_range() {
+        let bad = LungParams { compliance: -1e-7, ..LungParams::default() };
+        let e = validate_lung(&bad).unwrap_err();
+        assert_eq!(e.name, "lung.compliance");
+        let long = EffortParams { t_insp: 2.0, t_exp: 2.5, ..EffortParams::default() };
+        let e = validate_effort(&long, 1e-3).unwrap_err();
+        assert!(e.to_string().contains("T_i + T_e"), "{e}");
+        assert!(Lung::new(LungParams::default(), long, 1e-3, 0.0).is_err());
+    }
+
+    /// Independent reference: the same ODE integrated with explicit Euler at
+    /// a 1000× finer step, p_mus evaluated from the closed form.
+    fn fine_breath(lung: &LungParams, e: &EffortParams, p_aw: f64) -> (f64, f64) {
+        let dt = 1e-6;
+        let n = (1.0 / (e.rate * dt)).round() as usize;
+        let mut v = lung.compliance * p_aw;
+        let (mut vmax, mut vmin, mut pos) = (v, v, 0.0);
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let f = (p_aw - p_mus(e, t) - v / lung.compliance) / lung.resistance;
+            if f > 0.0 {
+                pos += f * dt;
+            }
+            v += f * dt;
+            vmax = vmax.max(v);
+            vmin = vmin.min(v);
+        }
+        (vmax - vmin, pos)
+    }
+
+    #[test]
+    fn tidal_volume_and_compliance_estimate_of_ideal_lung() {
+        let lung = LungParams::default();
+        let e = EffortParams::default();
+        let p_aw = units::hpa(5.0);
+        let mut l = Lung::new(lung, e, 1e-3, p_aw).unwrap();
+        let n = l.period_steps();
+        let (mut vmax, mut vmin, mut pos) = (f64::MIN, f64::MAX, 0.0);
+        for _ in 0..n {
+            let o = l.step(p_aw);
+            vmax = vmax.max(o.volume);
+            vmin = vmin.min(o.volume);
+            // step-mean flows: the positive volume is Σ max(q, 0)·Ts
+            pos += o.flow.max(0.0) * 1e-3;
+        }
+        let (tv_ref, pos_ref) = fine_breath(&lung, &e, p_aw);
+        assert!(((vmax - vmin) - tv_ref).abs() / tv_ref < 1e-4, "tidal {} vs {}", vmax - vmin, tv_ref);
+        let c_est = pos / e.amplitude;
+        let c_ref = pos_ref / e.amplitude;
+        assert!((c_est - c_ref).abs() / c_ref < 1e-4, "C est {c_est} vs {c_ref}");
+        // about 0.6–0.7 % below C, because p_mus reaches only (1 − e⁻⁵)·p̂
+        let rel = (c_est - lung.compliance) / lung.compliance;
+        assert!(rel < -0.006 && rel > -0.007, "relative compliance error {rel}");
+    }
+}
