@@ -7,8 +7,10 @@
 //! into the test lung; the plate height `h` is measured from the lower end
 //! stop, positive up; positive duty and positive pressure push `h` up.
 
+pub mod closed_loop;
 pub mod control;
 pub mod lung;
 pub mod params;
 pub mod plant;
+pub mod reference;
 pub mod units;

@@ -60,6 +60,19 @@ pub struct Sensors {
     pub h_m: f64,
 }
 
+impl Sensors {
+    /// Channel-wise sum (true values + noise offsets).
+    #[inline]
+    pub fn plus(&self, o: &Sensors) -> Sensors {
+        Sensors {
+            p_aw_pa: self.p_aw_pa + o.p_aw_pa,
+            p_bel_pa: self.p_bel_pa + o.p_bel_pa,
+            flow_m3ps: self.flow_m3ps + o.flow_m3ps,
+            h_m: self.h_m + o.h_m,
+        }
+    }
+}
+
 /// Largest transport delay, control steps.
 pub const MAX_DELAY: usize = 10_000;
 
@@ -198,24 +211,37 @@ impl Rig {
         self.v = v;
     }
 
-    /// Read the sensors: true values plus seeded Gaussian noise. `p_aw` is
-    /// the true airway pressure (Pa); the bellow sees the same pressure.
-    /// Draws four normal numbers when noise is on (none otherwise).
+    /// The sensors without noise, for the true airway pressure `p_aw` (Pa);
+    /// the bellow sees the same pressure.
     #[inline]
-    pub fn sense(&mut self, p_aw: f64) -> Sensors {
+    pub fn true_sensors(&self, p_aw: f64) -> Sensors {
+        Sensors { p_aw_pa: p_aw, p_bel_pa: p_aw, flow_m3ps: self.params.plant.area * self.v, h_m: self.h }
+    }
+
+    /// Draw one sample of the seeded Gaussian sensor noise (the offsets to add
+    /// to [`Rig::true_sensors`]). Draws only for channels with noise on.
+    #[inline]
+    pub fn draw_noise(&mut self) -> Sensors {
         let p = &self.params;
-        let mut s = Sensors { p_aw_pa: p_aw, p_bel_pa: p_aw, flow_m3ps: p.plant.area * self.v, h_m: self.h };
+        let mut n = Sensors::default();
         if p.noise_p > 0.0 {
-            s.p_aw_pa += p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
-            s.p_bel_pa += p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
+            n.p_aw_pa = p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
+            n.p_bel_pa = p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
         }
         if p.noise_flow > 0.0 {
-            s.flow_m3ps += p.noise_flow * self.rng.sample::<f64, _>(StandardNormal);
+            n.flow_m3ps = p.noise_flow * self.rng.sample::<f64, _>(StandardNormal);
         }
         if p.noise_h > 0.0 {
-            s.h_m += p.noise_h * self.rng.sample::<f64, _>(StandardNormal);
+            n.h_m = p.noise_h * self.rng.sample::<f64, _>(StandardNormal);
         }
-        s
+        n
+    }
+
+    /// Read the sensors: true values plus a fresh draw of the sensor noise.
+    #[inline]
+    pub fn sense(&mut self, p_aw: f64) -> Sensors {
+        let n = self.draw_noise();
+        self.true_sensors(p_aw).plus(&n)
     }
 
     /// Advance one step with duty command `u` (1 = +100 %) and bellow

@@ -1,0 +1,280 @@
+//! One fixed step of the test lung: reference → controller → rig.
+//!
+//! Per step k (time k·Ts), with the true airway pressure `p_aw` held over
+//! the step:
+//! 1. sensors: the rig's true state plus this step's noise draw;
+//! 2. reference: flow from the lung model driven by the *measured* p_aw (or
+//!    the replay), plate height h* from the schedule;
+//! 3. controller: `e = r − y` for (h, V̇) → feedback duty, plus the
+//!    feed-forward duty (below);
+//! 4. rig: the duty is saturated, delayed and applied over the step.
+//!
+//! The measured outputs at step k depend only on the rig's state, not on
+//! `p_aw(t_k)` (no direct feed-through); the reference flow and the duty do.
+//!
+//! **Feed-forward** (duty, added to the feedback): the forces the rig is
+//! known to carry are cancelled with the *nominal* plant's numbers:
+//! `u_ff = ( m·g + [F_vt + k_vt·(h_meas − h_vt)] − [p_bel,meas·A] ) / (K_vc·V_vc/R_vc)`,
+//! the first bracket when the rig's virtual force and spring are enabled,
+//! the second when `control.pressure_feedforward` is on. Gravity uses the
+//! rig's `gravity` (0 on the ideal rig).
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::discrete::DiscreteController;
+use crate::control::pi::PiController;
+use crate::control::Controller;
+use crate::lung::LungOutput;
+use crate::params::{ControllerKind, Params, PlantParams, RigParams};
+use crate::plant::{Rig, RigError, Sensors};
+use crate::reference::{FlowReference, HeightSchedule};
+
+/// The controller of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum AnyController {
+    /// The sampled H∞ loop-shaping controller (or any controller file).
+    Hinf(DiscreteController),
+    /// The PI flow baseline.
+    Pi(PiController),
+    /// No mechatronics: the flow equals the reference exactly.
+    Ideal,
+}
+
+impl AnyController {
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            AnyController::Hinf(_) => ControllerKind::Hinf,
+            AnyController::Pi(_) => ControllerKind::Pi,
+            AnyController::Ideal => ControllerKind::Ideal,
+        }
+    }
+}
+
+impl Controller for AnyController {
+    #[inline]
+    fn output(&self, e: [f64; 2]) -> f64 {
+        match self {
+            AnyController::Hinf(c) => c.output(e),
+            AnyController::Pi(c) => c.output(e),
+            AnyController::Ideal => 0.0,
+        }
+    }
+    #[inline]
+    fn update(&mut self, e: [f64; 2]) {
+        match self {
+            AnyController::Hinf(c) => c.update(e),
+            AnyController::Pi(c) => c.update(e),
+            AnyController::Ideal => {}
+        }
+    }
+    fn reset(&mut self) {
+        match self {
+            AnyController::Hinf(c) => c.reset(),
+            AnyController::Pi(c) => c.reset(),
+            AnyController::Ideal => {}
+        }
+    }
+}
+
+/// The feed-forward of the module doc, precomputed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FeedForward {
+    /// Constant duty (gravity, virtual force, virtual spring pre-load).
+    constant: f64,
+    /// Duty per metre of measured height (virtual spring), 1/m.
+    per_height: f64,
+    /// Duty per pascal of measured bellow pressure, 1/Pa (≤ 0).
+    per_pressure: f64,
+}
+
+impl FeedForward {
+    pub fn new(nominal: &PlantParams, rig: &RigParams, pressure: bool) -> Self {
+        let kf = nominal.force_per_duty();
+        let mut f = nominal.mass * rig.gravity;
+        let mut per_h = 0.0;
+        if rig.virtual_enabled {
+            f += rig.virtual_force - rig.virtual_spring * rig.virtual_rest;
+            per_h = rig.virtual_spring / kf;
+        }
+        Self { constant: f / kf, per_height: per_h, per_pressure: if pressure { -nominal.area / kf } else { 0.0 } }
+    }
+    /// Feed-forward duty for the measurements `s`.
+    #[inline]
+    pub fn duty(&self, s: &Sensors) -> f64 {
+        self.constant + self.per_height * s.h_m + self.per_pressure * s.p_bel_pa
+    }
+}
+
+/// Everything observable at one step, SI units (see [`crate::variables`] for
+/// the clinical-unit names these appear under in files and the FMU).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Sample {
+    /// Time t_k, s.
+    pub t: f64,
+    /// True airway pressure (the input), Pa.
+    pub p_aw: f64,
+    /// Measured sensors.
+    pub meas: Sensors,
+    /// Muscle pressure of the lung model, Pa (0 for a replay).
+    pub p_mus: f64,
+    /// Reference flow (step mean), m³/s.
+    pub flow_ref: f64,
+    /// Reference height h*, m.
+    pub h_ref: f64,
+    /// True plate height, m.
+    pub h: f64,
+    /// True flow into the test lung, m³/s.
+    pub flow: f64,
+    /// Test-lung volume A·h above the lower end stop, m³.
+    pub volume: f64,
+    /// Duty demanded by feedback + feed-forward (before saturation).
+    pub u_demand: f64,
+    /// Duty written to the PWM (saturated to the duty limit).
+    pub u: f64,
+    /// Whether the demand exceeded the duty limit.
+    pub saturated: bool,
+}
+
+/// Error building a closed loop.
+#[derive(Debug, thiserror::Error)]
+pub enum ClosedLoopError {
+    #[error(transparent)]
+    Rig(#[from] RigError),
+    #[error(transparent)]
+    Reference(#[from] crate::reference::ReferenceError),
+    #[error("the controller's step {controller} s differs from the loop's step {loop_ts} s")]
+    StepMismatch { controller: f64, loop_ts: f64 },
+}
+
+/// The closed loop of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClosedLoop {
+    ts: f64,
+    k: u64,
+    rig: Rig,
+    reference: FlowReference,
+    schedule: HeightSchedule,
+    controller: AnyController,
+    ff: FeedForward,
+    /// Sensor noise drawn for the current step.
+    noise: Sensors,
+    /// Ideal mode: height integrated from the reference flow, m.
+    ideal_h: f64,
+    area: f64,
+    duty_limit: f64,
+}
+
+impl ClosedLoop {
+    /// Assemble a loop. The plate starts at rest at the first set-point h*(0).
+    pub fn new(params: &Params, reference: FlowReference, controller: AnyController) -> Result<Self, ClosedLoopError> {
+        let ts = params.sim.ts;
+        if let AnyController::Hinf(c) = &controller {
+            if (c.ts - ts).abs() > 1e-12 * ts {
+                return Err(ClosedLoopError::StepMismatch { controller: c.ts, loop_ts: ts });
+            }
+        }
+        let rp = &params.rig;
+        let schedule = HeightSchedule::new(&params.reference.h_schedule, ts, rp.h_min_safe(), rp.h_max_safe())?;
+        let h0 = schedule.at(0);
+        let mut rig = Rig::new(*rp, ts, h0)?;
+        let noise = rig.draw_noise();
+        Ok(Self {
+            ts,
+            k: 0,
+            ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward),
+            area: rp.plant.area,
+            duty_limit: rp.duty_limit,
+            rig,
+            reference,
+            schedule,
+            controller,
+            noise,
+            ideal_h: h0,
+        })
+    }
+
+    /// Step Ts, s.
+    pub fn ts(&self) -> f64 {
+        self.ts
+    }
+    /// Index k of the current step (time k·Ts).
+    pub fn step_index(&self) -> u64 {
+        self.k
+    }
+    pub fn reference(&self) -> &FlowReference {
+        &self.reference
+    }
+    pub fn reference_mut(&mut self) -> &mut FlowReference {
+        &mut self.reference
+    }
+    pub fn controller(&self) -> &AnyController {
+        &self.controller
+    }
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+
+    #[inline]
+    fn measure(&self, p_aw: f64) -> Sensors {
+        self.rig.true_sensors(p_aw).plus(&self.noise)
+    }
+
+    #[inline]
+    fn compose(&self, p_aw: f64, meas: Sensors, r: LungOutput, h_ref: f64) -> ([f64; 2], Sample) {
+        let ideal = matches!(self.controller, AnyController::Ideal);
+        let (meas, h, flow) = if ideal {
+            let m = Sensors { h_m: self.ideal_h, flow_m3ps: r.flow, ..meas };
+            (m, self.ideal_h, r.flow)
+        } else {
+            (meas, self.rig.height(), self.rig.flow())
+        };
+        let e = [h_ref - meas.h_m, r.flow - meas.flow_m3ps];
+        let (u_demand, u, saturated) = if ideal {
+            (0.0, 0.0, false)
+        } else {
+            let d = self.controller.output(e) + self.ff.duty(&meas);
+            let lim = self.duty_limit;
+            (d, if d.is_nan() { 0.0 } else { d.clamp(-lim, lim) }, !(d.abs() <= lim))
+        };
+        let sample = Sample {
+            t: self.k as f64 * self.ts,
+            p_aw,
+            meas,
+            p_mus: r.p_mus,
+            flow_ref: r.flow,
+            h_ref,
+            h,
+            flow,
+            volume: self.area * h,
+            u_demand,
+            u,
+            saturated,
+        };
+        (e, sample)
+    }
+
+    /// The sample of the current step for the true airway pressure `p_aw`
+    /// (Pa), without advancing anything (for an FMU's outputs between steps).
+    pub fn evaluate(&self, p_aw: f64) -> Sample {
+        let meas = self.measure(p_aw);
+        let r = self.reference.output(meas.p_aw_pa);
+        self.compose(p_aw, meas, r, self.schedule.at(self.k)).1
+    }
+
+    /// Compute the current step's sample for `p_aw` (Pa) and advance to k+1.
+    #[inline]
+    pub fn step(&mut self, p_aw: f64) -> Sample {
+        let meas = self.measure(p_aw);
+        let r = self.reference.step(meas.p_aw_pa);
+        let (e, sample) = self.compose(p_aw, meas, r, self.schedule.at(self.k));
+        if matches!(self.controller, AnyController::Ideal) {
+            self.ideal_h += r.flow * self.ts / self.area;
+        } else {
+            self.controller.update(e);
+            self.rig.step(sample.u_demand, p_aw);
+        }
+        self.noise = self.rig.draw_noise();
+        self.k += 1;
+        sample
+    }
+}

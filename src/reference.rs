@@ -1,0 +1,399 @@
+//! References for the test lung: what flow to produce and where to keep the plate.
+//!
+//! - [`FlowReference::Lung`]: the lung model of [`crate::lung`] driven by the
+//!   measured airway pressure (the paper's section II-E).
+//! - [`FlowReference::Replay`]: a recorded flow (e.g. from phrenic nerve
+//!   stimulation, section II-F) read from CSV, resampled to the control step,
+//!   scaled, and checked against the usable stroke before the run.
+//! - [`HeightSchedule`]: the plate height set-point h*(t), piecewise constant.
+//!
+//! Flow references are **step means** (m³/s): the value at step k is the
+//! mean flow over [t_k, t_k+1], so Σ q·Ts is exactly the volume.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::lung::{Lung, LungOutput};
+use crate::units;
+
+/// Errors of the reference generators, each naming the file, line or key.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceError {
+    #[error("cannot read replay file {path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("replay file {path}, line {line}: {msg}")]
+    Csv { path: String, line: u64, msg: String },
+    #[error("replay file {path}: {msg}")]
+    Data { path: String, msg: String },
+    #[error(
+        "the replayed flow needs {needed_l:.3} L of stroke but only {available_l:.3} L fit between {lo_mm} and {hi_mm} mm \
+         (scale {scale}); lower reference.replay_scale or shorten the window"
+    )]
+    TooMuchVolume { needed_l: f64, available_l: f64, lo_mm: f64, hi_mm: f64, scale: f64 },
+    #[error("reference.h_schedule: {0}")]
+    Schedule(String),
+}
+
+/// A recorded flow: time stamps (s, strictly increasing) and flow (m³/s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub t: Vec<f64>,
+    pub flow: Vec<f64>,
+}
+
+/// Read a recording from CSV. The first row is a header; the first column is
+/// time in s, the second flow in L/s (or L/min when `lpm`). Extra columns are
+/// ignored. Irregular time stamps are fine; they must strictly increase.
+pub fn read_recording(path: &Path, lpm: bool) -> Result<Recording, ReferenceError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ReferenceError::Io { path: name.clone(), source })?;
+    parse_recording(&text, &name, lpm)
+}
+
+/// [`read_recording`] on text already in memory (`name` is used in messages).
+pub fn parse_recording(text: &str, name: &str, lpm: bool) -> Result<Recording, ReferenceError> {
+    let unit = if lpm { units::L_PER_MIN } else { units::L_PER_S };
+    let mut rdr = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).flexible(true).from_reader(text.as_bytes());
+    let (mut t, mut flow) = (Vec::new(), Vec::new());
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| ReferenceError::Csv {
+            path: name.into(),
+            line: e.position().map(|p| p.line()).unwrap_or(0),
+            msg: e.to_string(),
+        })?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let err = |msg: String| ReferenceError::Csv { path: name.into(), line, msg };
+        if rec.len() < 2 {
+            return Err(err(format!("expected two columns (time in s, flow in {}), found {}", unit.symbol, rec.len())));
+        }
+        let parse = |i: usize, what: &str| -> Result<f64, ReferenceError> {
+            let s = &rec[i];
+            let v: f64 = s.parse().map_err(|_| err(format!("{what} `{s}` is not a number")))?;
+            if !v.is_finite() {
+                return Err(err(format!("{what} is {v}; it must be finite")));
+            }
+            Ok(v)
+        };
+        let ti = parse(0, "time")?;
+        let qi = parse(1, "flow")?;
+        if let Some(&last) = t.last() {
+            if ti <= last {
+                return Err(err(format!("time {ti} s does not increase (previous {last} s)")));
+            }
+        }
+        t.push(ti);
+        flow.push(unit.to_si(qi));
+    }
+    if t.len() < 2 {
+        return Err(ReferenceError::Data { path: name.into(), msg: format!("needs at least two samples, found {}", t.len()) });
+    }
+    Ok(Recording { t, flow })
+}
+
+impl Recording {
+    /// Volume (m³) of the piecewise-linear flow from the first sample to `t`
+    /// (clamped to the recording).
+    fn volume_at(&self, cum: &[f64], t: f64) -> f64 {
+        let (ts, q) = (&self.t, &self.flow);
+        let n = ts.len();
+        if t <= ts[0] {
+            return 0.0;
+        }
+        if t >= ts[n - 1] {
+            return cum[n - 1];
+        }
+        let i = ts.partition_point(|&x| x <= t) - 1; // ts[i] ≤ t < ts[i+1]
+        let dt = t - ts[i];
+        let slope = (q[i + 1] - q[i]) / (ts[i + 1] - ts[i]);
+        cum[i] + q[i] * dt + 0.5 * slope * dt * dt
+    }
+
+    /// Resample to step means at step `ts` over the window
+    /// [`start`, `start + length`] (length 0 = to the end), times `scale`.
+    /// The flow between samples is linear; each output value is the exact
+    /// mean of that line over its step, so the volume is preserved at any
+    /// input rate and no input sample is skipped (no aliasing of spikes).
+    pub fn resample(&self, ts: f64, start: f64, length: f64, scale: f64) -> Result<Vec<f64>, String> {
+        let (t0, t1) = (self.t[0], self.t[self.t.len() - 1]);
+        if !(start >= t0 && start < t1) {
+            return Err(format!("reference.replay_start = {start} s is outside the recording ({t0} … {t1} s)"));
+        }
+        let end = if length > 0.0 { start + length } else { t1 };
+        if end > t1 + 1e-9 {
+            return Err(format!("the window {start} … {end} s ends after the recording ({t1} s)"));
+        }
+        let steps = ((end - start) / ts).floor() as usize;
+        if steps < 1 {
+            return Err(format!("the window {start} … {end} s is shorter than one step of {ts} s"));
+        }
+        let mut cum = vec![0.0; self.t.len()];
+        for i in 1..self.t.len() {
+            cum[i] = cum[i - 1] + 0.5 * (self.flow[i] + self.flow[i - 1]) * (self.t[i] - self.t[i - 1]);
+        }
+        let mut out = Vec::with_capacity(steps);
+        let mut v_prev = self.volume_at(&cum, start);
+        for k in 0..steps {
+            let v = self.volume_at(&cum, start + (k + 1) as f64 * ts);
+            out.push(scale * (v - v_prev) / ts);
+            v_prev = v;
+        }
+        Ok(out)
+    }
+}
+
+/// Range of the running volume of step-mean flows `q` at step `ts`,
+/// repeated `passes` times: (min, max) in m³, starting from 0.
+pub fn volume_range(q: &[f64], ts: f64, passes: usize) -> (f64, f64) {
+    let (mut v, mut lo, mut hi) = (0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..passes {
+        for &x in q {
+            v += x * ts;
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    (lo, hi)
+}
+
+/// A recorded flow prepared for the control step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Replay {
+    /// Step-mean flows, m³/s.
+    flow: Vec<f64>,
+    looping: bool,
+    k: u64,
+}
+
+impl Replay {
+    /// Prepare `flow` (step means at the control step) for replay, refusing
+    /// it if its volume excursion (over two passes when looping, so a net
+    /// drift shows) exceeds `usable_volume` (m³). `margins` (mm) and `scale`
+    /// are only quoted in the error.
+    pub fn new(flow: Vec<f64>, ts: f64, looping: bool, usable_volume: f64, margins_mm: (f64, f64), scale: f64) -> Result<Self, ReferenceError> {
+        let (lo, hi) = volume_range(&flow, ts, if looping { 2 } else { 1 });
+        if hi - lo > usable_volume {
+            return Err(ReferenceError::TooMuchVolume {
+                needed_l: units::to_litre(hi - lo),
+                available_l: units::to_litre(usable_volume),
+                lo_mm: margins_mm.0,
+                hi_mm: margins_mm.1,
+                scale,
+            });
+        }
+        Ok(Self { flow, looping, k: 0 })
+    }
+    /// Length of one pass in steps.
+    pub fn len(&self) -> usize {
+        self.flow.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.flow.is_empty()
+    }
+    #[inline]
+    fn at(&self, k: u64) -> f64 {
+        let n = self.flow.len() as u64;
+        if n == 0 {
+            return 0.0;
+        }
+        if self.looping {
+            self.flow[(k % n) as usize]
+        } else {
+            self.flow.get(k as usize).copied().unwrap_or(0.0)
+        }
+    }
+}
+
+/// The flow reference of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum FlowReference {
+    Lung(Lung),
+    Replay(Replay),
+}
+
+impl FlowReference {
+    /// Reference now for the measured airway pressure `p_aw` (Pa); pure.
+    /// A replay has no muscle pressure (reported as 0) and its "volume" is 0.
+    #[inline]
+    pub fn output(&self, p_aw: f64) -> LungOutput {
+        match self {
+            FlowReference::Lung(l) => l.output(p_aw),
+            FlowReference::Replay(r) => LungOutput { flow: r.at(r.k), p_mus: 0.0, volume: 0.0 },
+        }
+    }
+    /// [`FlowReference::output`], then advance one step.
+    #[inline]
+    pub fn step(&mut self, p_aw: f64) -> LungOutput {
+        match self {
+            FlowReference::Lung(l) => l.step(p_aw),
+            FlowReference::Replay(r) => {
+                let out = LungOutput { flow: r.at(r.k), p_mus: 0.0, volume: 0.0 };
+                r.k += 1;
+                out
+            }
+        }
+    }
+    /// Breath period in steps, when the reference has one (the lung model).
+    pub fn period_steps(&self) -> Option<u64> {
+        match self {
+            FlowReference::Lung(l) => Some(l.period_steps()),
+            FlowReference::Replay(_) => None,
+        }
+    }
+}
+
+/// Height set-point schedule h*(t): piecewise constant, on the step grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HeightSchedule {
+    /// (first step, h* in m), steps strictly increasing, first at step 0.
+    points: Vec<(u64, f64)>,
+}
+
+impl HeightSchedule {
+    /// From (time s, h* m) pairs. Times must start at 0 and increase; every
+    /// h* must lie within [`lo`, `hi`] (m), the working range.
+    pub fn new(points: &[(f64, f64)], ts: f64, lo: f64, hi: f64) -> Result<Self, ReferenceError> {
+        let bad = |m: String| Err(ReferenceError::Schedule(m));
+        if points.is_empty() {
+            return bad("needs at least one (time, h*) point".into());
+        }
+        if points[0].0 != 0.0 {
+            return bad(format!("the first point must be at t = 0 s, found {} s", points[0].0));
+        }
+        let mut out: Vec<(u64, f64)> = Vec::with_capacity(points.len());
+        for &(t, h) in points {
+            if !(t.is_finite() && h.is_finite()) {
+                return bad(format!("point ({t} s, {} mm) is not finite", units::to_mm(h)));
+            }
+            if h < lo || h > hi {
+                return bad(format!(
+                    "h* = {} mm at {t} s is outside the working range {} … {} mm",
+                    units::to_mm(h),
+                    units::to_mm(lo),
+                    units::to_mm(hi)
+                ));
+            }
+            let k = (t / ts).round() as u64;
+            if let Some(&(kp, _)) = out.last() {
+                if k <= kp {
+                    return bad(format!("times must increase by at least one step; {t} s does not"));
+                }
+            }
+            out.push((k, h));
+        }
+        Ok(Self { points: out })
+    }
+    /// h* (m) at step `k`.
+    #[inline]
+    pub fn at(&self, k: u64) -> f64 {
+        // The schedule is short; a linear scan from the end is cheap and has no state.
+        let mut i = self.points.len() - 1;
+        while i > 0 && self.points[i].0 > k {
+            i -= 1;
+        }
+        self.points[i].1
+    }
+    /// The (time-step, h*) points.
+    pub fn points(&self) -> &[(u64, f64)] {
+        &self.points
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn csv_of(t: &[f64], q: &[f64]) -> String {
+        let mut s = String::from("t_s,flow\n");
+        for (a, b) in t.iter().zip(q) {
+            s += &format!("{a},{b}\n");
+        }
+        s
+    }
+
+    #[test]
+    fn lpm_converts_to_lps() {
+        let r = parse_recording("t,q\n0,60\n1,120\n", "x", true).unwrap();
+        assert!((r.flow[0] - 1e-3).abs() < 1e-15);
+        assert!((r.flow[1] - 2e-3).abs() < 1e-15);
+        let r = parse_recording("t,q\n0,0.5\n1,1\n", "x", false).unwrap();
+        assert!((r.flow[0] - 0.5e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn fifty_hz_sine_resampled_to_1khz() {
+        // q = sin(2π·0.25 t) L/s at 50 Hz; step means at 1 kHz equal the exact
+        // mean of the linear interpolant, which is within O(dt²) of the sine.
+        let t: Vec<f64> = (0..=500).map(|i| i as f64 / 50.0).collect();
+        let q: Vec<f64> = t.iter().map(|&x| (2.0 * std::f64::consts::PI * 0.25 * x).sin()).collect();
+        let rec = parse_recording(&csv_of(&t, &q), "x", false).unwrap();
+        let out = rec.resample(1e-3, 0.0, 0.0, 1.0).unwrap();
+        assert_eq!(out.len(), 10000);
+        for (k, &v) in out.iter().enumerate().step_by(37) {
+            let tm = (k as f64 + 0.5) * 1e-3;
+            let exact = 1e-3 * (2.0 * std::f64::consts::PI * 0.25 * tm).sin();
+            assert!((v - exact).abs() < 2e-3 * 1e-3, "k={k}: {v} vs {exact}");
+        }
+        // volume preserved: ∫ over 10 s (2.5 periods) of the interpolant
+        let vol: f64 = out.iter().sum::<f64>() * 1e-3;
+        let mut trap = 0.0;
+        for i in 1..t.len() {
+            trap += 0.5 * (q[i] + q[i - 1]) * 1e-3 * (t[i] - t[i - 1]);
+        }
+        assert!((vol - trap).abs() < 1e-15, "{vol} vs {trap}");
+    }
+
+    #[test]
+    fn irregular_time_stamps_resample_exactly_for_linear_flow() {
+        // q = 0.2 + 0.1 t L/s on irregular stamps: the interpolant is exact,
+        // so step means equal the analytic mean 0.2 + 0.1 (t_k + Ts/2).
+        let t = [0.0, 0.013, 0.05, 0.051, 0.3, 0.77, 1.0];
+        let q: Vec<f64> = t.iter().map(|x| 0.2 + 0.1 * x).collect();
+        let rec = parse_recording(&csv_of(&t, &q), "x", false).unwrap();
+        let out = rec.resample(1e-3, 0.0, 0.0, 0.5).unwrap();
+        assert_eq!(out.len(), 1000);
+        for (k, &v) in out.iter().enumerate() {
+            let exact = 0.5 * 1e-3 * (0.2 + 0.1 * (k as f64 + 0.5) * 1e-3);
+            assert!((v - exact).abs() < 1e-15, "k={k}");
+        }
+    }
+
+    #[test]
+    fn bad_files_name_the_line() {
+        let e = parse_recording("t,q\n0,1\n0.5,abc\n", "f.csv", false).unwrap_err().to_string();
+        assert!(e.contains("f.csv") && e.contains("line 3") && e.contains("abc"), "{e}");
+        let e = parse_recording("t,q\n0,1\n0,2\n", "f.csv", false).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains("does not increase"), "{e}");
+        let e = parse_recording("t,q\n0,1\n1,NaN\n", "f.csv", false).unwrap_err().to_string();
+        assert!(e.contains("finite"), "{e}");
+        let e = parse_recording("t,q\n0\n", "f.csv", false).unwrap_err().to_string();
+        assert!(e.contains("two columns"), "{e}");
+    }
+
+    #[test]
+    fn too_much_volume_is_refused() {
+        // 1 L/s for 1 s = 1 L ≫ 0.36 L
+        let flow = vec![1e-3; 1000];
+        let e = Replay::new(flow.clone(), 1e-3, false, 0.36e-3, (2.0, 31.0), 1.0).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("1.000 L") && msg.contains("0.360 L"), "{msg}");
+        // scaled by 1/3 it fits
+        let scaled: Vec<f64> = flow.iter().map(|x| x / 3.0).collect();
+        assert!(Replay::new(scaled.clone(), 1e-3, false, 0.36e-3, (2.0, 31.0), 1.0).is_ok());
+        // but looping doubles the drift and it no longer fits
+        assert!(Replay::new(scaled, 1e-3, true, 0.36e-3, (2.0, 31.0), 1.0).is_err());
+    }
+
+    #[test]
+    fn schedule_is_piecewise_constant_and_validated() {
+        let s = HeightSchedule::new(&[(0.0, 0.0166), (1.0, 0.01), (2.5, 0.02)], 1e-3, 0.002, 0.031).unwrap();
+        assert_eq!(s.at(0), 0.0166);
+        assert_eq!(s.at(999), 0.0166);
+        assert_eq!(s.at(1000), 0.01);
+        assert_eq!(s.at(2499), 0.01);
+        assert_eq!(s.at(10_000_000), 0.02);
+        assert!(HeightSchedule::new(&[(0.0, 0.04)], 1e-3, 0.002, 0.031).is_err());
+        assert!(HeightSchedule::new(&[(1.0, 0.01)], 1e-3, 0.002, 0.031).is_err());
+        assert!(HeightSchedule::new(&[(0.0, 0.01), (0.0, 0.02)], 1e-3, 0.002, 0.031).is_err());
+    }
+}
