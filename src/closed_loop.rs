@@ -146,26 +146,46 @@ pub enum ClosedLoopError {
     StepMismatch { controller: f64, loop_ts: f64 },
 }
 
-/// The closed loop of one run.
+
+/// The controller side of the loop, shared by the simulation ([`ClosedLoop`])
+/// and the hardware runtime: measured sensors in, duty out. It owns the
+/// reference, the height schedule, the feedback controller and the
+/// feed-forward; the plant (virtual rig or real hardware) is outside.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ClosedLoop {
+pub struct ControlStep {
     ts: f64,
     k: u64,
-    rig: Rig,
     reference: FlowReference,
     schedule: HeightSchedule,
     controller: AnyController,
     ff: FeedForward,
-    /// Sensor noise drawn for the current step.
-    noise: Sensors,
-    /// Ideal mode: height integrated from the reference flow, m.
-    ideal_h: f64,
-    area: f64,
     duty_limit: f64,
 }
 
-impl ClosedLoop {
-    /// Assemble a loop. The plate starts at rest at the first set-point h*(0).
+/// What the controller side computed for one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Command {
+    /// Time t_k, s.
+    pub t: f64,
+    /// Reference flow (step mean), m³/s.
+    pub flow_ref: f64,
+    /// Muscle pressure of the lung model, Pa (0 for a replay).
+    pub p_mus: f64,
+    /// Reference height h*, m.
+    pub h_ref: f64,
+    /// Tracking error e = r − y (h in m, flow in m³/s).
+    pub e: [f64; 2],
+    /// Duty demanded by feedback + feed-forward (before saturation).
+    pub u_demand: f64,
+    /// Duty to write to the PWM (limited to ±duty_limit; 0 for a NaN demand).
+    pub u: f64,
+    /// Whether the demand exceeded the duty limit.
+    pub saturated: bool,
+}
+
+impl ControlStep {
+    /// Assemble from `params` (schedule, feed-forward, duty limit, step) with
+    /// the given reference and controller.
     pub fn new(params: &Params, reference: FlowReference, controller: AnyController) -> Result<Self, ClosedLoopError> {
         let ts = params.sim.ts;
         if let AnyController::Hinf(c) = &controller {
@@ -175,21 +195,14 @@ impl ClosedLoop {
         }
         let rp = &params.rig;
         let schedule = HeightSchedule::new(&params.reference.h_schedule, ts, rp.h_min_safe(), rp.h_max_safe())?;
-        let h0 = schedule.at(0);
-        let mut rig = Rig::new(*rp, ts, h0)?;
-        let noise = rig.draw_noise();
         Ok(Self {
             ts,
             k: 0,
-            ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward),
-            area: rp.plant.area,
-            duty_limit: rp.duty_limit,
-            rig,
             reference,
             schedule,
             controller,
-            noise,
-            ideal_h: h0,
+            ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward),
+            duty_limit: rp.duty_limit,
         })
     }
 
@@ -201,80 +214,156 @@ impl ClosedLoop {
     pub fn step_index(&self) -> u64 {
         self.k
     }
+    /// Set-point h* (m) at the current step.
+    pub fn h_ref_now(&self) -> f64 {
+        self.schedule.at(self.k)
+    }
     pub fn reference(&self) -> &FlowReference {
         &self.reference
     }
     pub fn reference_mut(&mut self) -> &mut FlowReference {
         &mut self.reference
     }
+    pub fn schedule_mut(&mut self) -> &mut HeightSchedule {
+        &mut self.schedule
+    }
     pub fn controller(&self) -> &AnyController {
         &self.controller
+    }
+    pub fn is_ideal(&self) -> bool {
+        matches!(self.controller, AnyController::Ideal)
+    }
+
+    #[inline]
+    fn command(&self, meas: &Sensors, r: LungOutput) -> Command {
+        let h_ref = self.schedule.at(self.k);
+        let e = [h_ref - meas.h_m, r.flow - meas.flow_m3ps];
+        let (u_demand, u, saturated) = if self.is_ideal() {
+            (0.0, 0.0, false)
+        } else {
+            let d = self.controller.output(e) + self.ff.duty(meas);
+            let lim = self.duty_limit;
+            (d, if d.is_nan() { 0.0 } else { d.clamp(-lim, lim) }, !(d.abs() <= lim))
+        };
+        Command { t: self.k as f64 * self.ts, flow_ref: r.flow, p_mus: r.p_mus, h_ref, e, u_demand, u, saturated }
+    }
+
+    /// The command for the measurements `meas`, without advancing (pure).
+    /// In ideal mode the flow error is computed against `meas` as given.
+    pub fn evaluate(&self, meas: &Sensors) -> Command {
+        self.command(meas, self.reference.output(meas.p_aw_pa))
+    }
+
+    /// Compute the command for `meas` and advance the reference and the
+    /// controller to the next step. Allocates nothing.
+    #[inline]
+    pub fn step(&mut self, meas: &Sensors) -> Command {
+        let r = self.reference.step(meas.p_aw_pa);
+        let c = self.command(meas, r);
+        self.controller.update(c.e);
+        self.k += 1;
+        c
+    }
+
+    /// Ideal mode only: the reference flow for `p_aw_meas` without advancing.
+    fn reference_flow(&self, p_aw_meas: f64) -> LungOutput {
+        self.reference.output(p_aw_meas)
+    }
+}
+
+/// The closed loop of one simulated run: [`ControlStep`] + virtual [`Rig`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClosedLoop {
+    ctrl: ControlStep,
+    rig: Rig,
+    /// Sensor noise drawn for the current step.
+    noise: Sensors,
+    /// Ideal mode: height integrated from the reference flow, m.
+    ideal_h: f64,
+    area: f64,
+}
+
+impl ClosedLoop {
+    /// Assemble a loop. The plate starts at rest at the first set-point h*(0).
+    pub fn new(params: &Params, reference: FlowReference, controller: AnyController) -> Result<Self, ClosedLoopError> {
+        let ctrl = ControlStep::new(params, reference, controller)?;
+        let h0 = ctrl.h_ref_now();
+        let mut rig = Rig::new(params.rig, params.sim.ts, h0)?;
+        let noise = rig.draw_noise();
+        Ok(Self { ctrl, area: params.rig.plant.area, rig, noise, ideal_h: h0 })
+    }
+
+    /// Step Ts, s.
+    pub fn ts(&self) -> f64 {
+        self.ctrl.ts
+    }
+    /// Index k of the current step (time k·Ts).
+    pub fn step_index(&self) -> u64 {
+        self.ctrl.k
+    }
+    pub fn control(&self) -> &ControlStep {
+        &self.ctrl
+    }
+    pub fn control_mut(&mut self) -> &mut ControlStep {
+        &mut self.ctrl
     }
     pub fn rig(&self) -> &Rig {
         &self.rig
     }
 
+    /// Measured sensors now for the true airway pressure `p_aw` (Pa). In
+    /// ideal mode the plate is the integral of the reference flow and the
+    /// flow sensor reads the reference.
     #[inline]
     fn measure(&self, p_aw: f64) -> Sensors {
-        self.rig.true_sensors(p_aw).plus(&self.noise)
+        let m = self.rig.true_sensors(p_aw).plus(&self.noise);
+        if self.ctrl.is_ideal() {
+            let flow = self.ctrl.reference_flow(m.p_aw_pa).flow;
+            Sensors { h_m: self.ideal_h, flow_m3ps: flow, ..m }
+        } else {
+            m
+        }
     }
 
     #[inline]
-    fn compose(&self, p_aw: f64, meas: Sensors, r: LungOutput, h_ref: f64) -> ([f64; 2], Sample) {
-        let ideal = matches!(self.controller, AnyController::Ideal);
-        let (meas, h, flow) = if ideal {
-            let m = Sensors { h_m: self.ideal_h, flow_m3ps: r.flow, ..meas };
-            (m, self.ideal_h, r.flow)
-        } else {
-            (meas, self.rig.height(), self.rig.flow())
-        };
-        let e = [h_ref - meas.h_m, r.flow - meas.flow_m3ps];
-        let (u_demand, u, saturated) = if ideal {
-            (0.0, 0.0, false)
-        } else {
-            let d = self.controller.output(e) + self.ff.duty(&meas);
-            let lim = self.duty_limit;
-            (d, if d.is_nan() { 0.0 } else { d.clamp(-lim, lim) }, !(d.abs() <= lim))
-        };
-        let sample = Sample {
-            t: self.k as f64 * self.ts,
+    fn sample(&self, p_aw: f64, meas: Sensors, c: &Command) -> Sample {
+        let (h, flow) = if self.ctrl.is_ideal() { (self.ideal_h, c.flow_ref) } else { (self.rig.height(), self.rig.flow()) };
+        Sample {
+            t: c.t,
             p_aw,
             meas,
-            p_mus: r.p_mus,
-            flow_ref: r.flow,
-            h_ref,
+            p_mus: c.p_mus,
+            flow_ref: c.flow_ref,
+            h_ref: c.h_ref,
             h,
             flow,
             volume: self.area * h,
-            u_demand,
-            u,
-            saturated,
-        };
-        (e, sample)
+            u_demand: c.u_demand,
+            u: c.u,
+            saturated: c.saturated,
+        }
     }
 
     /// The sample of the current step for the true airway pressure `p_aw`
     /// (Pa), without advancing anything (for an FMU's outputs between steps).
     pub fn evaluate(&self, p_aw: f64) -> Sample {
         let meas = self.measure(p_aw);
-        let r = self.reference.output(meas.p_aw_pa);
-        self.compose(p_aw, meas, r, self.schedule.at(self.k)).1
+        let c = self.ctrl.evaluate(&meas);
+        self.sample(p_aw, meas, &c)
     }
 
     /// Compute the current step's sample for `p_aw` (Pa) and advance to k+1.
     #[inline]
     pub fn step(&mut self, p_aw: f64) -> Sample {
         let meas = self.measure(p_aw);
-        let r = self.reference.step(meas.p_aw_pa);
-        let (e, sample) = self.compose(p_aw, meas, r, self.schedule.at(self.k));
-        if matches!(self.controller, AnyController::Ideal) {
-            self.ideal_h += r.flow * self.ts / self.area;
+        let c = self.ctrl.step(&meas);
+        let s = self.sample(p_aw, meas, &c);
+        if self.ctrl.is_ideal() {
+            self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;
         } else {
-            self.controller.update(e);
-            self.rig.step(sample.u_demand, p_aw);
+            self.rig.step(c.u_demand, p_aw);
         }
         self.noise = self.rig.draw_noise();
-        self.k += 1;
-        sample
+        s
     }
 }
