@@ -9,8 +9,10 @@
 
 pub mod closed_loop;
 pub mod control;
+pub mod identify;
 pub mod lung;
 pub mod params;
 pub mod plant;
 pub mod reference;
 pub mod units;
+pub mod variables;

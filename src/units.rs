@@ -84,13 +84,17 @@ pub const VOLT: Unit = Unit { symbol: "V", factor: 1.0, base: BaseUnit { kg: 1, 
 pub const OHM: Unit = Unit { symbol: "Ohm", factor: 1.0, base: BaseUnit { kg: 1, m: 2, s: -3, a: -2, rad: 0 } };
 /// Metre per second squared (gravity).
 pub const M_PER_S2: Unit = Unit { symbol: "m/s2", factor: 1.0, base: BaseUnit { kg: 0, m: 1, s: -2, a: 0, rad: 0 } };
+/// PI proportional gain: % of duty per L/s (= 10 duty per m³/s).
+pub const PERCENT_PER_LPS: Unit = Unit { symbol: "%/(L/s)", factor: 1e-2 / 1e-3, base: BaseUnit { kg: 0, m: -3, s: 1, a: 0, rad: 0 } };
+/// PI integral gain: % of duty per L (= 10 duty per m³).
+pub const PERCENT_PER_L: Unit = Unit { symbol: "%/L", factor: 1e-2 / 1e-3, base: BaseUnit { kg: 0, m: -3, s: 0, a: 0, rad: 0 } };
 /// Dimensionless ratio (scale factors, γ factor).
 pub const ONE: Unit = Unit { symbol: "1", factor: 1.0, base: DIMENSIONLESS };
 
 /// Every unit above, for the FMU's `UnitDefinitions` and the docs.
 pub const ALL: &[Unit] = &[
     HPA, L_PER_S, L_PER_MIN, LITRE, MM, PERCENT, HPA_S_PER_L, L_PER_HPA, PER_MIN, SECOND, KG, NEWTON, N_PER_M,
-    N_S_PER_M, M2, N_PER_A, VOLT, OHM, M_PER_S2, ONE,
+    N_S_PER_M, M2, N_PER_A, VOLT, OHM, M_PER_S2, PERCENT_PER_LPS, PERCENT_PER_L, ONE,
 ];
 
 impl Unit {

@@ -1,0 +1,450 @@
+//! The variable table: every parameter, input and output of the test lung,
+//! declared once.
+//!
+//! This table drives the configuration file (TOML keys are the names, values
+//! in the units given here), the FMU's `modelDescription.xml` and its
+//! get/set dispatch, the generated documentation and the columns of trace
+//! files. Names are structured with dots (`lung.compliance`); the part before
+//! the first dot is the TOML section. Values at this edge are in the
+//! clinical unit of the entry; accessors read and write [`Params`] and
+//! [`Sample`] in SI, and the conversion happens in [`Variable::to_edge`] /
+//! [`Variable::to_si`] through [`crate::units`]. Start values are read from
+//! `Params::default()`, never written twice.
+
+use crate::closed_loop::Sample;
+use crate::params::{ControllerKind, FlowSource, Params, ReductionMethod};
+use crate::units::{self, Unit};
+
+/// FMI causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+/// FMI variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    /// Set before initialization only (the controller is re-synthesized).
+    Fixed,
+    /// May change during the run (applied at the next step).
+    Tunable,
+    /// Continuous-time signal.
+    Continuous,
+    /// Changes only at steps (Boolean outputs).
+    Discrete,
+}
+
+/// Where an entry is available.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// Configuration files, command line and FMU.
+    All,
+    /// Configuration files and command line only (e.g. run length).
+    ConfigOnly,
+}
+
+/// How an entry is read and written. Real accessors work in SI.
+#[derive(Clone, Copy)]
+pub enum Access {
+    Real { get: fn(&Params) -> f64, set: fn(&mut Params, f64) },
+    Integer { get: fn(&Params) -> i64, set: fn(&mut Params, i64) },
+    Boolean { get: fn(&Params) -> bool, set: fn(&mut Params, bool) },
+    /// A string parameter; `set` validates and says what is allowed.
+    String { get: fn(&Params) -> String, set: fn(&mut Params, &str) -> Result<(), String> },
+    /// The FMU input (its start value is read from `Params`).
+    Input { get: fn(&Params) -> f64 },
+    /// A Real output read from the sample of a step (SI).
+    Output { get: fn(&Sample) -> f64 },
+    /// A Boolean output.
+    OutputBool { get: fn(&Sample) -> bool },
+}
+
+/// One entry of the table.
+#[derive(Clone, Copy)]
+pub struct Variable {
+    /// Structured name, e.g. `lung.compliance`; plain for inputs/outputs.
+    pub name: &'static str,
+    /// FMI value reference (unique per type; here unique overall).
+    pub vr: u32,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// Unit at the edge (None = dimensionless count, flag or text).
+    pub unit: Option<Unit>,
+    /// Allowed range at the edge, inclusive, in `unit` (Real and Integer).
+    pub min: f64,
+    pub max: f64,
+    pub description: &'static str,
+    pub scope: Scope,
+    pub access: Access,
+}
+
+/// Type of an entry as FMI names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl Variable {
+    pub fn var_type(&self) -> VarType {
+        match self.access {
+            Access::Real { .. } | Access::Input { .. } | Access::Output { .. } => VarType::Real,
+            Access::Integer { .. } => VarType::Integer,
+            Access::Boolean { .. } | Access::OutputBool { .. } => VarType::Boolean,
+            Access::String { .. } => VarType::String,
+        }
+    }
+    /// SI → edge unit.
+    pub fn to_edge(&self, si: f64) -> f64 {
+        match self.unit {
+            Some(u) => u.from_si(si),
+            None => si,
+        }
+    }
+    /// Edge unit → SI.
+    pub fn to_si(&self, edge: f64) -> f64 {
+        match self.unit {
+            Some(u) => u.to_si(edge),
+            None => edge,
+        }
+    }
+    /// Unit symbol, or "" when dimensionless.
+    pub fn unit_symbol(&self) -> &'static str {
+        self.unit.map(|u| u.symbol).unwrap_or("")
+    }
+    /// Check an edge value against the range; the error names the entry,
+    /// the value, the unit and the allowed range.
+    pub fn check_range(&self, edge: f64) -> Result<(), String> {
+        if edge.is_nan() || edge < self.min || edge > self.max {
+            let u = self.unit_symbol();
+            return Err(format!(
+                "{} = {edge} {u} is out of range: allowed {} … {} {u}",
+                self.name,
+                fmt_num(self.min),
+                fmt_num(self.max)
+            ));
+        }
+        Ok(())
+    }
+    /// Start value at the edge for a Real entry (from `Params::default()`).
+    pub fn start_real(&self, p: &Params) -> Option<f64> {
+        match self.access {
+            Access::Real { get, .. } | Access::Input { get } => Some(self.to_edge(get(p))),
+            _ => None,
+        }
+    }
+    /// Read a Real parameter/input of `p` at the edge (None for other kinds).
+    pub fn get_real(&self, p: &Params) -> Option<f64> {
+        self.start_real(p)
+    }
+    /// Set a Real parameter of `p` from an edge value, range-checked.
+    pub fn set_real(&self, p: &mut Params, edge: f64) -> Result<(), String> {
+        match self.access {
+            Access::Real { set, .. } => {
+                self.check_range(edge)?;
+                set(p, self.to_si(edge));
+                Ok(())
+            }
+            _ => Err(format!("{} is not a Real parameter", self.name)),
+        }
+    }
+    /// Set an Integer parameter, range-checked.
+    pub fn set_integer(&self, p: &mut Params, v: i64) -> Result<(), String> {
+        match self.access {
+            Access::Integer { set, .. } => {
+                self.check_range(v as f64)?;
+                set(p, v);
+                Ok(())
+            }
+            _ => Err(format!("{} is not an Integer parameter", self.name)),
+        }
+    }
+    /// Set a Boolean parameter.
+    pub fn set_boolean(&self, p: &mut Params, v: bool) -> Result<(), String> {
+        match self.access {
+            Access::Boolean { set, .. } => {
+                set(p, v);
+                Ok(())
+            }
+            _ => Err(format!("{} is not a Boolean parameter", self.name)),
+        }
+    }
+    /// Set a String parameter (validated by the entry).
+    pub fn set_string(&self, p: &mut Params, v: &str) -> Result<(), String> {
+        match self.access {
+            Access::String { set, .. } => set(p, v).map_err(|e| format!("{}: {e}", self.name)),
+            _ => Err(format!("{} is not a String parameter", self.name)),
+        }
+    }
+    /// Read a Real output of a sample at the edge.
+    pub fn output_real(&self, s: &Sample) -> Option<f64> {
+        match self.access {
+            Access::Output { get } => Some(self.to_edge(get(s))),
+            _ => None,
+        }
+    }
+}
+
+/// Print a range bound without trailing noise (1e-4, 0.5, 100).
+fn fmt_num(x: f64) -> String {
+    if x.is_infinite() {
+        return if x > 0.0 { "∞".into() } else { "-∞".into() };
+    }
+    format!("{x}")
+}
+
+macro_rules! real {
+    ($name:literal, $vr:literal, $var:ident, $unit:expr, $min:expr, $max:expr, $desc:literal, $($field:ident).+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Parameter, variability: Variability::$var,
+            unit: $unit, min: $min, max: $max, description: $desc, scope: Scope::All,
+            access: Access::Real { get: |p| p.$($field).+, set: |p, v| p.$($field).+ = v },
+        }
+    };
+}
+macro_rules! boolean {
+    ($name:literal, $vr:literal, $var:ident, $desc:literal, $($field:ident).+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Parameter, variability: Variability::$var,
+            unit: None, min: 0.0, max: 1.0, description: $desc, scope: Scope::All,
+            access: Access::Boolean { get: |p| p.$($field).+, set: |p, v| p.$($field).+ = v },
+        }
+    };
+}
+macro_rules! output {
+    ($name:literal, $vr:literal, $unit:expr, $desc:literal, |$s:ident| $e:expr) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Output, variability: Variability::Continuous,
+            unit: Some($unit), min: f64::NEG_INFINITY, max: f64::INFINITY, description: $desc, scope: Scope::All,
+            access: Access::Output { get: |$s| $e },
+        }
+    };
+}
+
+/// The table. Value references are stable: append new entries with new
+/// numbers, never renumber.
+pub static VARIABLES: &[Variable] = &[
+    // ── input ─────────────────────────────────────────────────────────────
+    Variable {
+        name: "p_aw", vr: 0, causality: Causality::Input, variability: Variability::Continuous,
+        unit: Some(units::HPA), min: -100.0, max: 200.0,
+        description: "Airway pressure at the test-lung entrance (from the ventilator)",
+        scope: Scope::All, access: Access::Input { get: |p| p.sim.p_aw },
+    },
+    // ── outputs ───────────────────────────────────────────────────────────
+    output!("flow", 1, units::L_PER_S, "Measured airway flow of the test lung, positive into the lung", |s| s.meas.flow_m3ps),
+    output!("volume", 2, units::LITRE, "Test-lung volume A·h above the lower end stop", |s| s.volume),
+    output!("h", 3, units::MM, "Measured plate height above the lower end stop", |s| s.meas.h_m),
+    output!("u", 4, units::PERCENT, "PWM duty written to the VCA (positive pushes the plate up)", |s| s.u),
+    output!("flow_ref", 5, units::L_PER_S, "Reference flow (mean over the coming control step)", |s| s.flow_ref),
+    output!("h_ref", 6, units::MM, "Reference plate height h*", |s| s.h_ref),
+    output!("p_mus", 7, units::HPA, "Muscle pressure of the lung model (0 when replaying)", |s| s.p_mus),
+    output!("p_aw_meas", 8, units::HPA, "Measured airway pressure (with sensor noise)", |s| s.meas.p_aw_pa),
+    output!("p_bel", 9, units::HPA, "Measured pressure at the plate", |s| s.meas.p_bel_pa),
+    output!("flow_true", 10, units::L_PER_S, "True flow of the virtual rig (no sensor noise)", |s| s.flow),
+    output!("h_true", 11, units::MM, "True plate height of the virtual rig", |s| s.h),
+    output!("u_demand", 12, units::PERCENT, "Duty demanded by feedback + feed-forward, before saturation", |s| s.u_demand),
+    Variable {
+        name: "saturated", vr: 13, causality: Causality::Output, variability: Variability::Discrete,
+        unit: None, min: 0.0, max: 1.0, description: "Whether the duty demand exceeded the duty limit",
+        scope: Scope::All, access: Access::OutputBool { get: |s| s.saturated },
+    },
+    // ── lung mechanics and effort (tunable) ───────────────────────────────
+    real!("lung.resistance", 100, Tunable, Some(units::HPA_S_PER_L), 0.01, 100.0, "Airway resistance R of the lung model (14)", lung.resistance),
+    real!("lung.compliance", 101, Tunable, Some(units::L_PER_HPA), 1e-4, 0.5, "Compliance C of the lung model (14)", lung.compliance),
+    boolean!("effort.enabled", 110, Tunable, "Spontaneous breathing on (p_mus of (15)-(17)) or a passive lung", effort.enabled),
+    real!("effort.amplitude", 111, Tunable, Some(units::HPA), 0.0, 50.0, "Muscle pressure amplitude p̂_mus (15)-(17)", effort.amplitude),
+    real!("effort.rate", 112, Tunable, Some(units::PER_MIN), 1.0, 120.0, "Spontaneous breathing rate f_mus", effort.rate),
+    real!("effort.t_insp", 113, Tunable, Some(units::SECOND), 0.05, 30.0, "Inspiratory time T_i (T_i + T_e ≤ 1/f_mus)", effort.t_insp),
+    real!("effort.t_exp", 114, Tunable, Some(units::SECOND), 0.05, 30.0, "Expiratory time T_e (T_i + T_e ≤ 1/f_mus)", effort.t_exp),
+    // ── nominal design model (fixed) ──────────────────────────────────────
+    real!("plant.mass", 200, Fixed, Some(units::KG), 0.01, 100.0, "Design model: moving mass m", plant.mass),
+    real!("plant.damping", 201, Fixed, Some(units::N_S_PER_M), 0.0, 1e4, "Design model: damping d", plant.damping),
+    real!("plant.stiffness", 202, Fixed, Some(units::N_PER_M), 0.0, 1e5, "Design model: bellow spring k", plant.stiffness),
+    real!("plant.area", 203, Fixed, Some(units::M2), 1e-4, 1.0, "Design model: bellow cross-section A", plant.area),
+    real!("plant.force_constant", 204, Fixed, Some(units::N_PER_A), 0.01, 1e3, "Design model: VCA force constant K_vc", plant.force_constant),
+    real!("plant.supply_voltage", 205, Fixed, Some(units::VOLT), 0.1, 1e3, "Design model: VCA supply voltage V_vc", plant.supply_voltage),
+    real!("plant.coil_resistance", 206, Fixed, Some(units::OHM), 0.01, 1e3, "Design model: VCA coil resistance R_vc", plant.coil_resistance),
+    // ── virtual rig (fixed) ───────────────────────────────────────────────
+    real!("rig.mass", 300, Fixed, Some(units::KG), 0.01, 100.0, "Virtual rig: true moving mass", rig.plant.mass),
+    real!("rig.damping", 301, Fixed, Some(units::N_S_PER_M), 0.0, 1e4, "Virtual rig: true damping", rig.plant.damping),
+    real!("rig.stiffness", 302, Fixed, Some(units::N_PER_M), 0.0, 1e5, "Virtual rig: true bellow spring", rig.plant.stiffness),
+    real!("rig.area", 303, Fixed, Some(units::M2), 1e-4, 1.0, "Virtual rig: true bellow cross-section", rig.plant.area),
+    real!("rig.force_constant", 304, Fixed, Some(units::N_PER_A), 0.01, 1e3, "Virtual rig: true VCA force constant", rig.plant.force_constant),
+    real!("rig.supply_voltage", 305, Fixed, Some(units::VOLT), 0.1, 1e3, "Virtual rig: true supply voltage", rig.plant.supply_voltage),
+    real!("rig.coil_resistance", 306, Fixed, Some(units::OHM), 0.01, 1e3, "Virtual rig: true coil resistance", rig.plant.coil_resistance),
+    real!("rig.gravity", 307, Fixed, Some(units::M_PER_S2), 0.0, 20.0, "Gravity on the moving mass (0 = off)", rig.gravity),
+    boolean!("rig.virtual_enabled", 308, Fixed, "Virtual force and spring of (5) active (identification aids)", rig.virtual_enabled),
+    real!("rig.virtual_force", 309, Fixed, Some(units::NEWTON), 0.0, 100.0, "Virtual downward force F_vt (5)", rig.virtual_force),
+    real!("rig.virtual_spring", 310, Fixed, Some(units::N_PER_M), 0.0, 1e4, "Virtual spring k_vt (5)", rig.virtual_spring),
+    real!("rig.virtual_rest", 311, Fixed, Some(units::MM), 0.0, 200.0, "Rest length of the virtual spring (5)", rig.virtual_rest),
+    real!("rig.friction", 312, Fixed, Some(units::NEWTON), 0.0, 50.0, "Coulomb friction force (0 = off)", rig.friction),
+    real!("rig.stroke", 313, Fixed, Some(units::MM), 5.0, 200.0, "Stroke between the hard end stops", rig.stroke),
+    real!("rig.margin", 314, Fixed, Some(units::MM), 0.0, 20.0, "Safety margin kept at both ends of the stroke", rig.margin),
+    real!("rig.duty_limit", 315, Fixed, Some(units::PERCENT), 1.0, 100.0, "PWM duty magnitude limit", rig.duty_limit),
+    real!("rig.noise_h", 316, Fixed, Some(units::MM), 0.0, 5.0, "Height sensor noise (standard deviation)", rig.noise_h),
+    real!("rig.noise_flow", 317, Fixed, Some(units::L_PER_S), 0.0, 1.0, "Flow sensor noise (standard deviation)", rig.noise_flow),
+    real!("rig.noise_p", 318, Fixed, Some(units::HPA), 0.0, 10.0, "Pressure sensor noise (standard deviation)", rig.noise_p),
+    Variable {
+        name: "rig.seed", vr: 319, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 2147483647.0, description: "Seed of the sensor noise (equal seeds, equal runs)",
+        scope: Scope::All, access: Access::Integer { get: |p| p.rig.seed as i64, set: |p, v| p.rig.seed = v as u64 },
+    },
+    Variable {
+        name: "rig.delay_steps", vr: 320, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: crate::plant::MAX_DELAY as f64, description: "Actuator transport delay in control steps",
+        scope: Scope::All, access: Access::Integer { get: |p| p.rig.delay_steps as i64, set: |p, v| p.rig.delay_steps = v as u32 },
+    },
+    // ── controller design (fixed) ─────────────────────────────────────────
+    Variable {
+        name: "control.kind", vr: 400, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0, description: "Controller: hinf (H∞ loop shaping), pi (flow PI baseline) or ideal",
+        scope: Scope::All,
+        access: Access::String { get: |p| p.control.kind.name().to_string(), set: |p, v| { p.control.kind = ControllerKind::parse(v)?; Ok(()) } },
+    },
+    real!("control.h_scale", 401, Fixed, Some(units::MM), 1.0, 1000.0, "Scaling h_max of D_e (12)", control.h_scale),
+    real!("control.flow_scale", 402, Fixed, Some(units::L_PER_S), 0.01, 100.0, "Scaling V̇_max of D_e (12)", control.flow_scale),
+    real!("control.w_h_gain", 403, Fixed, Some(units::ONE), 1e-3, 1e3, "Height weight gain of W2 (13)", control.w_h_gain),
+    real!("control.w_h_tau", 404, Fixed, Some(units::SECOND), 1e-3, 1e4, "Height weight low-pass time constant (13)", control.w_h_tau),
+    real!("control.w_f_gain", 405, Fixed, Some(units::ONE), 1e-3, 1e4, "Flow weight gain of W2 (13)", control.w_f_gain),
+    real!("control.w_f_zero", 406, Fixed, Some(units::SECOND), 0.0, 100.0, "Flow weight zero time constant (13)", control.w_f_zero),
+    real!("control.w_f_tau", 407, Fixed, Some(units::SECOND), 1e-4, 1e4, "Flow weight low-pass time constant (13)", control.w_f_tau),
+    real!("control.gamma_factor", 408, Fixed, Some(units::ONE), 1.0, 10.0, "γ = factor·γ_min (1 = optimal)", control.gamma_factor),
+    Variable {
+        name: "control.order", vr: 409, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: crate::control::discrete::MAX_ORDER as f64,
+        description: "Order of the reduced H∞ controller (0 = full order)",
+        scope: Scope::All, access: Access::Integer { get: |p| p.control.order as i64, set: |p, v| p.control.order = v as u32 },
+    },
+    Variable {
+        name: "control.reduction", vr: 410, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0, description: "Reduction: matchdc (balanced residualization) or truncate",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| match p.control.reduction { ReductionMethod::MatchDc => "matchdc".into(), ReductionMethod::Truncate => "truncate".into() },
+            set: |p, v| {
+                p.control.reduction = match v {
+                    "matchdc" => ReductionMethod::MatchDc,
+                    "truncate" => ReductionMethod::Truncate,
+                    _ => return Err(format!("unknown reduction `{v}`: allowed are matchdc, truncate")),
+                };
+                Ok(())
+            },
+        },
+    },
+    real!("control.pi_kp", 411, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e4, "PI baseline: proportional gain on the flow error", control.pi_kp),
+    real!("control.pi_ki", 412, Fixed, Some(units::PERCENT_PER_L), 0.0, 1e6, "PI baseline: integral gain on the flow error", control.pi_ki),
+    boolean!("control.pressure_feedforward", 413, Fixed, "Feed-forward of the measured bellow pressure force p_bel·A", control.pressure_feedforward),
+    // ── reference ─────────────────────────────────────────────────────────
+    Variable {
+        name: "reference.source", vr: 500, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0, description: "Reference flow: lung-model or replay",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| match p.reference.source { FlowSource::LungModel => "lung-model".into(), FlowSource::Replay => "replay".into() },
+            set: |p, v| {
+                p.reference.source = match v {
+                    "lung-model" => FlowSource::LungModel,
+                    "replay" => FlowSource::Replay,
+                    _ => return Err(format!("unknown source `{v}`: allowed are lung-model, replay")),
+                };
+                Ok(())
+            },
+        },
+    },
+    Variable {
+        name: "reference.replay_file", vr: 501, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "Recorded flow CSV (time s, flow); absolute, or relative to the FMU resources / the config file",
+        scope: Scope::All,
+        access: Access::String { get: |p| p.reference.replay_file.clone(), set: |p, v| { p.reference.replay_file = v.to_string(); Ok(()) } },
+    },
+    boolean!("reference.replay_lpm", 502, Fixed, "The replay file's flow column is in L/min (else L/s)", reference.replay_lpm),
+    real!("reference.replay_scale", 503, Fixed, Some(units::ONE), 1e-3, 100.0, "Scale applied to the recorded flow (paper: 1/3)", reference.replay_scale),
+    real!("reference.replay_start", 504, Fixed, Some(units::SECOND), 0.0, 1e7, "Start of the replayed window in the recording", reference.replay_start),
+    real!("reference.replay_length", 505, Fixed, Some(units::SECOND), 0.0, 1e7, "Length of the replayed window (0 = to the end)", reference.replay_length),
+    boolean!("reference.replay_loop", 506, Fixed, "Start the replay again at the end of the window", reference.replay_loop),
+    // ── simulation ────────────────────────────────────────────────────────
+    real!("sim.ts", 600, Fixed, Some(units::SECOND), 1e-4, 1e-2, "Control and integration step Ts", sim.ts),
+    Variable {
+        name: "sim.duration", vr: 601, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: Some(units::SECOND), min: 0.0, max: 1e7, description: "Run length of simulate/experiment",
+        scope: Scope::ConfigOnly, access: Access::Real { get: |p| p.sim.duration, set: |p, v| p.sim.duration = v },
+    },
+    Variable {
+        name: "sim.p_aw", vr: 602, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: Some(units::HPA), min: -100.0, max: 200.0, description: "Constant airway pressure of stand-alone runs (paper: 5 hPa)",
+        scope: Scope::ConfigOnly, access: Access::Real { get: |p| p.sim.p_aw, set: |p, v| p.sim.p_aw = v },
+    },
+];
+
+/// Look an entry up by name.
+pub fn by_name(name: &str) -> Option<&'static Variable> {
+    VARIABLES.iter().find(|v| v.name == name)
+}
+
+/// Look an entry up by value reference.
+pub fn by_vr(vr: u32) -> Option<&'static Variable> {
+    VARIABLES.iter().find(|v| v.vr == vr)
+}
+
+/// The Real outputs, in table order (the columns of a trace after `t`).
+pub fn real_outputs() -> impl Iterator<Item = &'static Variable> {
+    VARIABLES.iter().filter(|v| matches!(v.access, Access::Output { .. }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_value_references_are_unique() {
+        for (i, a) in VARIABLES.iter().enumerate() {
+            for b in &VARIABLES[i + 1..] {
+                assert_ne!(a.name, b.name);
+                assert_ne!(a.vr, b.vr, "{} and {}", a.name, b.name);
+            }
+        }
+    }
+
+    #[test]
+    fn defaults_lie_within_their_ranges() {
+        let p = Params::default();
+        for v in VARIABLES {
+            match v.access {
+                Access::Real { get, .. } | Access::Input { get } => {
+                    v.check_range(v.to_edge(get(&p))).unwrap_or_else(|e| panic!("default of {e}"));
+                }
+                Access::Integer { get, .. } => v.check_range(get(&p) as f64).unwrap(),
+                _ => {}
+            }
+        }
+    }
+
+    #[test]
+    fn real_set_converts_units_and_checks_range() {
+        let mut p = Params::default();
+        let c = by_name("lung.compliance").unwrap();
+        c.set_real(&mut p, 0.02).unwrap();
+        assert!((p.lung.compliance - 2e-7).abs() < 1e-20);
+        let e = c.set_real(&mut p, -0.01).unwrap_err();
+        assert!(e.contains("lung.compliance") && e.contains("allowed") && e.contains("L/hPa"), "{e}");
+        assert!(c.set_real(&mut p, f64::NAN).is_err());
+        assert_eq!(by_name("p_aw").unwrap().start_real(&Params::default()), Some(5.0));
+        assert_eq!(by_name("rig.virtual_rest").unwrap().start_real(&Params::default()), Some(16.6));
+    }
+
+    #[test]
+    fn string_parameters_list_allowed_values() {
+        let mut p = Params::default();
+        let k = by_name("control.kind").unwrap();
+        k.set_string(&mut p, "pi").unwrap();
+        assert_eq!(p.control.kind, ControllerKind::Pi);
+        let e = k.set_string(&mut p, "lqr").unwrap_err();
+        assert!(e.contains("hinf") && e.contains("control.kind"), "{e}");
+    }
+}
