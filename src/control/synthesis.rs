@@ -1,0 +1,545 @@
+//! The whole controller synthesis of the test lung, from parameters to the
+//! sampled controller that runs in the loop, plus its file format.
+//!
+//! [`synthesize`]: nominal plant (6)–(9) → weights (12)–(13) → McFarlane–Glover
+//! design ([`super::loopshaping`]) → balanced reduction ([`super::reduction`])
+//! → Tustin discretization at the control step → [`DiscreteController`].
+//! All controllers handed out take `e = r − y` (h in m, flow in m³/s) and
+//! return the duty (negative feedback).
+//!
+//! [`controller_toml`] / [`load_controller_toml`] write and read the
+//! controller file of `testlung synthesize` / `simulate --controller-file`.
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::discrete::{DiscreteController, DiscreteError, MAX_ORDER};
+use super::loopshaping::{self, ErrorController, LoopShapingError};
+use super::lti::{DiscreteStateSpace, LtiError, StateSpace, C64};
+use super::reduction::{self, Order, ReductionError};
+use crate::params::{ControlParams, PlantParams, ReductionMethod};
+use crate::plant::nominal_model;
+
+/// Failure of the synthesis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SynthesisError {
+    #[error("loop-shaping design: {0}")]
+    Design(#[from] LoopShapingError),
+    #[error("controller reduction: {0}")]
+    Reduction(#[from] ReductionError),
+    #[error("state-space operation: {0}")]
+    Lti(#[from] LtiError),
+    #[error("sampled controller: {0}")]
+    Discrete(#[from] DiscreteError),
+    #[error("invalid input: {0}")]
+    Input(String),
+}
+
+/// Everything the synthesis produces. Controllers are in the `e = r − y`
+/// convention (see [`ErrorController`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Synthesis {
+    /// Optimal γ of the shaped plant.
+    pub gamma_min: f64,
+    /// γ of the central controller, `gamma_factor·γ_min`.
+    pub gamma: f64,
+    /// Stability margin ε = 1/γ.
+    pub epsilon: f64,
+    /// Relative residuals of the control/filter AREs and κ(X).
+    pub residual_x: f64,
+    pub residual_z: f64,
+    pub cond_x: f64,
+    /// Hankel singular values of (the stable part of) the full controller.
+    pub hsv: Vec<f64>,
+    /// Unstable controller modes (kept by the reduction).
+    pub unstable_modes: usize,
+    /// The nominal plant `G` (u → (h, V̇)), SI.
+    pub plant: StateSpace,
+    /// The output weight `W2` of (13).
+    pub w2: StateSpace,
+    /// The shaped plant `G_s = W2·G`.
+    pub shaped_plant: StateSpace,
+    /// Full-order continuous controller.
+    pub full: ErrorController,
+    /// Reduced continuous controller (equal to `full` for order 0).
+    pub reduced: ErrorController,
+    /// Reduction method used.
+    pub method: ReductionMethod,
+    /// The reduced controller discretized by Tustin at `ts`.
+    pub discrete: DiscreteController,
+    /// Control step, s.
+    pub ts: f64,
+}
+
+/// The nominal plant (6)–(9) as a dynamic state-space system, SI units,
+/// positive B (DESIGN §2): `x = (h, ḣ)`, `y = (h, V̇)`, input the duty.
+pub fn plant_ss(p: &PlantParams) -> StateSpace {
+    let m = nominal_model(p);
+    StateSpace {
+        a: DMatrix::from_fn(2, 2, |i, j| m.a[(i, j)]),
+        b: DMatrix::from_fn(2, 1, |i, _| m.b[i]),
+        c: DMatrix::from_fn(2, 2, |i, j| m.c[(i, j)]),
+        d: DMatrix::from_fn(2, 1, |i, _| m.d[i]),
+    }
+}
+
+/// Convert a 2-input, 1-output discrete system into the fixed-size
+/// [`DiscreteController`] run in the loop.
+pub fn to_discrete_controller(k: &DiscreteStateSpace) -> Result<DiscreteController, SynthesisError> {
+    if k.b.ncols() != 2 || k.c.nrows() != 1 {
+        return Err(SynthesisError::Input(format!(
+            "controller must have 2 inputs and 1 output, has {} and {}",
+            k.b.ncols(),
+            k.c.nrows()
+        )));
+    }
+    let n = k.order();
+    let a: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| k.a[(i, j)]).collect()).collect();
+    let b: Vec<[f64; 2]> = (0..n).map(|i| [k.b[(i, 0)], k.b[(i, 1)]]).collect();
+    let c: Vec<f64> = (0..n).map(|j| k.c[(0, j)]).collect();
+    Ok(DiscreteController::new(&a, &b, &c, [k.d[(0, 0)], k.d[(0, 1)]], k.ts)?)
+}
+
+/// Synthesize the H∞ loop-shaping controller of the test lung.
+///
+/// `plant`: design model; `control`: weights (12)–(13), `gamma_factor ≥ 1`,
+/// reduced `order` (0 = keep the full order) and reduction method; `ts`:
+/// control step in s (> 0). Returns γ_min, γ, ε, the full and reduced
+/// continuous controllers, the Hankel singular values and the Tustin-sampled
+/// reduced controller.
+///
+/// Errors: [`SynthesisError::Input`] for a non-positive `ts` or a controller
+/// order above [`MAX_ORDER`]; design, reduction and discretization failures.
+pub fn synthesize(plant: &PlantParams, control: &ControlParams, ts: f64) -> Result<Synthesis, SynthesisError> {
+    if !(ts > 0.0 && ts.is_finite()) {
+        return Err(SynthesisError::Input(format!("control step {ts} s must be positive")));
+    }
+    let g = plant_ss(plant);
+    let w2 = loopshaping::output_weight(control)?;
+    let w1 = StateSpace::gain(DMatrix::identity(1, 1));
+    let design = loopshaping::design(&g, &w1, &w2, control.gamma_factor)?;
+    let full = design.controller.ss();
+    let (reduced, hsv, unstable) = if control.order == 0 || control.order as usize >= full.order() {
+        let hsv = match reduction::stable_unstable_split(full) {
+            Ok((s, _)) => s.hankel_singular_values().unwrap_or_default(),
+            Err(_) => Vec::new(),
+        };
+        (full.clone(), hsv, 0)
+    } else {
+        let r = reduction::balanced_reduce(full, Order::Fixed(control.order as usize), control.reduction)?;
+        (r.sys, r.hsv, r.unstable)
+    };
+    if reduced.order() > MAX_ORDER {
+        return Err(SynthesisError::Input(format!(
+            "controller order {} exceeds the sampled controller's maximum {MAX_ORDER}",
+            reduced.order()
+        )));
+    }
+    let kd = reduced.c2d_tustin(ts, None)?;
+    let discrete = to_discrete_controller(&kd)?;
+    Ok(Synthesis {
+        gamma_min: design.gamma_min,
+        gamma: design.gamma,
+        epsilon: design.epsilon,
+        residual_x: design.residual_x,
+        residual_z: design.residual_z,
+        cond_x: design.cond_x,
+        hsv,
+        unstable_modes: unstable,
+        plant: g,
+        w2,
+        shaped_plant: design.shaped_plant,
+        full: design.controller.clone(),
+        reduced: ErrorController::from_error_convention(reduced),
+        method: control.reduction,
+        discrete,
+        ts,
+    })
+}
+
+// ---------------------------------------------------------------------------
+// Closed-loop analysis
+// ---------------------------------------------------------------------------
+
+/// Closed loop `y = G K (r − y)` of a plant and an error-convention
+/// controller; returns the system r → y (state (x_K, x_G)).
+pub fn closed_loop(g: &StateSpace, k: &ErrorController) -> Result<StateSpace, LtiError> {
+    let l = k.ss().series(g)?;
+    l.feedback(&StateSpace::gain(DMatrix::identity(g.outputs(), g.outputs())), true)
+}
+
+/// Closed loop of the sampled plant (ZOH at `k.ts`, optional transport delay
+/// of `delay` samples on the duty) with a sampled controller
+/// (`x[k+1] = A x + B e`, `u = C x + D e`, `e = r − y`). Returns r → y.
+pub fn closed_loop_discrete(g: &StateSpace, k: &DiscreteController, delay: usize) -> Result<DiscreteStateSpace, SynthesisError> {
+    let ts = k.ts;
+    let (a, b, c, d) = k.matrices();
+    let n = k.order();
+    let kd = DiscreteStateSpace {
+        a: DMatrix::from_fn(n, n, |i, j| a[i][j]),
+        b: DMatrix::from_fn(n, 2, |i, j| b[i][j]),
+        c: DMatrix::from_fn(1, n, |_, j| c[j]),
+        d: DMatrix::from_fn(1, 2, |_, j| d[j]),
+        ts,
+    };
+    let gd = g.c2d_zoh(ts)?;
+    let path = kd.series(&DiscreteStateSpace::delay(1, delay, ts))?.series(&gd)?;
+    let id = DiscreteStateSpace {
+        a: DMatrix::zeros(0, 0),
+        b: DMatrix::zeros(0, 2),
+        c: DMatrix::zeros(2, 0),
+        d: DMatrix::identity(2, 2),
+        ts,
+    };
+    Ok(path.feedback(&id, true)?)
+}
+
+/// Stability margins of a SISO loop gain `L(jω)` (negative feedback, 1 + L).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Margins {
+    /// Every gain crossover |L| = 1: (ω rad/s, phase margin in degrees,
+    /// `180° + ∠L` wrapped to (−180°, 180°]).
+    pub gain_crossovers: Vec<(f64, f64)>,
+    /// Every phase crossover ∠L = −180°: (ω rad/s, gain margin 1/|L| in dB).
+    pub phase_crossovers: Vec<(f64, f64)>,
+}
+
+/// Find all gain and phase crossovers of `l(ω)` on `[w_lo, w_hi]` rad/s by a
+/// logarithmic scan (`points` samples) and bisection refinement of each
+/// sign change. Crossovers closer than the grid spacing may merge.
+pub fn margins<F>(l: F, w_lo: f64, w_hi: f64, points: usize) -> Result<Margins, LtiError>
+where
+    F: Fn(f64) -> Result<C64, LtiError>,
+{
+    let ws: Vec<f64> = (0..points)
+        .map(|k| w_lo * (w_hi / w_lo).powf(k as f64 / (points - 1) as f64))
+        .collect();
+    let mag = |w: f64| -> Result<f64, LtiError> { Ok(l(w)?.norm().ln()) };
+    let im = |w: f64| -> Result<f64, LtiError> { Ok(l(w)?.im) };
+    let bisect = |f: &dyn Fn(f64) -> Result<f64, LtiError>, mut a: f64, mut b: f64| -> Result<f64, LtiError> {
+        let mut fa = f(a)?;
+        for _ in 0..80 {
+            let m = (a * b).sqrt();
+            let fm = f(m)?;
+            if (fm > 0.0) == (fa > 0.0) {
+                a = m;
+                fa = fm;
+            } else {
+                b = m;
+            }
+            if b / a - 1.0 < 1e-13 {
+                break;
+            }
+        }
+        Ok((a * b).sqrt())
+    };
+    let mut out = Margins { gain_crossovers: Vec::new(), phase_crossovers: Vec::new() };
+    let mut prev: Option<(f64, f64, f64)> = None;
+    for &w in &ws {
+        let v = l(w)?;
+        let (lm, li) = (v.norm().ln(), v.im);
+        if let Some((wp, pm, pi)) = prev {
+            if (lm > 0.0) != (pm > 0.0) {
+                let wc = bisect(&mag, wp, w)?;
+                let lc = l(wc)?;
+                let mut pmarg = 180.0 + lc.arg().to_degrees();
+                if pmarg > 180.0 {
+                    pmarg -= 360.0;
+                }
+                out.gain_crossovers.push((wc, pmarg));
+            }
+            if (li > 0.0) != (pi > 0.0) {
+                let wc = bisect(&im, wp, w)?;
+                let lc = l(wc)?;
+                if lc.re < 0.0 {
+                    out.phase_crossovers.push((wc, -20.0 * lc.norm().log10()));
+                }
+            }
+        }
+        prev = Some((w, lm, li));
+    }
+    Ok(out)
+}
+
+/// Loop gain at the plant input, `L_u(s) = K(s) G(s)` (break at u).
+pub fn input_loop(g: &StateSpace, k: &ErrorController, w: f64) -> Result<C64, LtiError> {
+    let gv = g.freq_resp(w)?;
+    let kv = k.ss().freq_resp(w)?;
+    Ok((kv * gv)[(0, 0)])
+}
+
+/// Loop gain of the flow channel with the height loop closed:
+/// `L_f = G_f K_f / (1 + K_h G_h)`.
+pub fn flow_loop(g: &StateSpace, k: &ErrorController, w: f64) -> Result<C64, LtiError> {
+    let gv = g.freq_resp(w)?;
+    let kv = k.ss().freq_resp(w)?;
+    let one = C64::new(1.0, 0.0);
+    Ok(gv[(1, 0)] * kv[(0, 1)] / (one + kv[(0, 0)] * gv[(0, 0)]))
+}
+
+/// Which plant parameter is varied in [`stability_range`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Varied {
+    Mass,
+    Damping,
+    Stiffness,
+}
+
+/// Range of factors `[lo, hi]` ⊂ `[1e-3, 1e3]` around 1 by which one of
+/// m, d, k may be multiplied (others nominal) while the closed loop of the
+/// true plant with the fixed controller `k` stays stable. Returns `None` if
+/// the nominal loop itself is unstable. Bounds are refined by bisection to
+/// 1e-6 relative; the loop is assumed stable on a connected interval.
+pub fn stability_range(plant: &PlantParams, k: &ErrorController, which: Varied) -> Result<Option<(f64, f64)>, LtiError> {
+    let stable = |f: f64| -> Result<bool, LtiError> {
+        let mut p = *plant;
+        match which {
+            Varied::Mass => p.mass *= f,
+            Varied::Damping => p.damping *= f,
+            Varied::Stiffness => p.stiffness *= f,
+        }
+        closed_loop(&plant_ss(&p), k)?.is_stable()
+    };
+    if !stable(1.0)? {
+        return Ok(None);
+    }
+    let edge = |limit: f64| -> Result<f64, LtiError> {
+        if stable(limit)? {
+            return Ok(limit);
+        }
+        let (mut good, mut bad) = (1.0f64, limit);
+        // Coarse scan first (instability may appear inside the interval).
+        for k in 1..=40 {
+            let f = limit.powf(k as f64 / 40.0);
+            if !stable(f)? {
+                bad = f;
+                break;
+            }
+            good = f;
+        }
+        for _ in 0..60 {
+            let m = (good * bad).sqrt();
+            if stable(m)? {
+                good = m;
+            } else {
+                bad = m;
+            }
+            if (bad / good).ln().abs() < 1e-6 {
+                break;
+            }
+        }
+        Ok(good)
+    };
+    Ok(Some((edge(1e-3)?, edge(1e3)?)))
+}
+
+// ---------------------------------------------------------------------------
+// Controller file
+// ---------------------------------------------------------------------------
+
+/// A continuous state-space block of the controller file (row-major).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MatrixBlock {
+    pub order: usize,
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<Vec<f64>>,
+    pub c: Vec<Vec<f64>>,
+    pub d: Vec<Vec<f64>>,
+}
+
+impl MatrixBlock {
+    fn from_ss(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, d: &DMatrix<f64>) -> Self {
+        let rows = |m: &DMatrix<f64>| -> Vec<Vec<f64>> { (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect() };
+        Self { order: a.nrows(), a: rows(a), b: rows(b), c: rows(c), d: rows(d) }
+    }
+    /// As a continuous state-space system (checks shapes).
+    pub fn to_ss(&self) -> Result<StateSpace, LtiError> {
+        let n = self.order;
+        let p = self.d.len();
+        let m = self.d.first().map(|r| r.len()).unwrap_or(0);
+        let mat = |v: &Vec<Vec<f64>>, r: usize, c: usize, name: &str| -> Result<DMatrix<f64>, LtiError> {
+            if v.len() != r || v.iter().any(|row| row.len() != c) {
+                return Err(LtiError::Shape(format!("{name} must be {r}×{c}")));
+            }
+            Ok(DMatrix::from_fn(r, c, |i, j| v[i][j]))
+        };
+        StateSpace::new(mat(&self.a, n, n, "a")?, mat(&self.b, n, m, "b")?, mat(&self.c, p, n, "c")?, mat(&self.d, p, m, "d")?)
+    }
+}
+
+/// The sampled controller block of the file: `x⁺ = A x + B e`, `u = C x + D e`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DiscreteBlock {
+    /// Control step, s.
+    pub ts: f64,
+    /// Discretization method ("tustin").
+    pub method: String,
+    pub order: usize,
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<[f64; 2]>,
+    pub c: Vec<f64>,
+    pub d: [f64; 2],
+}
+
+/// Design summary of the file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DesignBlock {
+    pub gamma_min: f64,
+    pub gamma: f64,
+    pub epsilon: f64,
+    pub hankel_singular_values: Vec<f64>,
+    pub full_order: usize,
+    pub reduced_order: usize,
+    pub reduction: ReductionMethod,
+    /// Input/output convention of every controller block.
+    pub convention: String,
+}
+
+/// The controller file written by `testlung synthesize`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerFile {
+    pub design: DesignBlock,
+    pub discrete: DiscreteBlock,
+    pub continuous_full: MatrixBlock,
+    pub continuous_reduced: MatrixBlock,
+    pub plant: PlantParams,
+    pub control: ControlParams,
+}
+
+/// Error reading a controller file.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerFileError {
+    #[error("controller file is not valid TOML of the expected layout: {0}")]
+    Parse(String),
+    #[error("controller file: {0}")]
+    Invalid(String),
+    #[error("controller file: {0}")]
+    Discrete(#[from] DiscreteError),
+}
+
+/// Convention string stored in controller files.
+pub const CONVENTION: &str = "input e = r - y (h [m], flow [m^3/s]), output duty u (1 = 100 %), negative feedback";
+
+/// Serialize a synthesis (with its design inputs) as the controller TOML.
+pub fn controller_toml(s: &Synthesis, plant: &PlantParams, control: &ControlParams) -> Result<String, ControllerFileError> {
+    let (a, b, c, d) = s.discrete.matrices();
+    let f = s.full.ss();
+    let r = s.reduced.ss();
+    let file = ControllerFile {
+        design: DesignBlock {
+            gamma_min: s.gamma_min,
+            gamma: s.gamma,
+            epsilon: s.epsilon,
+            hankel_singular_values: s.hsv.clone(),
+            full_order: f.order(),
+            reduced_order: r.order(),
+            reduction: s.method,
+            convention: CONVENTION.into(),
+        },
+        discrete: DiscreteBlock { ts: s.ts, method: "tustin".into(), order: s.discrete.order(), a, b, c, d },
+        continuous_full: MatrixBlock::from_ss(&f.a, &f.b, &f.c, &f.d),
+        continuous_reduced: MatrixBlock::from_ss(&r.a, &r.b, &r.c, &r.d),
+        plant: *plant,
+        control: *control,
+    };
+    toml::to_string(&file).map_err(|e| ControllerFileError::Parse(e.to_string()))
+}
+
+/// Parse a controller file (the whole layout).
+pub fn parse_controller_file(text: &str) -> Result<ControllerFile, ControllerFileError> {
+    toml::from_str(text).map_err(|e| ControllerFileError::Parse(e.to_string()))
+}
+
+/// Read the sampled controller from a controller file's text. Checks the
+/// sample time, the order against the matrices and [`MAX_ORDER`], and finiteness.
+pub fn load_controller_toml(text: &str) -> Result<DiscreteController, ControllerFileError> {
+    let f = parse_controller_file(text)?;
+    let k = &f.discrete;
+    if !(k.ts > 0.0 && k.ts.is_finite()) {
+        return Err(ControllerFileError::Invalid(format!("discrete.ts = {} must be positive", k.ts)));
+    }
+    if k.order != k.a.len() {
+        return Err(ControllerFileError::Invalid(format!("discrete.order = {} but A has {} rows", k.order, k.a.len())));
+    }
+    Ok(DiscreteController::new(&k.a, &k.b, &k.c, k.d, k.ts)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Controller;
+
+    fn nominal() -> Synthesis {
+        synthesize(&PlantParams::default(), &ControlParams::default(), 1e-3).unwrap()
+    }
+
+    #[test]
+    fn default_design_orders_and_gamma() {
+        let s = nominal();
+        assert_eq!(s.full.order(), 5);
+        assert_eq!(s.reduced.order(), 3);
+        assert_eq!(s.discrete.order(), 3);
+        assert!(s.gamma_min > 1.0 && s.gamma_min < 10.0, "γ_min = {}", s.gamma_min);
+        assert!((s.epsilon - 1.0 / s.gamma).abs() < 1e-15);
+        assert!(s.residual_x < 1e-10 && s.residual_z < 1e-10);
+        assert_eq!(s.hsv.len(), 5);
+    }
+
+    #[test]
+    fn nominal_closed_loops_are_stable() {
+        let s = nominal();
+        assert!(closed_loop(&s.plant, &s.full).unwrap().is_stable().unwrap());
+        assert!(closed_loop(&s.plant, &s.reduced).unwrap().is_stable().unwrap());
+        for delay in [0, 1] {
+            let cl = closed_loop_discrete(&s.plant, &s.discrete, delay).unwrap();
+            assert!(cl.is_stable().unwrap(), "sampled loop with delay {delay} unstable");
+        }
+    }
+
+    #[test]
+    fn stable_for_mdk_within_30_percent() {
+        let s = nominal();
+        for f in [0.7, 1.3] {
+            for which in 0..3 {
+                let mut p = PlantParams::default();
+                match which {
+                    0 => p.mass *= f,
+                    1 => p.damping *= f,
+                    _ => p.stiffness *= f,
+                }
+                let g = plant_ss(&p);
+                assert!(closed_loop(&g, &s.full).unwrap().is_stable().unwrap());
+                assert!(closed_loop(&g, &s.reduced).unwrap().is_stable().unwrap());
+                assert!(closed_loop_discrete(&g, &s.discrete, 1).unwrap().is_stable().unwrap());
+            }
+        }
+    }
+
+    #[test]
+    fn factor_above_one_gives_order_six() {
+        let c = ControlParams { gamma_factor: 1.1, order: 0, ..ControlParams::default() };
+        let s = synthesize(&PlantParams::default(), &c, 1e-3).unwrap();
+        assert_eq!(s.full.order(), 6);
+        assert!((s.gamma - 1.1 * s.gamma_min).abs() < 1e-12 * s.gamma);
+        assert!(closed_loop(&s.plant, &s.full).unwrap().is_stable().unwrap());
+    }
+
+    #[test]
+    fn controller_file_round_trip() {
+        let s = nominal();
+        let text = controller_toml(&s, &PlantParams::default(), &ControlParams::default()).unwrap();
+        let k = load_controller_toml(&text).unwrap();
+        assert_eq!(k, s.discrete);
+        assert!(k.output([1e-3, 0.0]).is_finite());
+        assert!(load_controller_toml("nonsense = 1").is_err());
+        let bad = text.replace("ts = 0.001", "ts = -1.0");
+        assert!(load_controller_toml(&bad).is_err());
+    }
+
+    #[test]
+    fn rejects_bad_inputs() {
+        let c = ControlParams { gamma_factor: 0.9, ..ControlParams::default() };
+        assert!(matches!(synthesize(&PlantParams::default(), &c, 1e-3), Err(SynthesisError::Design(LoopShapingError::Factor(_)))));
+        assert!(matches!(synthesize(&PlantParams::default(), &ControlParams::default(), 0.0), Err(SynthesisError::Input(_))));
+    }
+}
