@@ -30,7 +30,7 @@
 
 use nalgebra::DMatrix;
 
-use super::lti::{psd_sqrt, LtiError, StateSpace};
+use super::lti::{balance_state, psd_sqrt, LtiError, StateSpace};
 use super::riccati::{care, RiccatiError};
 use crate::params::ControlParams;
 
@@ -267,7 +267,7 @@ pub fn design(g: &StateSpace, w1: &StateSpace, w2: &StateSpace, factor: f64) -> 
     let gs = w1.series(g)?.series(w2)?;
     let (ks, gamma_min, gamma, eliminated, residual_x, residual_z, cond_x) = ncf_central_controller(&gs, factor)?;
     // Positive feedback u = W1 K_s W2 y  ⇔  u = K (r − y) with K = −W1 K_s W2.
-    let k = w2.series(&ks.0)?.series(w1)?.scale_output(-1.0);
+    let k = balance_state(&w2.series(&ks.0)?.series(w1)?.scale_output(-1.0));
     Ok(LoopShapingDesign {
         gamma_min,
         gamma,

@@ -451,6 +451,19 @@ impl StateSpace {
     }
 }
 
+/// Diagonal similarity scaling of the state (powers of 2, Parlett–Reinsch
+/// balancing of A): the same transfer function, better-scaled matrices.
+pub fn balance_state(sys: &StateSpace) -> StateSpace {
+    if sys.order() == 0 {
+        return sys.clone();
+    }
+    let mut a = sys.a.clone();
+    let d = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut a);
+    let t = DMatrix::from_diagonal(&d);
+    let ti = DMatrix::from_diagonal(&d.map(|v| 1.0 / v));
+    sys.transform(&t, &ti)
+}
+
 /// Symmetric square root factor `R` with `R Rᵀ = P` of a symmetric positive
 /// semidefinite matrix (negative rounding-level eigenvalues are set to 0).
 pub fn psd_sqrt(p: &DMatrix<f64>) -> DMatrix<f64> {

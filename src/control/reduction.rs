@@ -142,6 +142,7 @@ pub fn balanced_reduce(sys: &StateSpace, order: Order, method: ReductionMethod) 
     if gs.order() == 0 {
         return Ok(Reduced { sys: sys.clone(), hsv: Vec::new(), unstable: nu, error_bound: 0.0 });
     }
+    let gs = super::lti::balance_state(&gs);
     let (t, ti, hsv) = balance(&gs)?;
     let k = t.ncols();
     let r = match order {

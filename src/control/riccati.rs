@@ -99,15 +99,21 @@ pub fn lyap(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<Solution, RiccatiError
             }
         }
     }
-    let scale = k.amax().max(f64::MIN_POSITIVE);
+    // The operator's eigenvalues are λᵢ + λⱼ: reject a (numerically) singular one.
+    let lam = eigenvalues(a).map_err(|_| RiccatiError::NonFinite)?;
+    let lmax = lam.iter().fold(0.0f64, |m, l| m.max(l.norm()));
+    let mut smin = f64::INFINITY;
+    for li in &lam {
+        for lj in &lam {
+            smin = smin.min((li + lj).norm());
+        }
+    }
+    if smin <= 1e-13 * lmax.max(f64::MIN_POSITIVE) {
+        return Err(RiccatiError::SingularLyapunov);
+    }
     let lu = k.clone().lu();
     let rhs = DMatrix::from_iterator(nn, 1, q.iter().map(|v| -v));
     let mut v = lu.solve(&rhs).ok_or(RiccatiError::SingularLyapunov)?;
-    // Reject a numerically singular operator: the pivots tell.
-    let umin = (0..nn).map(|i| lu.u()[(i, i)].abs()).fold(f64::INFINITY, f64::min);
-    if umin <= 1e3 * f64::EPSILON * scale * nn as f64 {
-        return Err(RiccatiError::SingularLyapunov);
-    }
     for _ in 0..2 {
         let r = &rhs - &k * &v;
         if let Some(dv) = lu.solve(&r) {
