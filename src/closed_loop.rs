@@ -25,7 +25,10 @@ use crate::control::discrete::DiscreteController;
 use crate::control::pi::PiController;
 use crate::control::Controller;
 use crate::lung::LungOutput;
-use crate::params::{ControllerKind, Params, PlantParams, RigParams};
+use crate::lung::Lung;
+use crate::params::{ControllerKind, FlowSource, Params, PlantParams, RigParams};
+use crate::reference::Replay;
+use crate::units;
 use crate::plant::{Rig, RigError, Sensors};
 use crate::reference::{FlowReference, HeightSchedule};
 
@@ -144,6 +147,47 @@ pub enum ClosedLoopError {
     Reference(#[from] crate::reference::ReferenceError),
     #[error("the controller's step {controller} s differs from the loop's step {loop_ts} s")]
     StepMismatch { controller: f64, loop_ts: f64 },
+    #[error(transparent)]
+    Param(#[from] crate::lung::ParamError),
+    #[error("H∞ synthesis failed: {0}")]
+    Synthesis(#[from] crate::control::synthesis::SynthesisError),
+    #[error("reference.replay_file: {0}")]
+    Replay(String),
+}
+
+/// The flow reference `params` describe: the lung model, starting at rest
+/// for the constant pressure `params.sim.p_aw`, or the replay file
+/// (resampled, scaled and checked against the usable stroke).
+pub fn build_reference(params: &Params) -> Result<FlowReference, ClosedLoopError> {
+    let ts = params.sim.ts;
+    match params.reference.source {
+        FlowSource::LungModel => Ok(FlowReference::Lung(Lung::new(params.lung, params.effort, ts, params.sim.p_aw)?)),
+        FlowSource::Replay => {
+            let r = &params.reference;
+            if r.replay_file.is_empty() {
+                return Err(ClosedLoopError::Replay("reference.source is replay but no replay_file is given".into()));
+            }
+            let rec = crate::reference::read_recording(std::path::Path::new(&r.replay_file), r.replay_lpm)?;
+            let flow = rec.resample(ts, r.replay_start, r.replay_length, r.replay_scale).map_err(ClosedLoopError::Replay)?;
+            let rig = &params.rig;
+            let usable = rig.plant.area * (rig.h_max_safe() - rig.h_min_safe());
+            let margins = (units::to_mm(rig.h_min_safe()), units::to_mm(rig.h_max_safe()));
+            Ok(FlowReference::Replay(Replay::new(flow, ts, r.replay_loop, usable, margins, r.replay_scale)?))
+        }
+    }
+}
+
+/// The controller `params` select; the H∞ controller is synthesized from
+/// the nominal plant and the design inputs (and sampled at `sim.ts`).
+pub fn build_controller(params: &Params) -> Result<AnyController, ClosedLoopError> {
+    let ts = params.sim.ts;
+    Ok(match params.control.kind {
+        ControllerKind::Hinf => {
+            AnyController::Hinf(crate::control::synthesis::synthesize(&params.plant, &params.control, ts)?.discrete)
+        }
+        ControllerKind::Pi => AnyController::Pi(PiController::new(params.control.pi_kp, params.control.pi_ki, ts)),
+        ControllerKind::Ideal => AnyController::Ideal,
+    })
 }
 
 
@@ -291,6 +335,11 @@ impl ClosedLoop {
         let mut rig = Rig::new(params.rig, params.sim.ts, h0)?;
         let noise = rig.draw_noise();
         Ok(Self { ctrl, area: params.rig.plant.area, rig, noise, ideal_h: h0 })
+    }
+
+    /// The loop `params` describe (reference and controller built from them).
+    pub fn from_params(params: &Params) -> Result<Self, ClosedLoopError> {
+        Self::new(params, build_reference(params)?, build_controller(params)?)
     }
 
     /// Step Ts, s.

@@ -8,9 +8,11 @@
 //! stop, positive up; positive duty and positive pressure push `h` up.
 
 pub mod closed_loop;
+pub mod config;
 pub mod control;
 pub mod identify;
 pub mod lung;
+pub mod metrics;
 pub mod params;
 pub mod plant;
 pub mod reference;
