@@ -1,0 +1,549 @@
+//! The identification model (5) and its forward sensitivities.
+//!
+//! Equation of motion (SI, up positive, DESIGN §2):
+//!
+//! `m ḧ + d ḣ + (k + k_vt) h = K u + A p_bel − m g − F_vt + k_vt h_vt + F_off − F_c·sgn(ḣ)`
+//!
+//! with `K = K_vc V_vc / R_vc` (3), the virtual terms present when the
+//! recording was made with the identification aids on, `F_off` an optional
+//! constant offset force and `F_c` an optional Coulomb friction force.
+//!
+//! **Discretization.** The inputs `p_bel` and `u` are sampled and held over
+//! one sample (zero-order hold), so the linear part is discretized exactly:
+//! `x⁺ = Φ x + Γ F` with `[Φ Γ; 0 1] = exp([A b; 0 0]·T)`. The friction force
+//! is held over the step with the sign of the velocity at its start, and the
+//! stick–slip and end-stop rules are those of the virtual rig
+//! ([`crate::plant::Rig`]): a plate at rest stays at rest while the static
+//! net force is within ±F_c; a velocity that would reverse within a step is
+//! set to zero; the stops at 0 and the stroke are hard and inelastic.
+//!
+//! **End stops.** The model clamps at the stops exactly like the rig, so
+//! samples where the measured plate rests on a stop are fitted, not dropped:
+//! a model that hits the stop at the wrong time is penalised, and the
+//! simulated height never leaves the stroke.
+//!
+//! **Sensitivities.** `S = ∂x/∂θ` obeys `S⁺ = Φ S + (∂Φ/∂θ) x + (∂Γ/∂θ) F
+//! + Γ ∂F/∂θ`. `∂Φ/∂θ`, `∂Γ/∂θ` are the Fréchet derivatives of the matrix
+//! exponential in the direction `∂M/∂θ`, taken from the upper-right block of
+//! `exp([M E; 0 M])` (Van Loan 1978), so the Jacobian is exact for the
+//! discrete model (up to rounding) — no finite differences. Where the plate
+//! sticks or hits a stop the clamped state component does not depend on θ
+//! locally and its sensitivity is set to zero: the derivative of the
+//! piecewise-smooth map almost everywhere.
+
+use nalgebra::{Matrix3, Matrix6};
+
+use crate::params::RigParams;
+
+/// Known constants of the identification model: everything in (5) that is
+/// not estimated. SI units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelConstants {
+    /// Bellow area A, m².
+    pub area: f64,
+    /// VCA force at full duty K_vc·V_vc/R_vc, N.
+    pub force_per_duty: f64,
+    /// Gravitational acceleration g, m/s².
+    pub gravity: f64,
+    /// Whether the virtual force and spring of (5) were active in the recording.
+    pub virtual_enabled: bool,
+    /// Virtual downward force F_vt, N.
+    pub virtual_force: f64,
+    /// Virtual spring k_vt, N/m.
+    pub virtual_spring: f64,
+    /// Rest length of the virtual spring, m.
+    pub virtual_rest: f64,
+    /// Stroke between the hard stops, m (the model clamps to 0 … stroke).
+    pub stroke: f64,
+}
+
+impl ModelConstants {
+    /// The constants of a rig's set-up, with the identification aids on
+    /// (the paper's set-up (5)), whatever `virtual_enabled` says in `rig`.
+    pub fn identification(rig: &RigParams) -> Self {
+        Self { virtual_enabled: true, ..Self::from_rig(rig) }
+    }
+    /// The constants exactly as the rig is configured.
+    pub fn from_rig(rig: &RigParams) -> Self {
+        Self {
+            area: rig.plant.area,
+            force_per_duty: rig.plant.force_per_duty(),
+            gravity: rig.gravity,
+            virtual_enabled: rig.virtual_enabled,
+            virtual_force: rig.virtual_force,
+            virtual_spring: rig.virtual_spring,
+            virtual_rest: rig.virtual_rest,
+            stroke: rig.stroke,
+        }
+    }
+    /// Stiffness added by the virtual spring, N/m.
+    pub fn k_extra(&self) -> f64 {
+        if self.virtual_enabled {
+            self.virtual_spring
+        } else {
+            0.0
+        }
+    }
+    /// Constant force of the virtual terms, N: −F_vt + k_vt·h_vt.
+    pub fn f_virtual(&self) -> f64 {
+        if self.virtual_enabled {
+            -self.virtual_force + self.virtual_spring * self.virtual_rest
+        } else {
+            0.0
+        }
+    }
+}
+
+/// One parameter set of the model. `friction` 0 and `offset` 0 give the
+/// linear model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModelParams {
+    /// m, kg.
+    pub mass: f64,
+    /// d, N·s/m.
+    pub damping: f64,
+    /// k, N/m (the bellow's own spring, without the virtual spring).
+    pub stiffness: f64,
+    /// Coulomb friction F_c, N (≥ 0; negative values act as 0).
+    pub friction: f64,
+    /// Offset force F_off, N (up positive).
+    pub offset: f64,
+}
+
+/// Which parameters are free, in the order of the parameter vector:
+/// m, d, k, then F_off if fitted, then F_c if fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FreeSet {
+    pub offset: bool,
+    pub friction: bool,
+}
+
+impl FreeSet {
+    /// Number of free parameters.
+    pub fn len(&self) -> usize {
+        3 + self.offset as usize + self.friction as usize
+    }
+    /// Never empty (m, d, k are always free).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    /// Names of the free parameters, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        let mut v = vec!["mass", "damping", "stiffness"];
+        if self.offset {
+            v.push("offset");
+        }
+        if self.friction {
+            v.push("friction");
+        }
+        v
+    }
+    /// Parameter vector of `p`.
+    pub fn to_vec(&self, p: &ModelParams) -> Vec<f64> {
+        let mut v = vec![p.mass, p.damping, p.stiffness];
+        if self.offset {
+            v.push(p.offset);
+        }
+        if self.friction {
+            v.push(p.friction);
+        }
+        v
+    }
+    /// `base` with the free parameters replaced by `theta`.
+    pub fn apply(&self, base: &ModelParams, theta: &[f64]) -> ModelParams {
+        let mut p = *base;
+        p.mass = theta[0];
+        p.damping = theta[1];
+        p.stiffness = theta[2];
+        let mut i = 3;
+        if self.offset {
+            p.offset = theta[i];
+            i += 1;
+        }
+        if self.friction {
+            p.friction = theta[i];
+        }
+        p
+    }
+}
+
+/// Exact ZOH discretization `x⁺ = Φ x + Γ F` and, optionally, its
+/// derivatives with respect to m, d, k.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Disc {
+    pub phi: [[f64; 2]; 2],
+    pub gamma: [f64; 2],
+    /// ∂Φ/∂(m, d, k) and ∂Γ/∂(m, d, k).
+    pub dphi: [[[f64; 2]; 2]; 3],
+    pub dgamma: [[f64; 2]; 3],
+}
+
+fn augmented(m: f64, d: f64, k_eff: f64, ts: f64) -> Matrix3<f64> {
+    Matrix3::new(0.0, 1.0, 0.0, -k_eff / m, -d / m, 1.0 / m, 0.0, 0.0, 0.0) * ts
+}
+
+impl Disc {
+    /// Φ, Γ only.
+    pub fn new(m: f64, d: f64, k_eff: f64, ts: f64) -> Self {
+        let e = augmented(m, d, k_eff, ts).exp();
+        Self {
+            phi: [[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]],
+            gamma: [e[(0, 2)], e[(1, 2)]],
+            dphi: [[[0.0; 2]; 2]; 3],
+            dgamma: [[0.0; 2]; 3],
+        }
+    }
+    /// Φ, Γ and their derivatives with respect to m, d and k (k_eff = k + k_extra).
+    pub fn with_derivatives(m: f64, d: f64, k_eff: f64, ts: f64) -> Self {
+        let a = augmented(m, d, k_eff, ts);
+        let mut out = Self::new(m, d, k_eff, ts);
+        // ∂M/∂θ (times ts): only row 1 of the augmented matrix depends on θ.
+        let dirs: [[f64; 3]; 3] = [
+            [k_eff / (m * m), d / (m * m), -1.0 / (m * m)], // ∂/∂m
+            [0.0, -1.0 / m, 0.0],                           // ∂/∂d
+            [-1.0 / m, 0.0, 0.0],                           // ∂/∂k
+        ];
+        for (j, row) in dirs.iter().enumerate() {
+            let mut big = Matrix6::<f64>::zeros();
+            big.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
+            big.fixed_view_mut::<3, 3>(3, 3).copy_from(&a);
+            for c in 0..3 {
+                big[(1, 3 + c)] = row[c] * ts;
+            }
+            let e = big.exp();
+            out.dphi[j] = [[e[(0, 3)], e[(0, 4)]], [e[(1, 3)], e[(1, 4)]]];
+            out.dgamma[j] = [e[(0, 5)], e[(1, 5)]];
+        }
+        out
+    }
+}
+
+/// Inputs of one simulation: uniformly sampled known force and the initial state.
+#[derive(Debug, Clone, Copy)]
+pub struct SimInput<'a> {
+    /// Sample interval T, s.
+    pub ts: f64,
+    /// Known part of the net force per sample, N: K u + A p_bel + the
+    /// virtual terms' constant (without −m g, F_off and friction).
+    pub f_known: &'a [f64],
+    /// Initial height, m.
+    pub h0: f64,
+    /// Initial velocity, m/s.
+    pub v0: f64,
+}
+
+/// Known force per sample for the given inputs (SI) and constants.
+pub fn known_force(c: &ModelConstants, p_bel: &[f64], u: Option<&[f64]>) -> Vec<f64> {
+    let fv = c.f_virtual();
+    match u {
+        Some(u) => p_bel.iter().zip(u).map(|(p, u)| c.force_per_duty * u + c.area * p + fv).collect(),
+        None => p_bel.iter().map(|p| c.area * p + fv).collect(),
+    }
+}
+
+/// Simulate the model: the height at every sample (m), `out.len() == f_known.len()`.
+/// `out[0]` is the initial height; `out[i+1]` follows from the input held over
+/// sample `i`.
+pub fn simulate(c: &ModelConstants, p: &ModelParams, inp: &SimInput<'_>, out: &mut Vec<f64>) {
+    let disc = Disc::new(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
+    run(c, p, inp, &disc, out, None);
+}
+
+/// Simulate and compute the sensitivities of the height to the free
+/// parameters: `jac` is column-major `n × free.len()` (`jac[j*n + i] = ∂h_i/∂θ_j`).
+pub fn simulate_with_sensitivities(
+    c: &ModelConstants,
+    p: &ModelParams,
+    free: FreeSet,
+    inp: &SimInput<'_>,
+    out: &mut Vec<f64>,
+    jac: &mut Vec<f64>,
+) {
+    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
+    run(c, p, inp, &disc, out, Some((free, jac)));
+}
+
+/// Maximum number of free parameters.
+const PMAX: usize = 5;
+
+fn run(
+    c: &ModelConstants,
+    p: &ModelParams,
+    inp: &SimInput<'_>,
+    disc: &Disc,
+    out: &mut Vec<f64>,
+    sens: Option<(FreeSet, &mut Vec<f64>)>,
+) {
+    let n = inp.f_known.len();
+    out.clear();
+    out.resize(n, 0.0);
+    let k_eff = p.stiffness + c.k_extra();
+    let fc = p.friction.max(0.0);
+    let f_const = -p.mass * c.gravity + p.offset;
+    let stroke = c.stroke;
+    let ph = disc.phi;
+    let g = disc.gamma;
+    let (mut h, mut v) = (inp.h0.clamp(0.0, stroke), inp.v0);
+
+    match sens {
+        None => {
+            if fc == 0.0 {
+                // Linear model with stops: the fast path.
+                for i in 0..n {
+                    out[i] = h;
+                    let f = inp.f_known[i] + f_const;
+                    let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f;
+                    let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f;
+                    (h, v) = (hn, vn);
+                    if h < 0.0 {
+                        h = 0.0;
+                        v = v.max(0.0);
+                    } else if h > stroke {
+                        h = stroke;
+                        v = v.min(0.0);
+                    }
+                }
+            } else {
+                for i in 0..n {
+                    out[i] = h;
+                    let f_ext = inp.f_known[i] + f_const;
+                    let (hn, vn, _) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
+                    (h, v) = (hn, vn);
+                    if h < 0.0 {
+                        h = 0.0;
+                        v = v.max(0.0);
+                    } else if h > stroke {
+                        h = stroke;
+                        v = v.min(0.0);
+                    }
+                }
+            }
+        }
+        Some((free, jac)) => {
+            let np = free.len();
+            jac.clear();
+            jac.resize(n * np, 0.0);
+            let i_off = if free.offset { Some(3) } else { None };
+            let i_fc = if free.friction { Some(3 + free.offset as usize) } else { None };
+            // S[j] = (∂h/∂θ_j, ∂v/∂θ_j)
+            let mut s = [[0.0f64; 2]; PMAX];
+            let dph = disc.dphi;
+            let dg = disc.dgamma;
+            for i in 0..n {
+                out[i] = h;
+                for j in 0..np {
+                    jac[j * n + i] = s[j][0];
+                }
+                let f_ext = inp.f_known[i] + f_const;
+                // Outcome of the step: the force applied and how the state was constrained.
+                let (hn, vn, kind) = if fc == 0.0 {
+                    let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
+                    let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+                    (hn, vn, StepKind::Free { fric_sign: 0.0, v_zeroed: false })
+                } else {
+                    friction_step(&ph, &g, h, v, f_ext, fc, k_eff)
+                };
+                let mut sn = [[0.0f64; 2]; PMAX];
+                match kind {
+                    StepKind::Stuck => {
+                        // h held, v = 0: ∂h carries over, ∂v = 0.
+                        for j in 0..np {
+                            sn[j] = [s[j][0], 0.0];
+                        }
+                    }
+                    StepKind::Free { fric_sign, v_zeroed } => {
+                        let f = f_ext - fc * fric_sign;
+                        for j in 0..np {
+                            // Φ S
+                            let mut a0 = ph[0][0] * s[j][0] + ph[0][1] * s[j][1];
+                            let mut a1 = ph[1][0] * s[j][0] + ph[1][1] * s[j][1];
+                            // ∂Φ x + ∂Γ F for m, d, k
+                            if j < 3 {
+                                a0 += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f;
+                                a1 += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f;
+                            }
+                            // Γ ∂F/∂θ
+                            let df = if j == 0 {
+                                -c.gravity
+                            } else if Some(j) == i_off {
+                                1.0
+                            } else if Some(j) == i_fc {
+                                -fric_sign
+                            } else {
+                                0.0
+                            };
+                            a0 += g[0] * df;
+                            a1 += g[1] * df;
+                            sn[j] = [a0, if v_zeroed { 0.0 } else { a1 }];
+                        }
+                    }
+                }
+                (h, v) = (hn, vn);
+                if h < 0.0 {
+                    h = 0.0;
+                    v = v.max(0.0);
+                    for sj in sn.iter_mut().take(np) {
+                        sj[0] = 0.0;
+                        if v == 0.0 {
+                            sj[1] = 0.0;
+                        }
+                    }
+                } else if h > stroke {
+                    h = stroke;
+                    v = v.min(0.0);
+                    for sj in sn.iter_mut().take(np) {
+                        sj[0] = 0.0;
+                        if v == 0.0 {
+                            sj[1] = 0.0;
+                        }
+                    }
+                }
+                s = sn;
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum StepKind {
+    /// The plate stayed at rest (static friction held it).
+    Stuck,
+    /// The plate moved under the net force `f_ext − F_c·fric_sign`;
+    /// `v_zeroed`: its velocity would have reversed and was set to 0.
+    Free { fric_sign: f64, v_zeroed: bool },
+}
+
+/// One step with Coulomb stick–slip friction, the rules of the virtual rig.
+#[inline]
+fn friction_step(
+    ph: &[[f64; 2]; 2],
+    g: &[f64; 2],
+    h: f64,
+    v: f64,
+    f_ext: f64,
+    fc: f64,
+    k_eff: f64,
+) -> (f64, f64, StepKind) {
+    if v == 0.0 {
+        let f_static = f_ext - k_eff * h;
+        if f_static.abs() <= fc {
+            return (h, 0.0, StepKind::Stuck);
+        }
+        let sgn = f_static.signum();
+        let f = f_ext - fc * sgn;
+        let hn = ph[0][0] * h + g[0] * f;
+        let vn = ph[1][0] * h + g[1] * f;
+        if vn * f_static < 0.0 {
+            (hn, 0.0, StepKind::Free { fric_sign: sgn, v_zeroed: true })
+        } else {
+            (hn, vn, StepKind::Free { fric_sign: sgn, v_zeroed: false })
+        }
+    } else {
+        let sgn = v.signum();
+        let f = f_ext - fc * sgn;
+        let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f;
+        let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f;
+        if vn * v < 0.0 {
+            (hn, 0.0, StepKind::Free { fric_sign: sgn, v_zeroed: true })
+        } else {
+            (hn, vn, StepKind::Free { fric_sign: sgn, v_zeroed: false })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn consts() -> ModelConstants {
+        ModelConstants::identification(&RigParams::default())
+    }
+
+    #[test]
+    fn derivatives_of_the_discretization_match_central_differences() {
+        let (m, d, k, ts) = (0.95, 81.0, 647.0, 1e-3);
+        let disc = Disc::with_derivatives(m, d, k, ts);
+        let th = [m, d, k];
+        for j in 0..3 {
+            let eps = th[j] * 1e-4;
+            let mut a = th;
+            let mut b = th;
+            a[j] += eps;
+            b[j] -= eps;
+            let da = Disc::new(a[0], a[1], a[2], ts);
+            let db = Disc::new(b[0], b[1], b[2], ts);
+            for r in 0..2 {
+                for cidx in 0..2 {
+                    let fd = (da.phi[r][cidx] - db.phi[r][cidx]) / (2.0 * eps);
+                    let an = disc.dphi[j][r][cidx];
+                    assert!((fd - an).abs() <= 1e-6 * (an.abs() + 1e-9), "dphi j={j} {r}{cidx}: {fd} vs {an}");
+                }
+                let fd = (da.gamma[r] - db.gamma[r]) / (2.0 * eps);
+                let an = disc.dgamma[j][r];
+                assert!((fd - an).abs() <= 1e-6 * (an.abs() + 1e-12), "dgamma j={j} {r}: {fd} vs {an}");
+            }
+        }
+    }
+
+    #[test]
+    fn sensitivities_match_finite_differences_of_the_simulation() {
+        let c = consts();
+        let n = 3000;
+        let ts = 1e-3;
+        let p_bel: Vec<f64> = (0..n).map(|i| if (i / 700) % 2 == 0 { 600.0 } else { 1400.0 }).collect();
+        let f = known_force(&c, &p_bel, None);
+        let inp = SimInput { ts, f_known: &f, h0: 1.5e-3, v0: 0.0 };
+        let free = FreeSet { offset: true, friction: false };
+        let p = ModelParams { mass: 0.95, damping: 81.0, stiffness: 157.0, friction: 0.0, offset: 0.3 };
+        let (mut out, mut jac) = (Vec::new(), Vec::new());
+        simulate_with_sensitivities(&c, &p, free, &inp, &mut out, &mut jac);
+        let th = free.to_vec(&p);
+        for j in 0..free.len() {
+            let eps = 1e-6 * th[j].abs().max(1.0);
+            let mut a = th.clone();
+            let mut b = th.clone();
+            a[j] += eps;
+            b[j] -= eps;
+            let (mut oa, mut ob) = (Vec::new(), Vec::new());
+            simulate(&c, &free.apply(&p, &a), &inp, &mut oa);
+            simulate(&c, &free.apply(&p, &b), &inp, &mut ob);
+            let scale = (0..n).map(|i| jac[j * n + i].abs()).fold(0.0, f64::max);
+            for i in 0..n {
+                let fd = (oa[i] - ob[i]) / (2.0 * eps);
+                assert!((fd - jac[j * n + i]).abs() <= 1e-5 * scale, "j={j} i={i}: fd {fd} vs {}", jac[j * n + i]);
+            }
+        }
+    }
+
+    #[test]
+    fn model_reproduces_the_virtual_rig_exactly() {
+        use crate::plant::Rig;
+        let rig_p = RigParams {
+            virtual_enabled: true,
+            friction: 1.5,
+            noise_h: 0.0,
+            noise_flow: 0.0,
+            noise_p: 0.0,
+            delay_steps: 0,
+            ..RigParams::default()
+        };
+        let mut rig = Rig::new(rig_p, 1e-3, 0.0).unwrap();
+        let n = 8000;
+        let p_bel: Vec<f64> = (0..n).map(|i| [0.0, 600.0, 2200.0, 1000.0][(i / 2000) % 4]).collect();
+        let mut h_rig = Vec::with_capacity(n);
+        for &p in &p_bel {
+            h_rig.push(rig.height());
+            rig.step(0.0, p);
+        }
+        let c = ModelConstants::from_rig(&rig_p);
+        let f = known_force(&c, &p_bel, None);
+        let pl = rig_p.plant;
+        let mp = ModelParams { mass: pl.mass, damping: pl.damping, stiffness: pl.stiffness, friction: 1.5, offset: 0.0 };
+        let mut out = Vec::new();
+        simulate(&c, &mp, &SimInput { ts: 1e-3, f_known: &f, h0: 0.0, v0: 0.0 }, &mut out);
+        let worst = out.iter().zip(&h_rig).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-12, "worst {worst}");
+        // and the stops were exercised (0 hPa: below the lower stop; 22 hPa: ≈ 32 mm)
+        assert!(h_rig.iter().any(|&h| h == 0.0));
+    }
+}

@@ -1,0 +1,217 @@
+//! Integration tests of the identification (issue 4): recovery of known
+//! parameters from the virtual rig, confidence intervals, friction, CSV errors.
+
+use testlung::identify::protocol::IdentificationExperiment;
+use testlung::identify::{identify, FitOptions, FreeSet, IdentifyError, ModelConstants, ModelParams, Recording, Window};
+use testlung::params::{PlantParams, RigParams};
+
+/// The rig with the identification aids on, no friction, no noise, no delay.
+fn ideal_rig(plant: PlantParams) -> RigParams {
+    RigParams {
+        plant,
+        virtual_enabled: true,
+        friction: 0.0,
+        noise_h: 0.0,
+        noise_flow: 0.0,
+        noise_p: 0.0,
+        delay_steps: 0,
+        ..RigParams::default()
+    }
+}
+
+/// "True" parameters deliberately different from the paper's (and from the
+/// default initial guess).
+fn truth() -> PlantParams {
+    PlantParams { mass: 1.20, damping: 65.0, stiffness: 210.0, ..PlantParams::default() }
+}
+
+fn far_guess() -> ModelParams {
+    ModelParams { mass: 0.7, damping: 110.0, stiffness: 120.0, friction: 0.0, offset: 0.0 }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn noise_free_data_recover_m_d_k_to_0_1_percent() {
+    let rig = ideal_rig(truth());
+    let exp = IdentificationExperiment { rig, ..Default::default() };
+    let rec = exp.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    let opts = FitOptions { initial: far_guess(), ..Default::default() };
+    let id = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &opts).unwrap();
+    let p = id.fit.params;
+    let t = truth();
+    assert!(rel(p.mass, t.mass) < 1e-3, "m = {}", p.mass);
+    assert!(rel(p.damping, t.damping) < 1e-3, "d = {}", p.damping);
+    assert!(rel(p.stiffness, t.stiffness) < 1e-3, "k = {}", p.stiffness);
+    // a clean fit of an exact model: tiny errors
+    assert!(id.fit.train.rmse < 1e-7, "train rmse {}", id.fit.train.rmse);
+    assert!(id.validation.unwrap().stats.rmse < 1e-6);
+    assert!(id.fit.iterations >= 1);
+}
+
+#[test]
+fn noisy_height_recovers_to_2_percent_and_intervals_contain_the_truth() {
+    let mut rig = ideal_rig(truth());
+    rig.noise_h = 0.1e-3;
+    rig.seed = 7;
+    let exp = IdentificationExperiment { rig, ..Default::default() };
+    let rec = exp.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    let opts = FitOptions { initial: far_guess(), ..Default::default() };
+    let id = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &opts).unwrap();
+    let t = truth();
+    let true_vals = [t.mass, t.damping, t.stiffness];
+    for (e, tv) in id.fit.estimates.iter().zip(true_vals) {
+        assert!(rel(e.value, tv) < 0.02, "{} = {} vs {tv}", e.name, e.value);
+        assert!(e.ci95.0 <= tv && tv <= e.ci95.1, "{}: 95 % interval {:?} misses {tv}", e.name, e.ci95);
+        assert!(e.std_error > 0.0 && e.std_error < 0.01 * tv);
+    }
+    // residuals are the white sensor noise: RMSE ≈ 0.1 mm, no autocorrelation
+    assert!((id.fit.train.rmse - 0.1e-3).abs() < 0.01e-3, "rmse {}", id.fit.train.rmse);
+    assert!(id.fit.residual_rho1.abs() < 0.05, "rho1 {}", id.fit.residual_rho1);
+}
+
+#[test]
+fn intervals_cover_the_truth_over_several_seeds() {
+    // Coverage over seeds: with white noise the nominal 95 % intervals must
+    // hold the truth in (nearly) every run; a wrong covariance fails this.
+    let t = truth();
+    let true_vals = [t.mass, t.damping, t.stiffness];
+    let mut hits = 0;
+    let mut total = 0;
+    for seed in 1..=8 {
+        let mut rig = ideal_rig(t);
+        rig.noise_h = 0.1e-3;
+        rig.seed = seed;
+        let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+        let c = ModelConstants::identification(&rig);
+        let id = identify(&c, &rec.data, Some(&rec.train), None, &FitOptions::default()).unwrap();
+        for (e, tv) in id.fit.estimates.iter().zip(true_vals) {
+            total += 1;
+            if e.ci95.0 <= tv && tv <= e.ci95.1 {
+                hits += 1;
+            }
+        }
+    }
+    assert!(hits >= total - 3, "coverage {hits}/{total}");
+}
+
+#[test]
+fn friction_in_the_rig_fits_and_the_friction_flag_lowers_validation_error() {
+    let mut rig = ideal_rig(truth());
+    rig.friction = 2.0;
+    rig.noise_h = 0.02e-3;
+    let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    let lin = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &FitOptions::default()).unwrap();
+    let v_lin = lin.validation.as_ref().unwrap().stats;
+    assert!(v_lin.rmse.is_finite() && v_lin.rmse > 0.0);
+    let opts = FitOptions { free: FreeSet { friction: true, offset: false }, ..Default::default() };
+    let fr = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &opts).unwrap();
+    let v_fr = fr.validation.as_ref().unwrap().stats;
+    assert!(v_fr.rmse < v_lin.rmse, "with friction {} vs without {}", v_fr.rmse, v_lin.rmse);
+    let fc = fr.fit.params.friction;
+    assert!((fc - 2.0).abs() < 0.2, "F_c = {fc}");
+    // unmodelled friction leaves correlated residuals
+    assert!(lin.fit.residual_rho1 > 0.5);
+}
+
+#[test]
+fn offset_flag_fits_an_offset_force() {
+    let rig = ideal_rig(truth());
+    let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+    // the model believes in a 0.5 N weaker virtual force than the rig applies
+    let mut c = ModelConstants::identification(&rig);
+    c.virtual_force -= 0.5;
+    let opts = FitOptions { free: FreeSet { offset: true, friction: false }, ..Default::default() };
+    let id = identify(&c, &rec.data, Some(&rec.train), None, &opts).unwrap();
+    let p = id.fit.params;
+    assert!((p.offset + 0.5).abs() < 1e-3, "offset {}", p.offset);
+    assert!(rel(p.mass, truth().mass) < 1e-3);
+}
+
+fn csv_err(text: &str) -> IdentifyError {
+    let c = ModelConstants::identification(&RigParams::default());
+    match Recording::read_csv(text.as_bytes()) {
+        Err(e) => e,
+        Ok(rec) => match identify(&c, &rec, None, None, &FitOptions::default()) {
+            Err(e) => e,
+            Ok(_) => panic!("no error for {text:?}"),
+        },
+    }
+}
+
+#[test]
+fn bad_csv_cases_give_clear_errors_with_line_numbers() {
+    let e = csv_err("t,h\n0,1\n");
+    assert!(matches!(&e, IdentifyError::Csv { line: 1, msg } if msg.contains("p_bel")), "{e}");
+    let e = csv_err("t,p_bel,h\n0,6,1\n0.001,NaN,1\n");
+    assert!(matches!(&e, IdentifyError::Csv { line: 3, msg } if msg.contains("p_bel")), "{e}");
+    let e = csv_err("t,p_bel,h\n0,6,1\n0.001,6,x\n");
+    assert!(matches!(&e, IdentifyError::Csv { line: 3, msg } if msg.contains("not a number")), "{e}");
+    let e = csv_err("t,p_bel,h\n0,6,1\n0.002,6,1\n0.001,6,1\n");
+    assert!(matches!(&e, IdentifyError::Csv { line: 4, msg } if msg.contains("not increasing")), "{e}");
+    let e = csv_err("t,p_bel,h\n0,6,1\n0.001,6,1\n0.002,6,1\n");
+    assert!(matches!(&e, IdentifyError::TooShort(_)), "{e}");
+    assert!(e.to_string().contains("3 parameters"), "{e}");
+    let e = csv_err("t,p_bel,h\n");
+    assert!(matches!(&e, IdentifyError::Data(_)), "{e}");
+    let e = csv_err("t,p_bel,h\n0,6,1\n0.001,6\n");
+    assert!(matches!(&e, IdentifyError::Csv { line: 3, .. }), "{e}");
+
+    // a window outside the data
+    let rec = Recording::read_csv("t,p_bel,h\n0,6,1\n1,6,1\n2,6,1\n".as_bytes()).unwrap();
+    let c = ModelConstants::identification(&RigParams::default());
+    let w = Window::new(0.0, 5.0);
+    let e = identify(&c, &rec, Some(&w), None, &FitOptions::default()).unwrap_err();
+    assert!(matches!(&e, IdentifyError::BadWindow(m) if m.contains("outside")), "{e}");
+    assert!(Window::parse("3:1").is_err());
+    assert!(Window::parse("abc").is_err());
+    assert_eq!(Window::parse("0:50").unwrap(), Window::new(0.0, 50.0));
+}
+
+#[test]
+fn csv_round_trip_and_resampling() {
+    let rig = ideal_rig(truth());
+    let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+    let mut buf = Vec::new();
+    rec.data.write_csv(&mut buf).unwrap();
+    let back = Recording::read_csv(buf.as_slice()).unwrap();
+    assert_eq!(back.len(), rec.data.len());
+    for i in (0..back.len()).step_by(997) {
+        assert!((back.h[i] - rec.data.h[i]).abs() < 1e-12);
+        assert!((back.p_bel[i] - rec.data.p_bel[i]).abs() < 1e-9);
+    }
+    // decimated to 200 Hz: still identifies; the zero-order hold of the 5 ms pressure
+    // samples misrepresents the 0.15 s ramps slightly, so k to 1 %, d to 3 %
+    let idx: Vec<usize> = (0..rec.data.len()).step_by(5).collect();
+    let dec = Recording {
+        t: idx.iter().map(|&i| rec.data.t[i]).collect(),
+        p_bel: idx.iter().map(|&i| rec.data.p_bel[i]).collect(),
+        h: idx.iter().map(|&i| rec.data.h[i]).collect(),
+        u: None,
+    };
+    let c = ModelConstants::identification(&rig);
+    let id = identify(&c, &dec, Some(&rec.train), None, &FitOptions::default()).unwrap();
+    assert!((id.fit.ts - 5e-3).abs() < 1e-9);
+    assert!(rel(id.fit.params.stiffness, truth().stiffness) < 0.01, "{:?}", id.fit.params);
+    assert!(rel(id.fit.params.damping, truth().damping) < 0.03, "{:?}", id.fit.params);
+}
+
+#[test]
+fn a_fit_that_cannot_converge_is_an_error() {
+    // constant pressure at the lower stop: nothing moves, the dynamics are not excited
+    let n = 2000;
+    let rec = Recording {
+        t: (0..n).map(|i| i as f64 * 1e-3).collect(),
+        p_bel: vec![0.0; n],
+        h: vec![0.0; n],
+        u: None,
+    };
+    let c = ModelConstants::identification(&RigParams::default());
+    let r = identify(&c, &rec, None, None, &FitOptions { patience: 5, ..Default::default() });
+    assert!(r.is_err(), "{r:?}");
+}
