@@ -10,6 +10,8 @@
 pub mod closed_loop;
 pub mod config;
 pub mod control;
+pub mod experiment;
+pub mod files;
 pub mod identify;
 pub mod lung;
 pub mod metrics;

@@ -1,0 +1,253 @@
+//! The paper's validation experiments as runnable reports.
+//!
+//! - `lung-model` (section III-B, Fig. 9/10): 300 s against the lung model
+//!   with the paper's settings (R = 1 hPa·s/L, C = 0.015 L/hPa, T_i = 1.3 s,
+//!   T_e = 1.5 s, f_mus = 15 /min, p̂_mus = 10 hPa, p_aw = 5 hPa) and a
+//!   height schedule that changes levels between breaths, as in Fig. 9.
+//! - `replay` (Fig. 11): a 60 s window of a recorded flow, scaled by 1/3.
+//!
+//! [`run`] drives a closed loop at constant airway pressure and returns the
+//! trace and its metrics; [`report_markdown`] puts the metric table next to
+//! the paper's numbers; [`trace_csv`] writes every channel in clinical units.
+
+use crate::closed_loop::{ClosedLoop, ClosedLoopError, Sample};
+use crate::metrics::{self, Breaths, Metrics, MetricsSetup};
+use crate::params::{FlowSource, Params};
+use crate::units;
+use crate::variables::{self, Access};
+
+/// The paper's reported numbers (section III-B).
+pub mod paper {
+    /// Flow RMSE against the lung model, L/s.
+    pub const LUNG_FLOW_RMSE_LPS: f64 = 0.062;
+    /// Mean compliance estimate, L/hPa.
+    pub const LUNG_COMPLIANCE_L_PER_HPA: f64 = 1.41e-2;
+    /// Relative compliance error, %.
+    pub const LUNG_COMPLIANCE_ERROR_PCT: f64 = 5.88;
+    /// Inspiratory peak delay, s.
+    pub const LUNG_PEAK_DELAY_S: f64 = 0.01;
+    /// Expiratory overshoot, % and L/s.
+    pub const LUNG_OVERSHOOT_PCT: f64 = 13.0;
+    pub const LUNG_OVERSHOOT_LPS: f64 = 4.5e-2;
+    /// Flow RMSE of the replayed stimulation data, L/s.
+    pub const REPLAY_FLOW_RMSE_LPS: f64 = 2.9e-2;
+}
+
+/// Which experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    LungModel,
+    Replay,
+}
+
+/// The lung-model experiment's parameters: the defaults (which are the
+/// paper's evaluation settings), 300 s, and h* stepping 16.6 → 12 → 16.6 mm
+/// at 100 s and 200 s (the paper's Fig. 9 changes h* between breaths; the
+/// levels keep a breath's ≈12 mm excursion inside 2…31 mm).
+pub fn lung_model_params() -> Params {
+    let mut p = Params::default();
+    p.sim.duration = 300.0;
+    p.reference.h_schedule = vec![(0.0, units::mm(16.6)), (100.0, units::mm(12.0)), (200.0, units::mm(16.6))];
+    p
+}
+
+/// The replay experiment's parameters: a 60 s window of `file` (flow in L/s,
+/// or L/min with `lpm`), scaled by 1/3 as in the paper.
+pub fn replay_params(file: &str, lpm: bool) -> Params {
+    let mut p = Params::default();
+    p.reference.source = FlowSource::Replay;
+    p.reference.replay_file = file.to_string();
+    p.reference.replay_lpm = lpm;
+    p.reference.replay_length = 60.0;
+    p.reference.replay_loop = false;
+    p.sim.duration = 60.0;
+    p
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub params: Params,
+    pub trace: Vec<Sample>,
+    pub metrics: Metrics,
+}
+
+/// How breaths and the compliance reference follow from the parameters.
+pub fn metrics_setup(params: &Params, loop_: &ClosedLoop) -> MetricsSetup {
+    let (breaths, effort) = match loop_.control().reference().period_steps() {
+        Some(n) => (
+            Breaths::Period(n),
+            params.effort.enabled.then_some((params.effort.amplitude, params.lung.compliance)),
+        ),
+        None => (Breaths::ZeroCrossings, None),
+    };
+    MetricsSetup { ts: params.sim.ts, breaths, effort, h_lo: params.rig.h_min_safe(), h_hi: params.rig.h_max_safe() }
+}
+
+/// Run `params.sim.duration` at the constant airway pressure `params.sim.p_aw`.
+/// `progress(done, total)` is called every 10 000 steps.
+pub fn run(params: &Params, progress: &mut dyn FnMut(u64, u64)) -> Result<RunResult, ClosedLoopError> {
+    let mut cl = ClosedLoop::from_params(params)?;
+    let setup = metrics_setup(params, &cl);
+    let n = (params.sim.duration / params.sim.ts).round() as u64;
+    let mut trace = Vec::with_capacity(n as usize);
+    for k in 0..n {
+        trace.push(cl.step(params.sim.p_aw));
+        if k % 10_000 == 0 {
+            progress(k, n);
+        }
+    }
+    progress(n, n);
+    let metrics = metrics::compute(&trace, &setup);
+    Ok(RunResult { params: params.clone(), trace, metrics })
+}
+
+/// The trace as CSV: `t`, the input `p_aw`, every Real output of the
+/// variable table and `saturated`, in clinical units, units in the header
+/// (`flow [L/s]`).
+pub fn trace_csv(trace: &[Sample]) -> String {
+    let outs: Vec<&variables::Variable> = variables::real_outputs().collect();
+    let mut s = String::from("t [s],p_aw [hPa]");
+    for v in &outs {
+        s += &format!(",{} [{}]", v.name, v.unit_symbol());
+    }
+    s += ",saturated [1]\n";
+    for x in trace {
+        s += &format!("{},{}", x.t, units::to_hpa(x.p_aw));
+        for v in &outs {
+            if let Access::Output { get } = v.access {
+                s += &format!(",{}", v.to_edge(get(x)));
+            }
+        }
+        s += if x.saturated { ",1\n" } else { ",0\n" };
+    }
+    s
+}
+
+fn row(out: &mut String, name: &str, ours: String, paper: &str) {
+    out.push_str(&format!("| {name} | {ours} | {paper} |\n"));
+}
+
+/// The report: settings, the metric table next to the paper's numbers.
+pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) -> String {
+    let m = &r.metrics;
+    let p = &r.params;
+    let mut s = String::new();
+    let title = match exp {
+        Experiment::LungModel => "Lung-model experiment (paper section III-B, Fig. 9 and 10)",
+        Experiment::Replay => "Replay experiment (paper section III-B, Fig. 11)",
+    };
+    s += &format!("# {title}\n\n");
+    s += &format!(
+        "Duration {} s at Ts = {} ms, p_aw = {} hPa, controller: {controller_note}.\n",
+        m.duration,
+        p.sim.ts * 1e3,
+        units::to_hpa(p.sim.p_aw)
+    );
+    let rig = &p.rig;
+    s += &format!(
+        "Rig: gravity {} m/s², friction {} N, noise h/flow/p = {} mm / {} L/s / {} hPa, delay {} step(s), virtual forces {}.\n",
+        rig.gravity,
+        rig.friction,
+        units::to_mm(rig.noise_h),
+        units::to_lps(rig.noise_flow),
+        units::to_hpa(rig.noise_p),
+        rig.delay_steps,
+        if rig.virtual_enabled { "on" } else { "off" }
+    );
+    if exp == Experiment::LungModel {
+        s += &format!(
+            "Lung: R = {} hPa·s/L, C = {} L/hPa, p̂_mus = {} hPa, f_mus = {} /min, T_i = {} s, T_e = {} s.\n",
+            units::HPA_S_PER_L.from_si(p.lung.resistance),
+            units::L_PER_HPA.from_si(p.lung.compliance),
+            units::to_hpa(p.effort.amplitude),
+            p.effort.rate * 60.0,
+            p.effort.t_insp,
+            p.effort.t_exp
+        );
+    } else {
+        s += &format!(
+            "Replay: {} from {} s, {} s long, scale {:.4}.\n",
+            p.reference.replay_file, p.reference.replay_start, p.reference.replay_length, p.reference.replay_scale
+        );
+    }
+    s += &format!("\n{} complete breaths scored.\n\n| metric | this run | paper |\n|---|---|---|\n", m.breaths.len());
+    let paper_rmse = match exp {
+        Experiment::LungModel => format!("{}", paper::LUNG_FLOW_RMSE_LPS),
+        Experiment::Replay => format!("{}", paper::REPLAY_FLOW_RMSE_LPS),
+    };
+    row(&mut s, "flow RMSE (L/s)", format!("{:.4}", units::to_lps(m.flow_rmse)), &paper_rmse);
+    row(&mut s, "flow max abs error (L/s)", format!("{:.4}", units::to_lps(m.flow_max_error)), "–");
+    if exp == Experiment::LungModel {
+        let c = |x: Option<f64>| x.map(|v| format!("{:.5}", units::L_PER_HPA.from_si(v))).unwrap_or("–".into());
+        row(&mut s, "mean compliance estimate (L/hPa)", c(m.compliance_mean), &format!("{}", paper::LUNG_COMPLIANCE_L_PER_HPA));
+        row(
+            &mut s,
+            "compliance relative error (%)",
+            m.compliance_rel_error.map(|x| format!("{:.2}", 100.0 * x)).unwrap_or("–".into()),
+            &format!("{} (magnitude)", paper::LUNG_COMPLIANCE_ERROR_PCT),
+        );
+        row(
+            &mut s,
+            "inspiratory peak delay (s)",
+            m.peak_delay_mean.map(|x| format!("{x:.4}")).unwrap_or("–".into()),
+            &format!("{}", paper::LUNG_PEAK_DELAY_S),
+        );
+        row(
+            &mut s,
+            "expiratory overshoot (%)",
+            m.overshoot_rel_mean.map(|x| format!("{:.1}", 100.0 * x)).unwrap_or("–".into()),
+            &format!("≈{}", paper::LUNG_OVERSHOOT_PCT),
+        );
+        row(
+            &mut s,
+            "expiratory overshoot (L/s)",
+            m.overshoot_mean.map(|x| format!("{:.4}", units::to_lps(x))).unwrap_or("–".into()),
+            &format!("{}", paper::LUNG_OVERSHOOT_LPS),
+        );
+    }
+    row(&mut s, "height range (mm)", format!("{:.2} … {:.2}", units::to_mm(m.h_min), units::to_mm(m.h_max)), "–");
+    row(
+        &mut s,
+        &format!("time outside {}…{} mm (s)", units::to_mm(m.h_lo), units::to_mm(m.h_hi)),
+        format!("{:.3}", m.time_outside),
+        "–",
+    );
+    row(&mut s, "PWM saturation time (s)", format!("{:.3}", m.saturation_time), "–");
+    s += "\nThe paper's numbers come from the physical rig; ours from the virtual rig described above. \
+          Compliance error here is (estimate − C)/C (negative = the test lung moves less volume than the lung model).\n";
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{ControllerKind, RigParams};
+
+    #[test]
+    fn ideal_mode_reproduces_the_lung_model_compliance_estimate() {
+        let mut p = lung_model_params();
+        p.control.kind = ControllerKind::Ideal;
+        p.rig = RigParams::ideal();
+        p.sim.duration = 40.0;
+        let r = run(&p, &mut |_, _| {}).unwrap();
+        assert_eq!(r.metrics.breaths.len(), 10);
+        assert!(r.metrics.flow_rmse == 0.0);
+        let rel = r.metrics.compliance_rel_error.unwrap();
+        assert!(rel < -0.006 && rel > -0.007, "{rel}");
+    }
+
+    #[test]
+    fn trace_csv_has_units_in_the_header() {
+        let mut p = lung_model_params();
+        p.sim.duration = 0.01;
+        p.control.kind = ControllerKind::Pi;
+        let r = run(&p, &mut |_, _| {}).unwrap();
+        let csv = trace_csv(&r.trace);
+        let header = csv.lines().next().unwrap();
+        assert!(header.starts_with("t [s],p_aw [hPa],flow [L/s],volume [L],h [mm],u [%]"), "{header}");
+        assert_eq!(csv.lines().count(), 11);
+        let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(first[1], "5");
+    }
+}
