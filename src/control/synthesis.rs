@@ -198,8 +198,9 @@ pub fn closed_loop_discrete(g: &StateSpace, k: &DiscreteController, delay: usize
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Margins {
     /// Every gain crossover |L| = 1: (ω rad/s, phase margin in degrees,
-    /// `180° + ∠L` wrapped to (−180°, 180°]).
-    pub gain_crossovers: Vec<(f64, f64)>,
+    /// ∠L in degrees). ∠L is wrapped to (−180°, 180°] and the margin is its
+    /// distance to ±180°, `180° − |∠L|` (phase lag for ∠L < 0, lead for ∠L > 0).
+    pub gain_crossovers: Vec<(f64, f64, f64)>,
     /// Every phase crossover ∠L = −180°: (ω rad/s, gain margin 1/|L| in dB).
     pub phase_crossovers: Vec<(f64, f64)>,
 }
@@ -241,12 +242,8 @@ where
         if let Some((wp, pm, pi)) = prev {
             if (lm > 0.0) != (pm > 0.0) {
                 let wc = bisect(&mag, wp, w)?;
-                let lc = l(wc)?;
-                let mut pmarg = 180.0 + lc.arg().to_degrees();
-                if pmarg > 180.0 {
-                    pmarg -= 360.0;
-                }
-                out.gain_crossovers.push((wc, pmarg));
+                let phase = l(wc)?.arg().to_degrees();
+                out.gain_crossovers.push((wc, 180.0 - phase.abs(), phase));
             }
             if (li > 0.0) != (pi > 0.0) {
                 let wc = bisect(&im, wp, w)?;
@@ -285,38 +282,34 @@ pub enum Varied {
     Stiffness,
 }
 
-/// Range of factors `[lo, hi]` ⊂ `[1e-3, 1e3]` around 1 by which one of
-/// m, d, k may be multiplied (others nominal) while the closed loop of the
-/// true plant with the fixed controller `k` stays stable. Returns `None` if
-/// the nominal loop itself is unstable. Bounds are refined by bisection to
-/// 1e-6 relative; the loop is assumed stable on a connected interval.
-pub fn stability_range(plant: &PlantParams, k: &ErrorController, which: Varied) -> Result<Option<(f64, f64)>, LtiError> {
-    let stable = |f: f64| -> Result<bool, LtiError> {
-        let mut p = *plant;
-        match which {
-            Varied::Mass => p.mass *= f,
-            Varied::Damping => p.damping *= f,
-            Varied::Stiffness => p.stiffness *= f,
-        }
-        closed_loop(&plant_ss(&p), k)?.is_stable()
-    };
+fn varied(plant: &PlantParams, which: Varied, f: f64) -> PlantParams {
+    let mut p = *plant;
+    match which {
+        Varied::Mass => p.mass *= f,
+        Varied::Damping => p.damping *= f,
+        Varied::Stiffness => p.stiffness *= f,
+    }
+    p
+}
+
+/// Connected interval of factors around 1 within `[1e-3, 1e3]` where
+/// `stable(f)` holds: coarse logarithmic scan outward from 1, then bisection
+/// of the first change to 1e-6 relative. `None` if `stable(1)` is false.
+fn range_of<E>(stable: impl Fn(f64) -> Result<bool, E>) -> Result<Option<(f64, f64)>, E> {
     if !stable(1.0)? {
         return Ok(None);
     }
-    let edge = |limit: f64| -> Result<f64, LtiError> {
-        if stable(limit)? {
-            return Ok(limit);
-        }
-        let (mut good, mut bad) = (1.0f64, limit);
-        // Coarse scan first (instability may appear inside the interval).
-        for k in 1..=40 {
-            let f = limit.powf(k as f64 / 40.0);
+    let edge = |limit: f64| -> Result<f64, E> {
+        let (mut good, mut bad) = (1.0f64, None);
+        for k in 1..=60 {
+            let f = limit.powf(k as f64 / 60.0);
             if !stable(f)? {
-                bad = f;
+                bad = Some(f);
                 break;
             }
             good = f;
         }
+        let Some(mut bad) = bad else { return Ok(limit) };
         for _ in 0..60 {
             let m = (good * bad).sqrt();
             if stable(m)? {
@@ -331,6 +324,26 @@ pub fn stability_range(plant: &PlantParams, k: &ErrorController, which: Varied) 
         Ok(good)
     };
     Ok(Some((edge(1e-3)?, edge(1e3)?)))
+}
+
+/// Range of factors `[lo, hi]` ⊂ `[1e-3, 1e3]` around 1 by which one of
+/// m, d, k may be multiplied (others nominal) while the continuous closed
+/// loop of the true plant with the fixed controller `k` stays stable.
+/// Returns `None` if the nominal loop itself is unstable; a bound equal to
+/// the search limit means "stable up to there".
+pub fn stability_range(plant: &PlantParams, k: &ErrorController, which: Varied) -> Result<Option<(f64, f64)>, LtiError> {
+    range_of(|f| closed_loop(&plant_ss(&varied(plant, which, f)), k)?.is_stable())
+}
+
+/// As [`stability_range`] for the sampled loop: ZOH plant, the sampled
+/// controller and a transport delay of `delay` samples.
+pub fn stability_range_sampled(
+    plant: &PlantParams,
+    k: &DiscreteController,
+    delay: usize,
+    which: Varied,
+) -> Result<Option<(f64, f64)>, SynthesisError> {
+    range_of(|f| Ok(closed_loop_discrete(&plant_ss(&varied(plant, which, f)), k, delay)?.is_stable()?))
 }
 
 // ---------------------------------------------------------------------------
