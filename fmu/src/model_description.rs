@@ -237,8 +237,8 @@ fn render(guid: &str) -> Res<String> {
                 "Real"
             }
             VarType::Integer => {
-                t.push(("min", fmt_real(v.min)));
-                t.push(("max", fmt_real(v.max)));
+                t.push(("min", (v.min as i64).to_string()));
+                t.push(("max", (v.max as i64).to_string()));
                 if let Access::Integer { get, .. } = v.access {
                     t.push(("start", get(&p).to_string()));
                 }

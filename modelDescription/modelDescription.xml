@@ -1,0 +1,325 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{930566a7-2d04-fc4c-b948-da21b894e495}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control, Lohse et al.): airway pressure in, test-lung flow out" version="0.1.0" generationTool="testlung-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="hPa">
+      <BaseUnit kg="1" m="-1" s="-2" factor="100"/>
+    </Unit>
+    <Unit name="L/s">
+      <BaseUnit m="3" s="-1" factor="0.001"/>
+    </Unit>
+    <Unit name="L">
+      <BaseUnit m="3" factor="0.001"/>
+    </Unit>
+    <Unit name="mm">
+      <BaseUnit m="1" factor="0.001"/>
+    </Unit>
+    <Unit name="%">
+      <BaseUnit factor="0.01"/>
+    </Unit>
+    <Unit name="hPa.s/L">
+      <BaseUnit kg="1" m="-4" s="-1" factor="100000"/>
+    </Unit>
+    <Unit name="L/hPa">
+      <BaseUnit kg="-1" m="4" s="2" factor="1e-5"/>
+    </Unit>
+    <Unit name="1/min">
+      <BaseUnit s="-1" factor="0.016666666666666666"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
+    <Unit name="N">
+      <BaseUnit kg="1" m="1" s="-2"/>
+    </Unit>
+    <Unit name="N/m">
+      <BaseUnit kg="1" s="-2"/>
+    </Unit>
+    <Unit name="N.s/m">
+      <BaseUnit kg="1" s="-1"/>
+    </Unit>
+    <Unit name="m2">
+      <BaseUnit m="2"/>
+    </Unit>
+    <Unit name="N/A">
+      <BaseUnit kg="1" m="1" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="m/s2">
+      <BaseUnit m="1" s="-2"/>
+    </Unit>
+    <Unit name="%/(L/s)">
+      <BaseUnit m="-3" s="1" factor="10"/>
+    </Unit>
+    <Unit name="%/L">
+      <BaseUnit m="-3" factor="10"/>
+    </Unit>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logStatusWarning" description="Warnings"/>
+    <Category name="logStatusDiscard" description="Discarded steps"/>
+    <Category name="logStatusError" description="Errors (logged even when debug logging is off)"/>
+    <Category name="logStatusFatal" description="Fatal errors (logged even when debug logging is off)"/>
+    <Category name="logEvents" description="Initialization, re-synthesis, parameter changes during the run"/>
+    <Category name="logCalls" description="Every API call (verbose)"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0" stopTime="300" stepSize="0.001"/>
+  <ModelVariables>
+    <ScalarVariable name="p_aw" valueReference="0" description="Airway pressure at the test-lung entrance (from the ventilator)" causality="input" variability="continuous">
+      <Real unit="hPa" min="-100" max="200" start="5"/>
+    </ScalarVariable>
+    <ScalarVariable name="flow" valueReference="1" description="Measured airway flow of the test lung, positive into the lung" causality="output" variability="continuous" initial="calculated">
+      <Real unit="L/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="volume" valueReference="2" description="Test-lung volume A·h above the lower end stop" causality="output" variability="continuous" initial="calculated">
+      <Real unit="L"/>
+    </ScalarVariable>
+    <ScalarVariable name="h" valueReference="3" description="Measured plate height above the lower end stop" causality="output" variability="continuous" initial="calculated">
+      <Real unit="mm"/>
+    </ScalarVariable>
+    <ScalarVariable name="u" valueReference="4" description="PWM duty written to the VCA (positive pushes the plate up)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="%"/>
+    </ScalarVariable>
+    <ScalarVariable name="flow_ref" valueReference="5" description="Reference flow (mean over the coming control step)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="L/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="h_ref" valueReference="6" description="Reference plate height h*" causality="output" variability="continuous" initial="calculated">
+      <Real unit="mm"/>
+    </ScalarVariable>
+    <ScalarVariable name="p_mus" valueReference="7" description="Muscle pressure of the lung model (0 when replaying)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="hPa"/>
+    </ScalarVariable>
+    <ScalarVariable name="p_aw_meas" valueReference="8" description="Measured airway pressure (with sensor noise)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="hPa"/>
+    </ScalarVariable>
+    <ScalarVariable name="p_bel" valueReference="9" description="Measured pressure at the plate" causality="output" variability="continuous" initial="calculated">
+      <Real unit="hPa"/>
+    </ScalarVariable>
+    <ScalarVariable name="flow_true" valueReference="10" description="True flow of the virtual rig (no sensor noise)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="L/s"/>
+    </ScalarVariable>
+    <ScalarVariable name="h_true" valueReference="11" description="True plate height of the virtual rig" causality="output" variability="continuous" initial="calculated">
+      <Real unit="mm"/>
+    </ScalarVariable>
+    <ScalarVariable name="u_demand" valueReference="12" description="Duty demanded by feedback + feed-forward, before saturation" causality="output" variability="continuous" initial="calculated">
+      <Real unit="%"/>
+    </ScalarVariable>
+    <ScalarVariable name="saturated" valueReference="13" description="Whether the duty demand exceeded the duty limit" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <ScalarVariable name="lung.resistance" valueReference="100" description="Airway resistance R of the lung model (14)" causality="parameter" variability="tunable">
+      <Real unit="hPa.s/L" min="0.01" max="100" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="lung.compliance" valueReference="101" description="Compliance C of the lung model (14)" causality="parameter" variability="tunable">
+      <Real unit="L/hPa" min="0.0001" max="0.5" start="0.014999999999999998"/>
+    </ScalarVariable>
+    <ScalarVariable name="effort.enabled" valueReference="110" description="Spontaneous breathing on (p_mus of (15)-(17)) or a passive lung" causality="parameter" variability="tunable">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="effort.amplitude" valueReference="111" description="Muscle pressure amplitude p̂_mus (15)-(17)" causality="parameter" variability="tunable">
+      <Real unit="hPa" min="0" max="50" start="10"/>
+    </ScalarVariable>
+    <ScalarVariable name="effort.rate" valueReference="112" description="Spontaneous breathing rate f_mus" causality="parameter" variability="tunable">
+      <Real unit="1/min" min="1" max="120" start="15"/>
+    </ScalarVariable>
+    <ScalarVariable name="effort.t_insp" valueReference="113" description="Inspiratory time T_i (T_i + T_e ≤ 1/f_mus)" causality="parameter" variability="tunable">
+      <Real unit="s" min="0.05" max="30" start="1.3"/>
+    </ScalarVariable>
+    <ScalarVariable name="effort.t_exp" valueReference="114" description="Expiratory time T_e (T_i + T_e ≤ 1/f_mus)" causality="parameter" variability="tunable">
+      <Real unit="s" min="0.05" max="30" start="1.5"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.mass" valueReference="200" description="Design model: moving mass m" causality="parameter" variability="fixed">
+      <Real unit="kg" min="0.01" max="100" start="0.95"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.damping" valueReference="201" description="Design model: damping d" causality="parameter" variability="fixed">
+      <Real unit="N.s/m" min="0" max="10000" start="81"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.stiffness" valueReference="202" description="Design model: bellow spring k" causality="parameter" variability="fixed">
+      <Real unit="N/m" min="0" max="100000" start="157"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.area" valueReference="203" description="Design model: bellow cross-section A" causality="parameter" variability="fixed">
+      <Real unit="m2" min="0.0001" max="1" start="0.0124"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.force_constant" valueReference="204" description="Design model: VCA force constant K_vc" causality="parameter" variability="fixed">
+      <Real unit="N/A" min="0.01" max="1000" start="17"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.supply_voltage" valueReference="205" description="Design model: VCA supply voltage V_vc" causality="parameter" variability="fixed">
+      <Real unit="V" min="0.1" max="1000" start="24"/>
+    </ScalarVariable>
+    <ScalarVariable name="plant.coil_resistance" valueReference="206" description="Design model: VCA coil resistance R_vc" causality="parameter" variability="fixed">
+      <Real unit="Ohm" min="0.01" max="1000" start="5.37"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.mass" valueReference="300" description="Virtual rig: true moving mass" causality="parameter" variability="fixed">
+      <Real unit="kg" min="0.01" max="100" start="0.95"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.damping" valueReference="301" description="Virtual rig: true damping" causality="parameter" variability="fixed">
+      <Real unit="N.s/m" min="0" max="10000" start="81"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.stiffness" valueReference="302" description="Virtual rig: true bellow spring" causality="parameter" variability="fixed">
+      <Real unit="N/m" min="0" max="100000" start="157"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.area" valueReference="303" description="Virtual rig: true bellow cross-section" causality="parameter" variability="fixed">
+      <Real unit="m2" min="0.0001" max="1" start="0.0124"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.force_constant" valueReference="304" description="Virtual rig: true VCA force constant" causality="parameter" variability="fixed">
+      <Real unit="N/A" min="0.01" max="1000" start="17"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.supply_voltage" valueReference="305" description="Virtual rig: true supply voltage" causality="parameter" variability="fixed">
+      <Real unit="V" min="0.1" max="1000" start="24"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.coil_resistance" valueReference="306" description="Virtual rig: true coil resistance" causality="parameter" variability="fixed">
+      <Real unit="Ohm" min="0.01" max="1000" start="5.37"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.gravity" valueReference="307" description="Gravity on the moving mass (0 = off)" causality="parameter" variability="fixed">
+      <Real unit="m/s2" min="0" max="20" start="9.81"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.virtual_enabled" valueReference="308" description="Virtual force and spring of (5) active (identification aids)" causality="parameter" variability="fixed">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.virtual_force" valueReference="309" description="Virtual downward force F_vt (5)" causality="parameter" variability="fixed">
+      <Real unit="N" min="0" max="100" start="5.3"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.virtual_spring" valueReference="310" description="Virtual spring k_vt (5)" causality="parameter" variability="fixed">
+      <Real unit="N/m" min="0" max="10000" start="490"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.virtual_rest" valueReference="311" description="Rest length of the virtual spring (5)" causality="parameter" variability="fixed">
+      <Real unit="mm" min="0" max="200" start="16.6"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.friction" valueReference="312" description="Coulomb friction force (0 = off)" causality="parameter" variability="fixed">
+      <Real unit="N" min="0" max="50" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.stroke" valueReference="313" description="Stroke between the hard end stops" causality="parameter" variability="fixed">
+      <Real unit="mm" min="5" max="200" start="33"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.margin" valueReference="314" description="Safety margin kept at both ends of the stroke" causality="parameter" variability="fixed">
+      <Real unit="mm" min="0" max="20" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.duty_limit" valueReference="315" description="PWM duty magnitude limit" causality="parameter" variability="fixed">
+      <Real unit="%" min="1" max="100" start="100"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.noise_h" valueReference="316" description="Height sensor noise (standard deviation)" causality="parameter" variability="fixed">
+      <Real unit="mm" min="0" max="5" start="0.02"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.noise_flow" valueReference="317" description="Flow sensor noise (standard deviation)" causality="parameter" variability="fixed">
+      <Real unit="L/s" min="0" max="1" start="0.005"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.noise_p" valueReference="318" description="Pressure sensor noise (standard deviation)" causality="parameter" variability="fixed">
+      <Real unit="hPa" min="0" max="10" start="0.05"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.seed" valueReference="319" description="Seed of the sensor noise (equal seeds, equal runs)" causality="parameter" variability="fixed">
+      <Integer min="0" max="2147483647" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="rig.delay_steps" valueReference="320" description="Actuator transport delay in control steps" causality="parameter" variability="fixed">
+      <Integer min="0" max="10000" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.kind" valueReference="400" description="Controller: hinf (H∞ loop shaping), pi (flow PI baseline) or ideal" causality="parameter" variability="fixed">
+      <String start="hinf"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.h_scale" valueReference="401" description="Scaling h_max of D_e (12)" causality="parameter" variability="fixed">
+      <Real unit="mm" min="1" max="1000" start="35"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.flow_scale" valueReference="402" description="Scaling V̇_max of D_e (12)" causality="parameter" variability="fixed">
+      <Real unit="L/s" min="0.01" max="100" start="1.7999999999999998"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.w_h_gain" valueReference="403" description="Height weight gain of W2 (13)" causality="parameter" variability="fixed">
+      <Real unit="1" min="0.001" max="1000" start="1.77"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.w_h_tau" valueReference="404" description="Height weight low-pass time constant (13)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.001" max="10000" start="80"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.w_f_gain" valueReference="405" description="Flow weight gain of W2 (13)" causality="parameter" variability="fixed">
+      <Real unit="1" min="0.001" max="10000" start="17.8"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.w_f_zero" valueReference="406" description="Flow weight zero time constant (13)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0" max="100" start="0.02"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.w_f_tau" valueReference="407" description="Flow weight low-pass time constant (13)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0001" max="10000" start="2"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.gamma_factor" valueReference="408" description="γ = factor·γ_min (1 = optimal)" causality="parameter" variability="fixed">
+      <Real unit="1" min="1" max="10" start="1"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.order" valueReference="409" description="Order of the reduced H∞ controller (0 = full order)" causality="parameter" variability="fixed">
+      <Integer min="0" max="8" start="3"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.reduction" valueReference="410" description="Reduction: matchdc (balanced residualization) or truncate" causality="parameter" variability="fixed">
+      <String start="matchdc"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.pi_kp" valueReference="411" description="PI baseline: proportional gain on the flow error" causality="parameter" variability="fixed">
+      <Real unit="%/(L/s)" min="0" max="10000" start="30"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.pi_ki" valueReference="412" description="PI baseline: integral gain on the flow error" causality="parameter" variability="fixed">
+      <Real unit="%/L" min="0" max="1000000" start="300"/>
+    </ScalarVariable>
+    <ScalarVariable name="control.pressure_feedforward" valueReference="413" description="Feed-forward of the measured bellow pressure force p_bel·A" causality="parameter" variability="fixed">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.source" valueReference="500" description="Reference flow: lung-model or replay" causality="parameter" variability="fixed">
+      <String start="lung-model"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.replay_file" valueReference="501" description="Recorded flow CSV (time s, flow); absolute, or relative to the FMU resources / the config file" causality="parameter" variability="fixed">
+      <String start=""/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.replay_lpm" valueReference="502" description="The replay file&apos;s flow column is in L/min (else L/s)" causality="parameter" variability="fixed">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.replay_scale" valueReference="503" description="Scale applied to the recorded flow (paper: 1/3)" causality="parameter" variability="fixed">
+      <Real unit="1" min="0.001" max="100" start="0.3333333333333333"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.replay_start" valueReference="504" description="Start of the replayed window in the recording" causality="parameter" variability="fixed">
+      <Real unit="s" min="0" max="1e7" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.replay_length" valueReference="505" description="Length of the replayed window (0 = to the end)" causality="parameter" variability="fixed">
+      <Real unit="s" min="0" max="1e7" start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="reference.replay_loop" valueReference="506" description="Start the replay again at the end of the window" causality="parameter" variability="fixed">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <ScalarVariable name="sim.ts" valueReference="600" description="Control and integration step Ts" causality="parameter" variability="fixed">
+      <Real unit="s" min="0.0001" max="0.01" start="0.001"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="2" dependencies=""/>
+      <Unknown index="3" dependencies=""/>
+      <Unknown index="4" dependencies=""/>
+      <Unknown index="5" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="6" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="10" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="13" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="14" dependencies="1" dependenciesKind="dependent"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="2" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="3" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="4" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="5" dependencies="1 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="6" dependencies="1 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="7" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="8" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="9" dependencies="1 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="10" dependencies="1 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="11" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="12" dependencies="15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="13" dependencies="1 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+      <Unknown index="14" dependencies="1 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55 56 57 58 59 60 61 62 63 64 65 66 67 68 69 70 71" dependenciesKind="dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent dependent"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>
