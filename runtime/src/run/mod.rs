@@ -1,0 +1,493 @@
+//! `testlung run`: the hardware runtime. The very same reference,
+//! controller and feed-forward as `simulate` and the FMU (the core's
+//! [`ControlStep`]) run at a fixed step against a [`backend::Backend`]:
+//! the in-process virtual rig (`sim`, default), an I/O bridge or
+//! microcontroller over UDP (`udp`, protocol in `docs/udp-protocol.md`), or
+//! Linux devices (`linux`: sysfs PWM, IIO ADC, SFM3300 on I2C).
+//!
+//! Lifecycle (ros2_control's): configure → activate → run → safe stop →
+//! finalize. The loop itself is in [`rt`]; the safety checks in
+//! [`supervisor`]; the lock-free log in [`log`].
+//!
+//! Configuration: the run's TOML file is the core's configuration file
+//! (`[lung]`, `[rig]`, `[control]`, …, see `testlung::config`) plus one
+//! section of its own, `[runtime]`, read here:
+//!
+//! ```toml
+//! [runtime]
+//! backend = "udp"          # sim | udp | linux
+//! rate = 1000              # Hz
+//! duration = 60            # s
+//! rt_priority = 80         # SCHED_FIFO priority, 0 = do not ask
+//! log_capacity = 65536     # ring-buffer records
+//! [runtime.supervisor]
+//! h_min = 2.0              # mm (default: rig margin)
+//! h_max = 31.0             # mm (default: stroke − margin)
+//! frozen_cycles = 500      # identical readings in a row = frozen (0 = off)
+//! max_missed_in_row = 10   # cycles without a new frame still tolerated
+//! duty_limit = 100.0       # % (default: rig.duty_limit)
+//! p_min = -100.0           # hPa
+//! p_max = 120.0            # hPa
+//! flow_max = 4.17          # L/s
+//! [runtime.udp]            # see udp::UdpConfig
+//! [runtime.linux]          # see linux::LinuxConfig
+//! ```
+//! Command-line options override the file. Clinical units in the file,
+//! SI inside (conversions through `testlung::units`).
+
+pub mod backend;
+pub mod bridge_sim;
+pub mod linux;
+pub mod log;
+pub mod plot;
+pub mod rt;
+pub mod sfm3300;
+pub mod sim;
+pub mod supervisor;
+pub mod udp;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context, Result};
+use serde::Deserialize;
+use testlung::closed_loop::{build_controller, build_reference, AnyController, ControlStep};
+use testlung::control::pi::PiController;
+use testlung::identify::protocol::VentilatorProfile;
+use testlung::params::{ControllerKind, FlowSource, Params};
+use testlung::units;
+
+pub use bridge_sim::{bridge_sim, BridgeSimArgs};
+
+use backend::Backend;
+use supervisor::{StopFlag, StopReason, Supervisor, SupervisorConfig};
+
+/// Highest loop rate accepted, Hz.
+pub const MAX_RATE_HZ: f64 = 10_000.0;
+
+/// Which hardware the loop drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendKind {
+    /// The virtual rig, in-process.
+    Sim,
+    /// An I/O bridge or microcontroller over UDP.
+    Udp,
+    /// Linux devices: sysfs PWM, IIO ADC, SFM3300 on I2C.
+    Linux,
+}
+
+/// What the run does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Experiment {
+    /// Follow the lung model (14)–(17) driven by the measured airway pressure.
+    LungModel,
+    /// Follow a recorded flow (`reference.replay_file`).
+    Replay,
+    /// Identification (II-C): feed-forward of the virtual force and spring
+    /// only, no feedback; the sim backend applies the protocol's pressure.
+    Identification,
+}
+
+/// `testlung run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Configuration file (core sections plus `[runtime]`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Hardware backend (default: `[runtime].backend`, else sim).
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendKind>,
+    /// Loop rate, Hz (default 1000, at most 10000).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Run length, s (default `[runtime].duration`, else `sim.duration`).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Experiment (default: the configured reference source).
+    #[arg(long, value_enum)]
+    pub experiment: Option<Experiment>,
+    /// CSV log (written as FILE.partial, renamed when complete).
+    #[arg(long, default_value = "testlung-run.csv")]
+    pub log: PathBuf,
+    /// Do not ask for SCHED_FIFO (and do not warn about it).
+    #[arg(long)]
+    pub no_rt: bool,
+    /// Skip the plots after the run.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+impl RunArgs {
+    /// Arguments for a sim run of `duration` s logging to `log`.
+    pub fn sim(duration: f64, log: PathBuf) -> Self {
+        Self {
+            config: None,
+            backend: Some(BackendKind::Sim),
+            rate: None,
+            duration: Some(duration),
+            experiment: None,
+            log,
+            no_rt: true,
+            no_plots: true,
+        }
+    }
+}
+
+/// `[runtime.supervisor]`, clinical units; absent keys take the rig's limits.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorSection {
+    pub h_min: Option<f64>,
+    pub h_max: Option<f64>,
+    pub frozen_cycles: Option<u32>,
+    pub max_missed_in_row: Option<u32>,
+    pub duty_limit: Option<f64>,
+    pub p_min: Option<f64>,
+    pub p_max: Option<f64>,
+    pub flow_max: Option<f64>,
+}
+
+/// The `[runtime]` section.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RuntimeSection {
+    pub backend: BackendKind,
+    pub rate: f64,
+    pub duration: Option<f64>,
+    pub rt_priority: i32,
+    pub log_capacity: usize,
+    pub supervisor: SupervisorSection,
+    pub udp: udp::UdpConfig,
+    pub linux: linux::LinuxConfig,
+}
+
+impl Default for RuntimeSection {
+    fn default() -> Self {
+        Self {
+            backend: BackendKind::Sim,
+            rate: 1000.0,
+            duration: None,
+            rt_priority: 80,
+            log_capacity: 1 << 16,
+            supervisor: SupervisorSection::default(),
+            udp: udp::UdpConfig::default(),
+            linux: linux::LinuxConfig::default(),
+        }
+    }
+}
+
+/// Read a run configuration: the core's parameters and the `[runtime]`
+/// section. Relative paths in `[runtime]` and `reference.replay_file` are
+/// resolved against the file's directory.
+pub fn load_config(path: &Path) -> Result<(Params, RuntimeSection)> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config file {name}"))?;
+    parse_config(&text, &name, path.parent())
+}
+
+/// [`load_config`] on text.
+pub fn parse_config(text: &str, name: &str, dir: Option<&Path>) -> Result<(Params, RuntimeSection)> {
+    let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow!("config file {name} is not valid TOML: {}", e.message()))?;
+    let rt: RuntimeSection = match table.remove("runtime") {
+        Some(v) => v.try_into().map_err(|e: toml::de::Error| anyhow!("config file {name}, [runtime]: {}", e.message()))?,
+        None => RuntimeSection::default(),
+    };
+    let rest = toml::to_string(&table).map_err(|e| anyhow!("config file {name}: {e}"))?;
+    let mut p = Params::default();
+    testlung::config::apply_toml(&mut p, &rest, name)?;
+    let mut rt = rt;
+    if let Some(dir) = dir {
+        if !p.reference.replay_file.is_empty() && Path::new(&p.reference.replay_file).is_relative() {
+            p.reference.replay_file = dir.join(&p.reference.replay_file).display().to_string();
+        }
+        rt.linux.resolve_relative(dir);
+    }
+    Ok((p, rt))
+}
+
+/// The supervisor's limits for `params` and the `[runtime.supervisor]` overrides.
+pub fn supervisor_config(params: &Params, s: &SupervisorSection) -> Result<SupervisorConfig> {
+    let rig = &params.rig;
+    let mut c = SupervisorConfig {
+        h_min_m: rig.h_min_safe(),
+        h_max_m: rig.h_max_safe(),
+        h_sensor_min_m: -1e-3,
+        h_sensor_max_m: rig.stroke + 1e-3,
+        duty_limit: rig.duty_limit,
+        ..SupervisorConfig::default()
+    };
+    if let Some(v) = s.h_min {
+        c.h_min_m = units::mm(v);
+    }
+    if let Some(v) = s.h_max {
+        c.h_max_m = units::mm(v);
+    }
+    if let Some(v) = s.frozen_cycles {
+        c.frozen_cycles = v;
+    }
+    if let Some(v) = s.max_missed_in_row {
+        c.max_missed_in_row = v;
+    }
+    if let Some(v) = s.duty_limit {
+        c.duty_limit = units::percent(v);
+    }
+    if let Some(v) = s.p_min {
+        c.p_min_pa = units::hpa(v);
+    }
+    if let Some(v) = s.p_max {
+        c.p_max_pa = units::hpa(v);
+    }
+    if let Some(v) = s.flow_max {
+        c.flow_abs_max_m3ps = units::lps(v);
+    }
+    if !(c.h_min_m < c.h_max_m) {
+        bail!("[runtime.supervisor]: h_min {} mm must be below h_max {} mm", units::to_mm(c.h_min_m), units::to_mm(c.h_max_m));
+    }
+    if !(c.duty_limit > 0.0 && c.duty_limit <= 1.0) {
+        bail!("[runtime.supervisor]: duty_limit {} % must be in (0, 100]", units::to_percent(c.duty_limit));
+    }
+    Ok(c)
+}
+
+/// A prepared run (everything built, nothing started).
+pub struct Prepared {
+    pub params: Params,
+    pub runtime: RuntimeSection,
+    pub backend_kind: BackendKind,
+    pub experiment: Experiment,
+    pub ctrl: ControlStep,
+    pub backend: Box<dyn Backend + Send>,
+    pub supervisor: SupervisorConfig,
+    pub cycles: u64,
+    pub notes: Vec<String>,
+}
+
+/// Build the parameters, control step, supervisor and backend of a run.
+pub fn prepare(args: &RunArgs) -> Result<Prepared> {
+    let (mut params, rt) = match &args.config {
+        Some(p) => load_config(p)?,
+        None => (Params::default(), RuntimeSection::default()),
+    };
+    let mut notes = Vec::new();
+    let rate = args.rate.unwrap_or(rt.rate);
+    if !(rate.is_finite() && rate >= 1.0 && rate <= MAX_RATE_HZ) {
+        bail!("--rate {rate} Hz is out of range: allowed 1 … {MAX_RATE_HZ} Hz");
+    }
+    params.sim.ts = 1.0 / rate;
+    let experiment = args.experiment.unwrap_or(match params.reference.source {
+        FlowSource::LungModel => Experiment::LungModel,
+        FlowSource::Replay => Experiment::Replay,
+    });
+    let backend_kind = args.backend.unwrap_or(rt.backend);
+    let mut pressure = sim::PressureSource::Constant(params.sim.p_aw);
+    let mut default_duration = rt.duration.unwrap_or(params.sim.duration);
+    match experiment {
+        Experiment::LungModel => params.reference.source = FlowSource::LungModel,
+        Experiment::Replay => {
+            params.reference.source = FlowSource::Replay;
+            if params.reference.replay_file.is_empty() {
+                bail!("--experiment replay needs reference.replay_file in the config");
+            }
+        }
+        Experiment::Identification => {
+            params.reference.source = FlowSource::LungModel;
+            if !params.rig.virtual_enabled {
+                params.rig.virtual_enabled = true;
+                notes.push("identification: rig.virtual_enabled switched on (the virtual force and spring of (5))".into());
+            }
+            let profile = VentilatorProfile::training();
+            if rt.duration.is_none() {
+                default_duration = profile.duration();
+            }
+            pressure = sim::PressureSource::Profile(profile);
+        }
+    }
+    let duration = args.duration.unwrap_or(default_duration);
+    if !(duration.is_finite() && duration > 0.0 && duration <= 7.0 * 86400.0) {
+        bail!("--duration {duration} s is out of range: allowed (0, 604800] s");
+    }
+    let cycles = (duration * rate).round().max(1.0) as u64;
+    let reference = build_reference(&params)?;
+    let controller = match experiment {
+        Experiment::Identification => AnyController::Pi(PiController::new(0.0, 0.0, params.sim.ts)),
+        _ => {
+            if params.control.kind == ControllerKind::Ideal {
+                bail!("control.kind = ideal has no hardware: choose hinf or pi for `testlung run`");
+            }
+            build_controller(&params)?
+        }
+    };
+    let ctrl = ControlStep::new(&params, reference, controller)?;
+    let mut supervisor = supervisor_config(&params, &rt.supervisor)?;
+    let backend: Box<dyn Backend + Send> = match backend_kind {
+        BackendKind::Sim => {
+            let rig = &params.rig;
+            for (i, (noise, name)) in
+                [(rig.noise_p, "p_aw"), (rig.noise_p, "p_bel"), (rig.noise_flow, "flow"), (rig.noise_h, "h")].into_iter().enumerate()
+            {
+                if noise == 0.0 && supervisor.frozen_cycles > 0 {
+                    supervisor.frozen_channels[i] = false;
+                    notes.push(format!("sim: no sensor noise on {name}, so its frozen-sensor check is off"));
+                }
+            }
+            if let sim::PressureSource::Profile(_) = pressure {
+                // The profile holds the pressure constant for long stretches.
+                supervisor.frozen_channels[0] = false;
+                supervisor.frozen_channels[1] = false;
+            }
+            Box::new(sim::SimBackend::new(params.rig, ctrl.h_ref_now(), pressure))
+        }
+        BackendKind::Udp => Box::new(udp::UdpBackend::new(rt.udp.clone())),
+        BackendKind::Linux => Box::new(linux::LinuxBackend::new(rt.linux.clone())),
+    };
+    Ok(Prepared { params, runtime: rt, backend_kind, experiment, ctrl, backend, supervisor, cycles, notes })
+}
+
+/// Timing figures of a run, µs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TimingSummary {
+    pub wake_us: rt::Percentiles,
+    pub compute_us: rt::Percentiles,
+    pub overruns: u64,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    pub reason: StopReason,
+    pub reason_text: String,
+    pub cycles: u64,
+    pub last_command: backend::PwmCommand,
+    pub timing: TimingSummary,
+    pub log: log::LogSummary,
+    pub backend: backend::BackendStats,
+    pub rt: rt::RtStatus,
+    pub rate_hz: f64,
+    /// Per-cycle wake-up latency and compute time, µs.
+    pub wake_us: Vec<f64>,
+    pub compute_us: Vec<f64>,
+}
+
+/// Run a prepared loop to its end: activate, loop, safe stop, finalize.
+/// Returns the report even for a supervisor stop (check `reason`).
+pub fn execute(mut p: Prepared, log_path: &Path, stop: &StopFlag, want_rt: bool) -> Result<RunReport> {
+    let ts = p.ctrl.ts();
+    let rate = 1.0 / ts;
+    // 1. Memory: lock first so every later allocation is resident.
+    let mut rt_status = rt::RtStatus::default();
+    if want_rt {
+        rt_status = rt::lock_memory();
+    }
+    let mut timing = rt::Timing::with_capacity(p.cycles as usize);
+    // 2. Configure and activate the hardware (may block, may allocate).
+    p.backend.configure(ts).map_err(|e| anyhow!("{} backend: configure: {e}", p.backend.name()))?;
+    if let Err(e) = p.backend.activate() {
+        let _ = p.backend.safe_stop();
+        bail!("{} backend: activate: {e}", p.backend.name());
+    }
+    // 3. The log writer thread (before SCHED_FIFO, so it does not inherit it).
+    let mut logger = match log::Logger::create(log_path, p.runtime.log_capacity) {
+        Ok(l) => l,
+        Err(e) => {
+            let _ = p.backend.safe_stop();
+            let _ = p.backend.deactivate();
+            bail!("cannot create the log {}: {e}", log_path.display());
+        }
+    };
+    if want_rt {
+        let fifo = rt::set_fifo(p.runtime.rt_priority);
+        rt_status.fifo_priority = fifo.fifo_priority;
+        rt_status.warnings.extend(fifo.warnings);
+    }
+    for w in &rt_status.warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut sup = Supervisor::new(p.supervisor);
+    let settings = rt::LoopSettings { period_ns: (ts * 1e9).round() as i64, cycles: p.cycles, area_m2: p.params.rig.plant.area };
+    // 4. Run.
+    let out = rt::run_loop(p.backend.as_mut(), &mut p.ctrl, &mut sup, &mut logger, stop, settings, &mut timing);
+    // 5. Finalize: back to normal scheduling, release the hardware, close the log.
+    if want_rt {
+        rt::set_normal();
+    }
+    if out.safe_stop_failed {
+        eprintln!("warning: the backend's safe_stop reported an error; check the hardware");
+    }
+    if let Err(e) = p.backend.deactivate() {
+        eprintln!("warning: {} backend: deactivate: {e}", p.backend.name());
+    }
+    let log = logger.finish().with_context(|| format!("finishing the log {}", log_path.display()))?;
+    let wake: Vec<f64> = timing.wake_ns.iter().map(|&x| x as f64 * 1e-3).collect();
+    let compute: Vec<f64> = timing.compute_ns.iter().map(|&x| x as f64 * 1e-3).collect();
+    let summary = TimingSummary { wake_us: rt::percentiles(&wake), compute_us: rt::percentiles(&compute), overruns: timing.overruns };
+    Ok(RunReport {
+        reason: out.reason,
+        reason_text: out.reason.describe(&p.supervisor),
+        cycles: out.cycles,
+        last_command: out.last_command,
+        timing: summary,
+        log,
+        backend: p.backend.stats(),
+        rt: rt_status,
+        rate_hz: rate,
+        wake_us: wake,
+        compute_us: compute,
+    })
+}
+
+/// Print the report.
+pub fn print_report(r: &RunReport, backend: &str) {
+    let t = &r.timing;
+    println!("testlung run: {backend} backend, {} Hz, {} cycles ({:.3} s)", r.rate_hz, r.cycles, r.cycles as f64 / r.rate_hz);
+    println!("  stop: {} ({}); last command duty {} %, enable {}", r.reason.code(), r.reason_text, units::to_percent(r.last_command.duty), r.last_command.enable);
+    println!(
+        "  real time: mlockall {}, SCHED_FIFO {}",
+        if r.rt.mlocked { "yes" } else { "no" },
+        r.rt.fifo_priority.map(|p| format!("priority {p}")).unwrap_or_else(|| "no".into())
+    );
+    println!("  wake-up latency µs: p50 {:.2}  p99 {:.2}  max {:.2}", t.wake_us.p50, t.wake_us.p99, t.wake_us.max);
+    println!("  compute time µs:    p50 {:.2}  p99 {:.2}  max {:.2}", t.compute_us.p50, t.compute_us.p99, t.compute_us.max);
+    println!("  overruns: {}", t.overruns);
+    println!("  log: {} ({} rows, {} dropped samples)", r.log.path.display(), r.log.rows, r.log.dropped);
+    let b = &r.backend;
+    if b.dropped_source + b.dropped_crc + b.dropped_stale + b.dropped_malformed + b.frames_missed > 0 || backend == "udp" {
+        println!(
+            "  frames: {} ok, {} missed cycles; dropped: {} wrong source, {} bad CRC, {} stale sequence, {} malformed; {} commands sent",
+            b.frames_ok, b.frames_missed, b.dropped_source, b.dropped_crc, b.dropped_stale, b.dropped_malformed, b.commands_sent
+        );
+    }
+}
+
+/// `testlung run`.
+pub fn run(args: &RunArgs) -> Result<()> {
+    let p = prepare(args)?;
+    for n in &p.notes {
+        eprintln!("note: {n}");
+    }
+    let backend_name = p.backend.name();
+    let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handlers")?;
+    let report = execute(p, &args.log, &stop, !args.no_rt)?;
+    print_report(&report, backend_name);
+    if !args.no_plots {
+        let stem = args.log.with_extension("");
+        let mut timing_stem = stem.clone().into_os_string();
+        timing_stem.push("_timing");
+        let timing_stem = PathBuf::from(timing_stem);
+        let title = format!("testlung run — {backend_name}, {} Hz", report.rate_hz);
+        match plot::timing_histograms(&timing_stem, &title, &report.wake_us, &report.compute_us) {
+            Ok(()) => println!("  timing histogram: {}.svg, .png", timing_stem.display()),
+            Err(e) => eprintln!("warning: timing histogram not written: {e:#}"),
+        }
+        // HOOK(lead): the same metrics and plots as `simulate`. When
+        // `testlung::metrics` and the runtime's plot functions land, call them
+        // here on the log (its columns are the variable table's outputs).
+        after_run_metrics(&report.log.path);
+    }
+    if report.reason.is_fault() {
+        bail!("safe stop: {} — PWM 0, enable off; the log {} is complete", report.reason_text, report.log.path.display());
+    }
+    Ok(())
+}
+
+/// HOOK(lead): metrics and `simulate` plots over a finished run log.
+fn after_run_metrics(_log: &Path) {}

@@ -1,0 +1,283 @@
+//! The fixed-step real-time loop and its timing.
+//!
+//! Each cycle k: sleep to the absolute deadline `t0 + k·Ts` on
+//! CLOCK_MONOTONIC (`clock_nanosleep` with TIMER_ABSTIME, so errors do not
+//! accumulate) → read the sensors → supervisor → reference and controller
+//! (the core's `ControlStep`) → supervisor on the command → write the PWM →
+//! push one log record. Wake-up latency (wake time − deadline) and compute
+//! time (wake → after write) go into storage preallocated before the loop;
+//! a cycle that finishes after the next deadline counts as an overrun (the
+//! loop then runs late rather than skipping steps, because the controller
+//! and the reference are discretized for exactly Ts).
+//!
+//! A stop (fault, signal, or the last cycle) is handled in the cycle that
+//! decides it: the command written in that cycle is PWM 0 with the enable
+//! off, then `safe_stop` is called. Nothing in the loop allocates or blocks
+//! (see the allocation test in `runtime/tests/run_alloc.rs`).
+
+use testlung::closed_loop::{ControlStep, Sample};
+
+use super::backend::{Backend, PwmCommand, Reading};
+use super::log::{LogRecord, Logger};
+use super::supervisor::{StopFlag, StopReason, Supervisor};
+
+/// Monotonic time in ns.
+#[inline]
+pub fn now_ns() -> i64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: valid pointer to a timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as i64 * 1_000_000_000 + ts.tv_nsec as i64
+}
+
+/// Sleep until the absolute monotonic time `t_ns` (retries on EINTR).
+#[inline]
+pub fn sleep_until_ns(t_ns: i64) {
+    let ts = libc::timespec { tv_sec: (t_ns / 1_000_000_000) as libc::time_t, tv_nsec: (t_ns % 1_000_000_000) as libc::c_long };
+    loop {
+        // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let r = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
+        if r != libc::EINTR {
+            break;
+        }
+    }
+}
+
+/// What real-time setup achieved.
+#[derive(Debug, Clone, Default)]
+pub struct RtStatus {
+    pub mlocked: bool,
+    pub fifo_priority: Option<i32>,
+    /// Human-readable warnings (why something was not possible).
+    pub warnings: Vec<String>,
+}
+
+/// Lock all current and future memory (mlockall) and pre-fault some
+/// stack. A failure becomes a warning with the reason.
+pub fn lock_memory() -> RtStatus {
+    let mut st = RtStatus::default();
+    // SAFETY: plain system call with valid flags.
+    let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if r == 0 {
+        st.mlocked = true;
+    } else {
+        let e = std::io::Error::last_os_error();
+        st.warnings.push(format!(
+            "mlockall failed ({e}); memory may be paged out during the run (needs CAP_IPC_LOCK or a large enough RLIMIT_MEMLOCK)"
+        ));
+    }
+    prefault_stack();
+    st
+}
+
+#[inline(never)]
+fn prefault_stack() {
+    let mut stack = [0u8; 256 * 1024];
+    for i in (0..stack.len()).step_by(4096) {
+        // SAFETY: in-bounds write, volatile so it is not optimized away.
+        unsafe { std::ptr::write_volatile(stack.as_mut_ptr().add(i), 1) };
+    }
+    std::hint::black_box(&stack);
+}
+
+/// Switch the calling thread to SCHED_FIFO with `priority` (0 = do not
+/// try). A failure becomes a warning with the reason.
+pub fn set_fifo(priority: i32) -> RtStatus {
+    let mut st = RtStatus::default();
+    if priority <= 0 {
+        return st;
+    }
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: pthread_self is always valid; param is a valid pointer.
+    let r = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+    if r == 0 {
+        st.fifo_priority = Some(priority);
+    } else {
+        let e = std::io::Error::from_raw_os_error(r);
+        st.warnings.push(format!(
+            "SCHED_FIFO priority {priority} not permitted ({e}); running with the normal scheduler, expect larger wake-up latency (needs CAP_SYS_NICE or RLIMIT_RTPRIO ≥ {priority})"
+        ));
+    }
+    st
+}
+
+/// Back to SCHED_OTHER and unlocked memory after the loop.
+pub fn set_normal() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: as in set_fifo; munlockall has no arguments.
+    unsafe {
+        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param);
+        libc::munlockall();
+    }
+}
+
+/// Per-cycle timing, preallocated for the whole run.
+#[derive(Debug, Clone)]
+pub struct Timing {
+    /// Wake-up latency per cycle, ns (negative = woke before the deadline).
+    pub wake_ns: Vec<i64>,
+    /// Compute time per cycle, ns.
+    pub compute_ns: Vec<u32>,
+    /// Cycles that ended after the next cycle's deadline.
+    pub overruns: u64,
+}
+
+impl Timing {
+    pub fn with_capacity(n: usize) -> Self {
+        let mut t = Self { wake_ns: Vec::with_capacity(n), compute_ns: Vec::with_capacity(n), overruns: 0 };
+        // Touch the pages now (so they are resident and locked before the loop).
+        t.wake_ns.resize(n, 0);
+        t.compute_ns.resize(n, 0);
+        t.wake_ns.clear();
+        t.compute_ns.clear();
+        t
+    }
+}
+
+/// Percentiles of a set of samples.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Percentiles {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// p50/p99/max of `v` (any order); zeros for an empty set.
+pub fn percentiles(v: &[f64]) -> Percentiles {
+    if v.is_empty() {
+        return Percentiles::default();
+    }
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let q = |p: f64| s[((p * (s.len() - 1) as f64).round() as usize).min(s.len() - 1)];
+    Percentiles { p50: q(0.5), p99: q(0.99), max: s[s.len() - 1] }
+}
+
+/// Settings of one loop.
+#[derive(Debug, Clone, Copy)]
+pub struct LoopSettings {
+    /// Period, ns.
+    pub period_ns: i64,
+    /// Number of cycles to run (the last one writes the safe command).
+    pub cycles: u64,
+    /// Bellow area A, m² (the logged volume is A·h).
+    pub area_m2: f64,
+}
+
+/// Outcome of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopOutcome {
+    pub cycles: u64,
+    pub reason: StopReason,
+    /// The last command written.
+    pub last_command: PwmCommand,
+    /// Error of the final `safe_stop` call, if it failed.
+    pub safe_stop_failed: bool,
+}
+
+/// Run the loop. The backend must be activated; `timing` must have room
+/// for `settings.cycles` entries (it is not grown).
+#[allow(clippy::too_many_arguments)]
+pub fn run_loop<B: Backend + ?Sized>(
+    backend: &mut B,
+    ctrl: &mut ControlStep,
+    sup: &mut Supervisor,
+    log: &mut Logger,
+    stop: &StopFlag,
+    settings: LoopSettings,
+    timing: &mut Timing,
+) -> LoopOutcome {
+    let ts = ctrl.ts();
+    let period = settings.period_ns;
+    let cap = timing.wake_ns.capacity().min(timing.compute_ns.capacity()) as u64;
+    let cycles = settings.cycles.min(cap).max(1);
+    let mut last = Reading::default();
+    let mut last_cmd = PwmCommand::SAFE;
+    let t0 = now_ns() + period; // first deadline one period ahead
+    let mut k: u64 = 0;
+    let reason = loop {
+        let deadline = t0 + k as i64 * period;
+        sleep_until_ns(deadline);
+        let t_wake = now_ns();
+        let t = k as f64 * ts;
+
+        let mut reason = None;
+        if stop.is_set() {
+            reason = Some(sup.trip(StopReason::Signal));
+        }
+        let reading = match backend.read(t) {
+            Ok(r) => r,
+            Err(e) => {
+                let r = sup.trip(StopReason::ReadError(e.kind));
+                reason.get_or_insert(r);
+                Reading { fresh: false, ..last }
+            }
+        };
+        last = reading;
+        if reason.is_none() {
+            reason = sup.check_reading(&reading);
+        }
+        let c = ctrl.step(&reading.sensors);
+        if reason.is_none() {
+            reason = sup.check_command(c.u_demand, c.u);
+        }
+        if reason.is_none() && k + 1 >= cycles {
+            reason = Some(sup.trip(StopReason::Completed));
+        }
+        let cmd = if reason.is_some() { PwmCommand::SAFE } else { PwmCommand { duty: c.u, enable: true } };
+        if let Err(e) = backend.write(&cmd) {
+            let r = sup.trip(StopReason::WriteError(e.kind));
+            reason.get_or_insert(r);
+        }
+        last_cmd = cmd;
+        let mut safe_stop_failed = false;
+        if reason.is_some() {
+            safe_stop_failed = backend.safe_stop().is_err();
+        }
+        let t_done = now_ns();
+        let wake = t_wake - deadline;
+        let compute = (t_done - t_wake).clamp(0, u32::MAX as i64) as u32;
+        timing.wake_ns.push(wake);
+        timing.compute_ns.push(compute);
+        if t_done > deadline + period {
+            timing.overruns += 1;
+        }
+
+        let truth = backend.truth();
+        let s = &reading.sensors;
+        let (h, flow, p_aw) = match truth {
+            Some(tr) => (tr.h_m, tr.flow_m3ps, tr.p_aw_pa),
+            None => (s.h_m, s.flow_m3ps, s.p_aw_pa),
+        };
+        let sample = Sample {
+            t,
+            p_aw,
+            meas: *s,
+            p_mus: c.p_mus,
+            flow_ref: c.flow_ref,
+            h_ref: c.h_ref,
+            h,
+            flow,
+            volume: settings.area_m2 * h,
+            u_demand: c.u_demand,
+            u: cmd.duty,
+            saturated: c.saturated,
+        };
+        log.push(&LogRecord {
+            k,
+            sample,
+            enable: cmd.enable,
+            fresh: reading.fresh,
+            status: reading.status,
+            missed_in_row: reading.missed_in_row,
+            stop: sup.stopped(),
+            wake_ns: wake,
+            compute_ns: compute,
+        });
+        k += 1;
+        if let Some(r) = reason {
+            break (r, safe_stop_failed);
+        }
+    };
+    LoopOutcome { cycles: k, reason: reason.0, last_command: last_cmd, safe_stop_failed: reason.1 }
+}

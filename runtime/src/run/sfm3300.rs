@@ -1,0 +1,1 @@
+//! SFM3300 (in progress).
