@@ -157,7 +157,7 @@ pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) ->
     );
     if exp == Experiment::LungModel {
         s += &format!(
-            "Lung: R = {} hPa·s/L, C = {} L/hPa, p̂_mus = {} hPa, f_mus = {} /min, T_i = {} s, T_e = {} s.\n",
+            "Lung: R = {:.4} hPa·s/L, C = {:.5} L/hPa, p̂_mus = {:.3} hPa, f_mus = {:.3} /min, T_i = {} s, T_e = {} s.\n",
             units::HPA_S_PER_L.from_si(p.lung.resistance),
             units::L_PER_HPA.from_si(p.lung.compliance),
             units::to_hpa(p.effort.amplitude),

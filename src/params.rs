@@ -93,7 +93,10 @@ pub struct RigParams {
     /// Standard deviation of the flow sensor noise, m³/s. Default 0.005 L/s
     /// (SFM3300 class).
     pub noise_flow: f64,
-    /// Standard deviation of the pressure sensor noise, Pa. Default 0.05 hPa.
+    /// Standard deviation of the pressure sensor noise, Pa. Default 0.01 hPa.
+    /// Mind that the lung-model reference turns measured pressure into flow
+    /// through 1/R: with the paper's R = 1 hPa·s/L every 0.01 hPa of noise
+    /// is 0.01 L/s of reference-flow noise.
     pub noise_p: f64,
     /// Seed of the sensor noise generator; equal seeds give equal runs.
     pub seed: u64,
@@ -117,7 +120,7 @@ impl Default for RigParams {
             duty_limit: 1.0,
             noise_h: 0.02e-3,
             noise_flow: 0.005e-3,
-            noise_p: 5.0,
+            noise_p: 1.0,
             seed: 1,
             delay_steps: 1,
         }

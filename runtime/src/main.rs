@@ -1,1 +1,62 @@
-fn main() {}
+//! `testlung`: the command line of the mechatronic test lung. Glue only —
+//! every physical and numerical component lives in the `testlung` library.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use testlung::experiment::Experiment;
+
+mod plot;
+mod simulate;
+mod synthesize;
+
+#[derive(Parser)]
+#[command(name = "testlung", version, about = "Mechatronic test lung with spontaneous breathing: simulation, experiments, synthesis, identification, hardware runtime")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the closed loop on the virtual rig and write trace, metrics and plots.
+    Simulate(simulate::CommonArgs),
+    /// Run one of the paper's experiments and write a report next to the paper's numbers.
+    Experiment {
+        #[command(subcommand)]
+        which: ExperimentCmd,
+    },
+    /// Synthesize the H∞ loop-shaping controller and print the design report.
+    Synthesize(synthesize::SynthesizeArgs),
+    /// Print every configuration key with its default value, unit and range (a valid config file).
+    Config,
+}
+
+#[derive(Subcommand)]
+enum ExperimentCmd {
+    /// 300 s against the lung model with the paper's settings (section III-B, Fig. 9/10).
+    LungModel(simulate::CommonArgs),
+    /// A 60 s window of a recorded flow, scaled by 1/3 (Fig. 11).
+    Replay(simulate::ReplayArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Simulate(a) => simulate::simulate(a),
+        Command::Experiment { which: ExperimentCmd::LungModel(a) } => simulate::experiment(Experiment::LungModel, a, None),
+        Command::Experiment { which: ExperimentCmd::Replay(r) } => simulate::experiment(Experiment::Replay, &r.common, Some(r)),
+        Command::Synthesize(a) => synthesize::run(a),
+        Command::Config => {
+            print!("{}", testlung::config::to_toml(&testlung::params::Params::default()));
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
