@@ -172,6 +172,7 @@ pub fn sign_function(h: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
     let n = h.nrows();
     let mut z = h.clone();
     let mut scaling = true;
+    let mut last_change = f64::INFINITY;
     for _ in 0..100 {
         let lu = z.clone().lu();
         let zi = lu.try_inverse().ok_or_else(|| RiccatiError::NoStabilizingSolution("sign iteration: singular iterate (eigenvalue on the imaginary axis)".into()))?;
@@ -191,9 +192,12 @@ pub fn sign_function(h: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
         if change < 1e-2 {
             scaling = false;
         }
-        if change < 1e-12 {
+        // Converged, or stalled at rounding level (the change stops
+        // decreasing once Newton's quadratic phase is over).
+        if change < 1e-12 || (change < 1e-6 && change >= 0.5 * last_change) {
             return Ok(z);
         }
+        last_change = change;
     }
     // Quadratic convergence stalls at rounding level for badly conditioned
     // problems; accept if Z² ≈ I (refinement follows anyway).
