@@ -215,3 +215,15 @@ fn a_fit_that_cannot_converge_is_an_error() {
     let r = identify(&c, &rec, None, None, &FitOptions { patience: 5, ..Default::default() });
     assert!(r.is_err(), "{r:?}");
 }
+
+#[test]
+fn running_out_of_patience_is_reported_as_not_converged() {
+    let rig = ideal_rig(truth());
+    let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    let opts = FitOptions { initial: far_guess(), patience: 1, ..Default::default() };
+    match identify(&c, &rec.data, Some(&rec.train), None, &opts) {
+        Err(IdentifyError::NotConverged { termination, .. }) => assert!(termination.contains("LostPatience"), "{termination}"),
+        other => panic!("expected NotConverged, got {other:?}"),
+    }
+}

@@ -246,8 +246,30 @@ fn initial_state(t: &[f64], h: &[f64]) -> (f64, f64) {
     (hm - slope * tm, slope)
 }
 
-/// The least-squares problem handed to the LM crate. Parameters are scaled
-/// by the initial guess (x = θ/θ₀) so that all are of order one.
+/// Normal-equation summary of the residuals at one parameter vector (in
+/// the scaled coordinates x = θ/θ₀): G = JᵀJ, b = Jᵀr, rr = ‖r‖².
+#[derive(Debug, Clone)]
+struct Gram {
+    x: DVector<f64>,
+    /// Upper Cholesky factor R of G (RᵀR = G), if G is positive definite.
+    r: Option<DMatrix<f64>>,
+    /// Compressed residual [R⁻ᵀ b; √(rr − ‖R⁻ᵀ b‖²)].
+    rtilde: Option<DVector<f64>>,
+}
+
+/// The least-squares problem handed to the LM crate.
+///
+/// Parameters are scaled by the initial guess (x = θ/θ₀), so all are of
+/// order one. The N residuals are presented to the crate in an exactly
+/// equivalent compressed form of length p + 1: with RᵀR = JᵀJ (Cholesky of
+/// the Gram matrix accumulated during the sensitivity pass),
+/// r̃ = [R⁻ᵀJᵀr; √(‖r‖² − ‖R⁻ᵀJᵀr‖²)] and J̃ = [R; 0], one has ‖r̃‖ = ‖r‖,
+/// J̃ᵀJ̃ = JᵀJ and J̃ᵀr̃ = Jᵀr, so the crate's trust-region steps, predicted
+/// and actual reductions and convergence tests are those of the full
+/// problem, while neither it nor we store or factor the N × p Jacobian
+/// (the same idea as MINPACK's `lmstr`). Every residual evaluation therefore
+/// runs the sensitivity pass; the Jacobian at an accepted point is the cached
+/// factor of its residual evaluation.
 struct Problem<'a> {
     c: &'a ModelConstants,
     data: &'a Prepared,
@@ -255,12 +277,17 @@ struct Problem<'a> {
     free: FreeSet,
     scale: Vec<f64>,
     x: DVector<f64>,
+    cache: std::cell::RefCell<Option<Gram>>,
     jac_evals: std::cell::Cell<usize>,
+    singular: std::cell::Cell<bool>,
 }
 
 impl Problem<'_> {
+    fn theta_of(&self, x: &DVector<f64>) -> Vec<f64> {
+        x.iter().zip(&self.scale).map(|(x, s)| x * s).collect()
+    }
     fn theta(&self) -> Vec<f64> {
-        self.x.iter().zip(&self.scale).map(|(x, s)| x * s).collect()
+        self.theta_of(&self.x)
     }
     fn params(&self) -> ModelParams {
         self.free.apply(&self.base, &self.theta())
@@ -268,6 +295,48 @@ impl Problem<'_> {
     fn admissible(&self, p: &ModelParams) -> bool {
         p.mass > 0.0 && p.damping >= 0.0 && p.stiffness + self.c.k_extra() > 0.0 && p.mass.is_finite()
             && p.damping.is_finite() && p.stiffness.is_finite() && p.friction.is_finite() && p.offset.is_finite()
+    }
+    /// One sensitivity pass: G, b, rr in scaled coordinates.
+    fn gram(&self) -> Gram {
+        let np = self.free.len();
+        let p = self.params();
+        let meas = &self.data.rec.h;
+        let mut g = [[0.0f64; 5]; 5];
+        let mut b = [0.0f64; 5];
+        let mut rr = 0.0;
+        model::for_each_sensitivity(self.c, &p, self.free, &self.data.input(), |i, h, s| {
+            let r = h - meas[i];
+            rr += r * r;
+            for j in 0..s.len() {
+                b[j] += s[j] * r;
+                for k in j..s.len() {
+                    g[j][k] += s[j] * s[k];
+                }
+            }
+        });
+        let gm = DMatrix::from_fn(np, np, |j, k| {
+            let (a, bb) = if j <= k { (j, k) } else { (k, j) };
+            g[a][bb] * self.scale[j] * self.scale[k]
+        });
+        let bv = DVector::from_fn(np, |j, _| b[j] * self.scale[j]);
+        let (r, rtilde) = match gm.cholesky() {
+            Some(ch) => {
+                let l = ch.l();
+                // z = R⁻ᵀ b = L⁻¹ b
+                match l.solve_lower_triangular(&bv) {
+                    Some(z) => {
+                        let rest = (rr - z.norm_squared()).max(0.0).sqrt();
+                        let mut rt = DVector::zeros(np + 1);
+                        rt.rows_mut(0, np).copy_from(&z);
+                        rt[np] = rest;
+                        (Some(l.transpose()), Some(rt))
+                    }
+                    None => (None, None),
+                }
+            }
+            None => (None, None),
+        };
+        Gram { x: self.x.clone(), r, rtilde }
     }
 }
 
@@ -283,35 +352,45 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
         self.x.clone()
     }
     fn residuals(&self) -> Option<DVector<f64>> {
+        let np = self.free.len();
         let p = self.params();
         if !self.admissible(&p) {
             // Outside the physical region: a huge but finite residual makes
             // the trust region shrink back (returning None would abort).
-            return Some(DVector::from_element(self.data.len(), 1e3));
+            let mut v = DVector::zeros(np + 1);
+            v[np] = 1e6;
+            return Some(v);
         }
-        let mut out = Vec::with_capacity(self.data.len());
-        model::simulate(self.c, &p, &self.data.input(), &mut out);
-        for (o, m) in out.iter_mut().zip(&self.data.rec.h) {
-            *o -= m;
+        let gram = self.gram();
+        let out = gram.rtilde.clone();
+        if out.is_none() {
+            self.singular.set(true);
         }
-        Some(DVector::from_vec(out))
+        *self.cache.borrow_mut() = Some(gram);
+        out
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
         self.jac_evals.set(self.jac_evals.get() + 1);
-        let p = self.params();
-        if !self.admissible(&p) {
-            return None;
-        }
-        let (mut out, mut jac) = (Vec::new(), Vec::new());
-        model::simulate_with_sensitivities(self.c, &p, self.free, &self.data.input(), &mut out, &mut jac);
-        // chain rule for the scaling θ = s·x
-        let n = self.data.len();
-        for (j, s) in self.scale.iter().enumerate() {
-            for v in &mut jac[j * n..(j + 1) * n] {
-                *v *= s;
+        let np = self.free.len();
+        let cached = self.cache.borrow().as_ref().filter(|g| g.x == self.x).and_then(|g| g.r.clone());
+        let r = match cached {
+            Some(r) => r,
+            None => {
+                let gram = self.gram();
+                let r = gram.r.clone();
+                *self.cache.borrow_mut() = Some(gram);
+                match r {
+                    Some(r) => r,
+                    None => {
+                        self.singular.set(true);
+                        return None;
+                    }
+                }
             }
-        }
-        Some(DMatrix::from_vec(n, self.free.len(), jac))
+        };
+        let mut j = DMatrix::zeros(np + 1, np);
+        j.view_mut((0, 0), (np, np)).copy_from(&r);
+        Some(j)
     }
 }
 
@@ -344,7 +423,9 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
         free,
         scale,
         x: x0,
+        cache: std::cell::RefCell::new(None),
         jac_evals: std::cell::Cell::new(0),
+        singular: std::cell::Cell::new(false),
     };
     let lm = LevenbergMarquardt::new()
         .with_ftol(opts.tol)
@@ -355,6 +436,12 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
     let iterations = problem.jac_evals.get();
     let termination = format!("{:?}", report.termination);
     if !report.termination.was_successful() {
+        if problem.singular.get() {
+            return Err(IdentifyError::NotIdentifiable(format!(
+                "JᵀJ is singular at θ = {:?} (the data do not excite all parameters)",
+                problem.theta()
+            )));
+        }
         return Err(IdentifyError::NotConverged {
             termination,
             iterations,
@@ -364,18 +451,23 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
     }
     let params = problem.params();
     let theta = problem.theta();
-    // Statistics at the estimate, in physical units.
-    let (mut sim, mut jac) = (Vec::new(), Vec::new());
-    model::simulate_with_sensitivities(c, &params, free, &train.input(), &mut sim, &mut jac);
+    // Statistics at the estimate, in physical units: cov = σ² (JᵀJ)⁻¹ with
+    // JᵀJ = S⁻¹ RᵀR S⁻¹ from the scaled Cholesky factor R (S = diag(θ₀)).
+    let cached = problem.cache.borrow().clone().filter(|g| g.x == problem.x);
+    let gram = cached.unwrap_or_else(|| problem.gram());
+    let r = gram.r.ok_or_else(|| {
+        IdentifyError::NotIdentifiable("JᵀJ is singular at the estimate (the data do not excite all parameters)".into())
+    })?;
+    let r_inv = r.try_inverse().ok_or_else(|| {
+        IdentifyError::NotIdentifiable("JᵀJ is singular at the estimate (the data do not excite all parameters)".into())
+    })?;
+    let g_inv_scaled = &r_inv * r_inv.transpose();
+    let cov_unit = DMatrix::from_fn(np, np, |i, k| g_inv_scaled[(i, k)] * problem.scale[i] * problem.scale[k]);
+    let sim = train.simulate(c, &params);
     let res: Vec<f64> = sim.iter().zip(&train.rec.h).map(|(s, m)| s - m).collect();
     let sse: f64 = res.iter().map(|r| r * r).sum();
     let dof = n - np;
     let sigma2 = sse / dof as f64;
-    let j = DMatrix::from_vec(n, np, jac);
-    let jtj = j.transpose() * &j;
-    let cov_unit = jtj.clone().try_inverse().ok_or_else(|| {
-        IdentifyError::NotIdentifiable("JᵀJ is singular at the estimate (the data do not excite all parameters)".into())
-    })?;
     let rho1 = lag1_autocorrelation(&res);
     let inflation = ((1.0 + rho1.max(0.0)) / (1.0 - rho1.max(0.0)).max(1e-12)).sqrt();
     let tq = t_quantile_975(dof as f64);

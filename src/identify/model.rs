@@ -246,7 +246,10 @@ pub fn known_force(c: &ModelConstants, p_bel: &[f64], u: Option<&[f64]>) -> Vec<
 /// sample `i`.
 pub fn simulate(c: &ModelConstants, p: &ModelParams, inp: &SimInput<'_>, out: &mut Vec<f64>) {
     let disc = Disc::new(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
-    run(c, p, inp, &disc, out, None);
+    let n = inp.f_known.len();
+    out.clear();
+    out.resize(n, 0.0);
+    run_plain(c, p, inp, &disc, |i, h| out[i] = h);
 }
 
 /// Simulate and compute the sensitivities of the height to the free
@@ -259,24 +262,54 @@ pub fn simulate_with_sensitivities(
     out: &mut Vec<f64>,
     jac: &mut Vec<f64>,
 ) {
-    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
-    run(c, p, inp, &disc, out, Some((free, jac)));
-}
-
-/// Maximum number of free parameters.
-const PMAX: usize = 5;
-
-fn run(
-    c: &ModelConstants,
-    p: &ModelParams,
-    inp: &SimInput<'_>,
-    disc: &Disc,
-    out: &mut Vec<f64>,
-    sens: Option<(FreeSet, &mut Vec<f64>)>,
-) {
     let n = inp.f_known.len();
+    let np = free.len();
     out.clear();
     out.resize(n, 0.0);
+    jac.clear();
+    jac.resize(n * np, 0.0);
+    for_each_sensitivity(c, p, free, inp, |i, h, s| {
+        out[i] = h;
+        for (j, sj) in s.iter().enumerate() {
+            jac[j * n + i] = *sj;
+        }
+    });
+}
+
+/// Run the model with sensitivities and call `visit(i, h_i, ∂h_i/∂θ)` for
+/// every sample, without storing the Jacobian (the fit accumulates JᵀJ, Jᵀr
+/// and ‖r‖² on the fly).
+pub fn for_each_sensitivity<F: FnMut(usize, f64, &[f64])>(
+    c: &ModelConstants,
+    p: &ModelParams,
+    free: FreeSet,
+    inp: &SimInput<'_>,
+    visit: F,
+) {
+    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
+    match free.len() {
+        3 => run_sens::<3, F>(c, p, free, inp, &disc, visit),
+        4 => run_sens::<4, F>(c, p, free, inp, &disc, visit),
+        _ => run_sens::<5, F>(c, p, free, inp, &disc, visit),
+    }
+}
+
+#[inline(always)]
+fn clamp_stops(h: &mut f64, v: &mut f64, stroke: f64) -> bool {
+    if *h < 0.0 {
+        *h = 0.0;
+        *v = v.max(0.0);
+        true
+    } else if *h > stroke {
+        *h = stroke;
+        *v = v.min(0.0);
+        true
+    } else {
+        false
+    }
+}
+
+fn run_plain<F: FnMut(usize, f64)>(c: &ModelConstants, p: &ModelParams, inp: &SimInput<'_>, disc: &Disc, mut visit: F) {
     let k_eff = p.stiffness + c.k_extra();
     let fc = p.friction.max(0.0);
     let f_const = -p.mass * c.gravity + p.offset;
@@ -284,121 +317,90 @@ fn run(
     let ph = disc.phi;
     let g = disc.gamma;
     let (mut h, mut v) = (inp.h0.clamp(0.0, stroke), inp.v0);
+    for (i, fk) in inp.f_known.iter().enumerate() {
+        visit(i, h);
+        let f_ext = fk + f_const;
+        if fc == 0.0 {
+            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
+            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+            (h, v) = (hn, vn);
+        } else {
+            let (hn, vn, _) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
+            (h, v) = (hn, vn);
+        }
+        clamp_stops(&mut h, &mut v, stroke);
+    }
+}
 
-    match sens {
-        None => {
-            if fc == 0.0 {
-                // Linear model with stops: the fast path.
-                for i in 0..n {
-                    out[i] = h;
-                    let f = inp.f_known[i] + f_const;
-                    let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f;
-                    let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f;
-                    (h, v) = (hn, vn);
-                    if h < 0.0 {
-                        h = 0.0;
-                        v = v.max(0.0);
-                    } else if h > stroke {
-                        h = stroke;
-                        v = v.min(0.0);
-                    }
+fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
+    c: &ModelConstants,
+    p: &ModelParams,
+    free: FreeSet,
+    inp: &SimInput<'_>,
+    disc: &Disc,
+    mut visit: F,
+) {
+    debug_assert_eq!(free.len(), NP);
+    let k_eff = p.stiffness + c.k_extra();
+    let fc = p.friction.max(0.0);
+    let f_const = -p.mass * c.gravity + p.offset;
+    let stroke = c.stroke;
+    let ph = disc.phi;
+    let g = disc.gamma;
+    let dph = disc.dphi;
+    let dg = disc.dgamma;
+    // ∂F/∂θ: −g for m, 1 for the offset, −sgn for the friction (set per step).
+    let mut df = [0.0f64; NP];
+    df[0] = -c.gravity;
+    if free.offset {
+        df[3] = 1.0;
+    }
+    let i_fc = if free.friction { Some(3 + free.offset as usize) } else { None };
+    let (mut h, mut v) = (inp.h0.clamp(0.0, stroke), inp.v0);
+    // sh[j] = ∂h/∂θ_j, sv[j] = ∂v/∂θ_j
+    let mut sh = [0.0f64; NP];
+    let mut sv = [0.0f64; NP];
+    for (i, fk) in inp.f_known.iter().enumerate() {
+        visit(i, h, &sh);
+        let f_ext = fk + f_const;
+        let (hn, vn, kind) = if fc == 0.0 {
+            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
+            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+            (hn, vn, StepKind::Free { fric_sign: 0.0, v_zeroed: false })
+        } else {
+            friction_step(&ph, &g, h, v, f_ext, fc, k_eff)
+        };
+        match kind {
+            StepKind::Stuck => {
+                // h held, v = 0: ∂h carries over, ∂v = 0.
+                sv = [0.0; NP];
+            }
+            StepKind::Free { fric_sign, v_zeroed } => {
+                let f = f_ext - fc * fric_sign;
+                if let Some(k) = i_fc {
+                    df[k] = -fric_sign;
                 }
-            } else {
-                for i in 0..n {
-                    out[i] = h;
-                    let f_ext = inp.f_known[i] + f_const;
-                    let (hn, vn, _) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
-                    (h, v) = (hn, vn);
-                    if h < 0.0 {
-                        h = 0.0;
-                        v = v.max(0.0);
-                    } else if h > stroke {
-                        h = stroke;
-                        v = v.min(0.0);
-                    }
+                let mut nh = [0.0f64; NP];
+                let mut nv = [0.0f64; NP];
+                for j in 0..NP {
+                    // Φ S + Γ ∂F/∂θ
+                    nh[j] = ph[0][0] * sh[j] + ph[0][1] * sv[j] + g[0] * df[j];
+                    nv[j] = ph[1][0] * sh[j] + ph[1][1] * sv[j] + g[1] * df[j];
                 }
+                for j in 0..3 {
+                    // + ∂Φ x + ∂Γ F for m, d, k
+                    nh[j] += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f;
+                    nv[j] += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f;
+                }
+                sh = nh;
+                sv = if v_zeroed { [0.0; NP] } else { nv };
             }
         }
-        Some((free, jac)) => {
-            let np = free.len();
-            jac.clear();
-            jac.resize(n * np, 0.0);
-            let i_off = if free.offset { Some(3) } else { None };
-            let i_fc = if free.friction { Some(3 + free.offset as usize) } else { None };
-            // S[j] = (∂h/∂θ_j, ∂v/∂θ_j)
-            let mut s = [[0.0f64; 2]; PMAX];
-            let dph = disc.dphi;
-            let dg = disc.dgamma;
-            for i in 0..n {
-                out[i] = h;
-                for j in 0..np {
-                    jac[j * n + i] = s[j][0];
-                }
-                let f_ext = inp.f_known[i] + f_const;
-                // Outcome of the step: the force applied and how the state was constrained.
-                let (hn, vn, kind) = if fc == 0.0 {
-                    let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
-                    let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
-                    (hn, vn, StepKind::Free { fric_sign: 0.0, v_zeroed: false })
-                } else {
-                    friction_step(&ph, &g, h, v, f_ext, fc, k_eff)
-                };
-                let mut sn = [[0.0f64; 2]; PMAX];
-                match kind {
-                    StepKind::Stuck => {
-                        // h held, v = 0: ∂h carries over, ∂v = 0.
-                        for j in 0..np {
-                            sn[j] = [s[j][0], 0.0];
-                        }
-                    }
-                    StepKind::Free { fric_sign, v_zeroed } => {
-                        let f = f_ext - fc * fric_sign;
-                        for j in 0..np {
-                            // Φ S
-                            let mut a0 = ph[0][0] * s[j][0] + ph[0][1] * s[j][1];
-                            let mut a1 = ph[1][0] * s[j][0] + ph[1][1] * s[j][1];
-                            // ∂Φ x + ∂Γ F for m, d, k
-                            if j < 3 {
-                                a0 += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f;
-                                a1 += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f;
-                            }
-                            // Γ ∂F/∂θ
-                            let df = if j == 0 {
-                                -c.gravity
-                            } else if Some(j) == i_off {
-                                1.0
-                            } else if Some(j) == i_fc {
-                                -fric_sign
-                            } else {
-                                0.0
-                            };
-                            a0 += g[0] * df;
-                            a1 += g[1] * df;
-                            sn[j] = [a0, if v_zeroed { 0.0 } else { a1 }];
-                        }
-                    }
-                }
-                (h, v) = (hn, vn);
-                if h < 0.0 {
-                    h = 0.0;
-                    v = v.max(0.0);
-                    for sj in sn.iter_mut().take(np) {
-                        sj[0] = 0.0;
-                        if v == 0.0 {
-                            sj[1] = 0.0;
-                        }
-                    }
-                } else if h > stroke {
-                    h = stroke;
-                    v = v.min(0.0);
-                    for sj in sn.iter_mut().take(np) {
-                        sj[0] = 0.0;
-                        if v == 0.0 {
-                            sj[1] = 0.0;
-                        }
-                    }
-                }
-                s = sn;
+        (h, v) = (hn, vn);
+        if clamp_stops(&mut h, &mut v, stroke) {
+            sh = [0.0; NP];
+            if v == 0.0 {
+                sv = [0.0; NP];
             }
         }
     }
