@@ -1,1 +1,43 @@
-fn main() {}
+//! One closed-loop step: lung model + the synthesized 3-state discrete H∞
+//! controller + the virtual rig with every effect on (gravity, virtual force
+//! and spring, friction, sensor noise on four channels, delay).
+//! Run: `cargo bench --bench closed_loop_step`.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use testlung::closed_loop::ClosedLoop;
+use testlung::params::Params;
+
+fn all_effects() -> Params {
+    let mut p = Params::default();
+    p.rig.virtual_enabled = true;
+    p
+}
+
+fn bench(c: &mut Criterion) {
+    let p = all_effects();
+    let mut cl = match ClosedLoop::from_params(&p) {
+        Ok(cl) => cl,
+        Err(e) => panic!("cannot build the loop: {e}"),
+    };
+    assert_eq!(cl.control().controller().kind(), testlung::params::ControllerKind::Hinf);
+    c.bench_function("closed_loop_step", |b| b.iter(|| black_box(cl.step(black_box(500.0)))));
+    c.bench_function("experiment_300s_compute", |b| {
+        b.iter(|| {
+            let mut cl = ClosedLoop::from_params(&p).ok();
+            let mut acc = 0.0;
+            if let Some(cl) = cl.as_mut() {
+                for _ in 0..300_000 {
+                    acc += cl.step(500.0).meas.flow_m3ps;
+                }
+            }
+            black_box(acc)
+        })
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20);
+    targets = bench
+}
+criterion_main!(benches);

@@ -145,7 +145,12 @@ impl MuscleProfile {
     /// The four tabulated values of step `k` (see the field doc), Pa.
     #[inline]
     pub fn at(&self, k: u64) -> [f64; 4] {
-        self.table.get((k % self.period_steps) as usize).copied().unwrap_or([0.0; 4])
+        self.at_phase(k % self.period_steps)
+    }
+    /// The same for the phase `j = k mod N` already reduced.
+    #[inline]
+    pub fn at_phase(&self, j: u64) -> [f64; 4] {
+        self.table.get(j as usize).copied().unwrap_or([0.0; 4])
     }
 }
 
@@ -161,6 +166,11 @@ pub struct Lung {
     volume: f64,
     /// Step counter (time = k·Ts).
     k: u64,
+    /// Phase of the current step within the breath, `k mod N`.
+    phase: u64,
+    /// 1/C and 1/R, cached (a step then divides nowhere).
+    inv_c: f64,
+    inv_r: f64,
 }
 
 /// One evaluation of the lung at a step.
@@ -182,19 +192,22 @@ impl Lung {
         validate_effort(&effort, ts)?;
         let profile = MuscleProfile::new(&effort, ts);
         let volume = params.compliance * (p_aw0 - profile.at(0)[0]);
-        Ok(Self { params, effort, profile, ts, volume, k: 0 })
+        Ok(Self { inv_c: 1.0 / params.compliance, inv_r: 1.0 / params.resistance, params, effort, profile, ts, volume, k: 0, phase: 0 })
     }
 
     /// Change R and C mid-run (the volume is kept).
     pub fn set_mechanics(&mut self, params: LungParams) -> Result<(), ParamError> {
         validate_lung(&params)?;
         self.params = params;
+        self.inv_c = 1.0 / params.compliance;
+        self.inv_r = 1.0 / params.resistance;
         Ok(())
     }
     /// Change the effort mid-run (re-tabulates; the step counter is kept).
     pub fn set_effort(&mut self, effort: EffortParams) -> Result<(), ParamError> {
         validate_effort(&effort, self.ts)?;
         self.profile = MuscleProfile::new(&effort, self.ts);
+        self.phase = self.k % self.profile.period_steps();
         self.effort = effort;
         Ok(())
     }
@@ -215,14 +228,14 @@ impl Lung {
 
     #[inline]
     fn dvdt(&self, p_aw: f64, p_mus: f64, v: f64) -> f64 {
-        (p_aw - p_mus - v / self.params.compliance) / self.params.resistance
+        (p_aw - p_mus - v * self.inv_c) * self.inv_r
     }
 
     /// Volume increment over the coming step with `p_aw` (Pa) held (RK4).
     #[inline]
     fn increment(&self, p_aw: f64) -> (f64, f64) {
         let h = self.ts;
-        let [now, m0, m1, m2] = self.profile.at(self.k);
+        let [now, m0, m1, m2] = self.profile.at_phase(self.phase);
         let v = self.volume;
         let k1 = self.dvdt(p_aw, m0, v);
         let k2 = self.dvdt(p_aw, m1, v + 0.5 * h * k1);
@@ -246,6 +259,10 @@ impl Lung {
         let out = LungOutput { flow: dv / self.ts, p_mus, volume: self.volume };
         self.volume += dv;
         self.k += 1;
+        self.phase += 1;
+        if self.phase == self.profile.period_steps() {
+            self.phase = 0;
+        }
         out
     }
 }

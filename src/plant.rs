@@ -140,6 +140,8 @@ pub struct Rig {
     saturated: bool,
     /// Duty applied in the last step (after saturation and delay).
     u_applied: f64,
+    /// VCA force at full duty K_vc·V_vc/R_vc, N (cached).
+    force_per_duty: f64,
 }
 
 /// Outcome of one rig step.
@@ -182,6 +184,7 @@ impl Rig {
             rng: Xoshiro256PlusPlus::seed_from_u64(params.seed),
             saturated: false,
             u_applied: 0.0,
+            force_per_duty: p.force_per_duty(),
         })
     }
 
@@ -259,8 +262,7 @@ impl Rig {
         let u_app = self.delay[self.delay_pos]; // the oldest entry: written `len − 1` steps ago
         self.u_applied = u_app;
 
-        let plant = &p.plant;
-        let f_ext = plant.force_per_duty() * u_app + p_bel * plant.area + self.force_const;
+        let f_ext = self.force_per_duty * u_app + p_bel * p.plant.area + self.force_const;
         let fc = p.friction;
         let (mut h, mut v);
         if fc > 0.0 && self.v == 0.0 {

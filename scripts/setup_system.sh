@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# System packages a fresh Debian machine needs: libclang (bindgen of the `fmi`
+# importer crate used by the FMU integration test) and the DejaVu font (text
+# in PNG/SVG plots). Installs only what is missing.
+set -euo pipefail
+need=()
+[ -e /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
+if ! ls /usr/lib/llvm-*/lib/libclang*.so* /usr/lib/x86_64-linux-gnu/libclang*.so* >/dev/null 2>&1; then
+  need+=(libclang-dev)
+fi
+if [ ${#need[@]} -gt 0 ]; then
+  sudo=""
+  [ "$(id -u)" = 0 ] || sudo=sudo
+  echo "installing system packages: ${need[*]}"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${need[@]}"
+fi

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Every test: Rust unit and integration tests (release profile, so the
+# numerics run fast), then the Python suite in a local venv with pinned
+# versions (tests/python/requirements.txt).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup_system.sh
+target="${CARGO_TARGET_DIR:-target}"
+cargo build --release --workspace --bins
+cargo test --release --workspace
+cargo bench --workspace --no-run
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt
+TESTLUNG_BIN="$PWD/$target/release/testlung" .venv/bin/python -m pytest -q tests/python
