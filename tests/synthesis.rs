@@ -1,0 +1,71 @@
+//! Integration tests of the public synthesis API, as the closed loop and the
+//! CLI use it: the sampled controller stabilizes the nominal plant and the
+//! plant with m, d, k each varied by ±30 %, at both allowed control steps.
+
+use testlung::control::synthesis::{closed_loop, closed_loop_discrete, load_controller_toml, controller_toml, plant_ss, synthesize};
+use testlung::control::Controller;
+use testlung::params::{ControlParams, PlantParams, ReductionMethod};
+
+fn perturbed(which: usize, f: f64) -> PlantParams {
+    let mut p = PlantParams::default();
+    match which {
+        0 => p.mass *= f,
+        1 => p.damping *= f,
+        _ => p.stiffness *= f,
+    }
+    p
+}
+
+#[test]
+fn sampled_loops_stable_at_both_steps_and_under_30_percent_variation() {
+    for ts in [1e-3, 1e-4] {
+        for reduction in [ReductionMethod::MatchDc, ReductionMethod::Truncate] {
+            let c = ControlParams { reduction, ..ControlParams::default() };
+            let s = synthesize(&PlantParams::default(), &c, ts).unwrap();
+            assert_eq!(s.discrete.order(), 3);
+            for which in 0..3 {
+                for f in [0.7, 1.0, 1.3] {
+                    let g = plant_ss(&perturbed(which, f));
+                    assert!(closed_loop(&g, &s.full).unwrap().is_stable().unwrap());
+                    assert!(closed_loop(&g, &s.reduced).unwrap().is_stable().unwrap());
+                    for delay in [0, 1] {
+                        let cl = closed_loop_discrete(&g, &s.discrete, delay).unwrap();
+                        assert!(cl.is_stable().unwrap(), "ts {ts}, {reduction:?}, param {which} × {f}, delay {delay}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_destabilized_controller_is_detected() {
+    // The checks must be able to fail: flipping the controller sign (positive
+    // feedback) must give an unstable loop.
+    let s = synthesize(&PlantParams::default(), &ControlParams::default(), 1e-3).unwrap();
+    let text = controller_toml(&s, &PlantParams::default(), &ControlParams::default()).unwrap();
+    let mut f = testlung::control::synthesis::parse_controller_file(&text).unwrap();
+    for v in f.discrete.c.iter_mut() {
+        *v = -*v;
+    }
+    for v in f.discrete.d.iter_mut() {
+        *v = -*v;
+    }
+    let flipped = load_controller_toml(&toml::to_string(&f).unwrap()).unwrap();
+    let cl = closed_loop_discrete(&s.plant, &flipped, 0).unwrap();
+    assert!(!cl.is_stable().unwrap());
+}
+
+#[test]
+fn controller_file_drives_the_same_outputs() {
+    let s = synthesize(&PlantParams::default(), &ControlParams::default(), 1e-3).unwrap();
+    let text = controller_toml(&s, &PlantParams::default(), &ControlParams::default()).unwrap();
+    let mut a = load_controller_toml(&text).unwrap();
+    let mut b = s.discrete.clone();
+    for k in 0..1000 {
+        let e = [1e-3 * (k as f64 * 0.01).sin(), 1e-4 * (k as f64 * 0.1).cos()];
+        assert_eq!(a.output(e), b.output(e));
+        a.update(e);
+        b.update(e);
+    }
+}
