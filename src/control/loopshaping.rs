@@ -28,6 +28,9 @@
 //! module: the public result hands out only an [`ErrorController`], whose
 //! input is by construction the error `e = r − y`.
 
+// `!(a > b)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use nalgebra::DMatrix;
 
 use super::lti::{balance_state, psd_sqrt, LtiError, StateSpace};
@@ -138,6 +141,9 @@ pub struct LoopShapingDesign {
 /// The positive-feedback central controller `K_s` of the shaped plant (private).
 struct PositiveFeedbackController(StateSpace);
 
+/// Central controller with (γ_min, γ, eliminated states, residual X, residual Z, κ(X)).
+type CentralController = (PositiveFeedbackController, f64, f64, usize, f64, f64, f64);
+
 /// Solve the two AREs of the shaped plant; returns (X, Z, residuals).
 fn ncf_riccati(gs: &StateSpace) -> Result<(DMatrix<f64>, DMatrix<f64>, f64, f64), LoopShapingError> {
     let (a, b, c, d) = (&gs.a, &gs.b, &gs.c, &gs.d);
@@ -169,7 +175,7 @@ fn spectral_radius_xz(x: &DMatrix<f64>, z: &DMatrix<f64>) -> f64 {
 fn ncf_central_controller(
     gs: &StateSpace,
     factor: f64,
-) -> Result<(PositiveFeedbackController, f64, f64, usize, f64, f64, f64), LoopShapingError> {
+) -> Result<CentralController, LoopShapingError> {
     if !(factor >= 1.0 && factor.is_finite()) {
         return Err(LoopShapingError::Factor(factor));
     }

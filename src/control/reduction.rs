@@ -103,10 +103,13 @@ pub fn stable_unstable_split(sys: &StateSpace) -> Result<(StateSpace, StateSpace
     Ok((gs, gu))
 }
 
+/// (T, T⁻¹, Hankel singular values).
+type Balancing = (DMatrix<f64>, DMatrix<f64>, Vec<f64>);
+
 /// Balanced realization data of a stable system: (T, T⁻¹, σ) restricted to
 /// the `k` states whose σᵢ exceed `1e-12·σ₁` (the others are uncontrollable
 /// or unobservable to rounding and are dropped exactly).
-fn balance(sys: &StateSpace) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<f64>), ReductionError> {
+fn balance(sys: &StateSpace) -> Result<Balancing, ReductionError> {
     let p = sys.gramian_c()?;
     let q = sys.gramian_o()?;
     let rp = super::lti::psd_sqrt(&p);
@@ -121,8 +124,8 @@ fn balance(sys: &StateSpace) -> Result<(DMatrix<f64>, DMatrix<f64>, Vec<f64>), R
     let k = sig.iter().filter(|s| **s > 1e-12 * s1).count();
     let mut t = &rp * vt.transpose().columns(0, k);
     let mut ti = u.columns(0, k).transpose() * rq.transpose();
-    for i in 0..k {
-        let w = 1.0 / sig[i].sqrt();
+    for (i, s) in sig.iter().enumerate().take(k) {
+        let w = 1.0 / s.sqrt();
         t.column_mut(i).scale_mut(w);
         ti.row_mut(i).scale_mut(w);
     }

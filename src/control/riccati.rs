@@ -13,6 +13,9 @@
 //! Kronecker form with LU and iterative refinement, which is exact to rounding
 //! for the small orders of this crate (n ≤ [`LYAP_MAX_ORDER`]).
 
+// `!(a > b)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use nalgebra::DMatrix;
 
 use super::lti::eigenvalues;
