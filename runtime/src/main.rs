@@ -6,7 +6,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use testlung::experiment::Experiment;
 
+mod identify;
 mod plot;
+mod run;
 mod simulate;
 mod synthesize;
 
@@ -28,6 +30,12 @@ enum Command {
     },
     /// Synthesize the H∞ loop-shaping controller and print the design report.
     Synthesize(synthesize::SynthesizeArgs),
+    /// Fit m, d, k (and optionally friction and an offset force) to a recorded identification run.
+    Identify(identify::IdentifyArgs),
+    /// Run the test lung against hardware (or the simulated backend) at a fixed rate.
+    Run(run::RunArgs),
+    /// Emulate a UDP I/O bridge with the virtual rig (for testing `run --backend udp`).
+    BridgeSim(run::BridgeSimArgs),
     /// Print every configuration key with its default value, unit and range (a valid config file).
     Config,
 }
@@ -38,6 +46,8 @@ enum ExperimentCmd {
     LungModel(simulate::CommonArgs),
     /// A 60 s window of a recorded flow, scaled by 1/3 (Fig. 11).
     Replay(simulate::ReplayArgs),
+    /// The identification protocol of section II-C on the virtual rig, then the fit (Table I, Fig. 4/8).
+    Identification(identify::IdentificationExperimentArgs),
 }
 
 fn main() -> ExitCode {
@@ -46,7 +56,11 @@ fn main() -> ExitCode {
         Command::Simulate(a) => simulate::simulate(a),
         Command::Experiment { which: ExperimentCmd::LungModel(a) } => simulate::experiment(Experiment::LungModel, a, None),
         Command::Experiment { which: ExperimentCmd::Replay(r) } => simulate::experiment(Experiment::Replay, &r.common, Some(r)),
+        Command::Experiment { which: ExperimentCmd::Identification(a) } => identify::run_experiment(a),
         Command::Synthesize(a) => synthesize::run(a),
+        Command::Identify(a) => identify::run_identify(a),
+        Command::Run(a) => run::run(a),
+        Command::BridgeSim(a) => run::bridge_sim(a),
         Command::Config => {
             print!("{}", testlung::config::to_toml(&testlung::params::Params::default()));
             Ok(())
