@@ -278,7 +278,7 @@ where
                 hi = hi.max(r[col(j)]);
             }
         }
-        let (lo, hi) = if panel == 0 { (lo.max(hi - 200.0), hi) } else { (lo.max(-400.0), hi.min(400.0)) };
+        let (lo, hi) = if panel == 0 { (lo.max(hi - 250.0), hi) } else { (lo.max(-400.0), hi.min(400.0)) };
         let mut chart = ChartBuilder::on(&area)
             .caption(
                 if panel == 0 { "Loop shapes: desired Gs (dashed) vs achieved G·K (solid)" } else { "Phase" },
