@@ -305,7 +305,7 @@ fn write_outputs(
     testlung::config::apply_toml(&mut check, &toml_text, "params.toml").map_err(|e| anyhow!("{e}"))?;
     write("params.toml", &toml_text)?;
     write("report.md", &report_md(id, c, train, val, src, elapsed, params))?;
-    write("fit.json", &fit_json(id, c).to_string())?;
+    write("fit.json", &fit_json(id, c, elapsed).to_string())?;
 
     ensure_font()?;
     // Fig. 4: measured p_bel during identification (the training window).
@@ -339,7 +339,7 @@ fn height_series(w: &WindowSim) -> Vec<Series> {
     ]
 }
 
-fn fit_json(id: &Identification, c: &ModelConstants) -> serde_json::Value {
+fn fit_json(id: &Identification, c: &ModelConstants, elapsed: std::time::Duration) -> serde_json::Value {
     let f = &id.fit;
     let est: Vec<serde_json::Value> = f
         .estimates
@@ -363,6 +363,7 @@ fn fit_json(id: &Identification, c: &ModelConstants) -> serde_json::Value {
         "evaluations": f.evaluations,
         "termination": f.termination,
         "converged": true,
+        "fit_ms": elapsed.as_secs_f64() * 1e3,
         "sse_m2": f.sse,
         "samples": f.n,
         "dof": f.dof,
