@@ -328,10 +328,11 @@ pub struct ClosedLoop {
 }
 
 impl ClosedLoop {
-    /// Assemble a loop. The plate starts at rest at the first set-point h*(0).
+    /// Assemble a loop. The plate starts at rest at `sim.h_start`, or at the
+    /// first set-point h*(0) when that is 0.
     pub fn new(params: &Params, reference: FlowReference, controller: AnyController) -> Result<Self, ClosedLoopError> {
         let ctrl = ControlStep::new(params, reference, controller)?;
-        let h0 = ctrl.h_ref_now();
+        let h0 = if params.sim.h_start > 0.0 { params.sim.h_start } else { ctrl.h_ref_now() };
         let mut rig = Rig::new(params.rig, params.sim.ts, h0)?;
         let noise = rig.draw_noise();
         Ok(Self { ctrl, area: params.rig.plant.area, rig, noise, ideal_h: h0 })

@@ -337,11 +337,14 @@ pub struct SimParams {
     pub duration: f64,
     /// Constant airway pressure of the stand-alone experiment, Pa. Paper: 5 hPa.
     pub p_aw: f64,
+    /// Initial plate height, m; 0 (the lower end stop, never a sensible
+    /// start) means "at the first set-point h*(0)".
+    pub h_start: f64,
 }
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self { ts: 1e-3, duration: 300.0, p_aw: 500.0 }
+        Self { ts: 1e-3, duration: 300.0, p_aw: 500.0, h_start: 0.0 }
     }
 }
 

@@ -156,6 +156,26 @@ pub fn volume_range(q: &[f64], ts: f64, passes: usize) -> (f64, f64) {
     (lo, hi)
 }
 
+/// The set-point h* and start height (m) that centre a replayed flow's
+/// height excursion in the working range [`lo`, `hi`] (m), for a plate of
+/// cross-section `area` (m²). The slow height loop keeps the plate's
+/// *time-mean* height at h*, so the plate moves over h* + (V(t) − mean V)/A;
+/// h* puts that range in the middle of [lo, hi], and starting at
+/// h* − mean V/A (V = 0 at the start) avoids a start-up transient.
+pub fn centred_set_point(q: &[f64], ts: f64, area: f64, lo: f64, hi: f64) -> (f64, f64) {
+    let (mut v, mut vmin, mut vmax, mut sum) = (0.0f64, 0.0f64, 0.0f64, 0.0);
+    for &x in q {
+        v += x * ts;
+        vmin = vmin.min(v);
+        vmax = vmax.max(v);
+        sum += v;
+    }
+    let mean = if q.is_empty() { 0.0 } else { sum / q.len() as f64 };
+    let mid = 0.5 * (lo + hi);
+    let h = (mid - (0.5 * (vmin + vmax) - mean) / area).clamp(lo, hi);
+    (h, (h - mean / area).clamp(lo, hi))
+}
+
 /// A recorded flow prepared for the control step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Replay {
@@ -382,6 +402,20 @@ mod tests {
         assert!(Replay::new(scaled.clone(), 1e-3, false, 0.36e-3, (2.0, 31.0), 1.0).is_ok());
         // but looping doubles the drift and it no longer fits
         assert!(Replay::new(scaled, 1e-3, true, 0.36e-3, (2.0, 31.0), 1.0).is_err());
+    }
+
+    #[test]
+    fn centred_set_point_centres_the_mean_excursion() {
+        // 1 s at +0.1 L/s then 3 s of rest: V rises to 0.1 L and stays;
+        // mean V = (0.05·1 + 0.1·3)/4 = 0.0875 L; range relative to mean:
+        // −0.0875 … +0.0125 L → h* = mid − (0.05 − 0.0875)/A
+        let mut q = vec![0.1e-3; 1000];
+        q.extend(vec![0.0; 3000]);
+        let a = 0.0124;
+        let (h, h0) = centred_set_point(&q, 1e-3, a, 0.002, 0.031);
+        let expect = 0.0165 - (0.05e-3 - 0.0875e-3) / a;
+        assert!((h - expect).abs() < 1e-6, "{h} vs {expect}");
+        assert!((h0 - (expect - 0.0875e-3 / a)).abs() < 1e-6);
     }
 
     #[test]

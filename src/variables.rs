@@ -380,6 +380,7 @@ pub static VARIABLES: &[Variable] = &[
         unit: Some(units::HPA), min: -100.0, max: 200.0, description: "Constant airway pressure of stand-alone runs (paper: 5 hPa)",
         scope: Scope::ConfigOnly, access: Access::Real { get: |p| p.sim.p_aw, set: |p, v| p.sim.p_aw = v },
     },
+    real!("sim.h_start", 603, Fixed, Some(units::MM), 0.0, 200.0, "Initial plate height (0 = at the first set-point h*)", sim.h_start),
 ];
 
 /// Look an entry up by name.

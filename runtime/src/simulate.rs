@@ -285,6 +285,19 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
         (Experiment::Replay, None) => bail!("the replay experiment needs --flow FILE.csv"),
     };
     apply_common(&mut p, a)?;
+    if exp == Experiment::Replay && p.reference.h_schedule == Params::default().reference.h_schedule {
+        // No set-point given: centre the recording's excursion in the working range.
+        let (h, h0) = experiment::replay_set_point(&p)?;
+        println!(
+            "replay: h* = {:.2} mm (start at {:.2} mm) centres the recording's height excursion in the working range",
+            units::to_mm(h),
+            units::to_mm(h0)
+        );
+        p.reference.h_schedule = vec![(0.0, h)];
+        if p.sim.h_start == 0.0 {
+            p.sim.h_start = h0;
+        }
+    }
     let r = run_with_progress(&p, a.controller_file.as_deref())?;
     let note = controller_note(&p, a.controller_file.as_deref());
     let report = experiment::report_markdown(exp, &r, &note);
