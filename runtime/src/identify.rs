@@ -445,7 +445,7 @@ fn report_md(
         s,
         "- **Standard errors** are σ̂·√diag((JᵀJ)⁻¹) with σ̂² = SSE/(N − p) and J the exact sensitivity Jacobian; \
          the 95 % intervals use Student's t. They assume white residuals. Residuals of 1 kHz data are strongly \
-         autocorrelated as soon as the model is not exact (here ρ₁ = {:.3}), so the nominal intervals are then far too \
+         autocorrelated as soon as the model is not exact (here ρ₁ = {:.4}), so the nominal intervals are then far too \
          narrow; the AR(1)-corrected SE (×√((1+ρ₁)/(1−ρ₁)) = ×{:.1}) is the more honest figure, and even it ignores \
          model error (bias), which dominates on real hardware.",
         f.residual_rho1,
@@ -465,8 +465,16 @@ fn report_md(
     );
     let _ = writeln!(
         s,
-        "- The paper's Table I comes from the real test lung (unmodelled friction and more); numbers from the \
-         virtual rig are smaller where its only imperfections are a few newtons of Coulomb friction and sensor noise."
+        "- The paper's Table I comes from the real test lung. On the virtual rig the imperfections are its Coulomb \
+         friction, sensor noise and command delay (u = 0 here, so the delay does not act); {}",
+        if f.free.friction {
+            "with the friction flag the model contains the rig's stick–slip friction, so the remaining error is \
+             essentially sensor noise."
+        } else {
+            "the linear model (5) cannot represent friction: the plate sticks a few millimetres away from its \
+             equilibrium when it slows down (the paper's observation in its Fig. 8), the fit compensates with biased \
+             m, d, k, and the error is of the paper's size. `--fit friction` adds F_c to the model."
+        }
     );
     let _ = writeln!(
         s,
