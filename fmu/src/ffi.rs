@@ -113,7 +113,7 @@ unsafe fn entry(c: Component, func: Func, body: impl FnOnce(&mut Instance) -> St
         if !func.allowed_in(inst.state) {
             return inst.error(format!("{}: not allowed in state `{}`", func.name(), inst.state.name()));
         }
-        if inst.log.enabled("logCalls") {
+        if inst.log.calls() {
             inst.log(Status::Ok, "logCalls", func.name().to_string());
         }
         let s = body(inst);

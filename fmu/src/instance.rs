@@ -79,6 +79,11 @@ impl LogFlags {
     fn index(cat: &str) -> Option<usize> {
         LOG_CATEGORIES.iter().position(|(c, _)| *c == cat)
     }
+    /// Whether `logCalls` is on (checked on every call, so by index).
+    #[inline]
+    pub fn calls(&self) -> bool {
+        self.0[5]
+    }
     pub fn enabled(&self, cat: &str) -> bool {
         Self::index(cat).map(|i| self.0[i]).unwrap_or(false)
     }
