@@ -64,3 +64,230 @@ fn sim_backend_matches_closed_loop() {
     assert!((rmse_run - rmse_cl).abs() <= 1e-9, "flow RMSE {rmse_run} vs {rmse_cl}");
     assert!(rmse_cl < 0.1, "flow RMSE {rmse_cl} L/s is implausible for the default controller");
 }
+
+// ── child processes ──────────────────────────────────────────────────────
+
+/// When this test binary is started with `TESTLUNG_RUN_CHILD="run …"` or
+/// `"bridge-sim …"`, this "test" becomes that command and exits with its
+/// status; otherwise it does nothing.
+#[test]
+fn child_entry() {
+    let Ok(line) = std::env::var("TESTLUNG_RUN_CHILD") else { return };
+    #[derive(clap::Parser)]
+    enum Cli {
+        Run(run::RunArgs),
+        BridgeSim(run::BridgeSimArgs),
+    }
+    use clap::Parser;
+    let argv = std::iter::once("testlung".to_string()).chain(line.split_whitespace().map(String::from));
+    let code = match Cli::try_parse_from(argv) {
+        Ok(Cli::Run(a)) => run::run(&a).map_err(|e| eprintln!("error: {e:#}")).is_err() as i32,
+        Ok(Cli::BridgeSim(a)) => run::bridge_sim(&a).map_err(|e| eprintln!("error: {e:#}")).is_err() as i32,
+        Err(e) => {
+            eprintln!("{e}");
+            2
+        }
+    };
+    std::process::exit(code);
+}
+
+/// A command running `testlung <line>`: this binary as a child (see
+/// [`child_entry`]), so the test does not depend on the CLI wiring.
+fn testlung(line: &str) -> std::process::Command {
+    let mut c = std::process::Command::new(std::env::current_exe().unwrap());
+    c.args(["child_entry", "--exact", "--nocapture", "--test-threads=1"]).env("TESTLUNG_RUN_CHILD", line);
+    c
+}
+
+struct Bridge {
+    child: std::process::Child,
+    addr: String,
+    out: std::io::BufReader<std::process::ChildStdout>,
+}
+
+impl Bridge {
+    fn start(opts: &str) -> Bridge {
+        use std::io::BufRead;
+        let mut child = testlung(&format!("bridge-sim --listen 127.0.0.1:0 {opts}"))
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+        let mut line = String::new();
+        let addr = loop {
+            line.clear();
+            assert!(out.read_line(&mut line).unwrap() > 0, "bridge-sim ended before listening");
+            // (libtest may print "test child_entry ... " before it)
+            if let Some(i) = line.find("bridge-sim listening on ") {
+                break line[i + "bridge-sim listening on ".len()..].trim().to_string();
+            }
+        };
+        Bridge { child, addr, out }
+    }
+    /// SIGTERM, wait, and return the summary line.
+    fn stop(mut self) -> String {
+        use std::io::Read;
+        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+        let status = self.child.wait().unwrap();
+        let mut rest = String::new();
+        self.out.read_to_string(&mut rest).unwrap();
+        assert!(status.success(), "bridge-sim exit {status}: {rest}");
+        rest.lines().find(|l| l.contains("bridge-sim: last command")).unwrap_or_else(|| panic!("no summary in {rest:?}")).to_string()
+    }
+}
+
+fn udp_run(bridge: &Bridge, duration: f64, extra: &str) -> (run::RunReport, std::path::PathBuf, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(
+        &cfg,
+        format!("[runtime]\nbackend = \"udp\"\n[runtime.udp]\nbind = \"127.0.0.1:0\"\nbridge = \"{}\"\n{extra}", bridge.addr),
+    )
+    .unwrap();
+    let log = dir.path().join("udp.csv");
+    let args = run::RunArgs { config: Some(cfg), backend: None, duration: Some(duration), ..run::RunArgs::sim(duration, log.clone()) };
+    let p = run::prepare(&args).unwrap();
+    assert_eq!(p.backend_kind, run::BackendKind::Udp);
+    let stop = run::supervisor::StopFlag::manual();
+    let r = run::execute(p, &log, &stop, false).unwrap();
+    (r, log, dir)
+}
+
+fn last_command_is_safe(summary: &str) {
+    assert!(summary.contains("duty=0 enable=0 safe=1"), "{summary}");
+}
+
+#[test]
+fn udp_normal_run_completes() {
+    let b = Bridge::start("");
+    // Tolerant of a loaded CI machine: only a half-second blackout stops it.
+    let (r, log, _d) = udp_run(&b, 10.0, "[runtime.supervisor]\nmax_missed_in_row = 500\n");
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
+    assert_eq!(r.cycles, 10_000);
+    let (h, rows) = read_log(&log);
+    assert_eq!(rows.len(), 10_000);
+    // The loop tracks: the flow error is small and the plate stays in range.
+    let (cf, cr, ch) = (col(&h, "flow [L/s]"), col(&h, "flow_ref [L/s]"), col(&h, "h [mm]"));
+    let rmse = (rows.iter().map(|r| (num(r, cf) - num(r, cr)).powi(2)).sum::<f64>() / rows.len() as f64).sqrt();
+    assert!(rmse < 0.1, "flow RMSE {rmse} L/s");
+    assert!(rows.iter().all(|r| (2.0..=31.0).contains(&num(r, ch))));
+    assert!(r.backend.frames_ok >= 9_000, "{:?}", r.backend);
+    last_command_is_safe(&summary);
+}
+
+#[test]
+fn udp_with_five_percent_drops_runs_and_counts() {
+    let b = Bridge::start("--drop 0.05 --corrupt 0.01 --seed 3");
+    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nmax_missed_in_row = 500\n");
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
+    let s = r.backend;
+    let missed = s.frames_missed as f64 / r.cycles as f64;
+    assert!((0.03..0.25).contains(&missed), "missed fraction {missed}, {s:?}");
+    assert!(s.dropped_crc > 0, "{s:?}");
+    let (h, rows) = read_log(&log);
+    let fresh = col(&h, "fresh");
+    assert_eq!(rows.iter().filter(|r| r[fresh] == "0").count() as u64, s.frames_missed);
+    last_command_is_safe(&summary);
+}
+
+/// The row at which the run stopped: it must be the last row, carry the
+/// expected reason, and its command must be PWM 0 with the enable off.
+fn assert_stop_row(log: &Path, reason: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let (h, rows) = read_log(log);
+    let (cs, cst, cu, ce) = (col(&h, "stop_reason"), col(&h, "state"), col(&h, "u [%]"), col(&h, "enable"));
+    let first = rows.iter().position(|r| r[cst] == "1").expect("a stop row");
+    assert_eq!(first, rows.len() - 1, "the stop row is the last row");
+    let last = &rows[first];
+    assert_eq!(last[cs], reason);
+    assert_eq!((num(last, cu), last[ce].as_str()), (0.0, "0"));
+    assert!(rows[..first].iter().all(|r| r[ce] == "1"));
+    (h, rows)
+}
+
+#[test]
+fn udp_nan_sensor_stops_in_the_same_cycle() {
+    let b = Bridge::start("--nan flow --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, "");
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::NotFinite(run::supervisor::Channel::Flow));
+    let (h, rows) = assert_stop_row(&log, "nan_flow");
+    let cf = col(&h, "flow [L/s]");
+    let first_nan = rows.iter().position(|r| num(r, cf).is_nan()).unwrap();
+    assert_eq!(first_nan, rows.len() - 1, "stopped in the cycle the NaN arrived");
+    last_command_is_safe(&summary);
+}
+
+#[test]
+fn udp_height_excursion_stops_in_the_same_cycle() {
+    let b = Bridge::start("--height-excursion-mm 32.5 --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, "");
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::HeightHigh);
+    let (h, rows) = assert_stop_row(&log, "height_high");
+    let ch = col(&h, "h [mm]");
+    assert_eq!(rows.iter().position(|r| num(r, ch) > 31.0).unwrap(), rows.len() - 1);
+    last_command_is_safe(&summary);
+}
+
+#[test]
+fn udp_stuck_sensor_stops_after_n_identical_readings() {
+    let b = Bridge::start("--stuck h --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nfrozen_cycles = 200\n");
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::Frozen(run::supervisor::Channel::H));
+    let (h, rows) = assert_stop_row(&log, "frozen_h");
+    let (ch, cfr) = (col(&h, "h [mm]"), col(&h, "fresh"));
+    // The first fresh row completing 200 identical fresh readings is the stop row.
+    let fresh: Vec<usize> = (0..rows.len()).filter(|&i| rows[i][cfr] == "1").collect();
+    let mut run_len = 0;
+    let mut stop_at = None;
+    for w in 0..fresh.len() {
+        run_len = if w > 0 && rows[fresh[w]][ch] == rows[fresh[w - 1]][ch] { run_len + 1 } else { 1 };
+        if run_len >= 200 {
+            stop_at = Some(fresh[w]);
+            break;
+        }
+    }
+    assert_eq!(stop_at, Some(rows.len() - 1));
+    last_command_is_safe(&summary);
+}
+
+#[test]
+fn udp_run_of_lost_frames_stops() {
+    let b = Bridge::start("--lose-frames 50 --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nmax_missed_in_row = 10\n");
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::MissedFrames);
+    let (h, rows) = assert_stop_row(&log, "missed_frames");
+    let cm = col(&h, "missed_in_row");
+    assert_eq!(rows.iter().position(|r| num(r, cm) > 10.0).unwrap(), rows.len() - 1);
+    assert_eq!(num(&rows[rows.len() - 1], cm), 11.0);
+    last_command_is_safe(&summary);
+}
+
+#[test]
+fn sigterm_stops_safely_with_exit_0_and_a_complete_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("sig.csv");
+    let partial = dir.path().join("sig.csv.partial");
+    let mut child = testlung(&format!("run --backend sim --duration 60 --no-plots --log {}", log.display()))
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !partial.exists() {
+        assert!(t0.elapsed().as_secs() < 30, "the run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exit {status}");
+    assert!(log.exists() && !partial.exists());
+    let (h, rows) = assert_stop_row(&log, "signal");
+    assert!(rows.len() > 1000, "{} rows", rows.len());
+    let ck = col(&h, "k");
+    assert!(rows.iter().enumerate().all(|(i, r)| r[ck] == i.to_string()), "rows are complete and in order");
+}

@@ -35,6 +35,8 @@
 //! Command-line options override the file. Clinical units in the file,
 //! SI inside (conversions through `testlung::units`).
 
+#![allow(dead_code)] // library-style API: parts are used only by tests and other backends
+
 pub mod backend;
 pub mod bridge_sim;
 pub mod linux;

@@ -192,7 +192,7 @@ pub fn run_loop<B: Backend + ?Sized>(
     let cap = timing.wake_ns.capacity().min(timing.compute_ns.capacity()) as u64;
     let cycles = settings.cycles.min(cap).max(1);
     let mut last = Reading::default();
-    let mut last_cmd = PwmCommand::SAFE;
+    let mut last_cmd;
     let t0 = now_ns() + period; // first deadline one period ahead
     let mut k: u64 = 0;
     let reason = loop {
