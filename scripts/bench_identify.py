@@ -5,8 +5,9 @@ Fits m, d, k of model (5) to the training window of an identification CSV
 (columns t s, p_bel hPa, h mm, optional u %) with scipy.optimize.least_squares,
 using the fastest honest Python simulator we could write:
 
-* the exact zero-order-hold discretization of the linear model (matrix
-  exponential of the 3x3 augmented matrix, recomputed per parameter set),
+* the exact zero-order-hold discretization of the linear model (closed-form
+  2x2 matrix exponential, recomputed per parameter set; checked against
+  scipy.linalg.expm of the augmented matrix at start-up),
 * turned into its 2nd-order transfer function H(z) = C (zI - Phi)^-1 Gamma from
   force to height, and run over the whole record at C speed with
   scipy.signal.lfilter; the initial state enters through the filter's initial
@@ -30,7 +31,9 @@ Usage:
 """
 
 import argparse
+import cmath
 import json
+import math
 import os
 import subprocess
 import sys
@@ -38,7 +41,7 @@ import tempfile
 import time
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import expm  # noqa: F401  (cross-check in --check)
 from scipy.optimize import least_squares
 from scipy.signal import lfilter, lfiltic
 
@@ -69,6 +72,24 @@ def load(path, window):
     return t, h, f_known, ts, icpt, slope
 
 
+def zoh(m, d, ke, ts):
+    """Exact ZOH of m h'' + d h' + ke h = F in closed form (2x2 matrix
+    exponential via exp(At) = e^{mu t}[cosh(delta t) I + sinh(delta t)/delta (A - mu I)],
+    Gamma = A^-1 (Phi - I) b). scipy.linalg.expm gives the same numbers but
+    costs ~10 ms per call here, which would dominate the Python fit."""
+    a = np.array([[0.0, 1.0], [-ke / m, -d / m]])
+    mu = -d / (2.0 * m)
+    delta = cmath.sqrt(mu * mu - ke / m)
+    e = cmath.exp(mu * ts)
+    if abs(delta) * ts > 1e-8:
+        c, sh = (e * cmath.cosh(delta * ts)).real, (e * cmath.sinh(delta * ts) / delta).real
+    else:
+        c, sh = math.exp(mu * ts), math.exp(mu * ts) * ts
+    phi = c * np.eye(2) + sh * (a - mu * np.eye(2))
+    gam = np.linalg.solve(a, (phi - np.eye(2)) @ np.array([0.0, 1.0 / m]))
+    return phi, gam
+
+
 class Model:
     def __init__(self, f_known, ts, h0, v0):
         self.f_known = f_known
@@ -78,9 +99,7 @@ class Model:
     def simulate(self, theta):
         m, d, k = theta
         ke = k + K_VT
-        a = np.array([[0.0, 1.0, 0.0], [-ke / m, -d / m, 1.0 / m], [0.0, 0.0, 0.0]]) * self.ts
-        e = expm(a)
-        phi, gam = e[:2, :2], e[:2, 2]
+        phi, gam = zoh(m, d, ke, self.ts)
         tr, det = phi[0, 0] + phi[1, 1], phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]
         b = [0.0, gam[0], phi[0, 1] * gam[1] - phi[1, 1] * gam[0]]
         den = [1.0, -tr, det]
@@ -144,6 +163,12 @@ def main():
     w = tuple(float(x) for x in args.train.split(":"))
     t, h, f_known, ts, h0, v0 = load(args.csv, w)
     model = Model(f_known, ts, h0, v0)
+    # the closed-form discretization equals expm of the augmented matrix
+    m0, d0, k0 = PAPER
+    aug = np.array([[0.0, 1.0, 0.0], [-(k0 + K_VT) / m0, -d0 / m0, 1.0 / m0], [0.0, 0.0, 0.0]]) * ts
+    e = expm(aug)
+    phi, gam = zoh(m0, d0, k0 + K_VT, ts)
+    assert np.allclose(phi, e[:2, :2], rtol=1e-12, atol=1e-15) and np.allclose(gam, e[:2, 2], rtol=1e-10, atol=1e-18)
     print(f"training window {args.train} s: {len(t)} samples at {1 / ts:.0f} Hz")
     results = {}
     for method in ("lm", "trf"):
