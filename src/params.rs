@@ -93,6 +93,11 @@ pub struct RigParams {
     /// Standard deviation of the flow sensor noise, m³/s. Default 0.005 L/s
     /// (SFM3300 class).
     pub noise_flow: f64,
+    /// Constant zero-point offset of the flow sensor, m³/s. Default
+    /// 0.001 L/s (0.06 L/min, the zero-point class of an SFM3300). Small as it
+    /// is, it integrates to 0.3 L in 5 min: a flow-only controller lets the
+    /// plate drift, which is why the paper added the height channel.
+    pub flow_offset: f64,
     /// Standard deviation of the pressure sensor noise, Pa. Default 0.01 hPa.
     /// Mind that the lung-model reference turns measured pressure into flow
     /// through 1/R: with the paper's R = 1 hPa·s/L every 0.01 hPa of noise
@@ -120,6 +125,7 @@ impl Default for RigParams {
             duty_limit: 1.0,
             noise_h: 0.02e-3,
             noise_flow: 0.005e-3,
+            flow_offset: 0.001e-3,
             noise_p: 1.0,
             seed: 1,
             delay_steps: 1,
@@ -138,6 +144,7 @@ impl RigParams {
             friction: 0.0,
             noise_h: 0.0,
             noise_flow: 0.0,
+            flow_offset: 0.0,
             noise_p: 0.0,
             delay_steps: 0,
             ..Self::default()

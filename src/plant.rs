@@ -221,18 +221,19 @@ impl Rig {
         Sensors { p_aw_pa: p_aw, p_bel_pa: p_aw, flow_m3ps: self.params.plant.area * self.v, h_m: self.h }
     }
 
-    /// Draw one sample of the seeded Gaussian sensor noise (the offsets to add
-    /// to [`Rig::true_sensors`]). Draws only for channels with noise on.
+    /// Draw this step's sensor errors, to add to [`Rig::true_sensors`]: the
+    /// seeded Gaussian noise (drawn only for channels with noise on) plus the
+    /// flow sensor's constant zero offset.
     #[inline]
     pub fn draw_noise(&mut self) -> Sensors {
         let p = &self.params;
-        let mut n = Sensors::default();
+        let mut n = Sensors { flow_m3ps: p.flow_offset, ..Sensors::default() };
         if p.noise_p > 0.0 {
             n.p_aw_pa = p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
             n.p_bel_pa = p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
         }
         if p.noise_flow > 0.0 {
-            n.flow_m3ps = p.noise_flow * self.rng.sample::<f64, _>(StandardNormal);
+            n.flow_m3ps += p.noise_flow * self.rng.sample::<f64, _>(StandardNormal);
         }
         if p.noise_h > 0.0 {
             n.h_m = p.noise_h * self.rng.sample::<f64, _>(StandardNormal);

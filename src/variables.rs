@@ -288,6 +288,7 @@ pub static VARIABLES: &[Variable] = &[
     real!("rig.duty_limit", 315, Fixed, Some(units::PERCENT), 1.0, 100.0, "PWM duty magnitude limit", rig.duty_limit),
     real!("rig.noise_h", 316, Fixed, Some(units::MM), 0.0, 5.0, "Height sensor noise (standard deviation)", rig.noise_h),
     real!("rig.noise_flow", 317, Fixed, Some(units::L_PER_S), 0.0, 1.0, "Flow sensor noise (standard deviation)", rig.noise_flow),
+    real!("rig.flow_offset", 321, Fixed, Some(units::L_PER_S), -1.0, 1.0, "Constant zero offset of the flow sensor", rig.flow_offset),
     real!("rig.noise_p", 318, Fixed, Some(units::HPA), 0.0, 10.0, "Pressure sensor noise (standard deviation)", rig.noise_p),
     Variable {
         name: "rig.seed", vr: 319, causality: Causality::Parameter, variability: Variability::Fixed,
