@@ -58,6 +58,7 @@ use testlung::identify::protocol::VentilatorProfile;
 use testlung::params::{ControllerKind, FlowSource, Params};
 use testlung::units;
 
+#[allow(unused_imports)]
 pub use bridge_sim::{bridge_sim, BridgeSimArgs};
 
 use backend::Backend;
