@@ -1,0 +1,106 @@
+//! The command line fails loudly and cleanly: bad configurations give a
+//! clear message naming the key and a non-zero exit, never a panic.
+
+use std::process::Command;
+
+fn testlung() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_testlung"))
+}
+
+fn run_with_config(toml: &str, extra: &[&str]) -> (i32, String, String) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cfg = dir.path().join("c.toml");
+    std::fs::write(&cfg, toml).expect("write");
+    let out = testlung()
+        .args(["simulate", "--duration", "0.5", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .args(extra)
+        .output()
+        .expect("spawn");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+fn assert_clean_failure(code: i32, err: &str, needles: &[&str]) {
+    assert_eq!(code, 2, "exit code; stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr lacks `{n}`: {err}");
+    }
+}
+
+#[test]
+fn unknown_key_is_named() {
+    let (code, _, err) = run_with_config("[lung]\ncompliancy = 0.02\n", &[]);
+    assert_clean_failure(code, &err, &["lung.compliancy", "compliance"]);
+}
+
+#[test]
+fn negative_compliance_is_refused_with_the_range() {
+    let (code, _, err) = run_with_config("[lung]\ncompliance = -0.015\n", &[]);
+    assert_clean_failure(code, &err, &["lung.compliance", "allowed"]);
+}
+
+#[test]
+fn effort_longer_than_the_breath_is_refused() {
+    let (code, _, err) = run_with_config("[effort]\nt_insp = 2.5\nt_exp = 2.0\n", &[]);
+    assert_clean_failure(code, &err, &["T_i + T_e", "1/f_mus"]);
+}
+
+#[test]
+fn set_point_outside_the_working_range_is_refused() {
+    let (code, _, err) = run_with_config("[reference]\nh_schedule = [[0, 40.0]]\n", &[]);
+    assert_clean_failure(code, &err, &["h_schedule", "working range"]);
+}
+
+#[test]
+fn missing_config_file_and_bad_override() {
+    let out = testlung().args(["simulate", "--config", "/nonexistent/x.toml"]).output().expect("spawn");
+    assert_clean_failure(out.status.code().unwrap_or(-1), &String::from_utf8_lossy(&out.stderr), &["/nonexistent/x.toml"]);
+    let out = testlung().args(["simulate", "--set", "rig.friction=lots", "--duration", "0.1"]).output().expect("spawn");
+    assert_clean_failure(out.status.code().unwrap_or(-1), &String::from_utf8_lossy(&out.stderr), &["rig.friction"]);
+}
+
+#[test]
+fn replay_that_needs_too_much_stroke_is_refused_before_the_run() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let f = dir.path().join("big.csv");
+    // 1 L/s for 2 s, then rest up to 70 s: 2 L, even scaled by 1/3 far more than the 0.36 L usable
+    let mut s = String::from("t,flow\n");
+    for i in 0..=7000 {
+        s += &format!("{},{}\n", i as f64 * 0.01, if i <= 200 { 1.0 } else { 0.0 });
+    }
+    std::fs::write(&f, s).expect("write");
+    let out = testlung().args(["experiment", "replay", "--flow"]).arg(&f).arg("--out").arg(dir.path()).output().expect("spawn");
+    assert_clean_failure(out.status.code().unwrap_or(-1), &String::from_utf8_lossy(&out.stderr), &["needs", "L of stroke"]);
+}
+
+#[test]
+fn simulate_writes_trace_metrics_and_plots() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = testlung()
+        .args(["simulate", "--duration", "8", "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("spawn");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["trace.csv", "metrics.json", "flow_height.svg", "flow_height.png", "breath.svg", "breath.png"] {
+        let p = dir.path().join(f);
+        assert!(p.metadata().map(|m| m.len() > 100).unwrap_or(false), "{f} missing or empty");
+    }
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["breaths_scored"], 2);
+    assert!(m["flow_rmse_lps"].as_f64().unwrap() < 0.1);
+    let trace = std::fs::read_to_string(dir.path().join("trace.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 8001);
+}
+
+#[test]
+fn config_prints_a_file_that_loads_back() {
+    let out = testlung().arg("config").output().expect("spawn");
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let (code, _, err) = run_with_config(&text, &[]);
+    assert_eq!(code, 0, "{err}");
+}
