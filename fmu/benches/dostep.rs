@@ -44,5 +44,31 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// The same cycle on the safe instance, without FFI (what the C layer adds is the difference).
+fn bench_instance(c: &mut Criterion) {
+    use TestLung::instance::Instance;
+    let mut i = Instance::new("direct", false, None);
+    i.setup_experiment(0.0, None);
+    i.enter_initialization_mode();
+    i.exit_initialization_mode();
+    let (p_aw, outs) = (vr("p_aw"), [vr("flow"), vr("h"), vr("volume")]);
+    let dt = 1e-3;
+    let mut k: u64 = 0;
+    let mut out = [0.0; 3];
+    c.bench_function("instance set_real+do_step+get_real(3), no FFI", |b| {
+        b.iter(|| {
+            i.set_real(&[p_aw], &[5.0 + (k % 4000) as f64 * 1e-3]);
+            i.do_step(k as f64 * dt, dt);
+            i.get_real(&outs, &mut out);
+            k += 1;
+            std::hint::black_box(out[0])
+        })
+    });
+    let p = testlung::params::Params::default();
+    let mut lp = testlung::closed_loop::ClosedLoop::from_params(&p).expect("loop");
+    c.bench_function("core ClosedLoop::step", |b| b.iter(|| std::hint::black_box(lp.step(500.0).flow)));
+    c.bench_function("core ClosedLoop::evaluate", |b| b.iter(|| std::hint::black_box(lp.evaluate(500.0).flow)));
+}
+
+criterion_group!(benches, bench, bench_instance);
 criterion_main!(benches);
