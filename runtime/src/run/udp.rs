@@ -431,6 +431,16 @@ mod tests {
         assert_eq!(CommandFrame::decode(&x), Err(FrameError::Type));
     }
 
+    /// The example frame of docs/udp-protocol.md (CRC from an independent implementation).
+    #[test]
+    fn documented_example_frame() {
+        let f = CommandFrame { seq: 1, timestamp_us: 0, duty: 0.25, flags: flags::ENABLE }.encode();
+        let doc: [u8; 28] = [
+            0x54, 0x4C, 0x01, 0x02, 0x01, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x00, 0x00, 0x80, 0x3E, 0x01, 0, 0, 0, 0xD3, 0x01, 0xC9, 0xB8,
+        ];
+        assert_eq!(f, doc);
+    }
+
     #[test]
     fn sequence_wraps() {
         assert!(seq_newer(1, 0));
