@@ -10,7 +10,6 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 use anyhow::{anyhow, bail, Context, Result};
 use plotters::prelude::*;
@@ -307,7 +306,7 @@ fn write_outputs(
     write("report.md", &report_md(id, c, train, val, src, elapsed, params))?;
     write("fit.json", &fit_json(id, c, elapsed).to_string())?;
 
-    ensure_font()?;
+    crate::plot::register_font()?;
     // Fig. 4: measured p_bel during identification (the training window).
     let tr = &id.train;
     plot(
@@ -492,23 +491,6 @@ struct Series {
     color: RGBColor,
 }
 
-/// The DejaVu Sans font used for PNG text; never shipped with the project.
-pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-
-fn ensure_font() -> Result<()> {
-    static DONE: OnceLock<std::result::Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        let bytes = std::fs::read(FONT_PATH).map_err(|e| {
-            format!("cannot read the font {FONT_PATH} needed for PNG text ({e}); install it with `apt-get install fonts-dejavu-core`")
-        })?;
-        let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
-            .map_err(|_| format!("{FONT_PATH} is not a usable font"))?;
-        Ok(())
-    })
-    .clone()
-    .map_err(|e| anyhow!(e))
-}
 
 /// Min/max decimation to at most ~2·`buckets` points, keeping peaks.
 fn decimate(x: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {

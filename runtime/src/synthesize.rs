@@ -15,9 +15,6 @@ use testlung::control::synthesis::{
 };
 use testlung::params::{Params, ReductionMethod};
 
-/// Font file needed for text in the PNG plot.
-pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
-
 /// Reduction method on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ReduceArg {
@@ -321,25 +318,11 @@ where
     Ok(())
 }
 
-/// Register DejaVu Sans as "sans-serif" for the bitmap backend (once).
-fn register_font() -> Result<()> {
-    static DONE: std::sync::OnceLock<std::result::Result<(), String>> = std::sync::OnceLock::new();
-    let r = DONE.get_or_init(|| {
-        let bytes = std::fs::read(FONT_PATH).map_err(|e| {
-            format!("the PNG plot needs the font {FONT_PATH} ({e}); install it (Debian: fonts-dejavu-core) or pass --no-plot")
-        })?;
-        let leaked: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        plotters::style::register_font("sans-serif", FontStyle::Normal, leaked)
-            .map_err(|_| format!("{FONT_PATH} is not a usable font"))
-    });
-    r.clone().map_err(|e| anyhow::anyhow!(e))
-}
-
 /// Write the Bode plot of the desired loop shapes against the achieved loops
 /// (paper Fig. 6), with the reduced controller, as SVG and PNG.
 pub fn write_bode(s: &Synthesis, svg: &Path, png: &Path) -> Result<()> {
     let data = bode_data(&s.plant, &s.shaped_plant, &s.reduced)?;
-    register_font()?;
+    crate::plot::register_font()?;
     draw_bode(SVGBackend::new(svg, (1000, 800)).into_drawing_area(), &data).with_context(|| format!("writing {}", svg.display()))?;
     draw_bode(BitMapBackend::new(png, (1000, 800)).into_drawing_area(), &data).with_context(|| format!("writing {}", png.display()))?;
     Ok(())
