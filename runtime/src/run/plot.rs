@@ -1,5 +1,5 @@
 //! Timing histograms of a run (wake-up latency and compute time per cycle),
-//! as SVG and PNG. PNG text needs a TrueType font: DejaVu Sans is loaded at
+//! as SVG and PNG. The text needs a TrueType font: DejaVu Sans is loaded at
 //! run time from [`FONT_PATH`] (Debian package `fonts-dejavu-core`); no font
 //! is shipped with the project.
 
@@ -9,16 +9,16 @@ use std::sync::OnceLock;
 use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 
-/// The font registered for PNG output.
+/// The font registered for the plots' text.
 pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 
 /// Register DejaVu Sans as "sans-serif" once; the error names the path.
-pub fn register_png_font() -> Result<()> {
+pub fn register_font() -> Result<()> {
     FONT.get_or_init(|| {
         let bytes = std::fs::read(FONT_PATH).map_err(|e| {
-            format!("PNG plots need the font {FONT_PATH} ({e}); install the Debian package fonts-dejavu-core")
+            format!("plots need the font {FONT_PATH} ({e}); install the Debian package fonts-dejavu-core")
         })?;
         let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
@@ -82,10 +82,11 @@ where
 /// latency and compute time (µs).
 pub fn timing_histograms(stem: &Path, title: &str, wake_us: &[f64], compute_us: &[f64]) -> Result<()> {
     let series: [(&str, &[f64]); 2] = [("wake-up latency", wake_us), ("compute time", compute_us)];
+    // Text is laid out with ab_glyph for both backends: the font is needed for SVG too.
+    register_font()?;
     let svg = stem.with_extension("svg");
     draw(SVGBackend::new(&svg, (900, 700)).into_drawing_area(), title, &series)
         .with_context(|| format!("writing {}", svg.display()))?;
-    register_png_font()?;
     let png = stem.with_extension("png");
     draw(BitMapBackend::new(&png, (900, 700)).into_drawing_area(), title, &series)
         .with_context(|| format!("writing {}", png.display()))?;
