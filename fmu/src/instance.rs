@@ -362,14 +362,24 @@ impl Instance {
 
     /// The sample of the tick in progress (cached).
     fn sample(&mut self) -> R<Sample> {
-        if let Some(s) = self.cached {
-            return Ok(s);
+        self.refresh()?;
+        self.cached.ok_or_else(|| "no sample".to_string())
+    }
+
+    /// Fill the cache with the sample of the tick in progress, in place.
+    #[inline]
+    fn refresh(&mut self) -> R<()> {
+        if self.cached.is_some() {
+            return Ok(());
         }
-        self.ensure_loop()?;
-        let lp = self.sim.lp.as_ref().ok_or("no closed loop")?;
-        let s = lp.evaluate(self.tick_input());
-        self.cached = Some(s);
-        Ok(s)
+        if self.sim.dirty || self.sim.lp.is_none() {
+            self.ensure_loop()?;
+        }
+        let p = self.tick_input();
+        if let Some(lp) = &self.sim.lp {
+            self.cached = Some(lp.evaluate(p));
+        }
+        Ok(())
     }
 
     /// Input the tick in progress samples (module doc).
@@ -391,15 +401,20 @@ impl Instance {
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
         for (i, &vr) in vrs.iter().enumerate() {
-            let v = match self.var("fmi2GetReal", vr, variables::VarType::Real) {
-                Ok(v) => v,
-                Err(e) => return self.error(e),
+            let v = match lookup(vr) {
+                Some(v) if v.var_type() == variables::VarType::Real => v,
+                _ => return self.bad_var("fmi2GetReal", vr, variables::VarType::Real),
             };
             out[i] = match v.access {
-                Access::Output { get } => match self.sample() {
-                    Ok(s) => v.to_edge(get(&s)),
-                    Err(e) => return self.error(format!("fmi2GetReal({}): {e}", v.name)),
-                },
+                Access::Output { get } => {
+                    if let Err(e) = self.refresh() {
+                        return self.error(format!("fmi2GetReal({}): {e}", v.name));
+                    }
+                    match &self.cached {
+                        Some(s) => v.to_edge(get(s)),
+                        None => return self.error(format!("fmi2GetReal({}): no sample", v.name)),
+                    }
+                }
                 Access::Input { .. } => v.to_edge(self.sim.p_aw),
                 Access::Real { get, .. } => v.to_edge(get(&self.sim.params)),
                 _ => return self.error(format!("fmi2GetReal: `{}` is not Real", v.name)),
@@ -408,11 +423,20 @@ impl Instance {
         Status::Ok
     }
 
+    /// The error for an unknown value reference or one of another type.
+    #[cold]
+    fn bad_var(&mut self, func: &str, vr: u32, want: variables::VarType) -> Status {
+        match self.var(func, vr, want) {
+            Err(e) => self.error(e),
+            Ok(_) => self.error(format!("{func}: value reference {vr} rejected")),
+        }
+    }
+
     pub fn set_real(&mut self, vrs: &[u32], vals: &[f64]) -> Status {
         for (&vr, &x) in vrs.iter().zip(vals) {
-            let v = match self.var("fmi2SetReal", vr, variables::VarType::Real) {
-                Ok(v) => v,
-                Err(e) => return self.error(e),
+            let v = match lookup(vr) {
+                Some(v) if v.var_type() == variables::VarType::Real => v,
+                _ => return self.bad_var("fmi2SetReal", vr, variables::VarType::Real),
             };
             if let Err(e) = self.check_settable("fmi2SetReal", v) {
                 return self.error(e);
@@ -596,8 +620,11 @@ impl Instance {
         if x > MAX_TICKS_PER_STEP + self.sim.lp.as_ref().map(|l| l.step_index() as f64).unwrap_or(0.0) {
             return self.error(format!("fmi2DoStep: step of {h} s needs more than {MAX_TICKS_PER_STEP:e} control steps of {ts} s; use shorter steps"));
         }
-        let r = x.round();
-        let n_end = if (x - r).abs() <= GRID_TOL { r } else { x.floor() }.max(0.0) as u64;
+        // x > 0 here (t_end > t ≥ t_start), so `as u64` truncates = floors
+        // (and avoids libm's round/floor calls on baseline x86-64).
+        let x = x.max(0.0);
+        let r = (x + 0.5) as u64;
+        let n_end = if (x - r as f64).abs() <= GRID_TOL { r } else { x as u64 };
         let t_start = self.sim.t_start;
         let (p_now, p_tick) = (self.sim.p_aw, self.sim.p_aw_tick);
         let Some(lp) = self.sim.lp.as_mut() else {
