@@ -17,22 +17,24 @@
 //! **Time.** The controller samples on its own grid `t_k = t_start + k·Ts`
 //! whatever the communication step. The FMU's time is the master's: at each
 //! `fmi2DoStep(t, h)` the FMU checks that `t` is its current time (to within
-//! a millionth of a tick) and afterwards its time is exactly `t + h` as the
-//! master computes it. The number of ticks done is recomputed from that
-//! absolute time, never accumulated, so nothing drifts over long runs:
-//! after a step ending at `t_end`, the loop has completed every tick `k`
-//! with `t_{k+1} ≤ t_end`, where `t_end` counts as on the grid when it lies
-//! within 1e-6·Ts of a grid point (rounding of the master's sums). Between
-//! ticks the outputs are sample-and-hold: they are the sample of the tick in
-//! progress, which is what the real, sampled test lung shows.
+//! a millionth of a tick plus rounding) and afterwards its time is exactly
+//! `t + h` as the master computes it. The number of ticks done is recomputed
+//! from that absolute time, never accumulated, so nothing drifts over long
+//! runs. The rule, with `g(τ) = round((τ − t_start)/Ts)` the grid index
+//! nearest to a time τ:
 //!
-//! **Input sampling.** Each tick samples `p_aw` at its start `t_k`: the input
-//! value the master had set for the communication interval containing `t_k`.
-//! With communication steps that are multiples of Ts this is the master's
-//! zero-order hold exactly; with communication steps shorter than Ts, the
-//! value set in the interval in which the tick started is latched. With a
-//! communication step equal to Ts the FMU therefore computes exactly the
-//! steps of `testlung simulate`, bit for bit.
+//! - `fmi2DoStep(t, h)` executes the ticks `k` with `g(t) ≤ k < g(t + h)`,
+//!   each with the input `p_aw` the master set for this communication
+//!   interval (so every tick samples the input within ±Ts/2 of its start);
+//! - between ticks the outputs are sample-and-hold: at a communication point
+//!   τ they are the sample of tick `g(τ)`, i.e. of the grid point nearest to
+//!   τ (never more than Ts/2 away) — what the real, sampled test lung shows.
+//!
+//! Rounding to the nearest index, rather than flooring, makes the FMU immune
+//! to the master's own rounding: a master that accumulates `t += 1 ms` drifts
+//! by up to 0.1 ms from `k·1 ms` over 24 h, which a floor would turn into an
+//! output one tick late. With a communication step equal to Ts the FMU
+//! computes exactly the steps of `testlung simulate`, bit for bit.
 
 use std::ffi::CString;
 use std::path::{Path, PathBuf};
@@ -48,8 +50,8 @@ use crate::model_description;
 use crate::state::State;
 use crate::types::Status;
 
-/// Tolerance, in ticks, within which a communication point counts as on the grid.
-const GRID_TOL: f64 = 1e-6;
+/// Tolerance, in ticks, of the check that a communication point is the FMU's time.
+const TIME_TOL: f64 = 1e-6;
 /// Largest number of ticks one `fmi2DoStep` may ask for (about 11.6 days at 1 ms).
 pub const MAX_TICKS_PER_STEP: f64 = 1e9;
 
@@ -135,8 +137,6 @@ pub struct Snapshot {
     pub lp: Option<ClosedLoop>,
     /// Input p_aw as set by the master, Pa.
     pub p_aw: f64,
-    /// Input latched at the start of the tick in progress, Pa (see module doc).
-    pub p_aw_tick: f64,
     pub t_start: f64,
     pub time: f64,
     pub last_step: StatusTag,
@@ -215,7 +215,6 @@ impl Instance {
                 dirty: true,
                 lp: None,
                 p_aw,
-                p_aw_tick: p_aw,
                 t_start: 0.0,
                 time: 0.0,
                 last_step: StatusTag::Ok,
@@ -291,7 +290,6 @@ impl Instance {
         if let Err(e) = self.ensure_loop() {
             return self.error(format!("fmi2ExitInitializationMode: {e}"));
         }
-        self.sim.p_aw_tick = self.sim.p_aw;
         self.state = State::StepComplete;
         self.log(Status::Ok, "logEvents", format!("initialized: Ts = {} s, t_start = {} s", self.sim.params.sim.ts, self.sim.t_start));
         Status::Ok
@@ -375,28 +373,11 @@ impl Instance {
         if self.sim.dirty || self.sim.lp.is_none() {
             self.ensure_loop()?;
         }
-        let p = self.tick_input();
+        let p = self.sim.p_aw;
         if let Some(lp) = &self.sim.lp {
             self.cached = Some(lp.evaluate(p));
         }
         Ok(())
-    }
-
-    /// Input the tick in progress samples (module doc).
-    #[inline]
-    fn tick_input(&self) -> f64 {
-        match &self.sim.lp {
-            Some(lp) if self.state != State::InitializationMode && self.state != State::Instantiated => {
-                let ts = self.sim.params.sim.ts;
-                let start = self.sim.t_start + lp.step_index() as f64 * ts;
-                if start < self.sim.time - GRID_TOL * ts {
-                    self.sim.p_aw_tick
-                } else {
-                    self.sim.p_aw
-                }
-            }
-            _ => self.sim.p_aw,
-        }
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Status {
@@ -608,7 +589,7 @@ impl Instance {
             return self.error(format!("fmi2DoStep: communicationStepSize = {h} s must be positive and finite"));
         }
         let ts = self.sim.params.sim.ts;
-        let tol = GRID_TOL * ts + 4.0 * f64::EPSILON * t.abs();
+        let tol = TIME_TOL * ts + 4.0 * f64::EPSILON * t.abs();
         if (t - self.sim.time).abs() > tol {
             return self.error(format!(
                 "fmi2DoStep: currentCommunicationPoint = {t} s differs from the FMU's time {} s (restore an FMU state to go back)",
@@ -620,29 +601,19 @@ impl Instance {
         if x > MAX_TICKS_PER_STEP + self.sim.lp.as_ref().map(|l| l.step_index() as f64).unwrap_or(0.0) {
             return self.error(format!("fmi2DoStep: step of {h} s needs more than {MAX_TICKS_PER_STEP:e} control steps of {ts} s; use shorter steps"));
         }
-        // x > 0 here (t_end > t ≥ t_start), so `as u64` truncates = floors
-        // (and avoids libm's round/floor calls on baseline x86-64).
-        let x = x.max(0.0);
-        let r = (x + 0.5) as u64;
-        let n_end = if (x - r as f64).abs() <= GRID_TOL { r } else { x as u64 };
-        let t_start = self.sim.t_start;
-        let (p_now, p_tick) = (self.sim.p_aw, self.sim.p_aw_tick);
+        // Nearest grid index of t_end (x > 0 here, so `as u64` truncates; this
+        // also avoids libm's round() on baseline x86-64).
+        let n_end = (x.max(0.0) + 0.5) as u64;
+        let p_now = self.sim.p_aw;
         let Some(lp) = self.sim.lp.as_mut() else {
             return self.error("fmi2DoStep: the closed loop was not built".into());
         };
         let mut k = lp.step_index();
         let mut finite = true;
         while k < n_end {
-            let start = t_start + k as f64 * ts;
-            let p = if start < t - tol { p_tick } else { p_now };
-            let s = lp.step(p);
+            let s = lp.step(p_now);
             finite &= s.meas.h_m.is_finite() & s.meas.flow_m3ps.is_finite() & s.u.is_finite();
             k += 1;
-        }
-        // The tick now in progress samples the input of this interval if it starts in it.
-        let next_start = t_start + k as f64 * ts;
-        if next_start < t_end - tol {
-            self.sim.p_aw_tick = p_now;
         }
         self.sim.time = t_end;
         self.cached = None;
@@ -786,7 +757,30 @@ mod tests {
             t += 0.0007;
         }
         assert_eq!(i.time(), t);
-        assert_eq!(i.sim.lp.as_ref().unwrap().step_index(), (t / 1e-3 + 1e-6).floor() as u64);
+        assert_eq!(i.sim.lp.as_ref().unwrap().step_index(), (t / 1e-3).round() as u64);
+    }
+
+    /// 24 h with a master that accumulates its time (`t += h`, the way that
+    /// drifts most): the FMU's time is the master's bit for bit and its tick
+    /// count is the grid index nearest to it, at every communication point.
+    #[test]
+    fn no_drift_over_24_hours() {
+        let mut i = Instance::new("day", false, None);
+        let ts = variables::by_name("sim.ts").map(|v| v.vr).unwrap();
+        let kind = variables::by_name("control.kind").map(|v| v.vr).unwrap();
+        assert_eq!(i.set_real(&[ts], &[0.01]), Status::Ok);
+        assert_eq!(i.set_string(&[kind], &["ideal".to_string()]), Status::Ok);
+        i.setup_experiment(0.0, None);
+        i.enter_initialization_mode();
+        assert_eq!(i.exit_initialization_mode(), Status::Ok, "{:?}", i.take_messages());
+        let (mut t, h) = (0.0f64, 0.01f64);
+        for _ in 0..8_640_000u32 {
+            assert_eq!(i.do_step(t, h), Status::Ok);
+            t += h;
+            assert_eq!(i.time().to_bits(), t.to_bits());
+            assert_eq!(i.sim.lp.as_ref().unwrap().step_index(), (t / 0.01).round() as u64);
+        }
+        assert!((t - 86_400.0).abs() < 1e-4, "{t}");
     }
 
     #[test]

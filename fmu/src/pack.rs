@@ -37,11 +37,11 @@ volume = A·h grows with h; a positive duty <code>u</code> and a positive pressu
 <li><b>Time.</b> The controller samples on its own grid t<sub>k</sub> = t<sub>start</sub> + k·Ts (<code>sim.ts</code>, default 1 ms) \
 whatever the communication step; any positive step is accepted. The FMU's time is exactly the master's \
 (t + h at the end of each <code>fmi2DoStep</code>); the number of control steps done is recomputed from that absolute time, \
-so nothing drifts. After a step ending at t<sub>end</sub> every tick with t<sub>k+1</sub> ≤ t<sub>end</sub> is done \
-(t<sub>end</sub> within 1e-6·Ts of a grid point counts as on it). Between ticks the outputs are sample-and-hold: \
-those of the tick in progress.</li>\n\
-<li><b>Input.</b> Each tick samples <code>p_aw</code> at its start t<sub>k</sub> (the value set for the communication interval containing t<sub>k</sub>). \
-With a communication step equal to Ts the outputs equal <code>testlung simulate</code> bit for bit.</li>\n";
+so nothing drifts. With g(τ) the grid index nearest to τ, <code>fmi2DoStep(t, h)</code> executes the ticks g(t) ≤ k &lt; g(t+h), \
+each with the input set for that communication interval (so each tick samples <code>p_aw</code> within ±Ts/2 of its start). \
+Between ticks the outputs are sample-and-hold: at a communication point τ they are those of tick g(τ), the grid point nearest to τ. \
+Rounding to the nearest tick makes the FMU immune to a master's accumulated rounding of its time.</li>\n\
+<li><b>Input.</b> With a communication step equal to Ts the outputs equal <code>testlung simulate</code> bit for bit.</li>\n";
     h += &format!(
         "<li><b>Feed-through.</b> Outputs with direct feed-through from <code>p_aw</code>: {}. The measured flow, height and volume \
 have none (they are the rig's state), so coupling with a ventilator forms no algebraic loop.</li>\n",

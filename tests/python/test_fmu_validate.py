@@ -4,6 +4,7 @@ bit for bit the trace of `testlung simulate` (communication step = Ts)."""
 import subprocess
 
 import numpy as np
+import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
@@ -34,14 +35,21 @@ def test_model_description_contract():
     assert float(md.defaultExperiment.stepSize) == 1e-3
 
 
-def test_default_experiment_matches_testlung_simulate_bit_for_bit(tmp_path):
+@pytest.fixture(scope="module")
+def simulate_trace(tmp_path_factory):
+    """trace.csv of `testlung simulate` over the default experiment's length."""
+    _, md = unzipped()
+    out = tmp_path_factory.mktemp("sim")
+    subprocess.run([str(cli_path()), "simulate", "--duration", str(float(md.defaultExperiment.stopTime)), "--out", str(out)],
+                   check=True, capture_output=True, timeout=600)
+    return read_trace(out / "trace.csv")
+
+
+def test_default_experiment_matches_testlung_simulate_bit_for_bit(simulate_trace):
     _, md = unzipped()
     de = md.defaultExperiment
     start, stop, step = float(de.startTime), float(de.stopTime), float(de.stepSize)
-    out = tmp_path / "sim"
-    subprocess.run([str(cli_path()), "simulate", "--duration", str(stop), "--out", str(out)],
-                   check=True, capture_output=True, timeout=600)
-    trace = read_trace(out / "trace.csv")
+    trace = simulate_trace
     res = simulate_fmu(str(fmu_path()), start_time=start, stop_time=stop,
                        step_size=step, output_interval=step, output=OUTPUTS)
     n = min(len(res), len(trace["t"]))
@@ -51,3 +59,12 @@ def test_default_experiment_matches_testlung_simulate_bit_for_bit(tmp_path):
         a, b = res[name][:n], np.array(trace[name][:n])
         bad = np.nonzero(a != b)[0]
         assert bad.size == 0, f"{name} differs first at t = {res['time'][bad[0]]} s: FMU {a[bad[0]]!r}, simulate {b[bad[0]]!r}"
+
+
+def test_10ms_communication_step_samples_the_same_trajectory(simulate_trace):
+    """The controller keeps its 1 ms grid: at a 10 ms communication step the
+    outputs are every 10th sample of the 1 ms run, bit for bit."""
+    res = simulate_fmu(str(fmu_path()), stop_time=60.0, step_size=0.01, output_interval=0.01, output=OUTPUTS)
+    for name in OUTPUTS:
+        b = np.array(simulate_trace[name][: 6000 + 1 : 10])
+        assert np.array_equal(res[name][: len(b)], b), name
