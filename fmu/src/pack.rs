@@ -113,8 +113,11 @@ const RESOURCES_README: &str = "TestLung FMU resources.\n\
 A recorded flow for replay (CSV: time in s, flow in L/s or L/min) may be placed here and selected with\n\
 reference.source = \"replay\" and reference.replay_file = \"<file name>\" (relative paths are resolved here).\n";
 
-/// Write the `.fmu` at `out` with the shared library `so`.
-pub fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
+/// Write the `.fmu` at `out` with the shared library `so`; every regular
+/// file directly in `resources` (e.g. the repository's `data/` recordings)
+/// goes into the FMU's `resources/`, where a relative
+/// `reference.replay_file` finds it.
+pub fn write_fmu(so: &Path, out: &Path, resources: Option<&Path>) -> Result<(), String> {
     let lib = std::fs::read(so).map_err(|e| format!("cannot read the shared library {}: {e}", so.display()))?;
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
@@ -123,12 +126,22 @@ pub fn write_fmu(so: &Path, out: &Path) -> Result<(), String> {
     let file = std::fs::File::create(&tmp).map_err(|e| format!("cannot create {}: {e}", tmp.display()))?;
     let mut z = zip::ZipWriter::new(file);
     let opt = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    let entries: [(String, Vec<u8>); 4] = [
+    let mut entries: Vec<(String, Vec<u8>)> = vec![
         ("modelDescription.xml".into(), model_description::model_description().into_bytes()),
         (format!("binaries/linux64/{MODEL_IDENTIFIER}.so"), lib),
         ("documentation/index.html".into(), documentation_html().into_bytes()),
         ("resources/README.txt".into(), RESOURCES_README.as_bytes().to_vec()),
     ];
+    if let Some(dir) = resources {
+        let rd = std::fs::read_dir(dir).map_err(|e| format!("cannot list resources {}: {e}", dir.display()))?;
+        let mut files: Vec<_> = rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
+        files.sort();
+        for f in files {
+            let name = f.file_name().and_then(|n| n.to_str()).ok_or_else(|| format!("resource {} has no UTF-8 name", f.display()))?;
+            let data = std::fs::read(&f).map_err(|e| format!("cannot read resource {}: {e}", f.display()))?;
+            entries.push((format!("resources/{name}"), data));
+        }
+    }
     for (name, data) in &entries {
         z.start_file(name.as_str(), opt).map_err(|e| format!("zip {name}: {e}"))?;
         z.write_all(data).map_err(|e| format!("zip {name}: {e}"))?;

@@ -29,6 +29,6 @@ pub fn built_so() -> PathBuf {
 pub fn packed_fmu() -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().expect("tempdir");
     let fmu = dir.path().join("TestLung.fmu");
-    TestLung::pack::write_fmu(&built_so(), &fmu).expect("pack");
+    TestLung::pack::write_fmu(&built_so(), &fmu, None).expect("pack");
     (dir, fmu)
 }

@@ -103,3 +103,16 @@ def test_time_stays_exact_with_off_grid_and_variable_steps():
         t += h
     assert s.fmu.getRealStatus(2) == t
     s.close()
+
+
+def test_replay_of_a_recording_shipped_in_resources():
+    """reference.replay_file relative to the FMU's resources/ (the packer puts data/ there)."""
+    s = Slave("replay").init(**{"reference.source": "replay",
+                                "reference.replay_file": "synthetic_stimulation.csv",
+                                "reference.replay_lpm": True})
+    rows = run(s, 20000, h=1e-3, p=lambda t: 5.0)
+    fr = rows[:, OUT.index("flow_ref")]
+    assert np.all(rows[:, OUT.index("p_mus")] == 0.0)  # a replay has no muscle pressure
+    assert np.ptp(fr) > 0.05 and np.all(np.isfinite(rows))
+    assert s.fmu.getString([s.vr["reference.replay_file"]]) == [b"synthetic_stimulation.csv"]
+    s.close()

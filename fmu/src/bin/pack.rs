@@ -4,7 +4,8 @@
 //!
 //! Usage: `pack [--so PATH] [--out PATH] [--write-model-description]`.
 //! Defaults: the `libTestLung.so` next to this executable, and
-//! `<workspace>/target/fmu/TestLung.fmu`.
+//! `<workspace>/target/fmu/TestLung.fmu`; the files of `<workspace>/data/`
+//! (recordings for replay) go into `resources/`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,7 +48,9 @@ fn main() -> ExitCode {
             Err(e) => return fail(&format!("cannot locate this executable: {e}; pass --so")),
         },
     };
-    match pack::write_fmu(&so, &out) {
+    let data = root.join("data");
+    let resources = if data.is_dir() { Some(data.as_path()) } else { None };
+    match pack::write_fmu(&so, &out, resources) {
         Ok(()) => {
             println!("wrote {} (GUID {})", out.display(), model_description::guid());
             ExitCode::SUCCESS
