@@ -89,7 +89,7 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 
 /// The handle behind `c`, or None for NULL / not ours / freed.
 unsafe fn handle<'a>(c: Component) -> Option<&'a mut Handle> {
-    if c.is_null() || (c as usize) % std::mem::align_of::<Handle>() != 0 {
+    if c.is_null() || !(c as usize).is_multiple_of(std::mem::align_of::<Handle>()) {
         return None;
     }
     let h = c as *mut Handle;
@@ -463,7 +463,7 @@ pub unsafe extern "C" fn fmi2SetString(c: Component, vr: *const ValueReference, 
 
 /// The snapshot behind an FMU-state pointer, if it is one of ours.
 unsafe fn state_box<'a>(s: FmuState) -> Option<&'a mut StateBox> {
-    if s.is_null() || (s as usize) % std::mem::align_of::<StateBox>() != 0 {
+    if s.is_null() || !(s as usize).is_multiple_of(std::mem::align_of::<StateBox>()) {
         return None;
     }
     let b = s as *mut StateBox;

@@ -272,7 +272,7 @@ impl Instance {
             return self.error(format!("fmi2SetupExperiment: startTime = {start} is not finite"));
         }
         if let Some(s) = stop {
-            if !(s >= start) {
+            if s.is_nan() || s < start {
                 return self.error(format!("fmi2SetupExperiment: stopTime = {s} s is before startTime = {start} s"));
             }
         }
