@@ -82,14 +82,15 @@ pub struct RunResult {
     pub metrics: Metrics,
 }
 
-/// How breaths and the compliance reference follow from the parameters.
-pub fn metrics_setup(params: &Params, loop_: &ClosedLoop) -> MetricsSetup {
-    let (breaths, effort) = match loop_.control().reference().period_steps() {
-        Some(n) => (
-            Breaths::Period(n),
+/// How breaths and the compliance reference follow from the parameters:
+/// the lung model's period, or zero crossings of a replayed reference.
+pub fn metrics_setup(params: &Params) -> MetricsSetup {
+    let (breaths, effort) = match params.reference.source {
+        FlowSource::LungModel => (
+            Breaths::Period(crate::lung::period_steps(&params.effort, params.sim.ts)),
             params.effort.enabled.then_some((params.effort.amplitude, params.lung.compliance)),
         ),
-        None => (Breaths::ZeroCrossings, None),
+        FlowSource::Replay => (Breaths::ZeroCrossings, None),
     };
     MetricsSetup { ts: params.sim.ts, breaths, effort, h_lo: params.rig.h_min_safe(), h_hi: params.rig.h_max_safe() }
 }
@@ -98,7 +99,7 @@ pub fn metrics_setup(params: &Params, loop_: &ClosedLoop) -> MetricsSetup {
 /// `progress(done, total)` is called every 10 000 steps.
 pub fn run(params: &Params, progress: &mut dyn FnMut(u64, u64)) -> Result<RunResult, ClosedLoopError> {
     let mut cl = ClosedLoop::from_params(params)?;
-    let setup = metrics_setup(params, &cl);
+    let setup = metrics_setup(params);
     let n = (params.sim.duration / params.sim.ts).round() as u64;
     let mut trace = Vec::with_capacity(n as usize);
     for k in 0..n {

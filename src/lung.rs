@@ -115,6 +115,11 @@ fn p_mus_sided(e: &EffortParams, t: f64, right: bool) -> f64 {
     }
 }
 
+/// Steps per breath on the grid of step `ts`: N = round(1/(f_mus·Ts)), ≥ 2.
+pub fn period_steps(e: &EffortParams, ts: f64) -> u64 {
+    ((1.0 / (e.rate * ts)).round() as u64).max(2)
+}
+
 /// `p_mus` of one breath tabulated for the RK4 stages of every step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MuscleProfile {
@@ -129,7 +134,7 @@ pub struct MuscleProfile {
 impl MuscleProfile {
     /// Tabulate for step `ts` (s). Validate `e` first.
     pub fn new(e: &EffortParams, ts: f64) -> Self {
-        let n = ((1.0 / (e.rate * ts)).round() as u64).max(2);
+        let n = period_steps(e, ts);
         let table = (0..n)
             .map(|j| {
                 let t = j as f64 * ts;

@@ -99,7 +99,7 @@ pub fn run_with_progress(p: &Params, controller_file: Option<&Path>) -> Result<R
                 .with_context(|| format!("controller file {}", f.display()))?;
             let reference = testlung::closed_loop::build_reference(p)?;
             let mut cl = ClosedLoop::new(p, reference, AnyController::Hinf(k))?;
-            let setup = experiment::metrics_setup(p, &cl);
+            let setup = experiment::metrics_setup(p);
             let n = (p.sim.duration / p.sim.ts).round() as u64;
             let mut trace: Vec<Sample> = Vec::with_capacity(n as usize);
             for i in 0..n {
