@@ -222,21 +222,21 @@ impl Rig {
     }
 
     /// Draw this step's sensor errors, to add to [`Rig::true_sensors`]: the
-    /// seeded Gaussian noise (drawn only for channels with noise on) plus the
-    /// flow sensor's constant zero offset.
+    /// seeded Gaussian noise (four draws per step when any channel is noisy,
+    /// none on a noise-free rig) plus the flow sensor's constant zero offset.
     #[inline]
     pub fn draw_noise(&mut self) -> Sensors {
-        let p = &self.params;
-        let mut n = Sensors { flow_m3ps: p.flow_offset, ..Sensors::default() };
-        if p.noise_p > 0.0 {
-            n.p_aw_pa = p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
-            n.p_bel_pa = p.noise_p * self.rng.sample::<f64, _>(StandardNormal);
-        }
-        if p.noise_flow > 0.0 {
-            n.flow_m3ps += p.noise_flow * self.rng.sample::<f64, _>(StandardNormal);
-        }
-        if p.noise_h > 0.0 {
-            n.h_m = p.noise_h * self.rng.sample::<f64, _>(StandardNormal);
+        let (np, nf, nh) = (self.params.noise_p, self.params.noise_flow, self.params.noise_h);
+        let mut n = Sensors { flow_m3ps: self.params.flow_offset, ..Sensors::default() };
+        if np > 0.0 || nf > 0.0 || nh > 0.0 {
+            // Four draws per step in a fixed channel order (one call site, so
+            // the sampler inlines); channels with zero noise multiply by 0.
+            let rng = &mut self.rng;
+            let z: [f64; 4] = std::array::from_fn(|_| rng.sample::<f64, _>(StandardNormal));
+            n.p_aw_pa = np * z[0];
+            n.p_bel_pa = np * z[1];
+            n.flow_m3ps += nf * z[2];
+            n.h_m = nh * z[3];
         }
         n
     }

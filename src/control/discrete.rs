@@ -99,28 +99,57 @@ impl DiscreteController {
     }
 }
 
-impl Controller for DiscreteController {
-    #[inline]
-    fn output(&self, e: [f64; 2]) -> f64 {
+impl DiscreteController {
+    /// `u = C x + D e` for a compile-time order `N` (unrolled by the compiler).
+    #[inline(always)]
+    fn output_n<const N: usize>(&self, e: [f64; 2]) -> f64 {
         let mut u = self.d[0] * e[0] + self.d[1] * e[1];
-        for i in 0..self.n.min(MAX_ORDER) {
+        for i in 0..N {
             u += self.c[i] * self.x[i];
         }
         u
     }
+    /// `x ← A x + B e` for a compile-time order `N`.
+    #[inline(always)]
+    fn update_n<const N: usize>(&mut self, e: [f64; 2]) {
+        let mut next = [0.0; N];
+        for (i, nx) in next.iter_mut().enumerate() {
+            let mut s = self.b[i][0] * e[0] + self.b[i][1] * e[1];
+            for j in 0..N {
+                s += self.a[i][j] * self.x[j];
+            }
+            *nx = s;
+        }
+        self.x[..N].copy_from_slice(&next);
+    }
+}
+
+/// Dispatch on the order to a monomorphized, unrolled body (orders 0…8).
+macro_rules! by_order {
+    ($self:ident, $f:ident, $e:expr) => {
+        match $self.n {
+            0 => $self.$f::<0>($e),
+            1 => $self.$f::<1>($e),
+            2 => $self.$f::<2>($e),
+            3 => $self.$f::<3>($e),
+            4 => $self.$f::<4>($e),
+            5 => $self.$f::<5>($e),
+            6 => $self.$f::<6>($e),
+            7 => $self.$f::<7>($e),
+            _ => $self.$f::<MAX_ORDER>($e),
+        }
+    };
+}
+
+impl Controller for DiscreteController {
+    #[inline]
+    fn output(&self, e: [f64; 2]) -> f64 {
+        by_order!(self, output_n, e)
+    }
 
     #[inline]
     fn update(&mut self, e: [f64; 2]) {
-        let n = self.n.min(MAX_ORDER);
-        let mut next = [0.0; MAX_ORDER];
-        for i in 0..n {
-            let mut s = self.b[i][0] * e[0] + self.b[i][1] * e[1];
-            for j in 0..n {
-                s += self.a[i][j] * self.x[j];
-            }
-            next[i] = s;
-        }
-        self.x = next;
+        by_order!(self, update_n, e)
     }
 
     fn reset(&mut self) {
@@ -143,6 +172,25 @@ mod tests {
             assert_eq!(u, 2.0 * x + 0.1 * step as f64);
             k.update(e);
             x = 0.5 * x + 1.0;
+        }
+    }
+
+    #[test]
+    fn every_order_matches_a_plain_matrix_recursion() {
+        for n in 0..=MAX_ORDER {
+            let a: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| 0.1 / (1.0 + i as f64 + 2.0 * j as f64)).collect()).collect();
+            let b: Vec<[f64; 2]> = (0..n).map(|i| [1.0 + i as f64, -0.5]).collect();
+            let c: Vec<f64> = (0..n).map(|i| 0.3 - 0.1 * i as f64).collect();
+            let mut k = DiscreteController::new(&a, &b, &c, [0.2, -0.7], 1e-3).unwrap();
+            let mut x = vec![0.0; n];
+            for step in 0..20 {
+                let e = [(step as f64).sin(), (0.3 * step as f64).cos()];
+                let u_ref: f64 = 0.2 * e[0] - 0.7 * e[1] + (0..n).map(|i| c[i] * x[i]).sum::<f64>();
+                assert!((k.output(e) - u_ref).abs() < 1e-12, "order {n}");
+                k.update(e);
+                x = (0..n).map(|i| b[i][0] * e[0] + b[i][1] * e[1] + (0..n).map(|j| a[i][j] * x[j]).sum::<f64>()).collect();
+                assert!(k.state().iter().zip(&x).all(|(p, q)| (p - q).abs() < 1e-12));
+            }
         }
     }
 
