@@ -387,7 +387,7 @@ impl Instance {
                 _ => return self.bad_var("fmi2GetReal", vr, variables::VarType::Real),
             };
             out[i] = match v.access {
-                Access::Output { get } => {
+                Access::Output { get, .. } => {
                     if let Err(e) = self.refresh() {
                         return self.error(format!("fmi2GetReal({}): {e}", v.name));
                     }
@@ -489,7 +489,7 @@ impl Instance {
             };
             out[i] = match v.access {
                 Access::Boolean { get, .. } => get(&self.sim.params),
-                Access::OutputBool { get } => match self.sample() {
+                Access::OutputBool { get, .. } => match self.sample() {
                     Ok(s) => get(&s),
                     Err(e) => return self.error(format!("fmi2GetBoolean({}): {e}", v.name)),
                 },

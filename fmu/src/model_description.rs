@@ -338,8 +338,8 @@ mod tests {
         let (a, b) = (lp.evaluate(500.0), lp.evaluate(1500.0));
         for v in fmu_variables().filter(|v| v.causality == Causality::Output) {
             let changed = match v.access {
-                Access::Output { get } => get(&a) != get(&b),
-                Access::OutputBool { get } => get(&a) != get(&b),
+                Access::Output { get, .. } => get(&a) != get(&b),
+                Access::OutputBool { get, .. } => get(&a) != get(&b),
                 _ => false,
             };
             if !DIRECT_FEEDTHROUGH.contains(&v.name) {
