@@ -126,13 +126,55 @@ pub fn trace_csv(trace: &[Sample]) -> String {
     for x in trace {
         s += &format!("{},{}", x.t, units::to_hpa(x.p_aw));
         for v in &outs {
-            if let Access::Output { get } = v.access {
+            if let Access::Output { get, .. } = v.access {
                 s += &format!(",{}", v.to_edge(get(x)));
             }
         }
         s += if x.saturated { ",1\n" } else { ",0\n" };
     }
     s
+}
+
+/// Read a trace written by [`trace_csv`] — or any CSV whose header names
+/// columns `name [unit]` after the variable table, such as the runtime's log
+/// — back into samples. `t [s]` is required; `p_aw [hPa]` is optional (taken
+/// from `p_aw_meas` when absent); columns the table does not know are
+/// ignored; a table output missing from the file stays 0. Errors name the
+/// line.
+pub fn parse_trace_csv(text: &str) -> Result<Vec<Sample>, String> {
+    let mut lines = text.lines();
+    let header = lines.next().ok_or("the trace is empty")?;
+    let names: Vec<&str> = header.split(',').map(|c| c.split(" [").next().unwrap_or(c).trim()).collect();
+    let col = |n: &str| names.iter().position(|c| *c == n);
+    let t_col = col("t").ok_or("the trace has no `t [s]` column")?;
+    let p_col = col("p_aw");
+    let cols: Vec<(usize, &variables::Variable)> =
+        variables::VARIABLES.iter().filter_map(|v| col(v.name).map(|i| (i, v))).collect();
+    let mut out = Vec::new();
+    for (n, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| -> Result<f64, String> {
+            let s = f.get(i).ok_or(format!("line {}: too few columns", n + 2))?.trim();
+            s.parse::<f64>().map_err(|_| format!("line {}: `{s}` in column {} is not a number", n + 2, names[i]))
+        };
+        let mut s = Sample { t: num(t_col)?, ..Sample::default() };
+        for &(i, v) in &cols {
+            match v.access {
+                Access::Output { set, .. } => set(&mut s, v.to_si(num(i)?)),
+                Access::OutputBool { set, .. } => set(&mut s, num(i)? != 0.0),
+                _ => {}
+            }
+        }
+        s.p_aw = match p_col {
+            Some(i) => units::hpa(num(i)?),
+            None => s.meas.p_aw_pa,
+        };
+        out.push(s);
+    }
+    Ok(out)
 }
 
 fn row(out: &mut String, name: &str, ours: String, paper: &str) {
@@ -246,6 +288,25 @@ mod tests {
         assert!(r.metrics.flow_rmse == 0.0);
         let rel = r.metrics.compliance_rel_error.unwrap();
         assert!(rel < -0.006 && rel > -0.007, "{rel}");
+    }
+
+    #[test]
+    fn trace_csv_reads_back() {
+        let mut p = lung_model_params();
+        p.sim.duration = 0.5;
+        let r = run(&p, &mut |_, _| {}).unwrap();
+        let back = parse_trace_csv(&trace_csv(&r.trace)).unwrap();
+        assert_eq!(back.len(), r.trace.len());
+        for (a, b) in r.trace.iter().zip(&back) {
+            // Rust prints the shortest round-tripping decimal; the unit
+            // conversion there and back costs at most an ulp or two.
+            for (x, y) in [(a.meas.flow_m3ps, b.meas.flow_m3ps), (a.flow_ref, b.flow_ref), (a.h, b.h), (a.u, b.u), (a.p_aw, b.p_aw)] {
+                assert!((x - y).abs() <= 4.0 * f64::EPSILON * x.abs().max(1e-12), "{x} vs {y}");
+            }
+            assert_eq!(a.saturated, b.saturated);
+        }
+        assert!(parse_trace_csv("x,y\n1,2\n").unwrap_err().contains("`t [s]`"));
+        assert!(parse_trace_csv("t [s],flow [L/s]\n0,abc\n").unwrap_err().contains("line 2"));
     }
 
     #[test]

@@ -55,10 +55,11 @@ pub enum Access {
     String { get: fn(&Params) -> String, set: fn(&mut Params, &str) -> Result<(), String> },
     /// The FMU input (its start value is read from `Params`).
     Input { get: fn(&Params) -> f64 },
-    /// A Real output read from the sample of a step (SI).
-    Output { get: fn(&Sample) -> f64 },
+    /// A Real output read from (and, for reading logs back, written to) the
+    /// sample of a step (SI).
+    Output { get: fn(&Sample) -> f64, set: fn(&mut Sample, f64) },
     /// A Boolean output.
-    OutputBool { get: fn(&Sample) -> bool },
+    OutputBool { get: fn(&Sample) -> bool, set: fn(&mut Sample, bool) },
 }
 
 /// One entry of the table.
@@ -183,7 +184,7 @@ impl Variable {
     /// Read a Real output of a sample at the edge.
     pub fn output_real(&self, s: &Sample) -> Option<f64> {
         match self.access {
-            Access::Output { get } => Some(self.to_edge(get(s))),
+            Access::Output { get, .. } => Some(self.to_edge(get(s))),
             _ => None,
         }
     }
@@ -216,11 +217,11 @@ macro_rules! boolean {
     };
 }
 macro_rules! output {
-    ($name:literal, $vr:literal, $unit:expr, $desc:literal, |$s:ident| $e:expr) => {
+    ($name:literal, $vr:literal, $unit:expr, $desc:literal, $($field:ident).+) => {
         Variable {
             name: $name, vr: $vr, causality: Causality::Output, variability: Variability::Continuous,
             unit: Some($unit), min: f64::NEG_INFINITY, max: f64::INFINITY, description: $desc, scope: Scope::All,
-            access: Access::Output { get: |$s| $e },
+            access: Access::Output { get: |s| s.$($field).+, set: |s, v| s.$($field).+ = v },
         }
     };
 }
@@ -236,22 +237,22 @@ pub static VARIABLES: &[Variable] = &[
         scope: Scope::All, access: Access::Input { get: |p| p.sim.p_aw },
     },
     // ── outputs ───────────────────────────────────────────────────────────
-    output!("flow", 1, units::L_PER_S, "Measured airway flow of the test lung, positive into the lung", |s| s.meas.flow_m3ps),
-    output!("volume", 2, units::LITRE, "Test-lung volume A·h above the lower end stop", |s| s.volume),
-    output!("h", 3, units::MM, "Measured plate height above the lower end stop", |s| s.meas.h_m),
-    output!("u", 4, units::PERCENT, "PWM duty written to the VCA (positive pushes the plate up)", |s| s.u),
-    output!("flow_ref", 5, units::L_PER_S, "Reference flow (mean over the coming control step)", |s| s.flow_ref),
-    output!("h_ref", 6, units::MM, "Reference plate height h*", |s| s.h_ref),
-    output!("p_mus", 7, units::HPA, "Muscle pressure of the lung model (0 when replaying)", |s| s.p_mus),
-    output!("p_aw_meas", 8, units::HPA, "Measured airway pressure (with sensor noise)", |s| s.meas.p_aw_pa),
-    output!("p_bel", 9, units::HPA, "Measured pressure at the plate", |s| s.meas.p_bel_pa),
-    output!("flow_true", 10, units::L_PER_S, "True flow of the virtual rig (no sensor noise)", |s| s.flow),
-    output!("h_true", 11, units::MM, "True plate height of the virtual rig", |s| s.h),
-    output!("u_demand", 12, units::PERCENT, "Duty demanded by feedback + feed-forward, before saturation", |s| s.u_demand),
+    output!("flow", 1, units::L_PER_S, "Measured airway flow of the test lung, positive into the lung", meas.flow_m3ps),
+    output!("volume", 2, units::LITRE, "Test-lung volume A·h above the lower end stop", volume),
+    output!("h", 3, units::MM, "Measured plate height above the lower end stop", meas.h_m),
+    output!("u", 4, units::PERCENT, "PWM duty written to the VCA (positive pushes the plate up)", u),
+    output!("flow_ref", 5, units::L_PER_S, "Reference flow (mean over the coming control step)", flow_ref),
+    output!("h_ref", 6, units::MM, "Reference plate height h*", h_ref),
+    output!("p_mus", 7, units::HPA, "Muscle pressure of the lung model (0 when replaying)", p_mus),
+    output!("p_aw_meas", 8, units::HPA, "Measured airway pressure (with sensor noise)", meas.p_aw_pa),
+    output!("p_bel", 9, units::HPA, "Measured pressure at the plate", meas.p_bel_pa),
+    output!("flow_true", 10, units::L_PER_S, "True flow of the virtual rig (no sensor noise)", flow),
+    output!("h_true", 11, units::MM, "True plate height of the virtual rig", h),
+    output!("u_demand", 12, units::PERCENT, "Duty demanded by feedback + feed-forward, before saturation", u_demand),
     Variable {
         name: "saturated", vr: 13, causality: Causality::Output, variability: Variability::Discrete,
         unit: None, min: 0.0, max: 1.0, description: "Whether the duty demand exceeded the duty limit",
-        scope: Scope::All, access: Access::OutputBool { get: |s| s.saturated },
+        scope: Scope::All, access: Access::OutputBool { get: |s| s.saturated, set: |s, v| s.saturated = v },
     },
     // ── lung mechanics and effort (tunable) ───────────────────────────────
     real!("lung.resistance", 100, Tunable, Some(units::HPA_S_PER_L), 0.01, 100.0, "Airway resistance R of the lung model (14)", lung.resistance),

@@ -94,7 +94,7 @@ fn write_row(w: &mut impl Write, r: &LogRecord) -> io::Result<()> {
                 let x = v.output_real(&r.sample).unwrap_or(f64::NAN);
                 write!(w, ",{x}")?;
             }
-            Access::OutputBool { get } => write!(w, ",{}", get(&r.sample) as u8)?,
+            Access::OutputBool { get, .. } => write!(w, ",{}", get(&r.sample) as u8)?,
             _ => {}
         }
     }

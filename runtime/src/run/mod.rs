@@ -469,6 +469,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     let backend_name = p.backend.name();
     let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handlers")?;
+    let params = p.params.clone();
     let report = execute(p, &args.log, &stop, !args.no_rt)?;
     print_report(&report, backend_name);
     if !args.no_plots {
@@ -481,10 +482,10 @@ pub fn run(args: &RunArgs) -> Result<()> {
             Ok(()) => println!("  timing histogram: {}.svg, .png", timing_stem.display()),
             Err(e) => eprintln!("warning: timing histogram not written: {e:#}"),
         }
-        // HOOK(lead): the same metrics and plots as `simulate`. When
-        // `testlung::metrics` and the runtime's plot functions land, call them
-        // here on the log (its columns are the variable table's outputs).
-        after_run_metrics(&report.log.path);
+        // The same metrics and plots as `simulate`, from the completed log.
+        if let Err(e) = after_run_metrics(&report.log.path, &params) {
+            eprintln!("warning: metrics of the run not written: {e:#}");
+        }
     }
     if report.reason.is_fault() {
         bail!("safe stop: {} — PWM 0, enable off; the log {} is complete", report.reason_text, report.log.path.display());
@@ -492,5 +493,25 @@ pub fn run(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// HOOK(lead): metrics and `simulate` plots over a finished run log.
-fn after_run_metrics(_log: &Path) {}
+/// Metrics and `simulate`'s plots over a finished run log: printed, and
+/// written to `<log stem>_report/` (metrics.json, flow_height, overview,
+/// breath as SVG and PNG).
+fn after_run_metrics(log: &Path, params: &Params) -> Result<()> {
+    let text = std::fs::read_to_string(log).with_context(|| format!("reading the log {}", log.display()))?;
+    let trace = testlung::experiment::parse_trace_csv(&text).map_err(|e| anyhow::anyhow!("log {}: {e}", log.display()))?;
+    if trace.is_empty() {
+        return Ok(());
+    }
+    let metrics = testlung::metrics::compute(&trace, &testlung::experiment::metrics_setup(params));
+    let result = testlung::experiment::RunResult { params: params.clone(), trace, metrics };
+    crate::simulate::print_metrics(&result);
+    let mut dir = log.with_extension("").into_os_string();
+    dir.push("_report");
+    let dir = PathBuf::from(dir);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let json = serde_json::to_string_pretty(&result.metrics.to_json())?;
+    testlung::files::write_atomic(&dir.join("metrics.json"), json.as_bytes())?;
+    crate::simulate::plot_run(&dir, &result)?;
+    println!("  metrics and plots: {}/", dir.display());
+    Ok(())
+}
