@@ -204,6 +204,9 @@ pub struct ControlStep {
     controller: AnyController,
     ff: FeedForward,
     duty_limit: f64,
+    /// Working range of the plate, m (set-points must lie inside).
+    h_lo: f64,
+    h_hi: f64,
 }
 
 /// What the controller side computed for one step.
@@ -247,7 +250,24 @@ impl ControlStep {
             controller,
             ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward),
             duty_limit: rp.duty_limit,
+            h_lo: rp.h_min_safe(),
+            h_hi: rp.h_max_safe(),
         })
+    }
+
+    /// Hold the set-point h* = `h` (m) from the current step on. Refused
+    /// outside the working range, naming it.
+    pub fn set_h_ref(&mut self, h: f64) -> Result<(), String> {
+        if !(h >= self.h_lo && h <= self.h_hi) {
+            return Err(format!(
+                "reference.h_ref = {} mm is outside the working range {} … {} mm",
+                units::to_mm(h),
+                units::to_mm(self.h_lo),
+                units::to_mm(self.h_hi)
+            ));
+        }
+        self.schedule.hold_from(self.k, h);
+        Ok(())
     }
 
     /// Step Ts, s.

@@ -89,6 +89,9 @@ pub fn set_value(p: &mut Params, full: &str, v: &toml::Value) -> Result<(), Stri
         let section = full.split('.').next().unwrap_or("");
         return Err(format!("unknown key `{full}`; known keys in [{section}]: {}", keys_of(section).join(", ")));
     };
+    if var.scope == Scope::FmuOnly {
+        return Err(format!("`{full}` exists only in the FMU; in a configuration use reference.h_schedule"));
+    }
     let want = |kind: &str| format!("{full} must be {kind}, found {}", v.type_str());
     match var.access {
         Access::Real { .. } => {
@@ -171,7 +174,7 @@ fn keys_of(section: &str) -> Vec<&'static str> {
 pub fn to_toml(p: &Params) -> String {
     let mut out = String::from("# testlung configuration: every key, in the unit given beside it.\n");
     let mut current = "";
-    for v in variables::VARIABLES {
+    for v in variables::VARIABLES.iter().filter(|v| v.scope != Scope::FmuOnly) {
         let Some((section, key)) = v.name.split_once('.') else { continue };
         if section != current {
             out += &format!("\n[{section}]\n");

@@ -303,6 +303,15 @@ impl HeightSchedule {
         }
         Ok(Self { points: out })
     }
+    /// From step `k` on, hold `h` (m): later points are dropped. The caller
+    /// checks the range (see [`crate::closed_loop::ControlStep::set_h_ref`]).
+    pub fn hold_from(&mut self, k: u64, h: f64) {
+        self.points.retain(|&(kp, _)| kp < k || kp == 0);
+        match self.points.last_mut() {
+            Some(last) if last.0 == k => last.1 = h,
+            _ => self.points.push((k, h)),
+        }
+    }
     /// h* (m) at step `k`.
     #[inline]
     pub fn at(&self, k: u64) -> f64 {
@@ -429,6 +438,11 @@ mod tests {
         assert_eq!(s.at(2499), 0.01);
         assert_eq!(s.at(10_000_000), 0.02);
         assert!(HeightSchedule::new(&[(0.0, 0.04)], 1e-3, 0.002, 0.031).is_err());
+        let mut s2 = s.clone();
+        s2.hold_from(1500, 0.012);
+        assert_eq!((s2.at(1499), s2.at(1500), s2.at(9_000_000)), (0.01, 0.012, 0.012));
+        s2.hold_from(0, 0.02);
+        assert_eq!((s2.at(0), s2.at(5000)), (0.02, 0.02));
         assert!(HeightSchedule::new(&[(1.0, 0.01)], 1e-3, 0.002, 0.031).is_err());
         assert!(HeightSchedule::new(&[(0.0, 0.01), (0.0, 0.02)], 1e-3, 0.002, 0.031).is_err());
     }

@@ -43,6 +43,8 @@ pub enum Scope {
     All,
     /// Configuration files and command line only (e.g. run length).
     ConfigOnly,
+    /// FMU only (a scalar view of something the configuration holds richer).
+    FmuOnly,
 }
 
 /// How an entry is read and written. Real accessors work in SI.
@@ -369,6 +371,16 @@ pub static VARIABLES: &[Variable] = &[
     real!("reference.replay_scale", 503, Fixed, Some(units::ONE), 1e-3, 100.0, "Scale applied to the recorded flow (paper: 1/3)", reference.replay_scale),
     real!("reference.replay_start", 504, Fixed, Some(units::SECOND), 0.0, 1e7, "Start of the replayed window in the recording", reference.replay_start),
     real!("reference.replay_length", 505, Fixed, Some(units::SECOND), 0.0, 1e7, "Length of the replayed window (0 = to the end)", reference.replay_length),
+    Variable {
+        name: "reference.h_ref", vr: 507, causality: Causality::Parameter, variability: Variability::Tunable,
+        unit: Some(units::MM), min: 0.0, max: 200.0,
+        description: "Plate height set-point h* (inside the working range); setting it replaces the schedule from now on",
+        scope: Scope::FmuOnly,
+        access: Access::Real {
+            get: |p| p.reference.h_schedule.first().map(|x| x.1).unwrap_or(0.0),
+            set: |p, v| p.reference.h_schedule = vec![(0.0, v)],
+        },
+    },
     boolean!("reference.replay_loop", 506, Fixed, "Start the replay again at the end of the window", reference.replay_loop),
     // ── simulation ────────────────────────────────────────────────────────
     real!("sim.ts", 600, Fixed, Some(units::SECOND), 1e-4, 1e-2, "Control and integration step Ts", sim.ts),

@@ -106,7 +106,7 @@ fn vr_index() -> &'static [u16] {
         let max = fmu_variables().map(|v| v.vr).max().unwrap_or(0) as usize;
         let mut idx = vec![u16::MAX; max + 1];
         for (i, v) in VARIABLES.iter().enumerate() {
-            if v.scope == Scope::All {
+            if v.scope != Scope::ConfigOnly {
                 idx[v.vr as usize] = i as u16;
             }
         }
@@ -116,7 +116,7 @@ fn vr_index() -> &'static [u16] {
 
 /// The entries of the table the FMU exposes.
 pub fn fmu_variables() -> impl Iterator<Item = &'static Variable> {
-    VARIABLES.iter().filter(|v| v.scope == Scope::All)
+    VARIABLES.iter().filter(|v| v.scope != Scope::ConfigOnly)
 }
 
 /// The FMU variable with value reference `vr`.
@@ -566,8 +566,13 @@ impl Instance {
         if v.variability == Variability::Tunable && running {
             let p = &self.sim.params;
             let (lung, effort) = (p.lung, p.effort);
+            let h_ref = p.reference.h_schedule.first().map(|x| x.1);
             if let Some(lp) = self.sim.lp.as_mut() {
-                if let FlowReference::Lung(l) = lp.control_mut().reference_mut() {
+                if v.name == "reference.h_ref" {
+                    if let Some(h) = h_ref {
+                        lp.control_mut().set_h_ref(h)?;
+                    }
+                } else if let FlowReference::Lung(l) = lp.control_mut().reference_mut() {
                     l.set_mechanics(lung).map_err(|e| e.to_string())?;
                     l.set_effort(effort).map_err(|e| e.to_string())?;
                 }
@@ -796,6 +801,25 @@ mod tests {
         let m = i.take_messages();
         assert!(m.iter().any(|m| m.text.contains("plant.mass") && m.text.contains("fixed")), "{m:?}");
         assert!(m.iter().any(|m| m.text.contains("9999")));
+    }
+
+    #[test]
+    fn h_ref_is_tunable_mid_run_and_range_checked() {
+        let mut i = running();
+        let (h_ref_par, h_ref_out) = (vr("reference.h_ref"), vr("h_ref"));
+        let mut out = [0.0];
+        for k in 0..100 {
+            assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Status::Ok);
+        }
+        i.get_real(&[h_ref_out], &mut out);
+        assert!((out[0] - 16.6).abs() < 1e-12);
+        assert_eq!(i.set_real(&[h_ref_par], &[12.0]), Status::Ok, "{:?}", i.take_messages());
+        assert_eq!(i.do_step(0.1, 1e-3), Status::Ok);
+        i.get_real(&[h_ref_out], &mut out);
+        assert!((out[0] - 12.0).abs() < 1e-12, "{}", out[0]);
+        // 40 mm is inside the table's 0…200 mm but outside the 2…31 mm working range
+        assert_eq!(i.set_real(&[h_ref_par], &[40.0]), Status::Error);
+        assert!(i.take_messages().iter().any(|m| m.text.contains("working range")));
     }
 
     #[test]
