@@ -5,4 +5,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 target="${CARGO_TARGET_DIR:-target}"
 cargo build --release -p testlung-fmu --lib --bin pack
-"$target/release/pack" --so "$target/release/libTestLung.so" --out "${1:-target/fmu/TestLung.fmu}"
+"$target/release/pack" --so "$target/release/libTestLung.so" --out "${1:-$target/fmu/TestLung.fmu}"

@@ -7,10 +7,12 @@ cd "$(dirname "$0")/.."
 scripts/setup_system.sh
 target="${CARGO_TARGET_DIR:-target}"
 cargo build --release --workspace --bins
+scripts/build_fmu.sh              # the packed FMU, used by the fmi-crate test and the Python suite
 cargo test --release --workspace
 cargo bench --workspace --no-run
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv
 fi
 .venv/bin/pip install -q --disable-pip-version-check -r tests/python/requirements.txt
-TESTLUNG_BIN="$PWD/$target/release/testlung" .venv/bin/python -m pytest -q tests/python
+TESTLUNG_BIN="$PWD/$target/release/testlung" TESTLUNG_FMU="$PWD/$target/fmu/TestLung.fmu" \
+  .venv/bin/python -m pytest -q tests/python
