@@ -6,11 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use testlung::experiment::Experiment;
 
-mod identify;
-mod plot;
-mod run;
-mod simulate;
-mod synthesize;
+use testlung_runtime::{identify, run, simulate, synthesize};
 
 #[derive(Parser)]
 #[command(name = "testlung", version, about = "Mechatronic test lung with spontaneous breathing: simulation, experiments, synthesis, identification, hardware runtime")]

@@ -4,8 +4,7 @@
 //! thread may allocate; they are not the real-time path).
 
 #[allow(dead_code)]
-#[path = "../src/run/mod.rs"]
-mod run;
+use testlung_runtime::run;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

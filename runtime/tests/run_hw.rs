@@ -4,8 +4,7 @@
 //! (`bridge-sim`, a run to be signalled) without depending on the CLI wiring.
 
 #[allow(dead_code)]
-#[path = "../src/run/mod.rs"]
-mod run;
+use testlung_runtime::run;
 
 use std::path::Path;
 
