@@ -13,22 +13,13 @@ import subprocess
 import tomllib
 
 import pytest
+from fmu_common import cli_path
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def cli():
-    cands = []
-    if os.environ.get("TESTLUNG_BIN"):
-        cands.append(pathlib.Path(os.environ["TESTLUNG_BIN"]))
-    if os.environ.get("CARGO_TARGET_DIR"):
-        cands.append(pathlib.Path(os.environ["CARGO_TARGET_DIR"]) / "release" / "testlung")
-    cands.append(ROOT / "target" / "release" / "testlung")
-    for c in cands:
-        if c.is_file():
-            return str(c)
-    pytest.fail(f"testlung CLI not found (looked at {', '.join(map(str, cands))}): "
-                "cargo build --release -p testlung-runtime")
+    return str(cli_path())
 
 
 def run(*args):
