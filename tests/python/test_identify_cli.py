@@ -7,7 +7,6 @@ The CLI is ``$TESTLUNG_BIN`` or ``testlung`` in ``$CARGO_TARGET_DIR/release`` /
 """
 
 import json
-import os
 import pathlib
 import subprocess
 import tomllib
