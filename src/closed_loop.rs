@@ -329,9 +329,47 @@ impl ControlStep {
         c
     }
 
+    /// A command for references given by the caller (h* in m, flow in m³/s)
+    /// instead of the schedule and the flow reference, which stay where they
+    /// are (their clock does not advance); the controller state advances.
+    /// Used by the runtime's arming phase, which ramps the plate into its
+    /// working range before the run proper starts.
+    pub fn step_manual(&mut self, meas: &Sensors, h_ref: f64, flow_ref: f64) -> Command {
+        let e = [h_ref - meas.h_m, flow_ref - meas.flow_m3ps];
+        let d = self.controller.output(e) + self.ff.duty(meas);
+        let lim = self.duty_limit;
+        let c = Command {
+            t: self.k as f64 * self.ts,
+            flow_ref,
+            p_mus: 0.0,
+            h_ref,
+            e,
+            u_demand: d,
+            u: if d.is_nan() { 0.0 } else { d.clamp(-lim, lim) },
+            saturated: !(d.abs() <= lim),
+        };
+        self.controller.update(e);
+        c
+    }
+
+    /// Working range of the plate (lo, hi), m.
+    pub fn working_range(&self) -> (f64, f64) {
+        (self.h_lo, self.h_hi)
+    }
+
     /// Ideal mode only: the reference flow for `p_aw_meas` without advancing.
     fn reference_flow(&self, p_aw_meas: f64) -> LungOutput {
         self.reference.output(p_aw_meas)
+    }
+}
+
+/// Where a simulated plate starts: `sim.h_start`, or the first set-point
+/// `h_ref0` (m) when that is 0.
+pub fn start_height(params: &Params, h_ref0: f64) -> f64 {
+    if params.sim.h_start > 0.0 {
+        params.sim.h_start
+    } else {
+        h_ref0
     }
 }
 
@@ -352,7 +390,7 @@ impl ClosedLoop {
     /// first set-point h*(0) when that is 0.
     pub fn new(params: &Params, reference: FlowReference, controller: AnyController) -> Result<Self, ClosedLoopError> {
         let ctrl = ControlStep::new(params, reference, controller)?;
-        let h0 = if params.sim.h_start > 0.0 { params.sim.h_start } else { ctrl.h_ref_now() };
+        let h0 = start_height(params, ctrl.h_ref_now());
         let mut rig = Rig::new(params.rig, params.sim.ts, h0)?;
         let noise = rig.draw_noise();
         Ok(Self { ctrl, area: params.rig.plant.area, rig, noise, ideal_h: h0 })

@@ -49,7 +49,13 @@ fn count_loop(mut p: run::Prepared, cycles: u64) -> (u64, run::rt::LoopOutcome) 
     let mut sup = run::supervisor::Supervisor::new(p.supervisor);
     let stop = run::supervisor::StopFlag::manual();
     let mut timing = run::rt::Timing::with_capacity(cycles as usize);
-    let settings = run::rt::LoopSettings { period_ns: (ts * 1e9) as i64, cycles, area_m2: p.params.rig.plant.area };
+    let settings = run::rt::LoopSettings {
+        period_ns: (ts * 1e9) as i64,
+        cycles,
+        area_m2: p.params.rig.plant.area,
+        arm_rate_mps: run::ARM_RATE_MPS,
+        arm_timeout_cycles: (run::ARM_TIMEOUT_S / ts) as u64,
+    };
     ALLOCS.store(0, Ordering::SeqCst);
     COUNT_HERE.with(|c| c.set(true));
     let out = run::rt::run_loop(p.backend.as_mut(), &mut p.ctrl, &mut sup, &mut log, &stop, settings, &mut timing);

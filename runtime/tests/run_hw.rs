@@ -64,6 +64,51 @@ fn sim_backend_matches_closed_loop() {
     assert!(rmse_cl < 0.1, "flow RMSE {rmse_cl} L/s is implausible for the default controller");
 }
 
+/// A plate resting below the working range (as on a real rig, on its lower
+/// end stop) is first ramped to h*: the run completes instead of tripping
+/// the height check in cycle 0, and the lung clock starts after arming.
+#[test]
+fn arming_lifts_a_plate_resting_below_the_working_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("arm.toml");
+    std::fs::write(&cfg, "[sim]\nh_start = 0.5\n").unwrap();
+    let log = dir.path().join("arm.csv");
+    let mut args = run::RunArgs::sim(8.0, log.clone());
+    args.config = Some(cfg);
+    let p = run::prepare(&args).unwrap();
+    let stop = run::supervisor::StopFlag::manual();
+    let r = run::execute(p, &log, &stop, false).unwrap();
+    assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
+    // 16.1 mm at 5 mm/s: about 3.2 s
+    assert!(r.armed_after > 3000 && r.armed_after < 4500, "armed after {} cycles", r.armed_after);
+    let (h, rows) = read_log(&log);
+    let (ci_h, ci_p) = (col(&h, "h [mm]"), col(&h, "p_mus [hPa]"));
+    assert!(num(&rows[0], ci_h) < 2.0);
+    let armed = r.armed_after as usize;
+    assert!(rows[..armed].iter().all(|row| num(row, ci_p) == 0.0), "no muscle effort while arming");
+    assert!(rows[armed..].iter().all(|row| (2.0..=31.0).contains(&num(row, ci_h))));
+    assert!(rows[armed..].iter().any(|row| num(row, ci_p) < -1.0), "the lung model runs after arming");
+}
+
+/// An arming phase that cannot lift the plate (duty limited to 1 %) ends in
+/// a safe stop at its timeout, with PWM 0 and enable off.
+#[test]
+fn arming_timeout_is_a_safe_stop() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("weak.toml");
+    std::fs::write(&cfg, "[sim]\nh_start = 0.5\n[rig]\nduty_limit = 1.0\n[runtime]\narm_timeout = 0.5\n").unwrap();
+    let log = dir.path().join("weak.csv");
+    let mut args = run::RunArgs::sim(5.0, log.clone());
+    args.config = Some(cfg);
+    let p = run::prepare(&args).unwrap();
+    let stop = run::supervisor::StopFlag::manual();
+    let r = run::execute(p, &log, &stop, false).unwrap();
+    assert_eq!(r.reason, run::supervisor::StopReason::ArmingTimeout, "{}", r.reason_text);
+    assert_eq!(r.cycles, 500);
+    assert_eq!(r.last_command.duty, 0.0);
+    assert!(!r.last_command.enable);
+}
+
 // ── child processes ──────────────────────────────────────────────────────
 
 /// When this test binary is started with `TESTLUNG_RUN_CHILD="run …"` or

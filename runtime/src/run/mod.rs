@@ -66,6 +66,12 @@ use supervisor::{StopFlag, StopReason, Supervisor, SupervisorConfig};
 
 /// Highest loop rate accepted, Hz.
 pub const MAX_RATE_HZ: f64 = 10_000.0;
+/// Default speed of the arming ramp that lifts a plate resting outside the
+/// working range (e.g. on the lower end stop) to h* before the run, m/s
+/// (5 mm/s; `[runtime] arm_rate` in mm/s).
+pub const ARM_RATE_MPS: f64 = 5e-3;
+/// Default longest arming phase before a safe stop, s (`[runtime] arm_timeout`).
+pub const ARM_TIMEOUT_S: f64 = 15.0;
 
 /// Which hardware the loop drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Deserialize)]
@@ -159,6 +165,10 @@ pub struct RuntimeSection {
     pub duration: Option<f64>,
     pub rt_priority: i32,
     pub log_capacity: usize,
+    /// Speed of the arming ramp, mm/s (see `rt::Arming`).
+    pub arm_rate: f64,
+    /// Longest arming phase before a safe stop, s.
+    pub arm_timeout: f64,
     pub supervisor: SupervisorSection,
     pub udp: udp::UdpConfig,
     pub linux: linux::LinuxConfig,
@@ -172,6 +182,8 @@ impl Default for RuntimeSection {
             duration: None,
             rt_priority: 80,
             log_capacity: 1 << 16,
+            arm_rate: ARM_RATE_MPS * 1e3,
+            arm_timeout: ARM_TIMEOUT_S,
             supervisor: SupervisorSection::default(),
             udp: udp::UdpConfig::default(),
             linux: linux::LinuxConfig::default(),
@@ -199,6 +211,12 @@ pub fn parse_config(text: &str, name: &str, dir: Option<&Path>) -> Result<(Param
     let mut p = Params::default();
     testlung::config::apply_toml(&mut p, &rest, name)?;
     let mut rt = rt;
+    if !(rt.arm_rate > 0.0 && rt.arm_rate <= 50.0) {
+        bail!("config file {name}: runtime.arm_rate = {} mm/s is out of range: allowed 0 < v ≤ 50 mm/s", rt.arm_rate);
+    }
+    if !(rt.arm_timeout > 0.0 && rt.arm_timeout <= 600.0) {
+        bail!("config file {name}: runtime.arm_timeout = {} s is out of range: allowed 0 < t ≤ 600 s", rt.arm_timeout);
+    }
     if let Some(dir) = dir {
         if !p.reference.replay_file.is_empty() && Path::new(&p.reference.replay_file).is_relative() {
             p.reference.replay_file = dir.join(&p.reference.replay_file).display().to_string();
@@ -338,7 +356,7 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
                 supervisor.frozen_channels[0] = false;
                 supervisor.frozen_channels[1] = false;
             }
-            Box::new(sim::SimBackend::new(params.rig, ctrl.h_ref_now(), pressure))
+            Box::new(sim::SimBackend::new(params.rig, testlung::closed_loop::start_height(&params, ctrl.h_ref_now()), pressure))
         }
         BackendKind::Udp => Box::new(udp::UdpBackend::new(rt.udp.clone())),
         BackendKind::Linux => Box::new(linux::LinuxBackend::new(rt.linux.clone())),
@@ -360,6 +378,8 @@ pub struct RunReport {
     pub reason: StopReason,
     pub reason_text: String,
     pub cycles: u64,
+    /// Cycles of the arming phase before the run proper (0 = none).
+    pub armed_after: u64,
     pub last_command: backend::PwmCommand,
     pub timing: TimingSummary,
     pub log: log::LogSummary,
@@ -406,7 +426,13 @@ pub fn execute(mut p: Prepared, log_path: &Path, stop: &StopFlag, want_rt: bool)
         eprintln!("warning: {w}");
     }
     let mut sup = Supervisor::new(p.supervisor);
-    let settings = rt::LoopSettings { period_ns: (ts * 1e9).round() as i64, cycles: p.cycles, area_m2: p.params.rig.plant.area };
+    let settings = rt::LoopSettings {
+        period_ns: (ts * 1e9).round() as i64,
+        cycles: p.cycles,
+        area_m2: p.params.rig.plant.area,
+        arm_rate_mps: units::mm(p.runtime.arm_rate),
+        arm_timeout_cycles: (p.runtime.arm_timeout / ts).round() as u64,
+    };
     // 4. Run.
     let out = rt::run_loop(p.backend.as_mut(), &mut p.ctrl, &mut sup, &mut logger, stop, settings, &mut timing);
     // 5. Finalize: back to normal scheduling, release the hardware, close the log.
@@ -426,6 +452,7 @@ pub fn execute(mut p: Prepared, log_path: &Path, stop: &StopFlag, want_rt: bool)
     Ok(RunReport {
         reason: out.reason,
         reason_text: out.reason.describe(&p.supervisor),
+        armed_after: out.armed_after,
         cycles: out.cycles,
         last_command: out.last_command,
         timing: summary,
@@ -443,6 +470,9 @@ pub fn print_report(r: &RunReport, backend: &str) {
     let t = &r.timing;
     println!("testlung run: {backend} backend, {} Hz, {} cycles ({:.3} s)", r.rate_hz, r.cycles, r.cycles as f64 / r.rate_hz);
     println!("  stop: {} ({}); last command duty {} %, enable {}", r.reason.code(), r.reason_text, units::to_percent(r.last_command.duty), r.last_command.enable);
+    if r.armed_after > 0 {
+        println!("  arming: the plate started outside the working range and was ramped to h* in {:.3} s", r.armed_after as f64 / r.rate_hz);
+    }
     println!(
         "  real time: mlockall {}, SCHED_FIFO {}",
         if r.rt.mlocked { "yes" } else { "no" },
@@ -483,7 +513,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             Err(e) => eprintln!("warning: timing histogram not written: {e:#}"),
         }
         // The same metrics and plots as `simulate`, from the completed log.
-        if let Err(e) = after_run_metrics(&report.log.path, &params) {
+        if let Err(e) = after_run_metrics(&report.log.path, &params, report.armed_after as usize) {
             eprintln!("warning: metrics of the run not written: {e:#}");
         }
     }
@@ -493,12 +523,14 @@ pub fn run(args: &RunArgs) -> Result<()> {
     Ok(())
 }
 
-/// Metrics and `simulate`'s plots over a finished run log: printed, and
-/// written to `<log stem>_report/` (metrics.json, flow_height, overview,
-/// breath as SVG and PNG).
-fn after_run_metrics(log: &Path, params: &Params) -> Result<()> {
+/// Metrics and `simulate`'s plots over a finished run log, from the end of
+/// the arming phase (`skip` rows) on: printed, and written to
+/// `<log stem>_report/` (metrics.json, flow_height, overview, breath as SVG
+/// and PNG).
+fn after_run_metrics(log: &Path, params: &Params, skip: usize) -> Result<()> {
     let text = std::fs::read_to_string(log).with_context(|| format!("reading the log {}", log.display()))?;
-    let trace = testlung::experiment::parse_trace_csv(&text).map_err(|e| anyhow::anyhow!("log {}: {e}", log.display()))?;
+    let mut trace = testlung::experiment::parse_trace_csv(&text).map_err(|e| anyhow::anyhow!("log {}: {e}", log.display()))?;
+    trace.drain(..skip.min(trace.len()));
     if trace.is_empty() {
         return Ok(());
     }

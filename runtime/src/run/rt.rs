@@ -162,12 +162,51 @@ pub struct LoopSettings {
     pub cycles: u64,
     /// Bellow area A, m² (the logged volume is A·h).
     pub area_m2: f64,
+    /// Arming ramp speed, m/s (see [`Arming`]).
+    pub arm_rate_mps: f64,
+    /// Cycles the arming phase may take before a safe stop.
+    pub arm_timeout_cycles: u64,
+}
+
+/// The arming phase. A rig usually starts with the plate resting on its
+/// lower end stop, outside the working range, where the supervisor would
+/// stop it in cycle 0. When the first reading lies outside the working range
+/// (but inside the stroke), the loop first ramps the plate to the first
+/// set-point h*: the height reference moves from the measured height toward
+/// h* at `arm_rate_mps` and the flow reference is the ramp's own flow
+/// A·dh*/dt, so the fast flow channel of the controller carries the plate.
+/// Meanwhile the supervisor's working-range check is suspended (every other
+/// check stays). Arming ends when the ramp has arrived and the measured
+/// height is inside the working range within 1 mm of h*; then the run proper
+/// starts — the lung model's clock starts at that cycle. It is a safe stop
+/// if this takes longer than `arm_timeout_cycles`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arming {
+    h_cmd: f64,
+    target: f64,
+    step: f64,
+    area: f64,
+}
+
+impl Arming {
+    /// The reference (h*, flow*) for this cycle; advances the ramp.
+    fn reference(&mut self, ts: f64) -> (f64, f64) {
+        let d = self.target - self.h_cmd;
+        let dh = d.clamp(-self.step, self.step);
+        self.h_cmd += dh;
+        (self.h_cmd, self.area * dh / ts)
+    }
+    fn arrived(&self, h_meas: f64) -> bool {
+        self.h_cmd == self.target && (h_meas - self.target).abs() < 1e-3
+    }
 }
 
 /// Outcome of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopOutcome {
     pub cycles: u64,
+    /// Cycles spent arming (0 when the plate started inside the working range).
+    pub armed_after: u64,
     pub reason: StopReason,
     /// The last command written.
     pub last_command: PwmCommand,
@@ -195,6 +234,8 @@ pub fn run_loop<B: Backend + ?Sized>(
     let mut last_cmd;
     let t0 = now_ns() + period; // first deadline one period ahead
     let mut k: u64 = 0;
+    let mut arming: Option<Arming> = None;
+    let mut armed_after: u64 = 0;
     let reason = loop {
         let deadline = t0 + k as i64 * period;
         sleep_until_ns(deadline);
@@ -214,10 +255,33 @@ pub fn run_loop<B: Backend + ?Sized>(
             }
         };
         last = reading;
+        if k == 0 && reading.sensors.h_m.is_finite() && sup.outside_working_range(reading.sensors.h_m) {
+            arming = Some(Arming {
+                h_cmd: reading.sensors.h_m,
+                target: ctrl.h_ref_now(),
+                step: settings.arm_rate_mps * ts,
+                area: settings.area_m2,
+            });
+            sup.set_arming(true);
+        }
         if reason.is_none() {
             reason = sup.check_reading(&reading);
         }
-        let c = ctrl.step(&reading.sensors);
+        let c = match arming.as_mut() {
+            Some(a) => {
+                let (h_ref, flow_ref) = a.reference(ts);
+                let c = ctrl.step_manual(&reading.sensors, h_ref, flow_ref);
+                if a.arrived(reading.sensors.h_m) && !sup.outside_working_range(reading.sensors.h_m) {
+                    arming = None;
+                    armed_after = k + 1;
+                    sup.set_arming(false);
+                } else if k + 1 >= settings.arm_timeout_cycles && reason.is_none() {
+                    reason = Some(sup.trip(StopReason::ArmingTimeout));
+                }
+                c
+            }
+            None => ctrl.step(&reading.sensors),
+        };
         if reason.is_none() {
             reason = sup.check_command(c.u_demand, c.u);
         }
@@ -279,5 +343,5 @@ pub fn run_loop<B: Backend + ?Sized>(
             break (r, safe_stop_failed);
         }
     };
-    LoopOutcome { cycles: k, reason: reason.0, last_command: last_cmd, safe_stop_failed: reason.1 }
+    LoopOutcome { cycles: k, armed_after, reason: reason.0, last_command: last_cmd, safe_stop_failed: reason.1 }
 }

@@ -80,6 +80,8 @@ pub enum StopReason {
     ControllerFault,
     /// The written duty is beyond the PWM limit.
     DutyLimit,
+    /// The arming phase did not bring the plate into its working range in time.
+    ArmingTimeout,
     /// The backend's read failed.
     ReadError(ErrorKind),
     /// The backend's write failed.
@@ -114,6 +116,7 @@ impl StopReason {
             StopReason::MissedFrames => "missed_frames",
             StopReason::ControllerFault => "controller_fault",
             StopReason::DutyLimit => "duty_limit",
+            StopReason::ArmingTimeout => "arming_timeout",
             StopReason::ReadError(_) => "read_error",
             StopReason::WriteError(_) => "write_error",
         }
@@ -132,6 +135,7 @@ impl StopReason {
             StopReason::MissedFrames => format!("more than {} bridge frames missed in a row", cfg.max_missed_in_row),
             StopReason::ControllerFault => "the controller's duty demand is not finite".into(),
             StopReason::DutyLimit => format!("duty beyond the PWM limit ±{} %", cfg.duty_limit * 100.0),
+            StopReason::ArmingTimeout => "the arming ramp did not bring the plate into the working range in time".to_string(),
             StopReason::ReadError(k) => format!("backend read failed ({})", k.name()),
             StopReason::WriteError(k) => format!("backend write failed ({})", k.name()),
         }
@@ -188,14 +192,25 @@ pub struct Supervisor {
     same: [u32; 4],
     have_last: bool,
     stopped: Option<StopReason>,
+    /// Arming phase: the working-range check of the height is suspended
+    /// (the stroke/sensor range check stays).
+    arming: bool,
 }
 
 impl Supervisor {
     pub fn new(cfg: SupervisorConfig) -> Self {
-        Self { cfg, last_bits: [0; 4], same: [0; 4], have_last: false, stopped: None }
+        Self { cfg, last_bits: [0; 4], same: [0; 4], have_last: false, stopped: None, arming: false }
     }
     pub fn config(&self) -> &SupervisorConfig {
         &self.cfg
+    }
+    /// Suspend (true) or restore (false) the working-range check of the height.
+    pub fn set_arming(&mut self, on: bool) {
+        self.arming = on;
+    }
+    /// Whether the height lies outside the working range (for arming decisions).
+    pub fn outside_working_range(&self, h_m: f64) -> bool {
+        !(h_m >= self.cfg.h_min_m && h_m <= self.cfg.h_max_m)
     }
     /// The latched stop reason, if any.
     pub fn stopped(&self) -> Option<StopReason> {
@@ -243,10 +258,10 @@ impl Supervisor {
         if s.h_m < c.h_sensor_min_m || s.h_m > c.h_sensor_max_m {
             return Some(StopReason::OutOfRange(Channel::H));
         }
-        if s.h_m < c.h_min_m {
+        if !self.arming && s.h_m < c.h_min_m {
             return Some(StopReason::HeightLow);
         }
-        if s.h_m > c.h_max_m {
+        if !self.arming && s.h_m > c.h_max_m {
             return Some(StopReason::HeightHigh);
         }
         if c.frozen_cycles > 0 && r.fresh {
