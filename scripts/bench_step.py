@@ -4,7 +4,9 @@ next to the Rust criterion benchmark `closed_loop_step`.
 
 The step is an independent re-implementation of `ClosedLoop::step` as the
 benchmark configures it (`Params::default()` with `rig.virtual_enabled =
-true`): the lung model (14)-(17) integrated with RK4 over a tabulated p_mus,
+true`): the lung model (14)-(17) stepped exactly (V+ = phi V + (1-phi) C p_aw
+- M_j, with the per-phase convolution M_j of p_mus tabulated; here computed in
+closed form, where the Rust code uses Gauss-Legendre quadrature),
 the synthesized 3-state discrete H-infinity controller plus the feed-forward,
 and the virtual rig with every effect on (gravity, virtual force and spring,
 stick-slip Coulomb friction, end stops, duty saturation, a 1-step transport
@@ -158,7 +160,7 @@ def expm_taylor(a):
 
 # Indices into the flat parameter vector handed to the kernels.
 NAMES = [
-    "ts", "p_aw", "inv_r", "inv_c", "vol0", "h0", "h_ref",
+    "ts", "p_aw", "phi_m1", "beta", "vol0", "h0", "h_ref",
     "ff_const", "ff_h", "ff_p", "duty_limit",
     "area", "fpd", "force_const", "k_eff", "friction", "stroke",
     "phi00", "phi01", "phi10", "phi11", "g0", "g1",
@@ -168,8 +170,29 @@ NAMES = [
 ]
 
 
+def muscle_term(amp, ti, te, r_l, c_l, t0, h):
+    """(1/R) * integral over [0, h] of exp(-(h - s)/tau) p_mus(t0 + s) ds, in
+    closed form piece by piece: p_mus = a + b exp(lam t) on each piece."""
+    tau = r_l * c_l
+    cuts = [0.0] + [b - t0 for b in (ti, ti + te) if t0 < b < t0 + h] + [h]
+    total = 0.0
+    for s0, s1 in zip(cuts, cuts[1:]):
+        tm = t0 + 0.5 * (s0 + s1)
+        if 0.0 < tm <= ti:
+            a, b, lam = -amp, amp, -5.0 / ti
+        elif ti < tm <= ti + te:
+            a, b, lam = 0.0, -amp * math.exp(4.0 * ti / te), -4.0 / te
+        else:
+            continue
+        part_a = a * tau * (math.exp(-(h - s1) / tau) - math.exp(-(h - s0) / tau))
+        mu = 1.0 / tau + lam
+        part_b = b * math.exp(lam * t0) * math.exp(-h / tau) * (math.exp(mu * s1) - math.exp(mu * s0)) / mu
+        total += part_a + part_b
+    return total / r_l
+
+
 def build(ctrl, noise=True):
-    """Flat parameters, the p_mus table (N x 4) and the delay length."""
+    """Flat parameters, the lung table (N x 2: p_mus now, M_j) and the delay length."""
     ts = 1e-3
     # nominal plant = rig plant (PlantParams::default)
     m, d, k, area = 0.95, 81.0, 157.0, 1.24e-2
@@ -183,8 +206,7 @@ def build(ctrl, noise=True):
     table = []
     for j in range(n_breath):
         t = j * ts
-        table.append([p_mus(amp, ti, te, t, False), p_mus(amp, ti, te, t, True),
-                      p_mus(amp, ti, te, t + 0.5 * ts, False), p_mus(amp, ti, te, t + ts, False)])
+        table.append([p_mus(amp, ti, te, t, False), muscle_term(amp, ti, te, r_l, c_l, t, ts)])
     p_aw = 500.0
     # feed-forward (closed_loop.rs FeedForward::new): gravity + virtual force and spring
     f = m * g
@@ -202,7 +224,7 @@ def build(ctrl, noise=True):
     if abs(ctrl["ts"] - ts) > 1e-15:
         sys.exit(f"controller ts {ctrl['ts']} != {ts}")
     v = dict(
-        ts=ts, p_aw=p_aw, inv_r=1.0 / r_l, inv_c=1.0 / c_l, vol0=c_l * (p_aw - table[0][0]), h0=16.6e-3,
+        ts=ts, p_aw=p_aw, phi_m1=math.expm1(-ts / (r_l * c_l)), beta=-math.expm1(-ts / (r_l * c_l)) * c_l, vol0=c_l * (p_aw - table[0][0]), h0=16.6e-3,
         h_ref=16.6e-3, ff_const=ff_const, ff_h=ff_h, ff_p=ff_p, duty_limit=1.0,
         area=area, fpd=fpd, force_const=-m * g + (-f_vt + k_vt * h_vt), k_eff=k_eff, friction=2.0, stroke=33e-3,
         phi00=phi[0][0], phi01=phi[0][1], phi10=phi[1][0], phi11=phi[1][1], g0=gamma[0], g1=gamma[1],
@@ -223,7 +245,7 @@ def build(ctrl, noise=True):
 # block = 0 calls rng.standard_normal() four times per step.
 
 def run_python(n, P, table, delay_len, rng, rec_flow, rec_h, block):
-    (ts, p_aw, inv_r, inv_c, vol, h, h_ref, ff_const, ff_h, ff_p, lim, area, fpd, force_const, k_eff, fc, stroke,
+    (ts, p_aw, phi_m1, beta, vol, h, h_ref, ff_const, ff_h, ff_p, lim, area, fpd, force_const, k_eff, fc, stroke,
      phi00, phi01, phi10, phi11, g0, g1, s_p, s_f, s_h, f_off,
      a00, a01, a02, a10, a11, a12, a20, a21, a22, b00, b01, b10, b11, b20, b21, c0, c1, c2, d0, d1) = P
     nb = len(table)
@@ -238,7 +260,6 @@ def run_python(n, P, table, delay_len, rng, rec_flow, rec_h, block):
     noisy = s_p > 0.0 or s_f > 0.0 or s_h > 0.0
     buf = []
     bi = 0
-    hh = 0.5 * ts
 
     def draw4():
         nonlocal buf, bi
@@ -262,13 +283,9 @@ def run_python(n, P, table, delay_len, rng, rec_flow, rec_h, block):
         pb_m = p_aw + n_pb
         q_m = area * v + n_f
         h_m = h + n_h
-        # 2. lung reference: RK4 over the step, p_aw measured, held
-        now, m0, m1, m2 = table[phase]
-        k1 = (pa_m - m0 - vol * inv_c) * inv_r
-        k2 = (pa_m - m1 - (vol + hh * k1) * inv_c) * inv_r
-        k3 = (pa_m - m1 - (vol + hh * k2) * inv_c) * inv_r
-        k4 = (pa_m - m2 - (vol + ts * k3) * inv_c) * inv_r
-        dv = ts / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        # 2. lung reference: the exact step, p_aw measured, held
+        now, mj = table[phase]
+        dv = phi_m1 * vol + beta * pa_m - mj
         q_ref = dv / ts
         vol += dv
         phase += 1
@@ -340,7 +357,7 @@ def make_numba():
 
     @numba.njit(error_model="numpy", boundscheck=False)
     def run_numba(n, P, table, delay_len, rng, rec_flow, rec_h):
-        ts = P[0]; p_aw = P[1]; inv_r = P[2]; inv_c = P[3]; vol = P[4]; h = P[5]; h_ref = P[6]
+        ts = P[0]; p_aw = P[1]; phi_m1 = P[2]; beta = P[3]; vol = P[4]; h = P[5]; h_ref = P[6]
         ff_const = P[7]; ff_h = P[8]; ff_p = P[9]; lim = P[10]
         area = P[11]; fpd = P[12]; force_const = P[13]; k_eff = P[14]; fc = P[15]; stroke = P[16]
         phi00 = P[17]; phi01 = P[18]; phi10 = P[19]; phi11 = P[20]; g0 = P[21]; g1 = P[22]
@@ -365,18 +382,13 @@ def make_numba():
             n_f = f_off + s_f * rng.standard_normal()
         if s_h > 0.0:
             n_h = s_h * rng.standard_normal()
-        hh = 0.5 * ts
         for i in range(n):
             pa_m = p_aw + n_pa
             pb_m = p_aw + n_pb
             q_m = area * v + n_f
             h_m = h + n_h
-            m0 = table[phase, 1]; m1 = table[phase, 2]; m2 = table[phase, 3]
-            k1 = (pa_m - m0 - vol * inv_c) * inv_r
-            k2 = (pa_m - m1 - (vol + hh * k1) * inv_c) * inv_r
-            k3 = (pa_m - m1 - (vol + hh * k2) * inv_c) * inv_r
-            k4 = (pa_m - m2 - (vol + ts * k3) * inv_c) * inv_r
-            dv = ts / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            mj = table[phase, 1]
+            dv = phi_m1 * vol + beta * pa_m - mj
             q_ref = dv / ts
             vol += dv
             phase += 1

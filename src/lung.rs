@@ -14,17 +14,22 @@
 //! **mean flow over the coming step**, `(V(t_{k+1}) − V(t_k))/Ts`, with
 //! `p_aw(t_k)` held over the step: a plate that delivers this mean flow in
 //! every step reproduces the lung's volume exactly, and sums of flow·Ts are
-//! volumes without quadrature error. The volume is integrated with the
-//! classical RK4 method; because (15)–(17) jump at `T_i` (by p̂·e⁻⁵) and at
-//! `T_i + T_e`, each stage takes the one-sided limit of `p_mus` on its side
-//! of a grid point, so jumps that fall on the grid cost no accuracy.
+//! volumes without quadrature error.
+//!
+//! The lung is linear, so a step is integrated exactly. With τ = RC and
+//! `p_aw` held over the step `h`:
+//! `V(t_k + h) = φ V(t_k) + (1 − φ) C p_aw − M_j`, `φ = e^{−h/τ}`,
+//! `M_j = (1/R) ∫₀ʰ e^{−(h−s)/τ} p_mus(t_j + s) ds`,
+//! where `M_j` depends only on the breath phase j and is tabulated once per
+//! parameter change (5-point Gauss–Legendre on each piece between the jumps
+//! of (15)–(17) at `T_i` and `T_i + T_e`, which are split off exactly, so a
+//! jump inside a step costs no accuracy). A step is then two multiplications.
 //!
 //! The breath phase lives on the integer step grid: the period is
 //! `N = round(1/(f_mus·Ts))` steps and the phase of step `k` is `k mod N`,
 //! so results are exactly reproducible however long a run is. (With a
 //! period that is not a multiple of Ts the breath is N·Ts long, within Ts/2
-//! of the set period.) `p_mus` is tabulated at every half step of one breath
-//! when the parameters change, so a step evaluates no exponential.
+//! of the set period.) A step evaluates no exponential.
 
 use serde::{Deserialize, Serialize};
 
@@ -95,20 +100,13 @@ pub fn validate_effort(e: &EffortParams, ts: f64) -> Result<(), ParamError> {
 /// Muscle pressure (15)–(17) at time `t` (s) since the start of the breath, Pa.
 /// The intervals are closed on the right as in the paper (left-continuous).
 pub fn p_mus(e: &EffortParams, t: f64) -> f64 {
-    p_mus_sided(e, t, false)
-}
-
-/// `p_mus` at `t` as the limit from the right (`right = true`) or the paper's
-/// left-continuous value (`false`); they differ only at the jumps.
-fn p_mus_sided(e: &EffortParams, t: f64, right: bool) -> f64 {
     if !e.enabled {
         return 0.0;
     }
     let (ti, te) = (e.t_insp, e.t_exp);
-    let inside = |a: f64, b: f64| if right { t >= a && t < b } else { t > a && t <= b };
-    if inside(0.0, ti) {
+    if t > 0.0 && t <= ti {
         -e.amplitude * (1.0 - (-5.0 * t / ti).exp())
-    } else if inside(ti, ti + te) {
+    } else if t > ti && t <= ti + te {
         -e.amplitude * (-4.0 * (t - ti) / te).exp()
     } else {
         0.0
@@ -120,25 +118,55 @@ pub fn period_steps(e: &EffortParams, ts: f64) -> u64 {
     ((1.0 / (e.rate * ts)).round() as u64).max(2)
 }
 
-/// `p_mus` of one breath tabulated for the RK4 stages of every step.
+/// 5-point Gauss–Legendre nodes and weights on [−1, 1].
+const GL5: [(f64, f64); 5] = [
+    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.0, 0.568_888_888_888_888_9),
+    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+];
+
+/// `(1/R) ∫₀ʰ e^{−(h−s)/τ} p_mus(t0 + s) ds`, split at the jumps of p_mus.
+fn muscle_term(e: &EffortParams, lung: &LungParams, t0: f64, h: f64) -> f64 {
+    let tau = lung.resistance * lung.compliance;
+    let mut cuts = vec![0.0];
+    for b in [e.t_insp, e.t_insp + e.t_exp] {
+        if b > t0 && b < t0 + h {
+            cuts.push(b - t0);
+        }
+    }
+    cuts.push(h);
+    let mut sum = 0.0;
+    for w in cuts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+        for (x, wt) in GL5 {
+            let s = mid + half * x;
+            sum += wt * half * (-(h - s) / tau).exp() * p_mus(e, t0 + s);
+        }
+    }
+    sum / lung.resistance
+}
+
+/// One breath tabulated for the exact step of every phase.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MuscleProfile {
     /// Steps per breath N.
     period_steps: u64,
-    /// Per step j of the breath: [p_mus(t_j) (paper's value, reported),
-    /// p_mus(t_j⁺) (stage 1), p_mus(t_j + Ts/2) (stages 2, 3),
-    /// p_mus(t_{j+1}) (stage 4, limit from the left)].
-    table: Vec<[f64; 4]>,
+    /// Per phase j: [p_mus(t_j) (the paper's value, reported), M_j (m³, see
+    /// the module doc)].
+    table: Vec<[f64; 2]>,
 }
 
 impl MuscleProfile {
-    /// Tabulate for step `ts` (s). Validate `e` first.
-    pub fn new(e: &EffortParams, ts: f64) -> Self {
+    /// Tabulate for step `ts` (s). Validate `e` and `lung` first.
+    pub fn new(e: &EffortParams, lung: &LungParams, ts: f64) -> Self {
         let n = period_steps(e, ts);
         let table = (0..n)
             .map(|j| {
                 let t = j as f64 * ts;
-                [p_mus(e, t), p_mus_sided(e, t, true), p_mus(e, t + 0.5 * ts), p_mus(e, t + ts)]
+                [p_mus(e, t), muscle_term(e, lung, t, ts)]
             })
             .collect();
         Self { period_steps: n, table }
@@ -147,15 +175,15 @@ impl MuscleProfile {
     pub fn period_steps(&self) -> u64 {
         self.period_steps
     }
-    /// The four tabulated values of step `k` (see the field doc), Pa.
+    /// The tabulated values of step `k`.
     #[inline]
-    pub fn at(&self, k: u64) -> [f64; 4] {
+    pub fn at(&self, k: u64) -> [f64; 2] {
         self.at_phase(k % self.period_steps)
     }
     /// The same for the phase `j = k mod N` already reduced.
     #[inline]
-    pub fn at_phase(&self, j: u64) -> [f64; 4] {
-        self.table.get(j as usize).copied().unwrap_or([0.0; 4])
+    pub fn at_phase(&self, j: u64) -> [f64; 2] {
+        self.table.get(j as usize).copied().unwrap_or([0.0; 2])
     }
 }
 
@@ -173,9 +201,9 @@ pub struct Lung {
     k: u64,
     /// Phase of the current step within the breath, `k mod N`.
     phase: u64,
-    /// 1/C and 1/R, cached (a step then divides nowhere).
-    inv_c: f64,
-    inv_r: f64,
+    /// φ − 1 and (1 − φ)·C of the exact step (module doc), cached.
+    phi_m1: f64,
+    beta: f64,
 }
 
 /// One evaluation of the lung at a step.
@@ -189,29 +217,37 @@ pub struct LungOutput {
     pub volume: f64,
 }
 
+/// φ − 1 and (1 − φ)·C for step `ts`; `exp_m1` keeps φ − 1 accurate for τ ≫ Ts.
+fn step_constants(lung: &LungParams, ts: f64) -> (f64, f64) {
+    let phi_m1 = (-ts / (lung.resistance * lung.compliance)).exp_m1();
+    (phi_m1, -phi_m1 * lung.compliance)
+}
+
 impl Lung {
     /// A lung at rest for airway pressure `p_aw0` (V = C·p_aw0, so the first
     /// reference flow is zero rather than a start-up transient).
     pub fn new(params: LungParams, effort: EffortParams, ts: f64, p_aw0: f64) -> Result<Self, ParamError> {
         validate_lung(&params)?;
         validate_effort(&effort, ts)?;
-        let profile = MuscleProfile::new(&effort, ts);
+        let profile = MuscleProfile::new(&effort, &params, ts);
         let volume = params.compliance * (p_aw0 - profile.at(0)[0]);
-        Ok(Self { inv_c: 1.0 / params.compliance, inv_r: 1.0 / params.resistance, params, effort, profile, ts, volume, k: 0, phase: 0 })
+        let (phi_m1, beta) = step_constants(&params, ts);
+        Ok(Self { params, effort, profile, ts, volume, k: 0, phase: 0, phi_m1, beta })
     }
 
-    /// Change R and C mid-run (the volume is kept).
+    /// Change R and C mid-run (the volume is kept; re-tabulates).
     pub fn set_mechanics(&mut self, params: LungParams) -> Result<(), ParamError> {
         validate_lung(&params)?;
         self.params = params;
-        self.inv_c = 1.0 / params.compliance;
-        self.inv_r = 1.0 / params.resistance;
+        (self.phi_m1, self.beta) = step_constants(&params, self.ts);
+        self.profile = MuscleProfile::new(&self.effort, &params, self.ts);
+        self.phase = self.k % self.profile.period_steps();
         Ok(())
     }
     /// Change the effort mid-run (re-tabulates; the step counter is kept).
     pub fn set_effort(&mut self, effort: EffortParams) -> Result<(), ParamError> {
         validate_effort(&effort, self.ts)?;
-        self.profile = MuscleProfile::new(&effort, self.ts);
+        self.profile = MuscleProfile::new(&effort, &self.params, self.ts);
         self.phase = self.k % self.profile.period_steps();
         self.effort = effort;
         Ok(())
@@ -231,22 +267,12 @@ impl Lung {
         self.k
     }
 
-    #[inline]
-    fn dvdt(&self, p_aw: f64, p_mus: f64, v: f64) -> f64 {
-        (p_aw - p_mus - v * self.inv_c) * self.inv_r
-    }
-
-    /// Volume increment over the coming step with `p_aw` (Pa) held (RK4).
+    /// Exact volume increment over the coming step with `p_aw` (Pa) held,
+    /// and the muscle pressure now.
     #[inline]
     fn increment(&self, p_aw: f64) -> (f64, f64) {
-        let h = self.ts;
-        let [now, m0, m1, m2] = self.profile.at_phase(self.phase);
-        let v = self.volume;
-        let k1 = self.dvdt(p_aw, m0, v);
-        let k2 = self.dvdt(p_aw, m1, v + 0.5 * h * k1);
-        let k3 = self.dvdt(p_aw, m1, v + 0.5 * h * k2);
-        let k4 = self.dvdt(p_aw, m2, v + h * k3);
-        (h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), now)
+        let [now, m] = self.profile.at_phase(self.phase);
+        (self.phi_m1 * self.volume + self.beta * p_aw - m, now)
     }
 
     /// Reference flow (mean over the coming step), muscle pressure and volume
@@ -289,7 +315,7 @@ mod tests {
             let t = k as f64 * 1e-3;
             let exact = lung.compliance * dp * (1.0 - (-t / tau).exp());
             let got = l.output(dp).volume;
-            assert!(((got - exact) / exact).abs() < 1e-6, "t={t}: {got} vs {exact}");
+            assert!(((got - exact) / exact).abs() < 1e-12, "t={t}: {got} vs {exact}");
         }
     }
 
@@ -301,14 +327,39 @@ mod tests {
         assert!((p_mus(&e, 1.3 + 1e-9) - -1000.0).abs() < 1e-3);
         assert!((p_mus(&e, 2.8) - -1000.0 * (-4.0f64).exp()).abs() < 1e-9);
         assert_eq!(p_mus(&e, 3.5), 0.0);
-        let prof = MuscleProfile::new(&e, 1e-3);
+        let lung = LungParams::default();
+        let prof = MuscleProfile::new(&e, &lung, 1e-3);
         assert_eq!(prof.period_steps(), 4000);
         assert_eq!(prof.at(4000 + 650)[0], p_mus(&e, 0.65));
-        assert_eq!(prof.at(650)[2], p_mus(&e, 0.6505));
-        // at T_i the reported value is the paper's (inspiration branch), the
-        // first RK4 stage uses the limit from the right (expiration branch)
+        // at T_i the reported value is the paper's (inspiration branch)
         assert_eq!(prof.at(1300)[0], p_mus(&e, 1.3));
-        assert_eq!(prof.at(1300)[1], -1000.0);
+        // M_j against a fine midpoint rule (10⁵ points): the step right after
+        // T_i is all expiration, the pause is zero
+        let fine = |t0: f64| {
+            let (h, n) = (1e-3, 100_000);
+            let tau = lung.resistance * lung.compliance;
+            (0..n).map(|i| {
+                let s = (i as f64 + 0.5) * h / n as f64;
+                (-(h - s) / tau).exp() * p_mus(&e, t0 + s) * h / n as f64
+            }).sum::<f64>() / lung.resistance
+        };
+        for j in [0u64, 1, 650, 1299, 1300, 2799, 2800, 3500] {
+            let m = prof.at(j)[1];
+            let r = fine(j as f64 * 1e-3);
+            assert!((m - r).abs() <= 1e-9 * r.abs().max(1e-16), "phase {j}: {m} vs {r}");
+        }
+        // a jump inside a step (T_i = 1.3005 s) is split off exactly
+        let e2 = EffortParams { t_insp: 1.3005, ..e };
+        let prof2 = MuscleProfile::new(&e2, &lung, 1e-3);
+        let fine2 = {
+            let (h, n) = (1e-3, 100_000);
+            let tau = lung.resistance * lung.compliance;
+            (0..n).map(|i| {
+                let s = (i as f64 + 0.5) * h / n as f64;
+                (-(h - s) / tau).exp() * p_mus(&e2, 1.3 + s) * h / n as f64
+            }).sum::<f64>() / lung.resistance
+        };
+        assert!((prof2.at(1300)[1] - fine2).abs() <= 1e-6 * fine2.abs(), "{} vs {fine2}", prof2.at(1300)[1]);
     }
 
     #[test]
