@@ -101,6 +101,69 @@ impl Discretization {
     }
 }
 
+/// What one stick–slip step did (see [`stick_slip_step`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Motion {
+    /// The plate stayed at rest (static friction held it).
+    Stuck,
+    /// The plate moved under the net force `f_ext − F_c·fric_sign`;
+    /// `v_zeroed`: its velocity would have reversed and was set to 0.
+    Free { fric_sign: f64, v_zeroed: bool },
+}
+
+/// One step of the plate with Coulomb stick–slip friction `fc` > 0 (N),
+/// the rule of the virtual rig (also used by the identification model):
+/// at rest (`v == 0`) the plate stays while the static net force
+/// `f_ext − k_eff·h` is within ±F_c, else it moves against it; moving, it
+/// feels −F_c·sign(v), and a velocity that would reverse within the step
+/// is set to 0 (it sticks). `phi`, `gamma`: the exact discretization
+/// `x⁺ = Φ x + Γ F` of the linear part; `f_ext` (N) the other forces.
+#[inline]
+pub fn stick_slip_step(
+    phi: &[[f64; 2]; 2],
+    gamma: &[f64; 2],
+    h: f64,
+    v: f64,
+    f_ext: f64,
+    fc: f64,
+    k_eff: f64,
+) -> (f64, f64, Motion) {
+    let (sgn, f_ref) = if v == 0.0 {
+        let f_static = f_ext - k_eff * h;
+        if f_static.abs() <= fc {
+            return (h, 0.0, Motion::Stuck);
+        }
+        (f_static.signum(), f_static)
+    } else {
+        (v.signum(), v)
+    };
+    let f = f_ext - fc * sgn;
+    let hn = phi[0][0] * h + phi[0][1] * v + gamma[0] * f;
+    let vn = phi[1][0] * h + phi[1][1] * v + gamma[1] * f;
+    if vn * f_ref < 0.0 {
+        (hn, 0.0, Motion::Free { fric_sign: sgn, v_zeroed: true })
+    } else {
+        (hn, vn, Motion::Free { fric_sign: sgn, v_zeroed: false })
+    }
+}
+
+/// The hard, inelastic end stops at 0 and `stroke` (m): a plate beyond one
+/// is put on it and stops moving into it. Returns whether it was clamped.
+#[inline]
+pub fn clamp_to_stops(h: &mut f64, v: &mut f64, stroke: f64) -> bool {
+    if *h < 0.0 {
+        *h = 0.0;
+        *v = v.max(0.0);
+        true
+    } else if *h > stroke {
+        *h = stroke;
+        *v = v.min(0.0);
+        true
+    } else {
+        false
+    }
+}
+
 /// Error in the rig's parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RigError {
@@ -265,33 +328,13 @@ impl Rig {
 
         let f_ext = self.force_per_duty * u_app + p_bel * p.plant.area + self.force_const;
         let fc = p.friction;
-        let (mut h, mut v);
-        if fc > 0.0 && self.v == 0.0 {
-            // At rest: stick while the static net force is within ±F_c.
-            let f_static = f_ext - self.k_eff * self.h;
-            if f_static.abs() <= fc {
-                (h, v) = (self.h, 0.0);
-            } else {
-                (h, v) = self.disc.step(self.h, 0.0, f_ext - fc * f_static.signum());
-                if v * f_static < 0.0 {
-                    v = 0.0;
-                }
-            }
+        let (mut h, mut v) = if fc > 0.0 {
+            let (h, v, _) = stick_slip_step(&self.disc.phi, &self.disc.gamma, self.h, self.v, f_ext, fc, self.k_eff);
+            (h, v)
         } else {
-            let f = if fc > 0.0 { f_ext - fc * self.v.signum() } else { f_ext };
-            (h, v) = self.disc.step(self.h, self.v, f);
-            if fc > 0.0 && v * self.v < 0.0 {
-                v = 0.0; // velocity reversed within the step: the plate sticks
-            }
-        }
-        // Hard, inelastic end stops.
-        if h < 0.0 {
-            h = 0.0;
-            v = v.max(0.0);
-        } else if h > p.stroke {
-            h = p.stroke;
-            v = v.min(0.0);
-        }
+            self.disc.step(self.h, self.v, f_ext)
+        };
+        clamp_to_stops(&mut h, &mut v, p.stroke);
         self.h = h;
         self.v = v;
         RigStep { u_applied: u_app, saturated: self.saturated }

@@ -294,20 +294,7 @@ pub fn for_each_sensitivity<F: FnMut(usize, f64, &[f64])>(
     }
 }
 
-#[inline(always)]
-fn clamp_stops(h: &mut f64, v: &mut f64, stroke: f64) -> bool {
-    if *h < 0.0 {
-        *h = 0.0;
-        *v = v.max(0.0);
-        true
-    } else if *h > stroke {
-        *h = stroke;
-        *v = v.min(0.0);
-        true
-    } else {
-        false
-    }
-}
+use crate::plant::{clamp_to_stops as clamp_stops, stick_slip_step as friction_step, Motion as StepKind};
 
 fn run_plain<F: FnMut(usize, f64)>(c: &ModelConstants, p: &ModelParams, inp: &SimInput<'_>, disc: &Disc, mut visit: F) {
     let k_eff = p.stiffness + c.k_extra();
@@ -402,53 +389,6 @@ fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
             if v == 0.0 {
                 sv = [0.0; NP];
             }
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy)]
-enum StepKind {
-    /// The plate stayed at rest (static friction held it).
-    Stuck,
-    /// The plate moved under the net force `f_ext − F_c·fric_sign`;
-    /// `v_zeroed`: its velocity would have reversed and was set to 0.
-    Free { fric_sign: f64, v_zeroed: bool },
-}
-
-/// One step with Coulomb stick–slip friction, the rules of the virtual rig.
-#[inline]
-fn friction_step(
-    ph: &[[f64; 2]; 2],
-    g: &[f64; 2],
-    h: f64,
-    v: f64,
-    f_ext: f64,
-    fc: f64,
-    k_eff: f64,
-) -> (f64, f64, StepKind) {
-    if v == 0.0 {
-        let f_static = f_ext - k_eff * h;
-        if f_static.abs() <= fc {
-            return (h, 0.0, StepKind::Stuck);
-        }
-        let sgn = f_static.signum();
-        let f = f_ext - fc * sgn;
-        let hn = ph[0][0] * h + g[0] * f;
-        let vn = ph[1][0] * h + g[1] * f;
-        if vn * f_static < 0.0 {
-            (hn, 0.0, StepKind::Free { fric_sign: sgn, v_zeroed: true })
-        } else {
-            (hn, vn, StepKind::Free { fric_sign: sgn, v_zeroed: false })
-        }
-    } else {
-        let sgn = v.signum();
-        let f = f_ext - fc * sgn;
-        let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f;
-        let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f;
-        if vn * v < 0.0 {
-            (hn, 0.0, StepKind::Free { fric_sign: sgn, v_zeroed: true })
-        } else {
-            (hn, vn, StepKind::Free { fric_sign: sgn, v_zeroed: false })
         }
     }
 }
