@@ -26,7 +26,7 @@ fn sampled_loops_stable_at_both_steps_and_under_30_percent_variation() {
             for which in 0..3 {
                 for f in [0.7, 1.0, 1.3] {
                     let g = plant_ss(&perturbed(which, f));
-                    assert!(closed_loop(&g, &s.full).unwrap().is_stable().unwrap());
+                    assert!(closed_loop(&g, &s.design.controller).unwrap().is_stable().unwrap());
                     assert!(closed_loop(&g, &s.reduced).unwrap().is_stable().unwrap());
                     for delay in [0, 1] {
                         let cl = closed_loop_discrete(&g, &s.discrete, delay).unwrap();

@@ -167,25 +167,25 @@ pub fn report(params: &Params, s: &Synthesis) -> Result<String> {
         "weights: W1 = 1, W2 = De⁻¹·diag({}/(1+{} s), {}(1+{} s)/(1+{} s)), De = diag({} m, {} m³/s)",
         c.w_h_gain, c.w_h_tau, c.w_f_gain, c.w_f_zero, c.w_f_tau, c.h_scale, c.flow_scale
     );
-    let _ = writeln!(o, "γ_min = {:.10}   γ = {:.10} (factor {})   ε = 1/γ = {:.6}", s.gamma_min, s.gamma, c.gamma_factor, s.epsilon);
+    let _ = writeln!(o, "γ_min = {:.10}   γ = {:.10} (factor {})   ε = 1/γ = {:.6}", s.design.gamma_min, s.design.gamma, c.gamma_factor, s.design.epsilon);
     let _ = writeln!(
         o,
         "ARE residuals: X {:.2e}, Z {:.2e}; κ(X) = {:.2e}",
-        s.residual_x, s.residual_z, s.cond_x
+        s.design.residual_x, s.design.residual_z, s.design.cond_x
     );
     let _ = writeln!(
         o,
         "controller order: full {}, reduced {} ({:?}), unstable modes {}",
-        s.full.order(),
+        s.design.controller.order(),
         s.reduced.order(),
         s.method,
         s.unstable_modes
     );
     let _ = writeln!(o, "Hankel singular values: {}", s.hsv.iter().map(|v| format!("{v:.6e}")).collect::<Vec<_>>().join(", "));
-    let _ = writeln!(o, "controller poles (full):    {}", fmt_poles(s.full.ss().poles()?));
+    let _ = writeln!(o, "controller poles (full):    {}", fmt_poles(s.design.controller.ss().poles()?));
     let _ = writeln!(o, "controller poles (reduced): {}", fmt_poles(s.reduced.ss().poles()?));
     let _ = writeln!(o, "closed-loop poles:");
-    let _ = writeln!(o, "  full:    {}", fmt_poles(closed_loop(&s.plant, &s.full)?.poles()?));
+    let _ = writeln!(o, "  full:    {}", fmt_poles(closed_loop(&s.plant, &s.design.controller)?.poles()?));
     let _ = writeln!(o, "  reduced: {}", fmt_poles(closed_loop(&s.plant, &s.reduced)?.poles()?));
     for delay in [0usize, 1] {
         let cl = closed_loop_discrete(&s.plant, &s.discrete, delay)?;
@@ -198,7 +198,7 @@ pub fn report(params: &Params, s: &Synthesis) -> Result<String> {
             if rho < 1.0 { "stable" } else { "UNSTABLE" }
         );
     }
-    for (name, k) in [("full", &s.full), ("reduced", &s.reduced)] {
+    for (name, k) in [("full", &s.design.controller), ("reduced", &s.reduced)] {
         let _ = writeln!(o, "margins with the {name} controller:");
         let _ = writeln!(o, "    at the plant input (L = K·G):");
         o.push_str(&fmt_margins(&margins(|w| input_loop(&s.plant, k, w), 1e-4, 1e5, 3000)?));
@@ -206,7 +206,7 @@ pub fn report(params: &Params, s: &Synthesis) -> Result<String> {
         o.push_str(&fmt_margins(&margins(|w| flow_loop(&s.plant, k, w), 1e-4, 1e5, 3000)?));
     }
     let _ = writeln!(o, "stability range, one parameter varied (factor on nominal, searched in 1e-3 … 1e3):");
-    for (name, k) in [("full", &s.full), ("reduced", &s.reduced)] {
+    for (name, k) in [("full", &s.design.controller), ("reduced", &s.reduced)] {
         for (pname, which) in [("m", Varied::Mass), ("d", Varied::Damping), ("k", Varied::Stiffness)] {
             let line = match stability_range(&params.plant, k, which)? {
                 Some((lo, hi)) => format!("{} … {}", lim(lo), lim(hi)),
@@ -321,7 +321,7 @@ where
 /// Write the Bode plot of the desired loop shapes against the achieved loops
 /// (paper Fig. 6), with the reduced controller, as SVG and PNG.
 pub fn write_bode(s: &Synthesis, svg: &Path, png: &Path) -> Result<()> {
-    let data = bode_data(&s.plant, &s.shaped_plant, &s.reduced)?;
+    let data = bode_data(&s.plant, &s.design.shaped_plant, &s.reduced)?;
     crate::plot::register_font()?;
     draw_bode(SVGBackend::new(svg, (1000, 800)).into_drawing_area(), &data).with_context(|| format!("writing {}", svg.display()))?;
     draw_bode(BitMapBackend::new(png, (1000, 800)).into_drawing_area(), &data).with_context(|| format!("writing {}", png.display()))?;

@@ -14,7 +14,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::discrete::{DiscreteController, DiscreteError, MAX_ORDER};
-use super::loopshaping::{self, ErrorController, LoopShapingError};
+use super::loopshaping::{self, ErrorController, LoopShapingDesign, LoopShapingError};
 use super::lti::{DiscreteStateSpace, LtiError, StateSpace, C64};
 use super::reduction::{self, Order, ReductionError};
 use crate::params::{ControlParams, PlantParams, ReductionMethod};
@@ -39,16 +39,9 @@ pub enum SynthesisError {
 /// convention (see [`ErrorController`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Synthesis {
-    /// Optimal γ of the shaped plant.
-    pub gamma_min: f64,
-    /// γ of the central controller, `gamma_factor·γ_min`.
-    pub gamma: f64,
-    /// Stability margin ε = 1/γ.
-    pub epsilon: f64,
-    /// Relative residuals of the control/filter AREs and κ(X).
-    pub residual_x: f64,
-    pub residual_z: f64,
-    pub cond_x: f64,
+    /// The loop-shaping design: γ_min, γ, ε, ARE residuals, κ(X), the shaped
+    /// plant `G_s = W2·G` and the full-order controller (`design.controller`).
+    pub design: LoopShapingDesign,
     /// Hankel singular values of (the stable part of) the full controller.
     pub hsv: Vec<f64>,
     /// Unstable controller modes (kept by the reduction).
@@ -57,11 +50,7 @@ pub struct Synthesis {
     pub plant: StateSpace,
     /// The output weight `W2` of (13).
     pub w2: StateSpace,
-    /// The shaped plant `G_s = W2·G`.
-    pub shaped_plant: StateSpace,
-    /// Full-order continuous controller.
-    pub full: ErrorController,
-    /// Reduced continuous controller (equal to `full` for order 0).
+    /// Reduced continuous controller (equal to the full one for order 0).
     pub reduced: ErrorController,
     /// Reduction method used.
     pub method: ReductionMethod,
@@ -138,22 +127,15 @@ pub fn synthesize(plant: &PlantParams, control: &ControlParams, ts: f64) -> Resu
     let kd = reduced.c2d_tustin(ts, None)?;
     let discrete = to_discrete_controller(&kd)?;
     Ok(Synthesis {
-        gamma_min: design.gamma_min,
-        gamma: design.gamma,
-        epsilon: design.epsilon,
-        residual_x: design.residual_x,
-        residual_z: design.residual_z,
-        cond_x: design.cond_x,
         hsv,
         unstable_modes: unstable,
         plant: g,
         w2,
-        shaped_plant: design.shaped_plant,
-        full: design.controller.clone(),
         reduced: ErrorController::from_error_convention(reduced),
         method: control.reduction,
         discrete,
         ts,
+        design,
     })
 }
 
@@ -436,13 +418,13 @@ pub const CONVENTION: &str = "input e = r - y (h [m], flow [m^3/s]), output duty
 /// Serialize a synthesis (with its design inputs) as the controller TOML.
 pub fn controller_toml(s: &Synthesis, plant: &PlantParams, control: &ControlParams) -> Result<String, ControllerFileError> {
     let (a, b, c, d) = s.discrete.matrices();
-    let f = s.full.ss();
+    let f = s.design.controller.ss();
     let r = s.reduced.ss();
     let file = ControllerFile {
         design: DesignBlock {
-            gamma_min: s.gamma_min,
-            gamma: s.gamma,
-            epsilon: s.epsilon,
+            gamma_min: s.design.gamma_min,
+            gamma: s.design.gamma,
+            epsilon: s.design.epsilon,
             hankel_singular_values: s.hsv.clone(),
             full_order: f.order(),
             reduced_order: r.order(),
@@ -489,19 +471,19 @@ mod tests {
     #[test]
     fn default_design_orders_and_gamma() {
         let s = nominal();
-        assert_eq!(s.full.order(), 5);
+        assert_eq!(s.design.controller.order(), 5);
         assert_eq!(s.reduced.order(), 3);
         assert_eq!(s.discrete.order(), 3);
-        assert!(s.gamma_min > 1.0 && s.gamma_min < 10.0, "γ_min = {}", s.gamma_min);
-        assert!((s.epsilon - 1.0 / s.gamma).abs() < 1e-15);
-        assert!(s.residual_x < 1e-10 && s.residual_z < 1e-10);
+        assert!(s.design.gamma_min > 1.0 && s.design.gamma_min < 10.0, "γ_min = {}", s.design.gamma_min);
+        assert!((s.design.epsilon - 1.0 / s.design.gamma).abs() < 1e-15);
+        assert!(s.design.residual_x < 1e-10 && s.design.residual_z < 1e-10);
         assert_eq!(s.hsv.len(), 5);
     }
 
     #[test]
     fn nominal_closed_loops_are_stable() {
         let s = nominal();
-        assert!(closed_loop(&s.plant, &s.full).unwrap().is_stable().unwrap());
+        assert!(closed_loop(&s.plant, &s.design.controller).unwrap().is_stable().unwrap());
         assert!(closed_loop(&s.plant, &s.reduced).unwrap().is_stable().unwrap());
         for delay in [0, 1] {
             let cl = closed_loop_discrete(&s.plant, &s.discrete, delay).unwrap();
@@ -521,7 +503,7 @@ mod tests {
                     _ => p.stiffness *= f,
                 }
                 let g = plant_ss(&p);
-                assert!(closed_loop(&g, &s.full).unwrap().is_stable().unwrap());
+                assert!(closed_loop(&g, &s.design.controller).unwrap().is_stable().unwrap());
                 assert!(closed_loop(&g, &s.reduced).unwrap().is_stable().unwrap());
                 assert!(closed_loop_discrete(&g, &s.discrete, 1).unwrap().is_stable().unwrap());
             }
@@ -532,9 +514,9 @@ mod tests {
     fn factor_above_one_gives_order_six() {
         let c = ControlParams { gamma_factor: 1.1, order: 0, ..ControlParams::default() };
         let s = synthesize(&PlantParams::default(), &c, 1e-3).unwrap();
-        assert_eq!(s.full.order(), 6);
-        assert!((s.gamma - 1.1 * s.gamma_min).abs() < 1e-12 * s.gamma);
-        assert!(closed_loop(&s.plant, &s.full).unwrap().is_stable().unwrap());
+        assert_eq!(s.design.controller.order(), 6);
+        assert!((s.design.gamma - 1.1 * s.design.gamma_min).abs() < 1e-12 * s.design.gamma);
+        assert!(closed_loop(&s.plant, &s.design.controller).unwrap().is_stable().unwrap());
     }
 
     #[test]
