@@ -224,22 +224,17 @@ pub fn table_one(id: &Identification, c: &ModelConstants) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "| Error | Training | Validation | Paper training | Paper validation |");
     let _ = writeln!(s, "|---|---|---|---|---|");
-    let _ = writeln!(
-        s,
-        "| RMSE | {} | {} | {} | {} |",
-        cell(Some(tr.rmse)),
-        cell(va.map(|v| v.rmse)),
-        paper(PAPER_TABLE_I_MM[0]),
-        paper(PAPER_TABLE_I_MM[1])
-    );
-    let _ = writeln!(
-        s,
-        "| ē (max) | {} | {} | {} | {} |",
-        cell(Some(tr.max_abs)),
-        cell(va.map(|v| v.max_abs)),
-        paper(PAPER_TABLE_I_MM[2]),
-        paper(PAPER_TABLE_I_MM[3])
-    );
+    let rows = [("RMSE", tr.rmse, va.map(|v| v.rmse), 0), ("ē (max)", tr.max_abs, va.map(|v| v.max_abs), 2)];
+    for (name, train, valid, i) in rows {
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} | {} |",
+            cell(Some(train)),
+            cell(valid),
+            paper(PAPER_TABLE_I_MM[i]),
+            paper(PAPER_TABLE_I_MM[i + 1])
+        );
+    }
     let _ = writeln!(s, "\n(% of the {stroke_mm} mm stroke; the paper's percentages are of 33 mm.)");
     s
 }
