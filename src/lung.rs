@@ -237,19 +237,24 @@ impl Lung {
 
     /// Change R and C mid-run (the volume is kept; re-tabulates).
     pub fn set_mechanics(&mut self, params: LungParams) -> Result<(), ParamError> {
-        validate_lung(&params)?;
-        self.params = params;
-        (self.phi_m1, self.beta) = step_constants(&params, self.ts);
-        self.profile = MuscleProfile::new(&self.effort, &params, self.ts);
-        self.phase = self.k % self.profile.period_steps();
-        Ok(())
+        self.retune(params, self.effort)
     }
     /// Change the effort mid-run (re-tabulates; the step counter is kept).
     pub fn set_effort(&mut self, effort: EffortParams) -> Result<(), ParamError> {
+        self.retune(self.params, effort)
+    }
+    /// Change mechanics and effort together mid-run, tabulating once.
+    pub fn retune(&mut self, params: LungParams, effort: EffortParams) -> Result<(), ParamError> {
+        validate_lung(&params)?;
         validate_effort(&effort, self.ts)?;
-        self.profile = MuscleProfile::new(&effort, &self.params, self.ts);
-        self.phase = self.k % self.profile.period_steps();
+        if params == self.params && effort == self.effort {
+            return Ok(());
+        }
+        self.params = params;
         self.effort = effort;
+        (self.phi_m1, self.beta) = step_constants(&params, self.ts);
+        self.profile = MuscleProfile::new(&effort, &params, self.ts);
+        self.phase = self.k % self.profile.period_steps();
         Ok(())
     }
     pub fn mechanics(&self) -> &LungParams {

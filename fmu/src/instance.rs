@@ -573,8 +573,7 @@ impl Instance {
                         lp.control_mut().set_h_ref(h)?;
                     }
                 } else if let FlowReference::Lung(l) = lp.control_mut().reference_mut() {
-                    l.set_mechanics(lung).map_err(|e| e.to_string())?;
-                    l.set_effort(effort).map_err(|e| e.to_string())?;
+                    l.retune(lung, effort).map_err(|e| e.to_string())?;
                 }
             }
             self.log(Status::Ok, "logEvents", format!("tunable parameter {} changed at t = {} s", v.name, self.sim.time));
