@@ -31,7 +31,8 @@ use crate::reference::Replay;
 use crate::units;
 use crate::plant::{saturate_duty, RigError, Sensors, VirtualTerms};
 use crate::sim_rig::SimulatedRig;
-use crate::reference::{FlowReference, HeightSchedule};
+use crate::reference::{FlowReference, HeightSchedule, PatientReference};
+use crate::patient::{Continuity, Patient};
 
 /// The controller of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -133,8 +134,10 @@ pub struct Sample {
     pub p_aw: f64,
     /// Measured sensors.
     pub meas: Sensors,
-    /// Muscle pressure of the lung model, Pa (0 for a replay).
-    pub p_mus: f64,
+    /// The lung model's (or patient's) outputs of this step: p_mus, lung
+    /// volume, per-compartment values, effort phase and events (zero for a
+    /// replay).
+    pub lung: LungOutput,
     /// Reference flow (step mean), m³/s.
     pub flow_ref: f64,
     /// Reference height h*, m.
@@ -151,6 +154,11 @@ pub struct Sample {
     pub u: f64,
     /// Whether the demand exceeded the duty limit.
     pub saturated: bool,
+    /// Whether the plate rests on an end stop (simulated rig).
+    pub on_stop: bool,
+    /// False while the flow error has exceeded `monitor.flow_error` for
+    /// longer than `monitor.flow_error_time` ([`ClosedLoop`]).
+    pub tracking_ok: bool,
 }
 
 impl Sample {
@@ -166,7 +174,7 @@ impl Sample {
             t: c.t,
             p_aw,
             meas,
-            p_mus: c.p_mus,
+            lung: c.lung,
             flow_ref: c.flow_ref,
             h_ref: c.h_ref,
             h,
@@ -175,6 +183,8 @@ impl Sample {
             u_demand: c.u_demand,
             u,
             saturated: c.saturated,
+            on_stop: false,
+            tracking_ok: true,
         }
     }
 }
@@ -194,6 +204,10 @@ pub enum ClosedLoopError {
     Synthesis(#[from] crate::control::synthesis::SynthesisError),
     #[error("reference.replay_file: {0}")]
     Replay(String),
+    #[error(transparent)]
+    Patient(#[from] crate::patient::PatientError),
+    #[error("{0} cannot change during a run (it changes the kind of lung model); set it before the run")]
+    ModelKind(String),
 }
 
 /// The flow reference `params` describe: the lung model, starting at rest
@@ -202,7 +216,10 @@ pub enum ClosedLoopError {
 pub fn build_reference(params: &Params) -> Result<FlowReference, ClosedLoopError> {
     let ts = params.sim.ts;
     match params.reference.source {
-        FlowSource::LungModel => Ok(FlowReference::Lung(Lung::new(params.lung, params.effort, ts, params.sim.p_aw)?)),
+        FlowSource::LungModel => match crate::patient::table::config_of(params)? {
+            None => Ok(FlowReference::Lung(Lung::new(params.lung, params.effort, ts, params.sim.p_aw)?)),
+            Some(cfg) => Ok(FlowReference::Patient(PatientReference::new(Patient::new(cfg, ts, params.sim.p_aw)?))),
+        },
         FlowSource::Replay => {
             let r = &params.reference;
             if r.replay_file.is_empty() {
@@ -257,8 +274,8 @@ pub struct Command {
     pub t: f64,
     /// Reference flow (step mean), m³/s.
     pub flow_ref: f64,
-    /// Muscle pressure of the lung model, Pa (0 for a replay).
-    pub p_mus: f64,
+    /// The reference's lung outputs (p_mus, volume, events; zero for a replay).
+    pub lung: LungOutput,
     /// Reference height h*, m.
     pub h_ref: f64,
     /// Tracking error e = r − y (h in m, flow in m³/s).
@@ -357,7 +374,7 @@ impl ControlStep {
             let (u, sat) = saturate_duty(d, self.duty_limit);
             (d, u, sat)
         };
-        Command { t: self.k as f64 * self.ts, flow_ref: r.flow, p_mus: r.p_mus, h_ref, e, u_demand, u, saturated }
+        Command { t: self.k as f64 * self.ts, flow_ref: r.flow, lung: r, h_ref, e, u_demand, u, saturated }
     }
 
     #[inline]
@@ -388,7 +405,7 @@ impl ControlStep {
     /// Used by the runtime's arming phase, which ramps the plate into its
     /// working range before the run proper starts.
     pub fn step_manual(&mut self, meas: &Sensors, h_ref: f64, flow_ref: f64) -> Command {
-        let c = self.command_for(meas, h_ref, LungOutput { flow: flow_ref, p_mus: 0.0, volume: 0.0 });
+        let c = self.command_for(meas, h_ref, LungOutput { flow: flow_ref, ..LungOutput::default() });
         self.controller.update(c.e);
         c
     }
@@ -422,6 +439,14 @@ pub struct ClosedLoop {
     /// Ideal mode: height integrated from the reference flow, m.
     ideal_h: f64,
     area: f64,
+    /// Stroke between the end stops, m.
+    stroke: f64,
+    /// Tracking monitor: threshold (m³/s), allowed steps, steps in a row
+    /// above the threshold so far.
+    track_limit: f64,
+    track_steps: u64,
+    #[serde(default)]
+    track_bad: u64,
 }
 
 impl ClosedLoop {
@@ -431,7 +456,17 @@ impl ClosedLoop {
         let ctrl = ControlStep::new(params, reference, controller)?;
         let h0 = start_height(params, ctrl.h_ref_now());
         let rig = SimulatedRig::new(params.rig, params.sim.ts, h0)?;
-        Ok(Self { ctrl, area: params.rig.plant.area, rig, ideal_h: h0 })
+        let m = &params.monitor;
+        Ok(Self {
+            ctrl,
+            area: params.rig.plant.area,
+            stroke: params.rig.stroke,
+            rig,
+            ideal_h: h0,
+            track_limit: m.flow_error,
+            track_steps: (m.flow_error_time / params.sim.ts).round() as u64,
+            track_bad: 0,
+        })
     }
 
     /// The loop `params` describe (reference and controller built from them).
@@ -459,12 +494,42 @@ impl ClosedLoop {
     }
 
     /// Change the lung model's mechanics and effort mid-run (tunable
-    /// parameters): the lung's volume and its breathing phase are kept, the
-    /// next step uses the new values. A replay reference has no lung; then
-    /// this does nothing.
+    /// parameters): the lung's volume, its elastic recoil and its breathing
+    /// phase are kept, the next step uses the new values. A replay reference
+    /// has no lung; then this does nothing.
     pub fn retune_lung(&mut self, lung: crate::params::LungParams, effort: crate::params::EffortParams) -> Result<(), ClosedLoopError> {
         if let FlowReference::Lung(l) = self.ctrl.reference_mut() {
             l.retune(lung, effort)?;
+        }
+        Ok(())
+    }
+
+    /// Apply the patient of `params` to the running reference: the paper's
+    /// lung retunes ([`Lung::retune`]); a library patient changes its
+    /// mechanics now with the elastic recoil continuous
+    /// ([`Continuity::Recoil`]: no flow spike) and its effort from the next
+    /// breath start. Refused (nothing changed) if the change needs the other
+    /// kind of lung model, or the patient refuses it.
+    pub fn retune_patient(&mut self, params: &Params) -> Result<(), ClosedLoopError> {
+        let cfg = crate::patient::table::config_of(params)?;
+        match (self.ctrl.reference_mut(), cfg) {
+            (FlowReference::Lung(l), None) => l.retune(params.lung, params.effort)?,
+            (FlowReference::Patient(p), Some(c)) => {
+                let pat = &mut p.patient;
+                c.validate(pat.ts())?;
+                if pat.lungs().mechanics() != &c.mechanics {
+                    pat.set_mechanics(c.mechanics, Continuity::Recoil)?;
+                }
+                if pat.effort().config() != &c.effort {
+                    pat.set_effort(c.effort)?;
+                }
+            }
+            (FlowReference::Replay(_), _) => {}
+            (FlowReference::Lung(_), Some(_)) | (FlowReference::Patient(_), None) => {
+                return Err(ClosedLoopError::ModelKind(
+                    "the patient's structure (compartments, Rohrer K2, expiratory resistance, tube, compliance model, effort shape, variability, sigh, cough, apnea)".into(),
+                ))
+            }
         }
         Ok(())
     }
@@ -492,7 +557,21 @@ impl ClosedLoop {
     #[inline]
     fn sample(&self, p_aw: f64, meas: Sensors, c: &Command) -> Sample {
         let (h, flow) = if self.ctrl.is_ideal() { (self.ideal_h, c.flow_ref) } else { (self.rig.height(), self.rig.flow()) };
-        Sample::assemble(p_aw, meas, c, c.u, h, flow, self.area)
+        let mut s = Sample::assemble(p_aw, meas, c, c.u, h, flow, self.area);
+        s.on_stop = h <= 0.0 || h >= self.stroke;
+        s.tracking_ok = self.track_run(&s) <= self.track_steps;
+        s
+    }
+
+    /// Steps in a row, this one included, with the true flow off the
+    /// reference by more than the monitor's threshold.
+    #[inline]
+    fn track_run(&self, s: &Sample) -> u64 {
+        if (s.flow_ref - s.flow).abs() > self.track_limit {
+            self.track_bad + 1
+        } else {
+            0
+        }
     }
 
     /// The sample of the current step for the true airway pressure `p_aw`
@@ -509,6 +588,7 @@ impl ClosedLoop {
         let meas = self.measure(p_aw);
         let c = self.ctrl.step(&meas);
         let s = self.sample(p_aw, meas, &c);
+        self.track_bad = self.track_run(&s);
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;
             // No mechanics; the sensor errors still advance.

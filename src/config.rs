@@ -128,9 +128,21 @@ pub fn apply_table(p: &mut Params, table: &toml::Table, name: &str) -> Result<Ve
         return Err(key_err(KeyError::ControllerFile { format: f.to_string() }));
     }
     let mut given = Vec::new();
+    // keys that rewrite groups of others come first, whatever their place
+    // in the file: the rig size, then the patient preset
+    if let Some(v) = table.get("rig").and_then(|r| r.as_table()).and_then(|r| r.get("size")) {
+        set_value(p, "rig.size", v).map_err(key_err)?;
+    }
+    for (key, value) in table.iter().filter(|(_, v)| !v.is_table()) {
+        if !top_level_keys().contains(&key.as_str()) {
+            return Err(key_err(KeyError::NotASection { key: key.clone(), known: sections() }));
+        }
+        set_value(p, key, value).map_err(key_err)?;
+        given.push(key.clone());
+    }
     for (section, value) in table {
         let Some(inner) = value.as_table() else {
-            return Err(key_err(KeyError::NotASection { key: section.clone(), known: sections() }));
+            continue;
         };
         if !sections().contains(&section.as_str()) {
             return Err(key_err(KeyError::UnknownSection { section: section.clone(), known: sections() }));
@@ -139,6 +151,8 @@ pub fn apply_table(p: &mut Params, table: &toml::Table, name: &str) -> Result<Ve
             let full = format!("{section}.{key}");
             if full == "reference.h_schedule" {
                 p.reference.h_schedule = parse_schedule(v).map_err(|e| key_err(e.into()))?;
+            } else if full == "rig.size" {
+                // applied first, above
             } else {
                 set_value(p, &full, v).map_err(key_err)?;
             }
@@ -179,7 +193,7 @@ pub fn set_value(p: &mut Params, full: &str, v: &toml::Value) -> Result<(), KeyE
             toml::Value::String(s) => Ok(var.set_string(p, s)?),
             _ => Err(want("a string")),
         },
-        Access::Input { .. } | Access::Output { .. } | Access::OutputBool { .. } => Err(KeyError::NotConfigurable {
+        Access::Input { .. } | Access::Output { .. } | Access::OutputBool { .. } | Access::OutputInt { .. } => Err(KeyError::NotConfigurable {
             key: full.into(),
             what: if matches!(var.access, Access::Input { .. }) { "input" } else { "output" },
         }),
@@ -219,6 +233,12 @@ fn parse_schedule(v: &toml::Value) -> Result<Vec<(f64, f64)>, ScheduleError> {
         .collect()
 }
 
+/// Entries of the table without a section (`patient`), written at the top
+/// of a file before any `[section]`.
+fn top_level_keys() -> Vec<&'static str> {
+    variables::VARIABLES.iter().filter(|v| v.causality == variables::Causality::Parameter && !v.name.contains('.')).map(|v| v.name).collect()
+}
+
 fn sections() -> Vec<&'static str> {
     let mut s: Vec<&str> = variables::VARIABLES.iter().filter_map(|v| v.name.split_once('.').map(|x| x.0)).collect();
     s.dedup();
@@ -243,6 +263,11 @@ fn keys_of(section: &str) -> Vec<&'static str> {
 /// shortest form that loads back to the same SI number ([`units::Unit::fmt_si`]).
 pub fn to_toml(p: &Params) -> String {
     let mut out = String::from("# testlung configuration: every key, in the unit given beside it.\n");
+    for v in variables::VARIABLES.iter().filter(|v| top_level_keys().contains(&v.name)) {
+        if let Access::String { get, .. } = v.access {
+            out += &format!("{} = {:?}  # {}\n", v.name, get(p), v.description);
+        }
+    }
     let mut current = "";
     for v in variables::VARIABLES.iter().filter(|v| v.scope != Scope::FmuOnly) {
         let Some((section, key)) = v.name.split_once('.') else { continue };

@@ -111,26 +111,38 @@ pub fn run_loop(params: &Params, mut cl: ClosedLoop, progress: &mut dyn FnMut(u6
     Ok(RunResult { params: params.clone(), trace, metrics })
 }
 
-/// The trace as CSV: `t`, the input `p_aw`, every Real output of the
-/// variable table and `saturated`, in clinical units, units in the header
-/// (`flow [L/s]`).
+/// The trace as CSV: `t`, the input `p_aw` and every output of the
+/// variable table in table order (Booleans as 0/1), in clinical units,
+/// units in the header (`flow [L/s]`, `saturated [1]`).
 pub fn trace_csv(trace: &[Sample]) -> String {
-    let outs: Vec<&variables::Variable> = variables::real_outputs().collect();
-    let mut s = String::from("t [s],p_aw [hPa]");
-    for v in &outs {
-        s += &format!(",{} [{}]", v.name, v.unit_symbol());
-    }
-    s += ",saturated [1]\n";
+    let mut s = trace_header();
     for x in trace {
-        s += &format!("{},{}", x.t, units::to_hpa(x.p_aw));
-        for v in &outs {
-            if let Access::Output { get, .. } = v.access {
-                s += &format!(",{}", v.to_edge(get(x)));
-            }
-        }
-        s += if x.saturated { ",1\n" } else { ",0\n" };
+        trace_row(&mut s, x);
     }
     s
+}
+
+/// The header line of [`trace_csv`] (newline included).
+pub fn trace_header() -> String {
+    let mut s = String::from("t [s],p_aw [hPa]");
+    for v in variables::outputs() {
+        let u = v.unit_symbol();
+        s += &format!(",{} [{}]", v.name, if u.is_empty() { "1" } else { u });
+    }
+    s.push('\n');
+    s
+}
+
+/// One row of [`trace_csv`] appended to `s` (newline included).
+pub fn trace_row(s: &mut String, x: &Sample) {
+    use std::fmt::Write as _;
+    let _ = write!(s, "{},{}", x.t, units::to_hpa(x.p_aw));
+    for v in variables::outputs() {
+        if let Some(y) = v.output_edge(x) {
+            let _ = write!(s, ",{y}");
+        }
+    }
+    s.push('\n');
 }
 
 /// Read a trace written by [`trace_csv`] — or any CSV whose header names
@@ -160,10 +172,8 @@ pub fn parse_trace_csv(text: &str) -> Result<Vec<Sample>, TraceError> {
         };
         let mut s = Sample { t: num(t_col)?, ..Sample::default() };
         for &(i, v) in &cols {
-            match v.access {
-                Access::Output { set, .. } => set(&mut s, v.to_si(num(i)?)),
-                Access::OutputBool { set, .. } => set(&mut s, num(i)? != 0.0),
-                _ => {}
+            if matches!(v.access, Access::Output { .. } | Access::OutputBool { .. } | Access::OutputInt { .. }) {
+                v.set_output_edge(&mut s, num(i)?);
             }
         }
         s.p_aw = match p_col {

@@ -88,7 +88,7 @@ pub fn validate_effort(e: &EffortParams, ts: f64) -> Result<(), ParamError> {
             "effort.t_insp + effort.t_exp",
             e.t_insp + e.t_exp,
             "s",
-            format!("T_i + T_e ≤ 1/f_mus = {period} s (f_mus = {} /min)", e.rate * 60.0),
+            format!("T_i + T_e ≤ 1/f_mus = {} s (effort.rate = {} /min)", crate::units::fmt_edge(period), crate::units::fmt_edge(e.rate * 60.0)),
         );
     }
     if period < 2.0 * ts {
@@ -195,8 +195,20 @@ pub struct Lung {
     effort: EffortParams,
     profile: MuscleProfile,
     ts: f64,
-    /// Lung volume above the relaxed volume, m³.
+    /// Lung volume above the relaxed volume of the run's start, m³.
     volume: f64,
+    /// Volume origin of the recoil, m³: P_el = (V − v0)/C. 0 at the start;
+    /// moved by a compliance change so that P_el stays continuous.
+    #[serde(default)]
+    v0: f64,
+    /// Effort phase of the previous step (0 rest, 1 insp, 2 exp), onsets so
+    /// far and the step of the last one (the events of the patient library).
+    #[serde(default)]
+    prev_phase: u8,
+    #[serde(default)]
+    onsets: u64,
+    #[serde(default)]
+    last_onset: Option<u64>,
     /// Step counter (time = k·Ts).
     k: u64,
     /// Phase of the current step within the breath, `k mod N`.
@@ -206,15 +218,26 @@ pub struct Lung {
     beta: f64,
 }
 
-/// One evaluation of the lung at a step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One evaluation of the lung (or of any reference) at a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct LungOutput {
-    /// Flow into the lung, m³/s.
+    /// Flow into the lung, m³/s (mean over the coming step).
     pub flow: f64,
     /// Muscle pressure, Pa.
     pub p_mus: f64,
-    /// Lung volume above relaxed, m³.
+    /// Lung volume above relaxed, m³ (sum of the compartments).
     pub volume: f64,
+    /// Per compartment (index 1 is 0 with one compartment): volume (m³),
+    /// flow (m³/s, step mean) and alveolar pressure P_el,i + p_mus (Pa).
+    pub volume_c: [f64; 2],
+    pub flow_c: [f64; 2],
+    pub p_alv: [f64; 2],
+    /// Effort phase: 0 rest, 1 inspiratory, 2 expiratory.
+    pub phase: u8,
+    /// Effort onsets so far, this step's included (increments at the exact
+    /// step of each onset), and the time since the last one, s.
+    pub onset_count: u64,
+    pub time_since_onset: f64,
 }
 
 /// φ − 1 and (1 − φ)·C for step `ts`; `exp_m1` keeps φ − 1 accurate for τ ≫ Ts.
@@ -232,10 +255,10 @@ impl Lung {
         let profile = MuscleProfile::new(&effort, &params, ts);
         let volume = params.compliance * (p_aw0 - profile.at(0)[0]);
         let (phi_m1, beta) = step_constants(&params, ts);
-        Ok(Self { params, effort, profile, ts, volume, k: 0, phase: 0, phi_m1, beta })
+        Ok(Self { params, effort, profile, ts, volume, v0: 0.0, prev_phase: 0, onsets: 0, last_onset: None, k: 0, phase: 0, phi_m1, beta })
     }
 
-    /// Change R and C mid-run (the volume is kept; re-tabulates).
+    /// Change R and C mid-run (volume and recoil kept; re-tabulates).
     pub fn set_mechanics(&mut self, params: LungParams) -> Result<(), ParamError> {
         self.retune(params, self.effort)
     }
@@ -243,12 +266,20 @@ impl Lung {
     pub fn set_effort(&mut self, effort: EffortParams) -> Result<(), ParamError> {
         self.retune(self.params, effort)
     }
-    /// Change mechanics and effort together mid-run, tabulating once.
+    /// Change mechanics and effort together mid-run, tabulating once. The
+    /// volume and the elastic recoil P_el = (V − v0)/C are kept continuous
+    /// (the volume origin v0 moves with a compliance change), so the flow
+    /// does not jump: a compliance step is a change of the P–V curve's
+    /// slope through the current operating point (docs/patients.md §7).
     pub fn retune(&mut self, params: LungParams, effort: EffortParams) -> Result<(), ParamError> {
         validate_lung(&params)?;
         validate_effort(&effort, self.ts)?;
         if params == self.params && effort == self.effort {
             return Ok(());
+        }
+        if params.compliance != self.params.compliance {
+            let p_el = (self.volume - self.v0) / self.params.compliance;
+            self.v0 = self.volume - params.compliance * p_el;
         }
         self.params = params;
         self.effort = effort;
@@ -277,22 +308,63 @@ impl Lung {
     #[inline]
     fn increment(&self, p_aw: f64) -> (f64, f64) {
         let [now, m] = self.profile.at_phase(self.phase);
-        (self.phi_m1 * self.volume + self.beta * p_aw - m, now)
+        (self.phi_m1 * (self.volume - self.v0) + self.beta * p_aw - m, now)
     }
 
-    /// Reference flow (mean over the coming step), muscle pressure and volume
-    /// now, for the airway pressure `p_aw` (Pa). Pure: the lung stays put.
+    /// Effort phase of the current step: 1 on (0, T_i], 2 on (T_i, T_i + T_e]
+    /// of the breath (as (15)–(17) are written), else 0.
+    #[inline]
+    fn effort_phase(&self) -> u8 {
+        let t = self.phase as f64 * self.ts;
+        let e = &self.effort;
+        if !e.enabled || e.amplitude == 0.0 || t <= 0.0 {
+            0
+        } else if t <= e.t_insp {
+            1
+        } else if t <= e.t_insp + e.t_exp {
+            2
+        } else {
+            0
+        }
+    }
+
+    #[inline]
+    fn out(&self, dv: f64, p_mus: f64) -> LungOutput {
+        let flow = dv / self.ts;
+        let phase = self.effort_phase();
+        let onset = phase == 1 && self.prev_phase == 0;
+        let last = if onset { Some(self.k) } else { self.last_onset };
+        LungOutput {
+            flow,
+            p_mus,
+            volume: self.volume,
+            volume_c: [self.volume, 0.0],
+            flow_c: [flow, 0.0],
+            p_alv: [(self.volume - self.v0) / self.params.compliance + p_mus, 0.0],
+            phase,
+            onset_count: self.onsets + onset as u64,
+            time_since_onset: last.map_or(0.0, |k0| (self.k - k0) as f64 * self.ts),
+        }
+    }
+
+    /// Reference flow (mean over the coming step), muscle pressure, volume
+    /// and effort events now, for the airway pressure `p_aw` (Pa). Pure.
     #[inline]
     pub fn output(&self, p_aw: f64) -> LungOutput {
         let (dv, p_mus) = self.increment(p_aw);
-        LungOutput { flow: dv / self.ts, p_mus, volume: self.volume }
+        self.out(dv, p_mus)
     }
 
     /// [`Lung::output`] and then advance one step with the same `p_aw`.
     #[inline]
     pub fn step(&mut self, p_aw: f64) -> LungOutput {
         let (dv, p_mus) = self.increment(p_aw);
-        let out = LungOutput { flow: dv / self.ts, p_mus, volume: self.volume };
+        let out = self.out(dv, p_mus);
+        if out.onset_count != self.onsets {
+            self.onsets = out.onset_count;
+            self.last_onset = Some(self.k);
+        }
+        self.prev_phase = out.phase;
         self.volume += dv;
         self.k += 1;
         self.phase += 1;

@@ -378,6 +378,220 @@ impl Default for ReferenceParams {
     }
 }
 
+/// Waveform of the spontaneous effort (see [`crate::patient::effort`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShapeKind {
+    /// The paper's (15)–(17), with its step back to 0 at T_i + T_e.
+    Paper,
+    /// (15), then a relaxation that reaches 0 at T_i + T_e without a step.
+    Continuous,
+    /// −p̂·sin(π t/T_i) on (0, T_i].
+    HalfSine,
+    /// Linear rise, hold, linear release, in fractions of the breath.
+    Trapezoid,
+    /// RC charge/discharge (Fresnel et al. 2014), set by the rate and P0.1.
+    Fresnel,
+}
+
+impl ShapeKind {
+    pub const ALL: [(ShapeKind, &'static str); 5] = [
+        (ShapeKind::Paper, "paper"),
+        (ShapeKind::Continuous, "continuous"),
+        (ShapeKind::HalfSine, "half-sine"),
+        (ShapeKind::Trapezoid, "trapezoid"),
+        (ShapeKind::Fresnel, "fresnel"),
+    ];
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
+    }
+    pub fn parse(s: &str) -> Result<Self, UnknownName> {
+        parse_name(&Self::ALL, "effort shape", s)
+    }
+}
+
+/// Elastic law of compartment 1.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ComplianceModel {
+    /// V = C·P (the paper's).
+    Linear,
+    /// Venegas: V = a + b/(1 + e^{−(P−c)/d}).
+    Sigmoid,
+}
+
+impl ComplianceModel {
+    pub const ALL: [(ComplianceModel, &'static str); 2] = [(ComplianceModel::Linear, "linear"), (ComplianceModel::Sigmoid, "sigmoid")];
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
+    }
+    pub fn parse(s: &str) -> Result<Self, UnknownName> {
+        parse_name(&Self::ALL, "compliance model", s)
+    }
+}
+
+/// The patient beyond the paper's lung (14)–(17): the library of
+/// [`crate::patient`] as flat, table-friendly fields (SI). With every field
+/// at its default the patient *is* the paper's lung and the run uses
+/// [`crate::lung::Lung`]; [`crate::patient::table`] converts both ways.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PatientParams {
+    /// Name of the preset the patient fields were last set from ("paper":
+    /// the paper's lung). Setting it rewrites every patient field.
+    pub preset: String,
+    /// Rohrer K2 of inspiration, Pa·s²/m⁶ (0 = linear; K1 is `lung.resistance`).
+    pub k2: f64,
+    /// Expiratory K1, Pa·s/m³; 0 = the same law as inspiration.
+    pub resistance_exp: f64,
+    /// Expiratory K2, Pa·s²/m⁶ (used when `resistance_exp` > 0).
+    pub k2_exp: f64,
+    /// Endotracheal tube inner diameter, m (0 = no tube).
+    pub tube_id: f64,
+    pub compliance_model: ComplianceModel,
+    /// Venegas a (m³), b (m³), c (Pa), d (Pa) of compartment 1.
+    pub sigmoid_a: f64,
+    pub sigmoid_b: f64,
+    pub sigmoid_c: f64,
+    pub sigmoid_d: f64,
+    /// 1 or 2 compartments.
+    pub compartments: u32,
+    /// Compartment resistances R_1, R_2 (Pa·s/m³; R_1 may be 0 with one
+    /// compartment) and the second compartment's compliance (m³/Pa).
+    pub resistance_1: f64,
+    pub resistance_2: f64,
+    pub compliance_2: f64,
+    pub shape: ShapeKind,
+    /// Trapezoid rise, hold and release, fractions of the breath period.
+    pub rise: f64,
+    pub hold: f64,
+    pub release: f64,
+    /// Fresnel: occlusion pressure P0.1, Pa.
+    pub p01: f64,
+    /// Breath-to-breath coefficients of variation (0 = off) and their seed.
+    pub cv_rate: f64,
+    pub cv_amplitude: f64,
+    pub variability_seed: u64,
+    /// Every `sigh_every`-th breath (0 = never) has `sigh_factor`·p̂.
+    pub sigh_every: u32,
+    pub sigh_factor: f64,
+    /// Every `cough_every`-th breath (0 = never) a cough pulse (Pa, s).
+    pub cough_every: u32,
+    pub cough_amplitude: f64,
+    pub cough_duration: f64,
+    /// After every `apnea_every` breaths (0 = never) an apnea of `apnea_duration` s.
+    pub apnea_every: u32,
+    pub apnea_duration: f64,
+}
+
+impl Default for PatientParams {
+    fn default() -> Self {
+        Self {
+            preset: "paper".into(),
+            k2: 0.0,
+            resistance_exp: 0.0,
+            k2_exp: 0.0,
+            tube_id: 0.0,
+            compliance_model: ComplianceModel::Linear,
+            sigmoid_a: -0.04e-3,
+            sigmoid_b: 1.2e-3,
+            sigmoid_c: 2000.0,
+            sigmoid_d: 600.0,
+            compartments: 1,
+            resistance_1: 0.0,
+            resistance_2: 2e6,
+            compliance_2: 2e-7,
+            shape: ShapeKind::Paper,
+            rise: 0.3,
+            hold: 0.1,
+            release: 0.2,
+            p01: 200.0,
+            cv_rate: 0.0,
+            cv_amplitude: 0.0,
+            variability_seed: 1,
+            sigh_every: 0,
+            sigh_factor: 2.0,
+            cough_every: 0,
+            cough_amplitude: 5000.0,
+            cough_duration: 0.3,
+            apnea_every: 0,
+            apnea_duration: 10.0,
+        }
+    }
+}
+
+/// The size of the virtual rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RigSize {
+    /// The paper's hardware: A = 124 cm², 33 mm stroke, 0.36 L usable.
+    Paper,
+    /// A larger *virtual* rig for adult patients (not the paper's hardware):
+    /// area ×2 and stroke ×2 (1.54 L usable), see [`RigSize::apply`].
+    Adult,
+}
+
+impl RigSize {
+    pub const ALL: [(RigSize, &'static str); 2] = [(RigSize::Paper, "paper"), (RigSize::Adult, "adult")];
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
+    }
+    pub fn parse(s: &str) -> Result<Self, UnknownName> {
+        parse_name(&Self::ALL, "rig size", s)
+    }
+    /// Area scale s_A and stroke scale s_h against the paper's rig.
+    pub fn scales(self) -> (f64, f64) {
+        match self {
+            RigSize::Paper => (1.0, 1.0),
+            RigSize::Adult => (2.0, 2.0),
+        }
+    }
+    /// Set the true rig, the design model, the controller's height scaling,
+    /// the virtual-spring rest and the height schedule for this size, from
+    /// the paper's values. The adult rig keeps the paper rig's dynamics *in
+    /// volume coordinates*: with x = A·h the bellow obeys
+    /// (m/A²)ẍ + (d/A²)ẋ + (k/A²)x = (K_vc V/R)/A·u − p, so m, d and k scale
+    /// with s_A² and the force constant with s_A, and the duty-to-flow
+    /// transfer function is the paper's exactly; the stroke scales with
+    /// s_h, the working range and h* with it.
+    pub fn apply(self, p: &mut Params) {
+        let (sa, sh) = self.scales();
+        let base = PlantParams::default();
+        let scaled = PlantParams {
+            mass: base.mass * sa * sa,
+            damping: base.damping * sa * sa,
+            stiffness: base.stiffness * sa * sa,
+            area: base.area * sa,
+            force_constant: base.force_constant * sa,
+            ..base
+        };
+        let rig0 = RigParams::default();
+        p.plant = scaled;
+        p.rig.plant = scaled;
+        p.rig.stroke = rig0.stroke * sh;
+        p.rig.virtual_rest = rig0.virtual_rest * sh;
+        p.control.h_scale = ControlParams::default().h_scale * sh;
+        p.reference.h_schedule = vec![(0.0, rig0.virtual_rest * sh)];
+        p.rig_size = self;
+    }
+}
+
+/// What the rig monitor calls "cannot follow" (docs/patients.md §8).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MonitorParams {
+    /// Flow error |V̇* − V̇| above which the rig is not tracking, m³/s.
+    /// Default 0.1 L/s (6 L/min: three times a 2 L/min flow trigger, and
+    /// more than 3× the paper's whole-run RMSE of 0.03 L/s).
+    pub flow_error: f64,
+    /// How long the error must last to count, s. Default 50 ms.
+    pub flow_error_time: f64,
+}
+
+impl Default for MonitorParams {
+    fn default() -> Self {
+        Self { flow_error: 0.1e-3, flow_error_time: 0.05 }
+    }
+}
+
 /// Simulation settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SimParams {
@@ -399,7 +613,7 @@ impl Default for SimParams {
 }
 
 /// All parameters of a run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Params {
     /// The nominal design model (used for synthesis and feed-forward).
     pub plant: PlantParams,
@@ -407,7 +621,29 @@ pub struct Params {
     pub rig: RigParams,
     pub lung: LungParams,
     pub effort: EffortParams,
+    /// The patient library's fields beyond (14)–(17).
+    pub patient: PatientParams,
+    /// Which virtual rig `rig` and `plant` were last sized as.
+    pub rig_size: RigSize,
+    pub monitor: MonitorParams,
     pub control: ControlParams,
     pub reference: ReferenceParams,
     pub sim: SimParams,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Self {
+            plant: PlantParams::default(),
+            rig: RigParams::default(),
+            lung: LungParams::default(),
+            effort: EffortParams::default(),
+            patient: PatientParams::default(),
+            rig_size: RigSize::Paper,
+            monitor: MonitorParams::default(),
+            control: ControlParams::default(),
+            reference: ReferenceParams::default(),
+            sim: SimParams::default(),
+        }
+    }
 }

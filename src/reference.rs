@@ -15,6 +15,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::lung::{Lung, LungOutput};
+use crate::patient::{Patient, PatientOutput};
 use crate::units::{self, fmt_edge};
 
 /// Errors of the reference generators, each naming the file, line or key.
@@ -241,8 +242,42 @@ impl Replay {
 /// The flow reference of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum FlowReference {
+    /// The paper's lung (14)–(17).
     Lung(Lung),
+    /// A patient of the library (`crate::patient`): anything beyond the paper's lung.
+    Patient(PatientReference),
     Replay(Replay),
+}
+
+/// A library patient as a reference. A step the patient cannot take (a
+/// sigmoid compartment driven onto its asymptote) keeps the state, reports
+/// zero flow and is latched in [`PatientReference::fault`] for the caller to
+/// report; the run does not continue silently past it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PatientReference {
+    pub patient: Box<Patient>,
+    /// The message of the first refused step.
+    pub fault: Option<String>,
+}
+
+impl PatientReference {
+    pub fn new(patient: Patient) -> Self {
+        Self { patient: Box::new(patient), fault: None }
+    }
+}
+
+fn patient_output(o: &PatientOutput) -> LungOutput {
+    LungOutput {
+        flow: o.flow,
+        p_mus: o.effort.p_mus,
+        volume: o.volume,
+        volume_c: o.volume_c,
+        flow_c: o.flow_c,
+        p_alv: o.p_alv,
+        phase: o.effort.phase,
+        onset_count: o.effort.onset_count,
+        time_since_onset: o.effort.time_since_onset,
+    }
 }
 
 impl FlowReference {
@@ -252,7 +287,8 @@ impl FlowReference {
     pub fn output(&self, p_aw: f64) -> LungOutput {
         match self {
             FlowReference::Lung(l) => l.output(p_aw),
-            FlowReference::Replay(r) => LungOutput { flow: r.at(r.k), p_mus: 0.0, volume: 0.0 },
+            FlowReference::Patient(p) => p.patient.output(p_aw).map(|o| patient_output(&o)).unwrap_or_default(),
+            FlowReference::Replay(r) => LungOutput { flow: r.at(r.k), ..LungOutput::default() },
         }
     }
     /// [`FlowReference::output`], then advance one step.
@@ -260,18 +296,37 @@ impl FlowReference {
     pub fn step(&mut self, p_aw: f64) -> LungOutput {
         match self {
             FlowReference::Lung(l) => l.step(p_aw),
+            FlowReference::Patient(p) => match p.patient.step(p_aw) {
+                Ok(o) => patient_output(&o),
+                Err(e) => {
+                    p.fault.get_or_insert_with(|| e.to_string());
+                    LungOutput::default()
+                }
+            },
             FlowReference::Replay(r) => {
-                let out = LungOutput { flow: r.at(r.k), p_mus: 0.0, volume: 0.0 };
+                let out = LungOutput { flow: r.at(r.k), ..LungOutput::default() };
                 r.k += 1;
                 out
             }
         }
     }
-    /// Breath period in steps, when the reference has one (the lung model).
+    /// Breath period in steps, when the reference has a fixed one (the
+    /// paper's lung; a library patient's may vary from breath to breath).
     pub fn period_steps(&self) -> Option<u64> {
         match self {
             FlowReference::Lung(l) => Some(l.period_steps()),
+            FlowReference::Patient(p) => {
+                let c = p.patient.effort().config();
+                (c.variability.is_none() && c.apnea.is_none()).then(|| p.patient.effort().breath_steps())
+            }
             FlowReference::Replay(_) => None,
+        }
+    }
+    /// The first step a library patient could not take, if any.
+    pub fn fault(&self) -> Option<&str> {
+        match self {
+            FlowReference::Patient(p) => p.fault.as_deref(),
+            _ => None,
         }
     }
 }

@@ -55,6 +55,8 @@ pub const HPA_S_PER_L: Unit = Unit {
     base: BaseUnit { kg: 1, m: -4, s: -1, a: 0, rad: 0 },
 };
 /// Compliance L/hPa = 1e-5 m³/Pa.
+/// Rohrer's K2, hPa·s²/L² (SI: Pa·s²/m⁶ = kg·m⁻⁷).
+pub const HPA_S2_PER_L2: Unit = Unit { symbol: "hPa.s2/L2", factor: 1e8, base: BaseUnit { kg: 1, m: -7, s: 0, a: 0, rad: 0 } };
 pub const L_PER_HPA: Unit = Unit {
     symbol: "L/hPa",
     factor: 1e-3 / 100.0,

@@ -96,6 +96,8 @@ pub enum Access {
     Output { get: fn(&Sample) -> f64, set: fn(&mut Sample, f64) },
     /// A Boolean output.
     OutputBool { get: fn(&Sample) -> bool, set: fn(&mut Sample, bool) },
+    /// An Integer output (counts and codes).
+    OutputInt { get: fn(&Sample) -> i64, set: fn(&mut Sample, i64) },
 }
 
 /// One entry of the table.
@@ -130,7 +132,7 @@ impl Variable {
     pub fn var_type(&self) -> VarType {
         match self.access {
             Access::Real { .. } | Access::Input { .. } | Access::Output { .. } => VarType::Real,
-            Access::Integer { .. } => VarType::Integer,
+            Access::Integer { .. } | Access::OutputInt { .. } => VarType::Integer,
             Access::Boolean { .. } | Access::OutputBool { .. } => VarType::Boolean,
             Access::String { .. } => VarType::String,
         }
@@ -208,6 +210,25 @@ impl Variable {
             _ => Err(VariableError::WrongKind { name: self.name, kind: "a String" }),
         }
     }
+    /// Read any output of a sample as a number at the edge (Booleans 0/1).
+    #[inline]
+    pub fn output_edge(&self, s: &Sample) -> Option<f64> {
+        match self.access {
+            Access::Output { get, .. } => Some(self.to_edge(get(s))),
+            Access::OutputBool { get, .. } => Some(get(s) as u8 as f64),
+            Access::OutputInt { get, .. } => Some(get(s) as f64),
+            _ => None,
+        }
+    }
+    /// Set any output of a sample from an edge number (reading traces back).
+    pub fn set_output_edge(&self, s: &mut Sample, x: f64) {
+        match self.access {
+            Access::Output { set, .. } => set(s, self.to_si(x)),
+            Access::OutputBool { set, .. } => set(s, x != 0.0),
+            Access::OutputInt { set, .. } => set(s, x as i64),
+            _ => {}
+        }
+    }
     /// Read a Real output of a sample at the edge.
     pub fn output_real(&self, s: &Sample) -> Option<f64> {
         match self.access {
@@ -235,12 +256,54 @@ macro_rules! boolean {
         }
     };
 }
+macro_rules! integer {
+    ($name:literal, $vr:literal, $var:ident, $min:expr, $max:expr, $desc:literal, $($field:ident).+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Parameter, variability: Variability::$var,
+            unit: None, min: $min, max: $max, description: $desc, scope: Scope::All,
+            access: Access::Integer { get: |p| p.$($field).+ as i64, set: |p, v| p.$($field).+ = v as _ },
+        }
+    };
+}
+macro_rules! string {
+    ($name:literal, $vr:literal, $var:ident, $desc:literal, $ty:ty, $($field:ident).+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Parameter, variability: Variability::$var,
+            unit: None, min: 0.0, max: 0.0, description: $desc, scope: Scope::All,
+            access: Access::String {
+                get: |p| p.$($field).+.name().to_string(),
+                set: |p, v| {
+                    p.$($field).+ = <$ty>::parse(v)?;
+                    Ok(())
+                },
+            },
+        }
+    };
+}
+macro_rules! output_bool {
+    ($name:literal, $vr:literal, $desc:literal, $($field:ident).+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Output, variability: Variability::Discrete,
+            unit: None, min: 0.0, max: 1.0, description: $desc, scope: Scope::All,
+            access: Access::OutputBool { get: |s| s.$($field).+, set: |s, v| s.$($field).+ = v },
+        }
+    };
+}
+macro_rules! output_int {
+    ($name:literal, $vr:literal, $desc:literal, $($field:ident).+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Output, variability: Variability::Discrete,
+            unit: None, min: 0.0, max: i32::MAX as f64, description: $desc, scope: Scope::All,
+            access: Access::OutputInt { get: |s| s.$($field).+ as i64, set: |s, v| s.$($field).+ = v as _ },
+        }
+    };
+}
 macro_rules! output {
-    ($name:literal, $vr:literal, $unit:expr, $desc:literal, $($field:ident).+) => {
+    ($name:literal, $vr:literal, $unit:expr, $desc:literal, $($field:tt)+) => {
         Variable {
             name: $name, vr: $vr, causality: Causality::Output, variability: Variability::Continuous,
             unit: Some($unit), min: f64::NEG_INFINITY, max: f64::INFINITY, description: $desc, scope: Scope::All,
-            access: Access::Output { get: |s| s.$($field).+, set: |s, v| s.$($field).+ = v },
+            access: Access::Output { get: |s| s.$($field)+, set: |s, v| s.$($field)+ = v },
         }
     };
 }
@@ -262,7 +325,7 @@ pub static VARIABLES: &[Variable] = &[
     output!("u", 4, units::PERCENT, "PWM duty written to the VCA (positive pushes the plate up)", u),
     output!("flow_ref", 5, units::L_PER_S, "Reference flow (mean over the coming control step)", flow_ref),
     output!("h_ref", 6, units::MM, "Reference plate height h*", h_ref),
-    output!("p_mus", 7, units::HPA, "Muscle pressure of the lung model (0 when replaying)", p_mus),
+    output!("p_mus", 7, units::HPA, "Muscle pressure of the lung model (0 when replaying)", lung.p_mus),
     output!("p_aw_meas", 8, units::HPA, "Measured airway pressure (with sensor noise)", meas.p_aw_pa),
     output!("p_bel", 9, units::HPA, "Measured pressure at the plate", meas.p_bel_pa),
     output!("flow_true", 10, units::L_PER_S, "True flow of the virtual rig (no sensor noise)", flow),
@@ -273,14 +336,85 @@ pub static VARIABLES: &[Variable] = &[
         unit: None, min: 0.0, max: 1.0, description: "Whether the duty demand exceeded the duty limit",
         scope: Scope::All, access: Access::OutputBool { get: |s| s.saturated, set: |s, v| s.saturated = v },
     },
+    // ── patient outputs ───────────────────────────────────────────────────
+    output!("lung_volume", 14, units::LITRE, "Patient lung volume above its relaxed volume (sum of the compartments; sigmoid: the curve's volume)", lung.volume),
+    output!("lung_volume_1", 15, units::LITRE, "Volume of compartment 1", lung.volume_c[0]),
+    output!("lung_volume_2", 16, units::LITRE, "Volume of compartment 2 (0 with one compartment)", lung.volume_c[1]),
+    output!("lung_flow_1", 17, units::L_PER_S, "Flow into compartment 1 (mean over the coming step)", lung.flow_c[0]),
+    output!("lung_flow_2", 18, units::L_PER_S, "Flow into compartment 2 (opposite signs of the two: pendelluft)", lung.flow_c[1]),
+    output!("p_alv_1", 19, units::HPA, "Alveolar pressure of compartment 1 (elastic recoil + p_mus)", lung.p_alv[0]),
+    output!("p_alv_2", 20, units::HPA, "Alveolar pressure of compartment 2", lung.p_alv[1]),
+    output_int!("effort_phase", 21, "Effort phase: 0 rest, 1 inspiratory, 2 expiratory", lung.phase),
+    output_int!("onset_count", 22, "Effort onsets so far (increments at the exact step of each onset)", lung.onset_count),
+    output!("time_since_onset", 23, units::SECOND, "Time since the last effort onset (0 before the first)", lung.time_since_onset),
+    output_bool!("rig_on_stop", 24, "The plate rests on an end stop: the rig cannot deliver the patient's flow", on_stop),
+    output_bool!("tracking_ok", 25, "False while the flow error exceeds monitor.flow_error for longer than monitor.flow_error_time", tracking_ok),
+    // ── patient preset ────────────────────────────────────────────────────
+    Variable {
+        name: "patient", vr: 90, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "Patient preset (docs/patients.md); setting it rewrites every lung.* and effort.* key, later keys override",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| p.patient.preset.clone(),
+            set: |p, v| crate::patient::table::apply_preset(p, v).map_err(|_| UnknownName {
+                what: "patient preset",
+                value: v.to_string(),
+                allowed: crate::patient::PRESETS.iter().map(|x| x.name).collect(),
+            }),
+        },
+    },
     // ── lung mechanics and effort (tunable) ───────────────────────────────
     real!("lung.resistance", 100, Tunable, Some(units::HPA_S_PER_L), 0.01, 100.0, "Airway resistance R of the lung model (14)", lung.resistance),
     real!("lung.compliance", 101, Tunable, Some(units::L_PER_HPA), 1e-4, 0.5, "Compliance C of the lung model (14)", lung.compliance),
+    real!("lung.k2", 102, Tunable, Some(units::HPA_S2_PER_L2), 0.0, 200.0, "Rohrer K2 of inspiration: ΔP = K1·q + K2·q·|q|, K1 = lung.resistance (0 = linear)", patient.k2),
+    real!("lung.resistance_exp", 103, Tunable, Some(units::HPA_S_PER_L), 0.0, 100.0, "Expiratory K1 (0 = the inspiratory law both ways)", patient.resistance_exp),
+    real!("lung.k2_exp", 104, Tunable, Some(units::HPA_S2_PER_L2), 0.0, 200.0, "Expiratory K2 (used when lung.resistance_exp > 0)", patient.k2_exp),
+    Variable {
+        name: "lung.tube", vr: 105, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "Endotracheal tube in series by inner diameter: none, 6.0, 6.5, 7.0, 7.5, 8.0 (mm; Futagawa et al. 2017)",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| crate::patient::tube_name(p.patient.tube_id),
+            set: |p, v| {
+                p.patient.tube_id = crate::patient::parse_tube(v)?;
+                Ok(())
+            },
+        },
+    },
+    string!("lung.compliance_model", 106, Fixed, "Elastic law of compartment 1: linear (lung.compliance) or sigmoid (Venegas et al. 1998)", crate::params::ComplianceModel, patient.compliance_model),
+    real!("lung.sigmoid_a", 107, Tunable, Some(units::LITRE), -5.0, 5.0, "Venegas a: lower asymptote volume", patient.sigmoid_a),
+    real!("lung.sigmoid_b", 108, Tunable, Some(units::LITRE), 0.001, 10.0, "Venegas b: volume between the asymptotes", patient.sigmoid_b),
+    real!("lung.sigmoid_c", 109, Tunable, Some(units::HPA), -50.0, 100.0, "Venegas c: pressure of maximum compliance", patient.sigmoid_c),
+    real!("lung.sigmoid_d", 115, Tunable, Some(units::HPA), 0.1, 50.0, "Venegas d: width of the steep part", patient.sigmoid_d),
+    integer!("lung.compartments", 116, Fixed, 1.0, 2.0, "Compartments behind the shared airway (1 or 2)", patient.compartments),
+    real!("lung.resistance_1", 117, Tunable, Some(units::HPA_S_PER_L), 0.0, 100.0, "Resistance of compartment 1 (> 0 with two compartments)", patient.resistance_1),
+    real!("lung.resistance_2", 118, Tunable, Some(units::HPA_S_PER_L), 0.01, 100.0, "Resistance of compartment 2", patient.resistance_2),
+    real!("lung.compliance_2", 119, Tunable, Some(units::L_PER_HPA), 1e-4, 0.5, "Compliance of compartment 2 (linear)", patient.compliance_2),
     boolean!("effort.enabled", 110, Tunable, "Spontaneous breathing on (p_mus of (15)-(17)) or a passive lung", effort.enabled),
     real!("effort.amplitude", 111, Tunable, Some(units::HPA), 0.0, 50.0, "Muscle pressure amplitude p̂_mus (15)-(17)", effort.amplitude),
     real!("effort.rate", 112, Tunable, Some(units::PER_MIN), 1.0, 120.0, "Spontaneous breathing rate f_mus", effort.rate),
     real!("effort.t_insp", 113, Tunable, Some(units::SECOND), 0.05, 30.0, "Inspiratory time T_i (T_i + T_e ≤ 1/f_mus)", effort.t_insp),
     real!("effort.t_exp", 114, Tunable, Some(units::SECOND), 0.05, 30.0, "Expiratory time T_e (T_i + T_e ≤ 1/f_mus)", effort.t_exp),
+    string!("effort.shape", 120, Fixed, "p_mus waveform: paper, continuous, half-sine, trapezoid, fresnel (docs/patients.md §5)", crate::params::ShapeKind, patient.shape),
+    real!("effort.rise", 121, Tunable, Some(units::PERCENT), 0.0, 100.0, "Trapezoid: rise time, % of the breath", patient.rise),
+    real!("effort.hold", 122, Tunable, Some(units::PERCENT), 0.0, 100.0, "Trapezoid: hold time, % of the breath", patient.hold),
+    real!("effort.release", 123, Tunable, Some(units::PERCENT), 0.0, 100.0, "Trapezoid: release time, % of the breath", patient.release),
+    real!("effort.p01", 124, Tunable, Some(units::HPA), 0.0, 30.0, "Fresnel: occlusion pressure P0.1 (sets the amplitude)", patient.p01),
+    real!("effort.cv_rate", 125, Tunable, Some(units::PERCENT), 0.0, 30.0, "Breath-to-breath coefficient of variation of the rate", patient.cv_rate),
+    real!("effort.cv_amplitude", 126, Tunable, Some(units::PERCENT), 0.0, 30.0, "Breath-to-breath coefficient of variation of the amplitude", patient.cv_amplitude),
+    integer!("effort.seed", 127, Fixed, 0.0, 2147483647.0, "Seed of the breath-to-breath variability", patient.variability_seed),
+    integer!("effort.sigh_every", 128, Tunable, 0.0, 1000.0, "A sigh every N breaths (0 = none)", patient.sigh_every),
+    real!("effort.sigh_factor", 129, Tunable, Some(units::ONE), 1.0, 5.0, "Amplitude factor of a sigh", patient.sigh_factor),
+    integer!("effort.cough_every", 130, Tunable, 0.0, 1000.0, "A cough every N breaths (0 = none)", patient.cough_every),
+    real!("effort.cough_amplitude", 131, Tunable, Some(units::HPA), 0.0, 150.0, "Cough: peak of the positive (expiratory) p_mus pulse", patient.cough_amplitude),
+    real!("effort.cough_duration", 132, Tunable, Some(units::SECOND), 0.0, 2.0, "Cough: duration of the pulse", patient.cough_duration),
+    integer!("effort.apnea_every", 133, Tunable, 0.0, 1000.0, "An apnea after every N breaths (0 = none)", patient.apnea_every),
+    real!("effort.apnea_duration", 134, Tunable, Some(units::SECOND), 0.0, 120.0, "Duration of an apnea", patient.apnea_duration),
+    // ── rig monitor (fixed) ───────────────────────────────────────────────
+    real!("monitor.flow_error", 700, Fixed, Some(units::L_PER_S), 0.001, 10.0, "Flow error |V̇* − V̇| above which the rig is not tracking", monitor.flow_error),
+    real!("monitor.flow_error_time", 701, Fixed, Some(units::SECOND), 0.001, 10.0, "How long the flow error must last before tracking_ok turns false", monitor.flow_error_time),
     // ── nominal design model (fixed) ──────────────────────────────────────
     real!("plant.mass", 200, Fixed, Some(units::KG), 0.01, 100.0, "Design model: moving mass m", plant.mass),
     real!("plant.damping", 201, Fixed, Some(units::N_S_PER_M), 0.0, 1e4, "Design model: damping d", plant.damping),
@@ -290,6 +424,19 @@ pub static VARIABLES: &[Variable] = &[
     real!("plant.supply_voltage", 205, Fixed, Some(units::VOLT), 0.1, 1e3, "Design model: VCA supply voltage V_vc", plant.supply_voltage),
     real!("plant.coil_resistance", 206, Fixed, Some(units::OHM), 0.01, 1e3, "Design model: VCA coil resistance R_vc", plant.coil_resistance),
     // ── virtual rig (fixed) ───────────────────────────────────────────────
+    Variable {
+        name: "rig.size", vr: 322, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "Virtual rig: paper (0.36 L) or adult (1.5 L, a virtual rig, not the paper's hardware); rewrites rig.*, plant.*, control.h_scale and h*, later keys override",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| p.rig_size.name().to_string(),
+            set: |p, v| {
+                crate::params::RigSize::parse(v)?.apply(p);
+                Ok(())
+            },
+        },
+    },
     real!("rig.mass", 300, Fixed, Some(units::KG), 0.01, 100.0, "Virtual rig: true moving mass", rig.plant.mass),
     real!("rig.damping", 301, Fixed, Some(units::N_S_PER_M), 0.0, 1e4, "Virtual rig: true damping", rig.plant.damping),
     real!("rig.stiffness", 302, Fixed, Some(units::N_PER_M), 0.0, 1e5, "Virtual rig: true bellow spring", rig.plant.stiffness),
@@ -416,7 +563,13 @@ pub fn by_vr(vr: u32) -> Option<&'static Variable> {
     VARIABLES.iter().find(|v| v.vr == vr)
 }
 
-/// The Real outputs, in table order (the columns of a trace after `t`).
+/// Every output (Real, Boolean, Integer), in table order: the columns of a
+/// trace after `t` and `p_aw`.
+pub fn outputs() -> impl Iterator<Item = &'static Variable> {
+    VARIABLES.iter().filter(|v| matches!(v.access, Access::Output { .. } | Access::OutputBool { .. } | Access::OutputInt { .. }))
+}
+
+/// The Real outputs, in table order.
 pub fn real_outputs() -> impl Iterator<Item = &'static Variable> {
     VARIABLES.iter().filter(|v| matches!(v.access, Access::Output { .. }))
 }

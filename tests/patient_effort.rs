@@ -214,13 +214,13 @@ fn sighs_coughs_and_apneas() {
 fn validation_names_keys() {
     let ts = 1e-3;
     let e = Effort::new(EffortConfig { shape: EffortShape::Trapezoid { rise: 0.5, hold: 0.3, release: 0.3 }, ..base(EffortShape::Paper) }, ts).unwrap_err();
-    assert!(e.to_string().contains("trapezoid.rise") && e.to_string().contains("≤ 100 %"), "{e}");
+    assert!(e.to_string().contains("effort.rise") && e.to_string().contains("≤ 100 %"), "{e}");
     let e = Effort::new(EffortConfig { variability: Some(Variability { cv_rate: 0.5, cv_amplitude: 0.0, seed: 1 }), ..base(EffortShape::Paper) }, ts).unwrap_err();
-    assert!(e.to_string().contains("variability.cv_rate"), "{e}");
+    assert!(e.to_string().contains("effort.cv_rate"), "{e}");
     let e = Effort::new(EffortConfig { cough: Some(Cough { every: 1, amplitude: hpa(30.0), duration: 3.0 }), ..base(EffortShape::Paper) }, ts).unwrap_err();
-    assert!(e.to_string().contains("cough.duration"), "{e}");
+    assert!(e.to_string().contains("effort.cough_duration"), "{e}");
     let e = Effort::new(EffortConfig { shape: EffortShape::Fresnel { p01: 0.0 }, ..base(EffortShape::Paper) }, ts).unwrap_err();
-    assert!(e.to_string().contains("fresnel.p01"), "{e}");
+    assert!(e.to_string().contains("effort.p01"), "{e}");
     let e = Effort::new(EffortConfig { rate: 0.0, ..base(EffortShape::Paper) }, ts).unwrap_err();
-    assert!(e.to_string().contains("patient.effort.rate"), "{e}");
+    assert!(e.to_string().contains("effort.rate"), "{e}");
 }

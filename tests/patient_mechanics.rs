@@ -284,7 +284,7 @@ fn validation_names_keys_and_ranges() {
     let long = EffortConfig { t_insp: 2.0, t_exp: 2.5, ..EffortConfig::paper() };
     let e = Patient::new(PatientConfig { effort: long, ..PatientConfig::paper() }, TS, 0.0).unwrap_err();
     let s = e.to_string();
-    assert!(s.contains("patient.effort.t_insp") && s.contains("patient.effort.t_exp") && s.contains("patient.effort.rate"), "{s}");
+    assert!(s.contains("effort.t_insp") && s.contains("effort.t_exp") && s.contains("effort.rate"), "{s}");
     // a change of compliance that leaves the sigmoid's range is refused, state kept
     let sig = Mechanics { compartments: vec![Compartment { resistance: 0.0, compliance: Compliance::sigmoid_clinical(0.0, 0.01, 10.0, 3.0) }], ..Mechanics::one(1e5, 1e-7) };
     let mut p = Patient::new(passive(Mechanics::one(1e5, units::L_PER_HPA.to_si(0.05))), TS, hpa(10.0)).unwrap();

@@ -123,7 +123,7 @@ impl EffortConfig {
 
     /// Validate every field and the consistent set at step `ts`, naming the keys.
     pub fn validate(&self, ts: f64) -> Result<(), PatientError> {
-        let k = "patient.effort";
+        let k = "effort";
         if !(self.amplitude >= 0.0 && self.amplitude.is_finite()) {
             return Err(PatientError::param(format!("{k}.amplitude"), units::to_hpa(self.amplitude), "hPa", "p̂ ≥ 0"));
         }
@@ -140,7 +140,7 @@ impl EffortConfig {
                 self.check_ti_te(true)?;
                 if self.t_insp + self.t_exp > period + tol {
                     return Err(PatientError::Inconsistent {
-                        keys: vec!["patient.effort.t_insp", "patient.effort.t_exp", "patient.effort.rate"],
+                        keys: vec!["effort.t_insp", "effort.t_exp", "effort.rate"],
                         reason: format!("T_i + T_e = {} s must be ≤ 1/f = {period} s", self.t_insp + self.t_exp),
                     });
                 }
@@ -149,7 +149,7 @@ impl EffortConfig {
                 self.check_ti_te(false)?;
                 if self.t_insp > period + tol {
                     return Err(PatientError::Inconsistent {
-                        keys: vec!["patient.effort.t_insp", "patient.effort.rate"],
+                        keys: vec!["effort.t_insp", "effort.rate"],
                         reason: format!("T_i = {} s must be ≤ 1/f = {period} s", self.t_insp),
                     });
                 }
@@ -158,19 +158,19 @@ impl EffortConfig {
                 for (n, v, lo_open) in [("rise", rise, true), ("hold", hold, false), ("release", release, true)] {
                     let ok = v.is_finite() && v <= 1.0 && if lo_open { v > 0.0 } else { v >= 0.0 };
                     if !ok {
-                        return Err(PatientError::param(format!("{k}.trapezoid.{n}"), v * 100.0, "%", if lo_open { "0 < x ≤ 100 % of the breath" } else { "0 ≤ x ≤ 100 % of the breath" }));
+                        return Err(PatientError::param(format!("{k}.{n}"), v * 100.0, "%", if lo_open { "0 < x ≤ 100 % of the breath" } else { "0 ≤ x ≤ 100 % of the breath" }));
                     }
                 }
                 if rise + hold + release > 1.0 + 1e-12 {
                     return Err(PatientError::Inconsistent {
-                        keys: vec!["patient.effort.trapezoid.rise", "patient.effort.trapezoid.hold", "patient.effort.trapezoid.release"],
+                        keys: vec!["effort.rise", "effort.hold", "effort.release"],
                         reason: format!("rise + hold + release = {} % must be ≤ 100 %", (rise + hold + release) * 100.0),
                     });
                 }
             }
             EffortShape::Fresnel { p01 } => {
                 if !(p01 > 0.0 && p01.is_finite() && p01 <= units::hpa(30.0)) {
-                    return Err(PatientError::param(format!("{k}.fresnel.p01"), units::to_hpa(p01), "hPa", "0 < P0.1 ≤ 30 hPa"));
+                    return Err(PatientError::param(format!("{k}.p01"), units::to_hpa(p01), "hPa", "0 < P0.1 ≤ 30 hPa"));
                 }
                 if period / 3.0 < 0.1 {
                     return Err(PatientError::param(format!("{k}.rate"), self.rate * 60.0, "1/min", "T_i = T/3 ≥ 0.1 s (P0.1 is read at 0.1 s): f ≤ 200 /min"));
@@ -180,49 +180,49 @@ impl EffortConfig {
         if let Some(v) = self.variability {
             for (n, x) in [("cv_rate", v.cv_rate), ("cv_amplitude", v.cv_amplitude)] {
                 if !(x >= 0.0 && x <= 0.3) {
-                    return Err(PatientError::param(format!("{k}.variability.{n}"), x * 100.0, "%", "0 ≤ CV ≤ 30 %"));
+                    return Err(PatientError::param(format!("{k}.{n}"), x * 100.0, "%", "0 ≤ CV ≤ 30 %"));
                 }
             }
             // the shortest breath (+3σ rate) must keep 4 steps
             if period / (1.0 + 3.0 * v.cv_rate) < 4.0 * ts {
                 return Err(PatientError::Inconsistent {
-                    keys: vec!["patient.effort.rate", "patient.effort.variability.cv_rate"],
+                    keys: vec!["effort.rate", "effort.cv_rate"],
                     reason: format!("the fastest breath (rate + 3 CV) must last ≥ 4 steps of {ts} s"),
                 });
             }
         }
         if let Some(s) = self.sigh {
             if s.every < 1 {
-                return Err(PatientError::param(format!("{k}.sigh.every"), s.every as f64, "breaths", "≥ 1"));
+                return Err(PatientError::param(format!("{k}.sigh_every"), s.every as f64, "breaths", "≥ 1"));
             }
             if !(s.factor >= 1.0 && s.factor <= 5.0) {
-                return Err(PatientError::param(format!("{k}.sigh.factor"), s.factor, "1", "1 ≤ factor ≤ 5"));
+                return Err(PatientError::param(format!("{k}.sigh_factor"), s.factor, "1", "1 ≤ factor ≤ 5"));
             }
         }
         if let Some(c) = self.cough {
             if c.every < 1 {
-                return Err(PatientError::param(format!("{k}.cough.every"), c.every as f64, "breaths", "≥ 1"));
+                return Err(PatientError::param(format!("{k}.cough_every"), c.every as f64, "breaths", "≥ 1"));
             }
             if !(c.amplitude > 0.0 && c.amplitude <= units::hpa(150.0)) {
-                return Err(PatientError::param(format!("{k}.cough.amplitude"), units::to_hpa(c.amplitude), "hPa", "0 < p ≤ 150 hPa"));
+                return Err(PatientError::param(format!("{k}.cough_amplitude"), units::to_hpa(c.amplitude), "hPa", "0 < p ≤ 150 hPa"));
             }
             if !(c.duration >= 2.0 * ts && c.duration <= 2.0) {
-                return Err(PatientError::param(format!("{k}.cough.duration"), c.duration, "s", format!("2·Ts = {} s ≤ duration ≤ 2 s", 2.0 * ts)));
+                return Err(PatientError::param(format!("{k}.cough_duration"), c.duration, "s", format!("2·Ts = {} s ≤ duration ≤ 2 s", 2.0 * ts)));
             }
             let w = self.unit_wave(self.t_insp, self.t_exp, period, 1.0);
             if w.t_end_insp + c.duration > period * (1.0 - 3.0 * self.variability.map_or(0.0, |v| v.cv_rate) / (1.0 + 3.0 * self.variability.map_or(0.0, |v| v.cv_rate))) + tol {
                 return Err(PatientError::Inconsistent {
-                    keys: vec!["patient.effort.cough.duration", "patient.effort.rate"],
+                    keys: vec!["effort.cough_duration", "effort.rate"],
                     reason: format!("the cough ({} s from the end of inspiration at {} s) must end within the (shortest) breath", c.duration, w.t_end_insp),
                 });
             }
         }
         if let Some(a) = self.apnea {
             if a.every < 1 {
-                return Err(PatientError::param(format!("{k}.apnea.every"), a.every as f64, "breaths", "≥ 1"));
+                return Err(PatientError::param(format!("{k}.apnea_every"), a.every as f64, "breaths", "≥ 1"));
             }
             if !(a.duration >= 4.0 * ts && a.duration <= 120.0) {
-                return Err(PatientError::param(format!("{k}.apnea.duration"), a.duration, "s", "4·Ts ≤ duration ≤ 120 s"));
+                return Err(PatientError::param(format!("{k}.apnea_duration"), a.duration, "s", "4·Ts ≤ duration ≤ 120 s"));
             }
         }
         Ok(())
@@ -230,10 +230,10 @@ impl EffortConfig {
 
     fn check_ti_te(&self, te: bool) -> Result<(), PatientError> {
         if !(self.t_insp > 0.0 && self.t_insp.is_finite()) {
-            return Err(PatientError::param("patient.effort.t_insp", self.t_insp, "s", "T_i > 0"));
+            return Err(PatientError::param("effort.t_insp", self.t_insp, "s", "T_i > 0"));
         }
         if te && !(self.t_exp > 0.0 && self.t_exp.is_finite()) {
-            return Err(PatientError::param("patient.effort.t_exp", self.t_exp, "s", "T_e > 0"));
+            return Err(PatientError::param("effort.t_exp", self.t_exp, "s", "T_e > 0"));
         }
         Ok(())
     }

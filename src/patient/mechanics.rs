@@ -458,7 +458,24 @@ impl Lungs {
     /// this step ([`super::Effort::step_effort`]), used when it applies.
     /// Returns the volume increments ΔV_i (m³).
     pub fn step(&mut self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>) -> Result<[f64; 2], PatientError> {
+        let (dv, ms) = self.increment(p_aw, w, t0, fast)?;
+        self.apply(dv, ms);
+        Ok(dv)
+    }
+
+    /// Commit the increments `dv` of [`Lungs::increment`] (`ms` substeps).
+    #[inline]
+    pub fn apply(&mut self, dv: [f64; 2], ms: usize) {
+        self.last_substeps = ms;
+        self.v[0] += dv[0];
+        self.v[1] += dv[1];
+    }
+
+    /// The volume increments of [`Lungs::step`] and the RK4 substeps used
+    /// (0 for the exact scheme), without changing the state.
+    pub fn increment(&self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>) -> Result<([f64; 2], usize), PatientError> {
         let h = self.h;
+        let mut used = 0;
         let dv = match &self.scheme {
             Scheme::Exact(e) => {
                 let z = [self.v[0] - self.v0[0], self.v[1] - self.v0[1]];
@@ -480,7 +497,7 @@ impl Lungs {
                     (true, m) if m > 0 => m,
                     _ => self.substeps_for(self.recoil()?)?,
                 };
-                self.last_substeps = ms;
+                used = ms;
                 let dt = h / ms as f64;
                 let mut v = self.v;
                 let table = if ms == 1 { fast } else { None };
@@ -520,9 +537,7 @@ impl Lungs {
                 [v[0] - self.v[0], v[1] - self.v[1]]
             }
         };
-        self.v[0] += dv[0];
-        self.v[1] += dv[1];
-        Ok(dv)
+        Ok((dv, used))
     }
 
     /// Instantaneous flows (total, per compartment) at the current state for

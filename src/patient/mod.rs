@@ -15,20 +15,21 @@
 //! acting on all compartments). [`Patient::step`] takes the airway
 //! pressure held over the coming step and returns the **mean flow over that
 //! step** (as `lung::Lung::step`), the state at the step start, the effort
-//! sample and its events. Not yet wired into the variable table, the FMU
-//! or the CLI (next session).
+//! sample and its events. [`table`] maps it to the flat keys of the
+//! variable table; [`crate::reference::FlowReference::Patient`] runs it.
 
 pub mod compliance;
 pub mod effort;
 pub mod mechanics;
 pub mod presets;
 pub mod resistance;
+pub mod table;
 
 pub use compliance::Compliance;
 pub use effort::{Apnea, BreathWave, Cough, Effort, EffortConfig, EffortSample, EffortShape, Sigh, StepEffort, Variability};
 pub use mechanics::{Compartment, Continuity, Lungs, Mechanics};
 pub use presets::{Preset, PRESETS};
-pub use resistance::{Airway, Ett, Rohrer};
+pub use resistance::{parse_tube, tube_name, Airway, Ett, Rohrer};
 
 use serde::{Deserialize, Serialize};
 
@@ -135,21 +136,32 @@ impl Patient {
     /// On error (a sigmoid compartment pushed past its asymptote) the state
     /// is left as it was before the call.
     pub fn step(&mut self, p_aw: f64) -> Result<PatientOutput, PatientError> {
+        let (out, dv, ms) = self.evaluate(p_aw)?;
+        self.lungs.apply(dv, ms);
+        self.effort.advance(&out.effort);
+        Ok(out)
+    }
+
+    /// The outputs of [`Patient::step`] for `p_aw` (Pa), without advancing.
+    pub fn output(&self, p_aw: f64) -> Result<PatientOutput, PatientError> {
+        self.evaluate(p_aw).map(|x| x.0)
+    }
+
+    fn evaluate(&self, p_aw: f64) -> Result<(PatientOutput, [f64; 2], usize), PatientError> {
         let s = self.effort.sample();
         let v = self.lungs.volumes();
         let pel = self.lungs.recoil()?;
         let fast = self.effort.step_effort();
         let (w, t0) = self.effort.wave();
-        let dv = self.lungs.step(p_aw, w, t0, fast.as_ref())?;
-        self.effort.advance(&s);
+        let (dv, ms) = self.lungs.increment(p_aw, w, t0, fast.as_ref())?;
         let n2 = self.lungs.mechanics().n() == 2;
-        Ok(PatientOutput {
+        Ok((PatientOutput {
             flow: (dv[0] + dv[1]) / self.ts,
             flow_c: [dv[0] / self.ts, dv[1] / self.ts],
             volume: v[0] + v[1],
             volume_c: v,
             p_alv: [pel[0] + s.p_mus, if n2 { pel[1] + s.p_mus } else { 0.0 }],
             effort: s,
-        })
+        }, dv, ms))
     }
 }

@@ -15,11 +15,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::PatientError;
-use crate::units::{self, BaseUnit, Unit};
+use crate::units;
 
 /// hPa·s²/L² (Rohrer K2 at the edge): 1 hPa·s²/L² = 100 Pa / (1e-3 m³/s)² · s⁰
 /// = 1e8 Pa·s²/m⁶. (To move into `units.rs` when the patient is wired in.)
-pub const HPA_S2_PER_L2: Unit = Unit { symbol: "hPa.s2/L2", factor: 1e8, base: BaseUnit { kg: 1, m: -7, s: 0, a: 0, rad: 0 } };
+pub use crate::units::HPA_S2_PER_L2;
 
 /// Rohrer's law `ΔP = K1·q + K2·q·|q|`, SI (Pa·s/m³, Pa·s²/m⁶).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -181,5 +181,27 @@ mod tests {
             let q = r.flow(dp);
             assert!((r.drop(q) - dp).abs() <= 1e-12 * dp.abs().max(1.0));
         }
+    }
+}
+
+/// Name of the tube of inner diameter `id` (m) as the table spells it
+/// (`none` for 0).
+pub fn tube_name(id: f64) -> String {
+    if id <= 0.0 {
+        "none".into()
+    } else {
+        format!("{:.1}", units::to_mm(id))
+    }
+}
+
+/// The inner diameter (m) of a tube named as in [`tube_name`].
+pub fn parse_tube(s: &str) -> Result<f64, crate::params::UnknownName> {
+    const NAMES: [&str; 6] = ["none", "6.0", "6.5", "7.0", "7.5", "8.0"];
+    if s == "none" {
+        return Ok(0.0);
+    }
+    match FUTAGAWA_DP30_PA.iter().find(|(_, d, _)| format!("{d:.1}") == s) {
+        Some((_, d, _)) => Ok(units::mm(*d)),
+        None => Err(crate::params::UnknownName { what: "tube", value: s.into(), allowed: NAMES.to_vec() }),
     }
 }

@@ -145,7 +145,7 @@ fn a_mid_run_lung_retune_keeps_the_breath_phase() {
     assert_eq!(a.step_index(), b.step_index());
     for j in 0..4000 {
         let (sa, sb) = (a.step(500.0), b.step(500.0));
-        assert_eq!(sa.p_mus, sb.p_mus, "step {}", k0 + j);
+        assert_eq!(sa.lung.p_mus, sb.lung.p_mus, "step {}", k0 + j);
         if j > 1000 {
             assert!((sa.flow_ref - sb.flow_ref).abs() < 1e-12, "step {}", k0 + j);
         }
@@ -177,7 +177,7 @@ fn manual_step_is_feedback_plus_feed_forward_on_the_given_references() {
     let c = cs.step_manual(&meas, 0.015, 4e-3);
     assert_eq!(c.e, [0.015 - 0.01, 4e-3 - 1e-3]);
     assert!((c.u_demand - (kp * 3e-3 + ff)).abs() < 1e-12, "{c:?}");
-    assert_eq!((c.u, c.saturated, c.h_ref, c.flow_ref, c.p_mus), (c.u_demand, false, 0.015, 4e-3, 0.0));
+    assert_eq!((c.u, c.saturated, c.h_ref, c.flow_ref, c.lung.p_mus), (c.u_demand, false, 0.015, 4e-3, 0.0));
     // the clock stays, the integral moved on by e·Ts
     assert_eq!(cs.step_index(), 0);
     let c2 = cs.step_manual(&meas, 0.015, 4e-3);

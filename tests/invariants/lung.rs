@@ -207,15 +207,17 @@ fn a_mid_run_retune_lands_on_the_same_breath_phase_as_a_fresh_run() {
     }
 }
 
-/// Catches: a retune that changes the kept volume, or that applies the new
-/// mechanics only partly (φ and (1 − φ)C not recomputed). A passive lung
-/// retuned to a new C at rest relaxes from its old volume to C_new·p_aw
-/// along the closed-form exponential with the new τ.
+/// Catches: a retune that changes the kept volume or the elastic recoil
+/// (a flow spike), or that applies the new mechanics only partly (φ and
+/// (1 − φ)C not recomputed). A passive lung at rest under p is retuned to a
+/// new C: the recoil stays p, so it stays at rest (no flow at all); then a
+/// pressure step to p2 fills it along the closed-form exponential of the
+/// new τ = R·C_new by C_new·(p2 − p).
 #[test]
-fn a_retune_keeps_the_volume_and_applies_the_new_mechanics() {
+fn a_retune_keeps_the_volume_and_the_recoil_and_applies_the_new_mechanics() {
     let (lp, e) = slow_lung();
     let passive = EffortParams { enabled: false, ..e };
-    let (ts, p) = (1e-3, 1000.0);
+    let (ts, p, p2) = (1e-3, 1000.0, 1500.0);
     let mut l = Lung::new(lp, passive, ts, p).unwrap();
     for _ in 0..10 {
         l.step(p);
@@ -223,10 +225,15 @@ fn a_retune_keeps_the_volume_and_applies_the_new_mechanics() {
     let v0 = lp.compliance * p;
     let lp2 = LungParams { resistance: 1e5, compliance: 1e-7 };
     l.set_mechanics(lp2).unwrap();
+    for _ in 0..50 {
+        let o = l.step(p);
+        assert!(o.flow.abs() <= 1e-12 * v0 / ts, "flow after a compliance change at rest: {}", o.flow);
+        assert!((o.volume - v0).abs() <= 1e-12 * v0);
+    }
     let tau2 = lp2.resistance * lp2.compliance;
     for k in 0..100 {
-        let o = l.step(p);
-        let want = lp2.compliance * p + (v0 - lp2.compliance * p) * (-(k as f64) * ts / tau2).exp();
+        let o = l.step(p2);
+        let want = v0 + lp2.compliance * (p2 - p) * (1.0 - (-(k as f64) * ts / tau2).exp());
         assert!((o.volume - want).abs() <= 1e-12 * v0, "k {k}: {} vs {want}", o.volume);
     }
 }

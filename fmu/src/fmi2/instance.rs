@@ -474,11 +474,21 @@ impl<M: Model> Instance<M> {
         // Nearest grid index of t_end (x > 0 here, so `as u64` truncates; this
         // also avoids libm's round() on baseline x86-64).
         let n_end = (x.max(0.0) + 0.5) as u64;
+        let mut env = Env::new(self.resources.as_deref(), &mut self.log);
+        let warned = match self.sim.model.before_step(&mut env) {
+            Ok(w) => w,
+            Err(e) => return self.error(CallError::Model { func: "fmi2DoStep", source: e }),
+        };
         match self.sim.model.step_to(n_end) {
             Ok(()) => {
                 self.sim.time = t_end;
                 self.sim.last_step = StatusTag::Ok;
-                Status::Ok
+                let mut env = Env::new(self.resources.as_deref(), &mut self.log);
+                if self.sim.model.after_step(&mut env) | warned {
+                    Status::Warning
+                } else {
+                    Status::Ok
+                }
             }
             Err(ModelError::NonFinite) => {
                 self.sim.time = t_end;

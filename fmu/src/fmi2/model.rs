@@ -246,6 +246,18 @@ pub trait Model: Clone + PartialEq + std::fmt::Debug + Serialize + DeserializeOw
     /// `Err` if a value became non-finite or the model cannot step; the
     /// layer then reports `fmi2Error`.
     fn step_to(&mut self, k_end: u64) -> Result<(), ModelError>;
+    /// Called by fmi2DoStep before [`Model::step_to`]: apply what was set
+    /// since the last step (e.g. check a consistent set of tunable
+    /// parameters). `Ok(true)`: something was logged as a warning (the step
+    /// then returns fmi2Warning); `Err`: the step is refused with fmi2Error.
+    fn before_step(&mut self, _env: &mut Env) -> Result<bool, ModelError> {
+        Ok(false)
+    }
+    /// Called by fmi2DoStep after a successful [`Model::step_to`]; `true`
+    /// if a warning was logged (the step returns fmi2Warning).
+    fn after_step(&mut self, _env: &mut Env) -> bool {
+        false
+    }
     /// Bring derived outputs up to date after sets and steps (called before
     /// outputs are read; must be cheap when nothing changed).
     fn update(&mut self, _env: &mut Env) -> Result<(), ModelError> {

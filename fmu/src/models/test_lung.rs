@@ -33,6 +33,7 @@ use std::sync::OnceLock;
 use serde::{Deserialize, Serialize};
 use testlung::closed_loop::{ClosedLoop, Sample};
 use testlung::params::Params;
+use testlung::units;
 use testlung::variables::{self as core, Scope, VARIABLES};
 
 use crate::fmi2::{
@@ -44,7 +45,8 @@ use crate::fmi2::{
 /// rig's state. The reference flow does (the lung model is driven by the
 /// measured airway pressure), and through it the duty; the measured
 /// pressures are `p_aw` plus noise.
-pub const DIRECT_FEEDTHROUGH: &[&str] = &["flow_ref", "u", "u_demand", "saturated", "p_aw_meas", "p_bel"];
+pub const DIRECT_FEEDTHROUGH: &[&str] =
+    &["flow_ref", "u", "u_demand", "saturated", "p_aw_meas", "p_bel", "lung_flow_1", "lung_flow_2", "tracking_ok"];
 
 /// The test lung: staged parameters, the closed loop once built, the input.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,7 +61,50 @@ pub struct TestLung {
     running: bool,
     /// The sample of the tick in progress.
     sample: Cache<Sample>,
+    /// While running: the last consistent parameter set (what the loop
+    /// uses), and whether tunable patient parameters were set since the
+    /// last step (checked together at the next fmi2DoStep).
+    applied: Params,
+    pending: bool,
+    /// Before the run: every set in order, so that the group keys
+    /// (`rig.size`, `patient`) act the same whatever their place (the
+    /// parameters are rebuilt as defaults → rig size → preset → the other
+    /// sets in their order).
+    explicit: Vec<(usize, SetValue)>,
+    /// Rig events since the last fmi2DoStep returned (bits: end stop,
+    /// saturation, tracking), and the breath (onset count) / tick of the
+    /// last warning, for the rate limit of one warning per breath.
+    events: u8,
+    warned: Option<(u64, u64)>,
 }
+
+/// A parameter value as set by the master (replayed on a group-key set).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+enum SetValue {
+    Real(f64),
+    Integer(i64),
+    Boolean(bool),
+    Str(String),
+}
+
+impl SetValue {
+    fn apply(&self, v: &core::Variable, p: &mut Params) -> Result<(), String> {
+        match self {
+            SetValue::Real(x) => v.set_real(p, *x),
+            SetValue::Integer(x) => v.set_integer(p, *x),
+            SetValue::Boolean(x) => v.set_boolean(p, *x),
+            SetValue::Str(x) => v.set_string(p, x),
+        }
+        .map_err(|e| e.to_string())
+    }
+}
+
+const EV_STOP: u8 = 1;
+const EV_SATURATED: u8 = 2;
+const EV_TRACKING: u8 = 4;
+
+/// Keys that rewrite a group of others, in the order they are applied.
+const GROUP_KEYS: [&str; 2] = ["rig.size", "patient"];
 
 fn entry(k: usize) -> &'static core::Variable {
     &VARIABLES[k]
@@ -75,7 +120,7 @@ fn get_param(m: &TestLung, k: usize) -> Result<f64, ModelError> {
     entry(k).get_real(&m.params).ok_or_else(|| wrong_kind(k))
 }
 fn set_param(m: &mut TestLung, k: usize, x: f64) -> Result<(), ModelError> {
-    m.set_with(k, |v, p| v.set_real(p, x).map_err(|e| e.to_string()))
+    m.set_with(k, SetValue::Real(x))
 }
 fn get_input(m: &TestLung, k: usize) -> Result<f64, ModelError> {
     Ok(entry(k).to_edge(m.p_aw))
@@ -102,13 +147,15 @@ fn get_output_bool(m: &TestLung, k: usize) -> Result<bool, ModelError> {
     }
 }
 fn get_integer(m: &TestLung, k: usize) -> Result<i32, ModelError> {
-    match entry(k).access {
-        core::Access::Integer { get, .. } => Ok(get(&m.params).clamp(i32::MIN as i64, i32::MAX as i64) as i32),
+    match (entry(k).access, m.sample.get()) {
+        (core::Access::Integer { get, .. }, _) => Ok(get(&m.params).clamp(i32::MIN as i64, i32::MAX as i64) as i32),
+        (core::Access::OutputInt { get, .. }, Some(s)) => Ok(get(s).clamp(i32::MIN as i64, i32::MAX as i64) as i32),
+        (core::Access::OutputInt { .. }, None) => Err(ModelError::Failed("no sample".into())),
         _ => Err(wrong_kind(k)),
     }
 }
 fn set_integer(m: &mut TestLung, k: usize, x: i32) -> Result<(), ModelError> {
-    m.set_with(k, |v, p| v.set_integer(p, x as i64).map_err(|e| e.to_string()))
+    m.set_with(k, SetValue::Integer(x as i64))
 }
 fn get_boolean(m: &TestLung, k: usize) -> Result<bool, ModelError> {
     match entry(k).access {
@@ -117,7 +164,7 @@ fn get_boolean(m: &TestLung, k: usize) -> Result<bool, ModelError> {
     }
 }
 fn set_boolean(m: &mut TestLung, k: usize, x: bool) -> Result<(), ModelError> {
-    m.set_with(k, |v, p| v.set_boolean(p, x).map_err(|e| e.to_string()))
+    m.set_with(k, SetValue::Boolean(x))
 }
 fn get_string(m: &TestLung, k: usize) -> Result<String, ModelError> {
     match entry(k).access {
@@ -126,7 +173,7 @@ fn get_string(m: &TestLung, k: usize) -> Result<String, ModelError> {
     }
 }
 fn set_string(m: &mut TestLung, k: usize, x: &str) -> Result<(), ModelError> {
-    m.set_with(k, |v, p| v.set_string(p, x).map_err(|e| e.to_string()))
+    m.set_with(k, SetValue::Str(x.to_string()))
 }
 
 /// The FMU's variable table: the core table without the configuration-only entries.
@@ -153,6 +200,7 @@ pub fn variables() -> Vec<Variable<TestLung>> {
                 core::Access::Output { .. } => Access::Real { get: get_output, set: None },
                 core::Access::OutputBool { .. } => Access::Boolean { get: get_output_bool, set: None },
                 core::Access::Integer { .. } => Access::Integer { get: get_integer, set: Some(set_integer) },
+                core::Access::OutputInt { .. } => Access::Integer { get: get_integer, set: None },
                 core::Access::Boolean { .. } => Access::Boolean { get: get_boolean, set: Some(set_boolean) },
                 core::Access::String { .. } => Access::String { get: get_string, set: Some(set_string) },
             };
@@ -174,41 +222,60 @@ pub fn variables() -> Vec<Variable<TestLung>> {
 }
 
 impl TestLung {
-    /// Set a parameter through the core entry `k` (`set` validates and
-    /// converts), then apply it; a value the running loop refuses restores
-    /// the previous parameters.
-    fn set_with(&mut self, k: usize, set: impl FnOnce(&core::Variable, &mut Params) -> Result<(), String>) -> Result<(), ModelError> {
+    /// Set a parameter through the core entry `k` (range-checked). Before
+    /// the run it is staged (a group key rebuilds the staged set, see
+    /// [`TestLung::explicit`]); while running, `reference.h_ref` applies at
+    /// once and the patient's tunable keys are checked together at the next
+    /// fmi2DoStep ([`Model::before_step`]), so a master may set them in any order.
+    fn set_with(&mut self, k: usize, x: SetValue) -> Result<(), ModelError> {
         let v = entry(k);
         let old = self.params.clone();
-        set(v, &mut self.params).map_err(ModelError::Invalid)?;
-        if let Err(e) = self.param_changed(v) {
+        x.apply(v, &mut self.params).map_err(ModelError::Invalid)?;
+        self.sample.clear();
+        if !(self.running && self.lp.is_some()) {
+            self.dirty = true;
+            self.explicit.retain(|(j, _)| *j != k);
+            self.explicit.push((k, x));
+            if GROUP_KEYS.contains(&v.name) {
+                self.params = self.rebuild().map_err(|e| {
+                    self.params = old.clone();
+                    ModelError::Invalid(e)
+                })?;
+            }
+            return Ok(());
+        }
+        if v.variability != core::Variability::Tunable {
             self.params = old;
-            return Err(ModelError::Rejected(e));
+            return Err(ModelError::Rejected(format!("{} is a fixed parameter: set it before fmi2ExitInitializationMode", v.name)));
+        }
+        if v.name == "reference.h_ref" {
+            let h = self.params.reference.h_schedule.first().map(|x| x.1);
+            if let (Some(lp), Some(h)) = (self.lp.as_mut(), h) {
+                if let Err(e) = lp.set_h_ref(h) {
+                    self.params = old;
+                    return Err(ModelError::Rejected(e.to_string()));
+                }
+            }
+            self.applied.reference = self.params.reference.clone();
+        } else {
+            self.pending = true;
         }
         Ok(())
     }
 
-    /// A parameter changed: mark the loop for rebuild (fixed, or anything
-    /// before the run) or apply it to the running loop (tunable).
-    fn param_changed(&mut self, v: &core::Variable) -> Result<(), String> {
-        self.sample.clear();
-        if v.variability == core::Variability::Tunable && self.running && self.lp.is_some() {
-            let p = &self.params;
-            let (lung, effort) = (p.lung, p.effort);
-            let h_ref = p.reference.h_schedule.first().map(|x| x.1);
-            if let Some(lp) = self.lp.as_mut() {
-                if v.name == "reference.h_ref" {
-                    if let Some(h) = h_ref {
-                        lp.set_h_ref(h).map_err(|e| e.to_string())?;
-                    }
-                } else {
-                    lp.retune_lung(lung, effort).map_err(|e| e.to_string())?;
-                }
+    /// The staged parameters from the defaults, the group keys and every
+    /// other set in its order.
+    fn rebuild(&self) -> Result<Params, String> {
+        let mut p = Params::default();
+        for g in GROUP_KEYS {
+            for (k, x) in self.explicit.iter().filter(|(k, _)| entry(*k).name == g) {
+                x.apply(entry(*k), &mut p)?;
             }
-        } else {
-            self.dirty = true;
         }
-        Ok(())
+        for (k, x) in self.explicit.iter().filter(|(k, _)| !GROUP_KEYS.contains(&entry(*k).name)) {
+            x.apply(entry(*k), &mut p)?;
+        }
+        Ok(p)
     }
 
     /// Resolve the replay file against the resources directory and build
@@ -227,6 +294,8 @@ impl TestLung {
         let lp = ClosedLoop::from_params(&p).map_err(|e| ModelError::Failed(e.to_string()))?;
         env.event(format!("closed loop built ({} controller)", p.control.kind.name()));
         self.lp = Some(lp);
+        self.applied = self.params.clone();
+        self.pending = false;
         self.dirty = false;
         self.sample.clear();
         Ok(())
@@ -235,6 +304,22 @@ impl TestLung {
     /// The closed loop, once built.
     pub fn closed_loop(&self) -> Option<&ClosedLoop> {
         self.lp.as_ref()
+    }
+}
+
+/// Whether entry `v` has different values in `a` and `b`.
+fn differs(v: &core::Variable, a: &Params, b: &Params) -> bool {
+    show(v, a) != show(v, b)
+}
+
+/// The value of parameter entry `v` in `p` at the edge, as text.
+fn show(v: &core::Variable, p: &Params) -> String {
+    match v.access {
+        core::Access::Real { get, .. } => units::fmt_edge(v.to_edge(get(p))),
+        core::Access::Integer { get, .. } => get(p).to_string(),
+        core::Access::Boolean { get, .. } => get(p).to_string(),
+        core::Access::String { get, .. } => get(p),
+        _ => String::new(),
     }
 }
 
@@ -308,7 +393,19 @@ impl Model for TestLung {
     fn instantiate(_resources: Option<&Path>) -> Result<Self, ModelError> {
         let params = Params::default();
         let p_aw = params.sim.p_aw;
-        Ok(TestLung { params, dirty: true, lp: None, p_aw, running: false, sample: Cache::empty() })
+        Ok(TestLung {
+            applied: params.clone(),
+            params,
+            dirty: true,
+            lp: None,
+            p_aw,
+            running: false,
+            sample: Cache::empty(),
+            pending: false,
+            explicit: Vec::new(),
+            events: 0,
+            warned: None,
+        })
     }
 
     #[inline]
@@ -329,11 +426,14 @@ impl Model for TestLung {
         };
         let mut k = lp.step_index();
         let mut finite = true;
+        let mut ev = 0u8;
         while k < k_end {
             let s = lp.step(p_now);
             finite &= s.meas.h_m.is_finite() & s.meas.flow_m3ps.is_finite() & s.u.is_finite();
+            ev |= (s.on_stop as u8 * EV_STOP) | (s.saturated as u8 * EV_SATURATED) | (!s.tracking_ok as u8 * EV_TRACKING);
             k += 1;
         }
+        self.events |= ev;
         self.sample.clear();
         if finite {
             Ok(())
@@ -354,6 +454,84 @@ impl Model for TestLung {
             self.sample.set(lp.evaluate(self.p_aw));
         }
         Ok(())
+    }
+
+    /// The patient keys set since the last step, as one consistent set: the
+    /// running loop takes them, or (inconsistent, e.g. T_i + T_e > 1/f) the
+    /// whole batch is discarded, the last consistent set stays, a warning
+    /// names every key involved and the step goes on (fmi2Warning).
+    fn before_step(&mut self, env: &mut Env) -> Result<bool, ModelError> {
+        if !self.pending {
+            return Ok(false);
+        }
+        self.pending = false;
+        self.sample.clear();
+        let Some(lp) = self.lp.as_mut() else { return Ok(false) };
+        match lp.retune_patient(&self.params) {
+            Ok(()) => {
+                let changed: Vec<&str> = core::VARIABLES
+                    .iter()
+                    .filter(|v| v.variability == core::Variability::Tunable && differs(v, &self.applied, &self.params))
+                    .map(|v| v.name)
+                    .collect();
+                env.event(format!("applied {}", changed.join(", ")));
+                self.applied = self.params.clone();
+                Ok(false)
+            }
+            Err(e) => {
+                let keys: Vec<String> = core::VARIABLES
+                    .iter()
+                    .filter(|v| differs(v, &self.applied, &self.params))
+                    .map(|v| format!("{} = {}", v.name, show(v, &self.params)))
+                    .collect();
+                env.warning(format!(
+                    "fmi2DoStep: the parameters set since the last step ({}) were discarded, the last consistent set stays in use: {e}",
+                    keys.join(", ")
+                ));
+                self.params = self.applied.clone();
+                Ok(true)
+            }
+        }
+    }
+
+    /// One `logStatusWarning` per breath at most when the rig touched an end
+    /// stop, saturated or lost tracking since the last step (once per 5 s
+    /// without breaths).
+    fn after_step(&mut self, env: &mut Env) -> bool {
+        let ev = std::mem::take(&mut self.events);
+        let Some(lp) = self.lp.as_ref() else { return false };
+        if ev == 0 {
+            return false;
+        }
+        let breath = lp.evaluate(self.p_aw).lung.onset_count;
+        let k = lp.step_index();
+        let gap = (5.0 / lp.ts()).round() as u64;
+        let due = match self.warned {
+            None => true,
+            Some((b, k0)) => b != breath || (breath == 0 && k >= k0 + gap),
+        };
+        if !due {
+            return false;
+        }
+        self.warned = Some((breath, k));
+        let mut what = Vec::new();
+        if ev & EV_STOP != 0 {
+            what.push("the plate touched an end stop");
+        }
+        if ev & EV_SATURATED != 0 {
+            what.push("the duty saturated");
+        }
+        if ev & EV_TRACKING != 0 {
+            what.push("the flow left the reference (tracking_ok false)");
+        }
+        env.warning(format!(
+            "t = {} s, breath {breath}: the test lung cannot follow the patient: {} (rig {}: {} L usable; see rig.size and docs/patients.md §8)",
+            units::fmt_edge(k as f64 * lp.ts()),
+            what.join(", "),
+            self.params.rig_size.name(),
+            units::fmt_edge(units::to_litre(self.params.rig.plant.area * (self.params.rig.h_max_safe() - self.params.rig.h_min_safe())))
+        ));
+        true
     }
 
     fn exit_initialization(&mut self, env: &mut Env) -> Result<(), ModelError> {
@@ -420,11 +598,13 @@ mod tests {
             let changed = match v.access {
                 core::Access::Output { get, .. } => get(&a) != get(&b),
                 core::Access::OutputBool { get, .. } => get(&a) != get(&b),
+                core::Access::OutputInt { get, .. } => get(&a) != get(&b),
                 _ => false,
             };
             if !DIRECT_FEEDTHROUGH.contains(&v.name) {
                 assert!(!changed, "{} depends on p_aw but is declared without feed-through", v.name);
-            } else if v.name != "saturated" {
+            } else if !["saturated", "tracking_ok", "lung_flow_2"].contains(&v.name) {
+                // (flags that need a large change, and compartment 2 which the default lung has not)
                 assert!(changed, "{} is declared with feed-through but does not change with p_aw", v.name);
             }
         }

@@ -94,7 +94,7 @@ pub fn header() -> String {
     for v in variables::VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
         match v.access {
             Access::Output { .. } => cols.push(format!("{} [{}]", v.name, v.unit_symbol())),
-            Access::OutputBool { .. } => cols.push(v.name.to_string()),
+            Access::OutputBool { .. } | Access::OutputInt { .. } => cols.push(v.name.to_string()),
             _ => {}
         }
     }
@@ -113,6 +113,7 @@ fn write_row(w: &mut impl Write, r: &LogRecord) -> io::Result<()> {
                 write!(w, ",{x}")?;
             }
             Access::OutputBool { get, .. } => write!(w, ",{}", get(&r.sample) as u8)?,
+            Access::OutputInt { get, .. } => write!(w, ",{}", get(&r.sample))?,
             _ => {}
         }
     }
