@@ -206,6 +206,11 @@ pub enum ClosedLoopError {
     Replay(String),
     #[error(transparent)]
     Patient(#[from] crate::patient::PatientError),
+    #[error(
+        "the patient needs {needed_l:.3} L of plate volume under the expected airway pressure (up to {p_max_hpa} hPa) but the {rig} rig holds {available_l:.3} L; \
+         ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort or compliance, or a lower reference.p_aw_max (docs/patients.md §8)"
+    )]
+    PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64 },
     #[error("{0} cannot change during a run (it changes the kind of lung model); set it before the run")]
     ModelKind(String),
 }
@@ -470,8 +475,11 @@ impl ClosedLoop {
     }
 
     /// The loop `params` describe (reference and controller built from them).
+    /// The volume the patient needs is checked first and, with
+    /// `reference.placement = "auto"`, the plate placed for it ([`crate::sizing`]).
     pub fn from_params(params: &Params) -> Result<Self, ClosedLoopError> {
-        Self::new(params, build_reference(params)?, build_controller(params)?)
+        let p = crate::sizing::check_and_place(params)?;
+        Self::new(&p, build_reference(&p)?, build_controller(&p)?)
     }
 
     /// Step Ts, s.

@@ -23,6 +23,7 @@ pub mod patient;
 pub mod plant;
 pub mod reference;
 pub mod sim_rig;
+pub mod sizing;
 pub mod units;
 pub mod variables;
 pub mod ventilation;

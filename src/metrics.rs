@@ -68,6 +68,43 @@ pub struct Metrics {
     pub h_hi: f64,
     /// Time with the duty demand beyond the limit, s.
     pub saturation_time: f64,
+    /// When the rig could not follow: end stop, saturation, tracking lost.
+    pub rig: RigEvents,
+}
+
+/// Episodes (rising edges) and total time of each "cannot follow" flag of
+/// the samples (`on_stop`, `saturated`, `!tracking_ok`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct RigEvents {
+    pub stop_episodes: u64,
+    pub stop_time: f64,
+    pub saturation_episodes: u64,
+    pub saturation_time: f64,
+    pub tracking_lost_episodes: u64,
+    pub tracking_lost_time: f64,
+}
+
+impl RigEvents {
+    /// Count the flags of `trace` (step `ts`).
+    pub fn of(trace: &[Sample], ts: f64) -> Self {
+        let mut r = RigEvents::default();
+        let mut prev = (false, false, false);
+        for s in trace {
+            let now = (s.on_stop, s.saturated, !s.tracking_ok);
+            r.stop_episodes += (now.0 && !prev.0) as u64;
+            r.saturation_episodes += (now.1 && !prev.1) as u64;
+            r.tracking_lost_episodes += (now.2 && !prev.2) as u64;
+            r.stop_time += now.0 as u8 as f64 * ts;
+            r.saturation_time += now.1 as u8 as f64 * ts;
+            r.tracking_lost_time += now.2 as u8 as f64 * ts;
+            prev = now;
+        }
+        r
+    }
+    /// Whether the rig followed the reference throughout.
+    pub fn clean(&self) -> bool {
+        self.stop_episodes == 0 && self.saturation_episodes == 0 && self.tracking_lost_episodes == 0
+    }
 }
 
 /// How breaths are delimited.
@@ -179,6 +216,7 @@ pub fn compute(trace: &[Sample], setup: &MetricsSetup) -> Metrics {
         h_lo: setup.h_lo,
         h_hi: setup.h_hi,
         saturation_time: sat as f64 * ts,
+        rig: RigEvents::of(trace, ts),
     }
 }
 
@@ -240,6 +278,12 @@ impl Metrics {
             "working_range_mm": [units::to_mm(self.h_lo), units::to_mm(self.h_hi)],
             "time_outside_working_range_s": self.time_outside,
             "pwm_saturation_time_s": self.saturation_time,
+            "rig_end_stop_episodes": self.rig.stop_episodes,
+            "rig_end_stop_time_s": self.rig.stop_time,
+            "rig_saturation_episodes": self.rig.saturation_episodes,
+            "rig_saturation_time_s": self.rig.saturation_time,
+            "rig_tracking_lost_episodes": self.rig.tracking_lost_episodes,
+            "rig_tracking_lost_time_s": self.rig.tracking_lost_time,
             "per_breath": self.breaths.iter().map(|b| json!({
                 "t_start_s": b.t_start,
                 "t_end_s": b.t_end,

@@ -361,6 +361,17 @@ pub struct ReferenceParams {
     pub replay_loop: bool,
     /// Height set-point schedule: (time s, h* m), piecewise constant, sorted.
     pub h_schedule: Vec<(f64, f64)>,
+    /// Highest airway pressure a ventilator will apply, Pa (0: only the
+    /// constant `sim.p_aw`), for the volume check before a run.
+    #[serde(default)]
+    pub p_aw_max: f64,
+    /// Plate placement for the breath ([`crate::sizing`]).
+    #[serde(default = "fixed")]
+    pub placement: crate::sizing::Placement,
+}
+
+fn fixed() -> crate::sizing::Placement {
+    crate::sizing::Placement::Fixed
 }
 
 impl Default for ReferenceParams {
@@ -374,6 +385,8 @@ impl Default for ReferenceParams {
             replay_length: 0.0,
             replay_loop: true,
             h_schedule: vec![(0.0, 16.6e-3)],
+            p_aw_max: 0.0,
+            placement: crate::sizing::Placement::Fixed,
         }
     }
 }

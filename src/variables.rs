@@ -537,6 +537,8 @@ pub static VARIABLES: &[Variable] = &[
             set: |p, v| p.reference.h_schedule = vec![(0.0, v)],
         },
     },
+    real!("reference.p_aw_max", 508, Fixed, Some(units::HPA), 0.0, 200.0, "Highest airway pressure the ventilator will apply, for the volume check before the run (0 = only sim.p_aw)", reference.p_aw_max),
+    string!("reference.placement", 509, Fixed, "Plate placement: fixed (sim.h_start, h_schedule) or auto (start height and h* from the expected excursion)", crate::sizing::Placement, reference.placement),
     boolean!("reference.replay_loop", 506, Fixed, "Start the replay again at the end of the window", reference.replay_loop),
     // ── simulation ────────────────────────────────────────────────────────
     real!("sim.ts", 600, Fixed, Some(units::SECOND), 1e-4, 1e-2, "Control and integration step Ts", sim.ts),

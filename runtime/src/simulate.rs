@@ -41,6 +41,10 @@ pub struct CommonArgs {
     /// Use the ideal rig (no gravity, friction, noise or delay).
     #[arg(long)]
     pub ideal_rig: bool,
+    /// Patient preset (docs/patients.md; `testlung config` lists the keys it
+    /// sets); keys of --config and --set override it.
+    #[arg(long, value_name = "NAME")]
+    pub patient: Option<String>,
 }
 
 /// Which keys the user gave (configuration file or `--set`), by their full
@@ -61,15 +65,23 @@ impl Given {
 /// like `testlung run` checks it, and otherwise ignored.
 pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
     let mut given = Given::default();
-    if let Some(c) = &a.config {
-        let name = c.display().to_string();
-        let text = std::fs::read_to_string(c).with_context(|| format!("cannot read config file {name}"))?;
-        let mut table = config::parse_table(&text, &name)?;
-        crate::run::take_runtime(&mut table, &name)?;
-        given.0 = config::apply_table(p, &table, &name)?;
-        if let Some(dir) = c.parent() {
-            config::rebase_replay_file(p, &given.0, dir);
+    let (mut table, name) = match &a.config {
+        Some(c) => {
+            let name = c.display().to_string();
+            let text = std::fs::read_to_string(c).with_context(|| format!("cannot read config file {name}"))?;
+            let mut table = config::parse_table(&text, &name)?;
+            crate::run::take_runtime(&mut table, &name)?;
+            (table, name)
         }
+        None => (toml::Table::new(), "the command line".to_string()),
+    };
+    if let Some(pat) = &a.patient {
+        // as if the file began with `patient = "NAME"`: its keys override the preset
+        table.insert("patient".into(), toml::Value::String(pat.clone()));
+    }
+    given.0 = config::apply_table(p, &table, &name)?;
+    if let Some(dir) = a.config.as_ref().and_then(|c| c.parent()) {
+        config::rebase_replay_file(p, &given.0, dir);
     }
     if a.ideal_rig {
         p.rig = testlung::params::RigParams::ideal();
@@ -150,6 +162,15 @@ pub fn print_metrics(r: &RunResult) {
         units::to_mm(m.h_hi)
     );
     out!("PWM saturation       {:.3} s", m.saturation_time);
+    let g = &m.rig;
+    if g.clean() {
+        out!("rig                  followed the reference throughout (no end stop, no saturation, tracking ok)");
+    } else {
+        out!(
+            "rig CANNOT FOLLOW    end stop {} times ({:.3} s), duty saturated {} times ({:.3} s), tracking lost {} times ({:.3} s)",
+            g.stop_episodes, g.stop_time, g.saturation_episodes, g.saturation_time, g.tracking_lost_episodes, g.tracking_lost_time
+        );
+    }
 }
 
 /// Write trace.csv, metrics.json and the plots into `out`.

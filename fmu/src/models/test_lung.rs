@@ -307,6 +307,11 @@ impl TestLung {
     }
 }
 
+/// Tick `k` as a time in s.
+fn fmt_t(k: u64, ts: f64) -> String {
+    units::fmt_edge(k as f64 * ts)
+}
+
 /// Whether entry `v` has different values in `a` and `b`.
 fn differs(v: &core::Variable, a: &Params, b: &Params) -> bool {
     show(v, a) != show(v, b)
@@ -494,26 +499,23 @@ impl Model for TestLung {
         }
     }
 
-    /// One `logStatusWarning` per breath at most when the rig touched an end
-    /// stop, saturated or lost tracking since the last step (once per 5 s
-    /// without breaths).
+    /// One `logStatusWarning` per breath at most: at the first step of a
+    /// breath, what the rig could not do in the breath before (touched an
+    /// end stop, saturated, lost tracking); without breaths every 5 s.
     fn after_step(&mut self, env: &mut Env) -> bool {
-        let ev = std::mem::take(&mut self.events);
         let Some(lp) = self.lp.as_ref() else { return false };
-        if ev == 0 {
-            return false;
-        }
         let breath = lp.evaluate(self.p_aw).lung.onset_count;
         let k = lp.step_index();
+        let (b0, k0) = *self.warned.get_or_insert((breath, k));
         let gap = (5.0 / lp.ts()).round() as u64;
-        let due = match self.warned {
-            None => true,
-            Some((b, k0)) => b != breath || (breath == 0 && k >= k0 + gap),
-        };
-        if !due {
+        if breath == b0 && !(breath == 0 && k >= k0 + gap) {
             return false;
         }
         self.warned = Some((breath, k));
+        let ev = std::mem::take(&mut self.events);
+        if ev == 0 {
+            return false;
+        }
         let mut what = Vec::new();
         if ev & EV_STOP != 0 {
             what.push("the plate touched an end stop");
@@ -524,9 +526,9 @@ impl Model for TestLung {
         if ev & EV_TRACKING != 0 {
             what.push("the flow left the reference (tracking_ok false)");
         }
+        let span = if breath == b0 { format!("{} … {} s", fmt_t(k0, lp.ts()), fmt_t(k, lp.ts())) } else { format!("breath {b0}") };
         env.warning(format!(
-            "t = {} s, breath {breath}: the test lung cannot follow the patient: {} (rig {}: {} L usable; see rig.size and docs/patients.md §8)",
-            units::fmt_edge(k as f64 * lp.ts()),
+            "{span}: the test lung could not follow the patient: {} (rig {}: {} L usable; see rig.size and docs/patients.md §8)",
             what.join(", "),
             self.params.rig_size.name(),
             units::fmt_edge(units::to_litre(self.params.rig.plant.area * (self.params.rig.h_max_safe() - self.params.rig.h_min_safe())))

@@ -1,0 +1,196 @@
+//! The patient library through the FMU's instance API (the same calls the
+//! C entry points make): every preset runs, tunable patient keys may be set
+//! in any order, a compliance step makes no flow spike, and the "cannot
+//! follow" warning appears for a pressure-support ventilator on the paper's
+//! rig and not for the paper's own experiment.
+
+use testlung::patient::PRESETS;
+use testlung::variables::by_name;
+use testlung_fmu::fmi2::instance::Instance;
+use testlung_fmu::fmi2::types::Status;
+use testlung_fmu::models::test_lung::TestLung;
+
+type I = Instance<TestLung>;
+
+fn vr(name: &str) -> u32 {
+    by_name(name).map(|v| v.vr).unwrap_or_else(|| panic!("no variable {name}"))
+}
+
+fn start(strings: &[(&str, &str)], reals: &[(&str, f64)]) -> I {
+    let mut i = I::new("p", true, None).unwrap();
+    for (k, v) in strings {
+        assert_eq!(i.set::<String>(&[vr(k)], &[v.to_string()]), Status::Ok, "{k}: {:?}", i.take_messages());
+    }
+    for (k, v) in reals {
+        assert_eq!(i.set::<f64>(&[vr(k)], &[*v]), Status::Ok, "{k}: {:?}", i.take_messages());
+    }
+    assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+    i.enter_initialization_mode();
+    assert_eq!(i.exit_initialization_mode(), Status::Ok, "{:?}", i.take_messages());
+    i
+}
+
+fn get(i: &mut I, name: &str) -> f64 {
+    let mut o = [0.0];
+    assert_eq!(i.get::<f64>(&[vr(name)], &mut o), Status::Ok, "{name}");
+    o[0]
+}
+
+#[test]
+fn every_preset_runs_60_s_through_the_fmu() {
+    for p in PRESETS {
+        let mut i = start(&[("patient", p.name), ("rig.size", p.rig.name())], &[]);
+        let mut vol = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..6000 {
+            let s = i.do_step(k as f64 * 0.01, 0.01);
+            assert!(s == Status::Ok || s == Status::Warning, "{}: step {k}: {:?}", p.name, i.take_messages());
+            let v = get(&mut i, "lung_volume");
+            vol = (vol.0.min(v), vol.1.max(v));
+        }
+        let mut n = [0i32];
+        i.get::<i32>(&[vr("onset_count")], &mut n);
+        // every preset breathes: about rate·60 s onsets, and a tidal excursion
+        assert!(n[0] >= 5, "{}: {} onsets in 60 s", p.name, n[0]);
+        assert!(vol.1 - vol.0 > 0.5 * p.vt_range_l.0, "{}: excursion {} L", p.name, vol.1 - vol.0);
+    }
+}
+
+/// T_i + T_e ≤ 1/f, checked on the consistent set at the next doStep:
+/// going from 15/min (1.3 + 1.5 s) to 30/min with T_i 0.8, T_e 1.0 is
+/// inconsistent after the first one or two sets in most orders; every
+/// order must end applied, and the instance usable.
+#[test]
+fn rate_t_insp_and_t_exp_may_be_set_in_any_order() {
+    let keys = [("effort.rate", 30.0), ("effort.t_insp", 0.8), ("effort.t_exp", 1.0)];
+    let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    for o in orders {
+        let mut i = start(&[], &[]);
+        for k in 0..100 {
+            assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Status::Ok);
+        }
+        for &j in &o {
+            let (k, v) = keys[j];
+            assert_eq!(i.set::<f64>(&[vr(k)], &[v]), Status::Ok, "{o:?} {k}: {:?}", i.take_messages());
+        }
+        assert_eq!(i.do_step(0.1, 1e-3), Status::Ok, "{o:?}: {:?}", i.take_messages());
+        let lp = i.model().closed_loop().unwrap();
+        assert_eq!(lp.control().reference().period_steps(), Some(2000), "{o:?}: the new rate applies");
+        for k in 0..10 {
+            assert_eq!(i.do_step(0.101 + k as f64 * 1e-3, 1e-3), Status::Ok);
+        }
+    }
+}
+
+/// A set still inconsistent at doStep is discarded as a whole, the warning
+/// names every key involved, the step goes on with the last consistent set
+/// and the instance stays usable.
+#[test]
+fn an_inconsistent_set_is_discarded_with_a_warning_naming_the_keys() {
+    let mut i = start(&[], &[]);
+    assert_eq!(i.do_step(0.0, 1e-3), Status::Ok);
+    i.take_messages();
+    assert_eq!(i.set::<f64>(&[vr("effort.rate")], &[30.0]), Status::Ok);
+    assert_eq!(i.set::<f64>(&[vr("lung.compliance")], &[0.02]), Status::Ok);
+    assert_eq!(i.do_step(1e-3, 1e-3), Status::Warning);
+    let m = i.take_messages();
+    let w = m.iter().find(|m| m.category == "logStatusWarning").unwrap_or_else(|| panic!("{m:?}"));
+    for k in ["effort.rate", "lung.compliance", "T_i + T_e"] {
+        assert!(w.text.contains(k), "{k} missing in: {}", w.text);
+    }
+    assert!((get(&mut i, "effort.rate") - 15.0).abs() < 1e-12, "the last consistent set stays");
+    assert!((get(&mut i, "lung.compliance") - 0.015).abs() < 1e-15);
+    for k in 2..50 {
+        assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Status::Ok);
+    }
+}
+
+/// The issue's case: C 0.015 → 0.03 L/hPa mid-run made a 2.38 L/s inflow
+/// spike; with the recoil kept continuous the reference flow moves by no
+/// more than its ordinary step-to-step change.
+#[test]
+fn a_compliance_step_makes_no_flow_spike() {
+    let mut i = start(&[], &[]);
+    let mut prev = 0.0;
+    let mut worst_before = 0.0f64;
+    for k in 0..1000 {
+        assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Status::Ok);
+        let f = get(&mut i, "flow_ref");
+        if k > 0 {
+            worst_before = worst_before.max((f - prev).abs());
+        }
+        prev = f;
+    }
+    assert_eq!(i.set::<f64>(&[vr("lung.compliance")], &[0.03]), Status::Ok);
+    assert_eq!(i.do_step(1.0, 1e-3), Status::Ok);
+    let f = get(&mut i, "flow_ref");
+    assert!((f - prev).abs() <= 2.0 * worst_before + 1e-3, "flow_ref jumped {} L/s (ordinary step change ≤ {worst_before})", f - prev);
+}
+
+/// A flow-triggered pressure support (PEEP 5, +15 hPa, trigger 2 L/min,
+/// cycling at 25 % of peak flow, at most 2 s), written here as the test's
+/// own ventilator.
+struct Psv {
+    on: bool,
+    t0: f64,
+    peak: f64,
+}
+
+impl Psv {
+    fn p_aw(&mut self, t: f64, flow_lps: f64) -> f64 {
+        if !self.on && flow_lps > 2.0 / 60.0 && t - self.t0 > 0.5 {
+            (self.on, self.t0, self.peak) = (true, t, 0.0);
+        }
+        if self.on {
+            self.peak = self.peak.max(flow_lps);
+            if (t - self.t0 > 0.1 && flow_lps < 0.25 * self.peak) || t - self.t0 > 2.0 {
+                self.on = false;
+            }
+        }
+        if self.on {
+            20.0
+        } else {
+            5.0
+        }
+    }
+}
+
+fn warnings(i: &mut I) -> Vec<String> {
+    i.take_messages().into_iter().filter(|m| m.category == "logStatusWarning").map(|m| m.text).collect()
+}
+
+#[test]
+fn the_rig_says_when_it_cannot_follow_and_not_in_the_paper_experiment() {
+    // the paper's experiment: constant 5 hPa, 60 s
+    let mut i = start(&[], &[]);
+    for k in 0..6000 {
+        assert_eq!(i.do_step(k as f64 * 0.01, 0.01), Status::Ok);
+    }
+    assert!(warnings(&mut i).is_empty());
+    // pressure support on the paper's rig and patient
+    let mut i = start(&[], &[]);
+    let mut vent = Psv { on: false, t0: -1.0, peak: 0.0 };
+    let (mut stops, mut warned_steps, mut stop_warnings) = (0, 0, 0);
+    for k in 0..40_000 {
+        let t = k as f64 * 1e-3;
+        let f = get(&mut i, "flow");
+        let p = vent.p_aw(t, f);
+        assert_eq!(i.set::<f64>(&[vr("p_aw")], &[p]), Status::Ok);
+        let s = i.do_step(t, 1e-3);
+        assert!(s == Status::Ok || s == Status::Warning);
+        let mut b = [false];
+        i.get::<bool>(&[vr("rig_on_stop")], &mut b);
+        stops += b[0] as u32;
+        let w = warnings(&mut i);
+        if !w.is_empty() {
+            assert_eq!(s, Status::Warning);
+            assert!(w[0].contains("could not follow"), "{}", w[0]);
+            stop_warnings += w[0].contains("end stop") as u32;
+            warned_steps += 1;
+        }
+    }
+    assert!(stops > 100, "the supported breaths drive the plate onto the stop ({stops} steps)");
+    assert!(stop_warnings >= 3, "{stop_warnings} end-stop warnings");
+    let mut n = [0i32];
+    i.get::<i32>(&[vr("onset_count")], &mut n);
+    assert!(warned_steps >= 3 && warned_steps <= n[0] + 1, "{warned_steps} warnings for {} breaths (at most one per breath)", n[0]);
+}

@@ -1,0 +1,140 @@
+//! Will the patient fit the rig? The volume a lung-model reference needs,
+//! checked before a run, and the plate placement that fits it.
+//!
+//! Before a run with a lung-model reference the reference is run alone (no
+//! rig, no controller) for [`PRE_RUN_S`] s or four breaths, whichever is
+//! longer, under the airway pressure the run expects: the constant
+//! `sim.p_aw`, or, when `reference.p_aw_max` declares the highest pressure a
+//! ventilator will apply, a synchronous square wave — `p_aw_max` from each
+//! effort onset for the patient's inspiratory time T_i, `sim.p_aw` (PEEP)
+//! otherwise (every 1/f when the patient does not breathe). The lung volume's
+//! range over that run (lo, hi, relative to the start at rest) is the
+//! excursion the plate must hold: `needed = hi − lo` against the rig's
+//! usable volume `A·(h_max − h_min)`. A patient that needs more is refused
+//! with both numbers and the ways out (docs/patients.md §8).
+//!
+//! **Placement** (`reference.placement = "auto"`): the rest volume is put
+//! where the whole excursion fits with equal slack at both ends,
+//! `h_start = h_min + (slack/2 − lo)/A`, `slack = usable − needed`, and the
+//! height set-point at the time-mean of the excursion,
+//! `h* = h_start + mean(V − V_rest)/A`, which is where the slow height loop
+//! holds the plate's mean. `"fixed"` (the default, the paper's) keeps
+//! `sim.h_start` and `reference.h_schedule` as given.
+
+use crate::closed_loop::{build_reference, ClosedLoopError};
+use crate::params::Params;
+use crate::units;
+
+/// Shortest pre-run, s.
+pub const PRE_RUN_S: f64 = 20.0;
+
+/// The volume a patient needs and the rig offers (m³).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VolumeNeed {
+    /// Lung volume range over the pre-run, relative to the start at rest.
+    pub lo: f64,
+    pub hi: f64,
+    /// Time mean of the volume relative to the start.
+    pub mean: f64,
+    /// The rig's usable volume A·(h_max − h_min).
+    pub available: f64,
+}
+
+impl VolumeNeed {
+    pub fn needed(&self) -> f64 {
+        self.hi - self.lo
+    }
+    pub fn fits(&self) -> bool {
+        self.needed() <= self.available
+    }
+}
+
+/// How the plate is placed for the breath.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// `sim.h_start` and `reference.h_schedule` as given (the paper's).
+    Fixed,
+    /// From the expected excursion (module doc).
+    Auto,
+}
+
+impl Placement {
+    pub const ALL: [(Placement, &'static str); 2] = [(Placement::Fixed, "fixed"), (Placement::Auto, "auto")];
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
+    }
+    pub fn parse(s: &str) -> Result<Self, crate::params::UnknownName> {
+        Self::ALL.iter().find(|(_, n)| *n == s).map(|(k, _)| *k).ok_or_else(|| crate::params::UnknownName {
+            what: "placement",
+            value: s.into(),
+            allowed: Self::ALL.iter().map(|(_, n)| *n).collect(),
+        })
+    }
+}
+
+/// The excursion of the lung-model reference of `params` (module doc);
+/// `None` for a replay (checked by the replay itself).
+pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopError> {
+    if params.reference.source != crate::params::FlowSource::LungModel {
+        return Ok(None);
+    }
+    let mut r = build_reference(params)?;
+    let ts = params.sim.ts;
+    let e = &params.effort;
+    let period = if e.enabled && e.amplitude > 0.0 { 1.0 / e.rate } else { 4.0 };
+    let n = ((PRE_RUN_S.max(4.0 * period)) / ts).round() as u64;
+    let (peep, pmax) = (params.sim.p_aw, params.reference.p_aw_max);
+    let swing = pmax > peep;
+    let t_insp = e.t_insp.min(period);
+    let passive_steps = ((period / ts).round() as u64).max(1);
+    let (mut v, mut lo, mut hi, mut sum) = (0.0f64, 0.0f64, 0.0f64, 0.0);
+    let (mut onsets, mut k_onset) = (0u64, None::<u64>);
+    for k in 0..n {
+        // inspiration from each effort onset for T_i (every 1/f when passive)
+        let o = r.output(peep);
+        if o.onset_count != onsets {
+            onsets = o.onset_count;
+            k_onset = Some(k);
+        }
+        let since = match k_onset {
+            Some(k0) => k - k0,
+            None if !(e.enabled && e.amplitude > 0.0) => k % passive_steps,
+            None => u64::MAX,
+        };
+        let p = if swing && (since as f64) * ts < t_insp { pmax } else { peep };
+        let out = r.step(p);
+        v += out.flow * ts;
+        lo = lo.min(v);
+        hi = hi.max(v);
+        sum += v;
+    }
+    let rig = &params.rig;
+    Ok(Some(VolumeNeed { lo, hi, mean: sum / n.max(1) as f64, available: rig.plant.area * (rig.h_max_safe() - rig.h_min_safe()) }))
+}
+
+/// Refuse a patient the rig cannot hold (module doc); with placement
+/// `auto`, return the parameters with the start height and h* placed.
+pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
+    let Some(need) = volume_need(params)? else { return Ok(params.clone()) };
+    if !need.fits() {
+        return Err(ClosedLoopError::PatientTooLarge {
+            needed_l: units::to_litre(need.needed()),
+            available_l: units::to_litre(need.available),
+            rig: params.rig_size.name(),
+            p_max_hpa: units::to_hpa(params.reference.p_aw_max.max(params.sim.p_aw)),
+        });
+    }
+    let mut p = params.clone();
+    if params.reference.placement == Placement::Auto {
+        let rig = &params.rig;
+        let a = rig.plant.area;
+        let slack = need.available - need.needed();
+        let h_start = rig.h_min_safe() + (0.5 * slack - need.lo) / a;
+        // inside the working range by construction: lo ≤ mean ≤ hi
+        let h_star = h_start + need.mean / a;
+        p.sim.h_start = h_start;
+        p.reference.h_schedule = vec![(0.0, h_star)];
+    }
+    Ok(p)
+}
