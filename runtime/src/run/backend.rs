@@ -44,6 +44,14 @@ pub struct Reading {
     pub status: u16,
     /// Frames missed in a row up to and including this cycle (0 when fresh).
     pub missed_in_row: u32,
+    /// How many cycles late this frame is (UDP: the host's newest command
+    /// sequence number minus the frame's `echo_seq`; 0 = the answer to the
+    /// last command). None for backends that read their sensors directly.
+    pub echo_age: Option<u32>,
+    /// Whether the command this frame answers had the enable on (UDP: looked
+    /// up by `echo_seq`), to hold against the bridge's ENABLED bit. None when
+    /// unknown or for backends without a bridge.
+    pub echo_enable: Option<bool>,
 }
 
 /// One cycle's actuator command.
@@ -141,6 +149,11 @@ pub struct BackendStats {
     pub dropped_stale: u64,
     /// Frames dropped: wrong length, magic, version or type.
     pub dropped_malformed: u64,
+    /// Frames dropped: bad message authentication code (protocol v2).
+    pub dropped_auth: u64,
+    /// Frames dropped: a sequence number that jumps beyond what the bridge
+    /// can have sent, or an `echo_seq` of a command never sent.
+    pub dropped_window: u64,
     /// Commands sent.
     pub commands_sent: u64,
 }
@@ -169,8 +182,18 @@ pub trait Backend {
     fn configure(&mut self, ts_s: f64) -> Result<(), BackendError>;
     /// Bring the hardware to the active state with safe outputs.
     fn activate(&mut self) -> Result<(), BackendError>;
-    /// This cycle's sensors. `t_s` is the cycle's nominal time.
+    /// This cycle's sensors. `t_s` is the cycle's nominal time. A backend
+    /// that can receive several frames per cycle returns the newest here.
     fn read(&mut self, t_s: f64) -> Result<Reading, BackendError>;
+    /// [`Backend::read`], handing every frame received this cycle *before*
+    /// the newest to `earlier`, oldest first, so the supervisor checks each
+    /// one (a fault frame followed at once by a normal one must not pass);
+    /// the newest is returned. The loop calls this one. Default: `read`
+    /// (backends that read their sensors once per cycle have no earlier frames).
+    fn read_each(&mut self, t_s: f64, earlier: &mut dyn FnMut(&Reading)) -> Result<Reading, BackendError> {
+        let _ = earlier;
+        self.read(t_s)
+    }
     /// Apply this cycle's command.
     fn write(&mut self, cmd: &PwmCommand) -> Result<(), BackendError>;
     /// PWM 0 and enable off, now.

@@ -36,7 +36,14 @@ use testlung::sim_rig::SimulatedRig;
 
 use super::backend::status;
 use super::supervisor::Channel;
-use super::udp::{flags, CommandFrame, FrameError, SensorFrame};
+use super::auth::{self, Key, NONCE_LEN};
+use super::udp::{flags, seq_in_window, CommandFrame, Link, SensorFrame, Wire};
+
+/// Largest forward jump of the command sequence the bridge accepts (a
+/// command can be lost, but 65 536 in a row is 65 s at 1 kHz: a forged jump).
+pub const COMMAND_WINDOW: u32 = 1 << 16;
+/// HELLO nonces remembered, so a replayed HELLO is refused.
+const NONCE_CACHE: usize = 16;
 
 /// `testlung bridge-sim`.
 #[derive(Debug, Clone, clap::Args)]
@@ -81,6 +88,32 @@ pub struct BridgeSimArgs {
     /// Seed of the fault injection.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The pre-shared key of protocol v2 (hex text, file mode 0600).
+    #[arg(long)]
+    pub key_file: Option<PathBuf>,
+    /// Speak protocol v1 (CRC only, no authentication) instead of v2.
+    #[arg(long)]
+    pub insecure: bool,
+    /// At `--fault-at` the bridge stops serving for this long, ms (its
+    /// watchdog fires when longer than `--watchdog-ms`).
+    #[arg(long, default_value_t = 0.0)]
+    pub stall_ms: f64,
+    /// At `--fault-at` the bridge goes to its safe state on its own (an
+    /// emergency-stop button): status SAFE, output off.
+    #[arg(long)]
+    pub e_stop: bool,
+    /// From `--fault-at` on the bridge reports SENSOR_FAULT (values unchanged).
+    #[arg(long)]
+    pub sensor_fault: bool,
+    /// From `--fault-at` on the output stage stays off (status ENABLED clear,
+    /// PWM 0) whatever the host commands.
+    #[arg(long)]
+    pub output_off: bool,
+    /// At `--fault-at` one answer reports this height (mm) and is held back
+    /// and sent right before the next answer (network jitter: two frames
+    /// arrive in one cycle, the glitch first).
+    #[arg(long)]
+    pub glitch_h_mm: Option<f64>,
 }
 
 struct Faults {
@@ -120,6 +153,8 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
     // a Duration conversion.
     for (v, name, lo, hi, unit) in [
         (a.delay_ms, "delay-ms", 0.0, 10_000.0, "ms"),
+        (a.stall_ms, "stall-ms", 0.0, 60_000.0, "ms"),
+        (a.glitch_h_mm.unwrap_or(0.0), "glitch-h-mm", -1000.0, 1000.0, "mm"),
         (a.watchdog_ms, "watchdog-ms", 0.0, 10_000.0, "ms (0 = off)"),
         (a.fault_at, "fault-at", 0.0, 7.0 * 86_400.0, "s"),
     ] {
@@ -143,6 +178,12 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
     let p_aw = params.sim.p_aw;
     let mut faults = Faults { stuck: channel(&a.stuck, "stuck")?, nan: channel(&a.nan, "nan")?, stuck_value: None };
 
+    let mut link = match (&a.key_file, a.insecure) {
+        (Some(_), true) => bail!("--key-file (protocol v2) and --insecure (protocol v1) exclude each other"),
+        (None, false) => bail!("--key-file: protocol v2 needs the pre-shared key file (hex, mode 0600); --insecure selects the unauthenticated v1"),
+        (None, true) => Link::V1,
+        (Some(p), false) => Link::v2(&Key::load(p).map_err(|e| anyhow!("--key-file: {e}"))?),
+    };
     let sock = UdpSocket::bind(&a.listen).with_context(|| format!("--listen {}", a.listen))?;
     sock.set_read_timeout(Some(Duration::from_millis(1))).context("socket timeout")?;
     let local = sock.local_addr().context("local address")?;
@@ -177,7 +218,12 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
     let mut n_watchdog = 0u64;
     let mut k: u64 = 0;
     let mut lost_left = a.lose_frames;
-    let mut queue: VecDeque<(Instant, [u8; super::udp::SENSOR_LEN])> = VecDeque::new();
+    let mut queue: VecDeque<(Instant, Wire)> = VecDeque::new();
+    let mut seen_nonces: VecDeque<[u8; NONCE_LEN]> = VecDeque::new();
+    let (mut stalled, mut glitched) = (false, false);
+    let mut held: Option<Wire> = None;
+    let mut output_dead = false;
+    let mut n_replay = 0u64;
     let (mut n_cmd, mut n_bad, mut n_foreign, mut n_dropped, mut n_corrupt) = (0u64, 0u64, 0u64, 0u64, 0u64);
     let mut buf = [0u8; 256];
 
@@ -189,7 +235,7 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
             }
             queue.pop_front();
             if let Some(h) = host {
-                let _ = sock.send_to(&frame, h);
+                let _ = sock.send_to(frame.bytes(), h);
             }
         }
         if a.watchdog_ms > 0.0 && host.is_some() && !safe && last_rx.elapsed().as_secs_f64() * 1e3 > a.watchdog_ms && !watchdog_fired {
@@ -210,14 +256,50 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
             Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut | std::io::ErrorKind::Interrupted) => continue,
             Err(_) => continue,
         };
-        let cmd = match CommandFrame::decode(&buf[..n]) {
-            Ok(c) => c,
-            Err(FrameError::Crc) | Err(_) => {
-                n_bad += 1;
-                continue;
-            }
+        // A HELLO (v1: the flag of a command; v2: its own frame under the
+        // long-term key, with the host's nonce) opens a session.
+        let mut hello: Option<[u8; NONCE_LEN]> = None;
+        let cmd = match &link {
+            Link::V1 => match CommandFrame::decode(&buf[..n]) {
+                Ok(c) => {
+                    if c.flags & flags::HELLO != 0 {
+                        hello = Some([0; NONCE_LEN]);
+                    }
+                    c
+                }
+                Err(_) => {
+                    n_bad += 1;
+                    continue;
+                }
+            },
+            Link::V2 { .. } => match link.decode_hello(&buf[..n]) {
+                Ok((seq, nonce)) => {
+                    if seen_nonces.contains(&nonce) {
+                        n_replay += 1;
+                        continue;
+                    }
+                    if seen_nonces.len() == NONCE_CACHE {
+                        seen_nonces.pop_front();
+                    }
+                    seen_nonces.push_back(nonce);
+                    hello = Some(nonce);
+                    CommandFrame { seq, timestamp_us: 0, duty: 0.0, flags: flags::HELLO }
+                }
+                Err(_) => match link.decode_command(&buf[..n]) {
+                    Ok(c) => c,
+                    Err(_) => {
+                        n_bad += 1;
+                        continue;
+                    }
+                },
+            },
         };
-        if cmd.flags & flags::HELLO != 0 {
+        let mut bridge_nonce = [0u8; NONCE_LEN];
+        if let Some(host_nonce) = hello {
+            if matches!(link, Link::V2 { .. }) {
+                bridge_nonce = auth::nonce().context("reading /dev/urandom")?;
+                link.start_session(&host_nonce, &bridge_nonce);
+            }
             host = Some(src);
             safe = false;
             last_cmd_seq = Some(cmd.seq);
@@ -227,7 +309,7 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
                 continue;
             }
             if let Some(l) = last_cmd_seq {
-                if !super::udp::seq_newer(cmd.seq, l) {
+                if !seq_in_window(cmd.seq, l, COMMAND_WINDOW) {
                     n_bad += 1;
                     continue;
                 }
@@ -239,13 +321,35 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
         let watchdog_was = watchdog_fired;
         watchdog_fired = false;
         last_cmd = cmd;
-        let hello = cmd.flags & flags::HELLO != 0;
+        let host_nonce = hello;
+        let hello = hello.is_some();
         if cmd.flags & flags::SAFE_STOP != 0 {
             safe = true;
         }
+        // One-shot and lasting faults from --fault-at on (rig time).
+        let faulted_now = k as f64 * ts >= a.fault_at;
+        let mut stall_fired = false;
+        if faulted_now && !hello && a.stall_ms > 0.0 && !stalled {
+            // The bridge hangs (rig paused); its watchdog, which runs on its
+            // own, cuts the output when the hang outlasts it, and the answer
+            // to the command served next reports it.
+            stalled = true;
+            std::thread::sleep(Duration::from_secs_f64(a.stall_ms * 1e-3));
+            if a.watchdog_ms > 0.0 && a.stall_ms > a.watchdog_ms {
+                stall_fired = true;
+                n_watchdog += 1;
+            }
+        }
+        let watchdog_was = watchdog_was || stall_fired;
+        if faulted_now && !hello && a.e_stop {
+            safe = true;
+        }
+        if faulted_now && a.output_off {
+            output_dead = true;
+        }
         if !hello {
             let duty = cmd.duty as f64;
-            let u = if safe || cmd.flags & flags::ENABLE == 0 || !duty.is_finite() { 0.0 } else { duty };
+            let u = if safe || output_dead || cmd.flags & flags::ENABLE == 0 || !duty.is_finite() { 0.0 } else { duty };
             rig.apply(u, p_aw);
             k += 1;
         }
@@ -265,8 +369,11 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
             }
         }
         let mut st = 0u16;
-        if cmd.flags & flags::ENABLE != 0 && !safe {
+        if cmd.flags & flags::ENABLE != 0 && !safe && !output_dead {
             st |= status::ENABLED;
+        }
+        if faulted && a.sensor_fault {
+            st |= status::SENSOR_FAULT;
         }
         if safe {
             st |= status::SAFE;
@@ -285,7 +392,17 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
             flow_m3ps: s.flow_m3ps as f32,
             h_m: s.h_m as f32,
         };
-        let mut bytes = f.encode();
+        let glitch = !hello && faulted && !glitched && a.glitch_h_mm.is_some();
+        let mut wire = match host_nonce {
+            Some(hn) => link.encode_hello_ack(&f, &hn, &bridge_nonce),
+            None if glitch => {
+                glitched = true;
+                let g = SensorFrame { h_m: testlung::units::mm(a.glitch_h_mm.unwrap_or(0.0)) as f32, ..f };
+                held = Some(link.encode_sensor(&g));
+                continue;
+            }
+            None => link.encode_sensor(&f),
+        };
         if !hello {
             if faulted && lost_left > 0 {
                 lost_left -= 1;
@@ -297,25 +414,28 @@ pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
                 continue;
             }
             if a.corrupt > 0.0 && uniform() < a.corrupt {
-                let j = (uniform() * (bytes.len() - 4) as f64) as usize;
-                bytes[j] ^= 0x04;
+                wire.corrupt((uniform() * 1e9) as usize);
                 n_corrupt += 1;
             }
         }
+        if let Some(g) = held.take() {
+            let _ = sock.send_to(g.bytes(), src);
+        }
         if a.delay_ms > 0.0 {
-            queue.push_back((Instant::now() + Duration::from_secs_f64(a.delay_ms * 1e-3), bytes));
+            queue.push_back((Instant::now() + Duration::from_secs_f64(a.delay_ms * 1e-3), wire));
         } else {
-            let _ = sock.send_to(&bytes, src);
+            let _ = sock.send_to(wire.bytes(), src);
         }
     }
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "bridge-sim: last command seq={} duty={} enable={} safe={}; commands {n_cmd}, steps {k}, rejected {n_bad}, foreign {n_foreign}, answers dropped {n_dropped}, corrupted {n_corrupt}, watchdog {n_watchdog}",
+        "bridge-sim: last command seq={} duty={} enable={} safe={}; commands {n_cmd}, steps {k}, rejected {n_bad}, foreign {n_foreign}, answers dropped {n_dropped}, corrupted {n_corrupt}, watchdog {n_watchdog}, replayed hellos {n_replay}, protocol v{}",
         last_cmd.seq,
         last_cmd.duty,
         (last_cmd.flags & flags::ENABLE != 0) as u8,
-        safe as u8
+        safe as u8,
+        link.version()
     )?;
     out.flush()?;
     Ok(())

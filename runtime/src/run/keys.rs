@@ -40,6 +40,8 @@ pub enum KeyAccess {
     Real { get: fn(&RuntimeSection) -> Option<f64>, set: fn(&mut RuntimeSection, f64) },
     /// An integer; the range guarantees that the value fits the field.
     Integer { get: fn(&RuntimeSection) -> Option<i64>, set: fn(&mut RuntimeSection, i64) },
+    /// A switch (`true` / `false`).
+    Bool { get: fn(&RuntimeSection) -> bool, set: fn(&mut RuntimeSection, bool) },
     /// Text (a path, an address, a choice); `set` validates choices.
     Text { get: fn(&RuntimeSection) -> Option<String>, set: fn(&mut RuntimeSection, &str) -> Result<(), UnknownName> },
 }
@@ -170,8 +172,9 @@ pub static RUNTIME_KEYS: &[RuntimeKey] = &[
     int!("runtime.deadline_overruns", "cycles", 1.0, 1_000_000.0, "Deadline monitor: this many cycles in a row ending after the next deadline are a safe stop", deadline_overruns),
     opt_real!("runtime.supervisor.h_min", "mm", 0.0, 200.0, "Lower end of the plate's working range", "rig.margin", Some(|c| units::to_mm(c.h_min_m)), supervisor.h_min),
     opt_real!("runtime.supervisor.h_max", "mm", 0.0, 200.0, "Upper end of the plate's working range", "rig.stroke − rig.margin", Some(|c| units::to_mm(c.h_max_m)), supervisor.h_max),
-    opt_int!("runtime.supervisor.frozen_cycles", "cycles", 0.0, 100_000.0, "Identical sensor readings in a row that count as a frozen sensor (0 = off)", "the supervisor's default", Some(|c| c.frozen_cycles as f64), supervisor.frozen_cycles),
+    opt_int!("runtime.supervisor.frozen_cycles", "cycles", 0.0, 100_000.0, "Identical sensor readings in a row that count as a frozen sensor (0 = off)", "the time the plate needs to cross rig.margin at full force from rest (7.4 ms with the paper's values), in cycles", Some(|c| c.frozen_cycles as f64), supervisor.frozen_cycles),
     opt_int!("runtime.supervisor.max_missed_in_row", "cycles", 0.0, 1000.0, "Cycles in a row without a new bridge frame still tolerated", "the supervisor's default", Some(|c| c.max_missed_in_row as f64), supervisor.max_missed_in_row),
+    opt_int!("runtime.supervisor.max_echo_age", "cycles", 0.0, 1000.0, "Oldest command a bridge frame may answer (echo_seq), in cycles before the newest command sent; older is stale data", "2 ms in cycles, at least 2", Some(|c| c.max_echo_age as f64), supervisor.max_echo_age),
     opt_real!("runtime.supervisor.duty_limit", "%", 1.0, 100.0, "Largest |duty| written before a safe stop", "rig.duty_limit", Some(|c| units::to_percent(c.duty_limit)), supervisor.duty_limit),
     opt_real!("runtime.supervisor.p_min", "hPa", -1000.0, 1000.0, "Lower end of both pressure sensors' range", "the supervisor's default", Some(|c| units::to_hpa(c.p_min_pa)), supervisor.p_min),
     opt_real!("runtime.supervisor.p_max", "hPa", -1000.0, 1000.0, "Upper end of both pressure sensors' range", "the supervisor's default", Some(|c| units::to_hpa(c.p_max_pa)), supervisor.p_max),
@@ -179,6 +182,22 @@ pub static RUNTIME_KEYS: &[RuntimeKey] = &[
     text!("runtime.udp.bind", "Local address to bind (host:port)", udp.bind),
     text!("runtime.udp.bridge", "The bridge's address (host:port); frames from any other address are dropped", udp.bridge),
     real!("runtime.udp.handshake_timeout", "s", 0.01, 60.0, "How long activation waits for the bridge's first frame", udp.handshake_timeout),
+    RuntimeKey {
+        name: "runtime.udp.key_file", unit: "", min: 0.0, max: 0.0, unset: "", effective: None,
+        description: "Pre-shared key of protocol v2 (HMAC-SHA256): a file of 32 … 128 hex digits, mode 0600; relative to the config file",
+        access: KeyAccess::Text {
+            get: |r| Some(r.udp.key_file.clone()),
+            set: |r, v| {
+                r.udp.key_file = v.to_string();
+                Ok(())
+            },
+        },
+    },
+    RuntimeKey {
+        name: "runtime.udp.insecure", unit: "", min: 0.0, max: 0.0, unset: "", effective: None,
+        description: "Protocol v1 without authentication (no key_file): a spoofed datagram can steer the plate; only for bridges that cannot do v2",
+        access: KeyAccess::Bool { get: |r| r.udp.insecure, set: |r, v| r.udp.insecure = v },
+    },
     path!("runtime.linux.pwm_chip", "PWM chip directory", linux.pwm_chip),
     int!("runtime.linux.pwm_channel", "", 0.0, 1023.0, "PWM channel on the chip (exported if pwm<N> does not exist)", linux.pwm_channel),
     int!("runtime.linux.pwm_period_ns", "ns", 1000.0, 100_000_000.0, "PWM period (50000 ns = 20 kHz)", linux.pwm_period_ns),
@@ -281,6 +300,10 @@ fn set(r: &mut RuntimeSection, key: &'static RuntimeKey, v: &toml::Value) -> Res
             }
             _ => return Err(wrong("an integer")),
         },
+        KeyAccess::Bool { set, .. } => match v {
+            toml::Value::Boolean(b) => set(r, *b),
+            _ => return Err(wrong("true or false")),
+        },
         KeyAccess::Text { set, .. } => match v {
             toml::Value::String(s) => set(r, s).map_err(|source| RuntimeKeyError::Choice { key: key.name, source })?,
             _ => return Err(wrong("a string")),
@@ -307,6 +330,7 @@ pub fn to_toml(r: &RuntimeSection, params: &Params) -> String {
             KeyAccess::Real { get, .. } => (get(r).map(fmt_edge), true),
             KeyAccess::Integer { get, .. } => (get(r).map(|v| v.to_string()), true),
             KeyAccess::Text { get, .. } => (get(r).map(|s| format!("{s:?}")), false),
+            KeyAccess::Bool { get, .. } => (Some(get(r).to_string()), false),
         };
         let range = if numeric { format!(" [{} … {}]", fmt_edge(key.min), fmt_edge(key.max)) } else { String::new() };
         match value {
@@ -343,7 +367,7 @@ mod tests {
                         a.check(v as f64).unwrap();
                     }
                 }
-                KeyAccess::Text { .. } => {}
+                KeyAccess::Text { .. } | KeyAccess::Bool { .. } => {}
             }
         }
     }

@@ -335,8 +335,7 @@ impl Backend for LinuxBackend {
         Ok(Reading {
             sensors: Sensors { p_aw_pa: units::hpa(p_aw), p_bel_pa: units::hpa(p_bel), flow_m3ps: units::lps(flow), h_m: units::mm(h) },
             fresh: true,
-            status: 0,
-            missed_in_row: 0,
+            ..Reading::default()
         })
     }
     #[inline]

@@ -21,7 +21,8 @@
 //! `u [%]`, …; `saturated` 0/1), then the runtime's own columns: cycle
 //! index `k`, `enable`, `fresh`, bridge `status` flags, `missed_in_row`,
 //! supervisor `state` (0 active, 1 safe stop), `stop_reason`,
-//! `wake_latency [us]` and `compute [us]`. On real hardware the `*_true`
+//! `wake_latency [us]`, `compute [us]`, `frames` (received in the cycle)
+//! and `echo_age` (the oldest of them, cycles; empty without a bridge). On real hardware the `*_true`
 //! columns repeat the measured values (the truth is unknown there).
 
 use std::fs::File;
@@ -48,10 +49,14 @@ pub struct LogRecord {
     pub enable: bool,
     /// Whether the reading was new this cycle.
     pub fresh: bool,
-    /// Status flags of the reading.
+    /// Status flags: the OR over every frame received in the cycle.
     pub status: u16,
     /// Missed frames in a row.
     pub missed_in_row: u32,
+    /// Frames received in the cycle (each one checked by the supervisor).
+    pub frames: u32,
+    /// The largest echo age among them, cycles (UDP; None otherwise).
+    pub echo_age: Option<u32>,
     /// The supervisor's latched stop, if any (state 1).
     pub stop: Option<StopReason>,
     /// Wake-up latency after the deadline, ns.
@@ -98,7 +103,7 @@ pub fn header() -> String {
             _ => {}
         }
     }
-    for c in ["k", "enable", "fresh", "status", "missed_in_row", "state", "stop_reason", "wake_latency [us]", "compute [us]"] {
+    for c in ["k", "enable", "fresh", "status", "missed_in_row", "state", "stop_reason", "wake_latency [us]", "compute [us]", "frames", "echo_age"] {
         cols.push(c.to_string());
     }
     cols.join(",")
@@ -118,7 +123,7 @@ fn write_row(w: &mut impl Write, r: &LogRecord) -> io::Result<()> {
     }
     writeln!(
         w,
-        ",{},{},{},{},{},{},{},{:.3},{:.3}",
+        ",{},{},{},{},{},{},{},{:.3},{:.3},{},{}",
         r.k,
         r.enable as u8,
         r.fresh as u8,
@@ -127,8 +132,21 @@ fn write_row(w: &mut impl Write, r: &LogRecord) -> io::Result<()> {
         r.stop.is_some() as u8,
         r.stop.map(|s| s.code()).unwrap_or(""),
         r.wake_ns as f64 * 1e-3,
-        r.compute_ns as f64 * 1e-3
+        r.compute_ns as f64 * 1e-3,
+        r.frames,
+        EchoAge(r.echo_age)
     )
+}
+
+/// An echo age for the log: the number, or empty when the backend has none.
+struct EchoAge(Option<u32>);
+impl std::fmt::Display for EchoAge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(a) => write!(f, "{a}"),
+            None => Ok(()),
+        }
+    }
 }
 
 impl Logger {

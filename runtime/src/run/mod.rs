@@ -25,8 +25,9 @@
 //! [runtime.supervisor]
 //! h_min = 2.0              # mm (default: rig margin)
 //! h_max = 31.0             # mm (default: stroke − margin)
-//! frozen_cycles = 500      # identical readings in a row = frozen (0 = off)
+//! frozen_cycles = 7        # identical readings in a row = frozen (0 = off; default from the physics)
 //! max_missed_in_row = 10   # cycles without a new frame still tolerated
+//! max_echo_age = 2         # oldest command a frame may answer, cycles (default 2 ms)
 //! duty_limit = 100.0       # % (default: rig.duty_limit)
 //! p_min = -100.0           # hPa
 //! p_max = 120.0            # hPa
@@ -40,6 +41,7 @@
 
 #![allow(dead_code)] // library-style API: parts are used only by tests and other backends
 
+pub mod auth;
 pub mod backend;
 pub mod bridge_sim;
 pub mod keys;
@@ -160,6 +162,7 @@ pub struct SupervisorSection {
     pub h_max: Option<f64>,
     pub frozen_cycles: Option<u32>,
     pub max_missed_in_row: Option<u32>,
+    pub max_echo_age: Option<u32>,
     pub duty_limit: Option<f64>,
     pub p_min: Option<f64>,
     pub p_max: Option<f64>,
@@ -226,6 +229,9 @@ pub fn parse_config(text: &str, name: &str, dir: Option<&Path>) -> Result<(Param
     if let Some(dir) = dir {
         testlung::config::rebase_replay_file(&mut p, &given, dir);
         rt.linux.resolve_relative(dir);
+        if !rt.udp.key_file.is_empty() && Path::new(&rt.udp.key_file).is_relative() {
+            rt.udp.key_file = dir.join(&rt.udp.key_file).display().to_string();
+        }
     }
     Ok((p, rt))
 }
@@ -256,14 +262,22 @@ pub fn supervisor_config(params: &Params, s: &SupervisorSection) -> Result<Super
     if let Some(v) = s.h_max {
         c.h_max_m = units::mm(v);
     }
+    if let Some(v) = s.duty_limit {
+        c.duty_limit = units::percent(v);
+    }
+    // Scaled to the physics and the rate (supervisor::blind_time): the
+    // time the plate needs to cross the rig's margin under full force.
+    let ts = params.sim.ts;
+    c.frozen_cycles = supervisor::default_frozen_cycles(&params.plant, rig, c.duty_limit, ts);
+    c.max_echo_age = supervisor::default_max_echo_age(ts);
     if let Some(v) = s.frozen_cycles {
         c.frozen_cycles = v;
     }
     if let Some(v) = s.max_missed_in_row {
         c.max_missed_in_row = v;
     }
-    if let Some(v) = s.duty_limit {
-        c.duty_limit = units::percent(v);
+    if let Some(v) = s.max_echo_age {
+        c.max_echo_age = v;
     }
     if let Some(v) = s.p_min {
         c.p_min_pa = units::hpa(v);
@@ -396,7 +410,12 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
             }
             Box::new(sim::SimBackend::new(params.rig, testlung::closed_loop::start_height(&params, ctrl.h_ref_now()), pressure))
         }
-        BackendKind::Udp => Box::new(udp::UdpBackend::new(rt.udp.clone())),
+        BackendKind::Udp => {
+            if rt.udp.insecure {
+                notes.push("udp: protocol v1 without authentication (runtime.udp.insecure = true): any host that can send to this port can steer the plate".into());
+            }
+            Box::new(udp::UdpBackend::new(rt.udp.clone()))
+        }
         BackendKind::Linux => Box::new(linux::LinuxBackend::new(rt.linux.clone())),
     };
     Ok(Prepared { params, runtime: rt, backend_kind, experiment, ctrl, backend, supervisor, cycles, notes })
@@ -540,11 +559,12 @@ pub fn print_report(r: &RunReport, backend: &str) {
     out!("  overruns: {}", t.overruns);
     out!("  log: {} ({} rows, {} dropped samples)", r.log.path.display(), r.log.rows, r.log.dropped);
     let b = &r.backend;
-    if b.dropped_source + b.dropped_crc + b.dropped_stale + b.dropped_malformed + b.frames_missed > 0 || backend == "udp" {
+    if b.dropped_source + b.dropped_crc + b.dropped_stale + b.dropped_malformed + b.dropped_auth + b.dropped_window + b.frames_missed > 0 || backend == "udp" {
         out!(
             "  frames: {} ok, {} missed cycles; dropped: {} wrong source, {} bad CRC, {} stale sequence, {} malformed; {} commands sent",
             b.frames_ok, b.frames_missed, b.dropped_source, b.dropped_crc, b.dropped_stale, b.dropped_malformed, b.commands_sent
         );
+        out!("  link: {} bad MAC (protocol v2), {} outside the sequence window", b.dropped_auth, b.dropped_window);
     }
 }
 

@@ -278,7 +278,7 @@ pub fn run_loop<B: Backend + ?Sized>(
         let t_wake = now_ns();
         let t = k as f64 * ts;
 
-        let mut reason = None;
+        let mut reason: Option<StopReason> = None;
         if stop.is_set() {
             reason = Some(sup.trip(StopReason::Signal));
         }
@@ -291,7 +291,28 @@ pub fn run_loop<B: Backend + ?Sized>(
         if reason.is_none() && log.failed() {
             reason = Some(sup.trip(StopReason::LogWrite));
         }
-        let reading = match backend.read(t) {
+        // Every frame of the cycle is checked, the earlier ones here (a fault
+        // frame followed at once by a normal one must not pass), the newest
+        // below; the log's status is the OR over all of them.
+        let mut frames: u32 = 0;
+        let mut status_seen: u16 = 0;
+        let mut oldest_age: Option<u32> = None;
+        // A plate resting outside the working range is armed (below); in the
+        // first cycle that is decided on the first frame, before its check.
+        let mut start_outside = false;
+        let read = backend.read_each(t, &mut |f: &Reading| {
+            if k == 0 && frames == 0 && f.sensors.h_m.is_finite() && sup.outside_working_range(f.sensors.h_m) {
+                start_outside = true;
+                sup.set_arming(true);
+            }
+            frames += 1;
+            status_seen |= f.status;
+            oldest_age = oldest_age.max(f.echo_age);
+            if reason.is_none() {
+                reason = sup.check_reading(f);
+            }
+        });
+        let reading = match read {
             Ok(r) => r,
             Err(e) => {
                 let r = sup.trip(StopReason::ReadError(e.kind));
@@ -299,8 +320,13 @@ pub fn run_loop<B: Backend + ?Sized>(
                 Reading { fresh: false, ..last }
             }
         };
+        if reading.fresh {
+            frames += 1;
+            status_seen |= reading.status;
+            oldest_age = oldest_age.max(reading.echo_age);
+        }
         last = reading;
-        if k == 0 && reading.sensors.h_m.is_finite() && sup.outside_working_range(reading.sensors.h_m) {
+        if k == 0 && reading.sensors.h_m.is_finite() && (start_outside || sup.outside_working_range(reading.sensors.h_m)) {
             arming = Some(Arming {
                 h_cmd: reading.sensors.h_m,
                 target: ctrl.h_ref_now(),
@@ -371,8 +397,10 @@ pub fn run_loop<B: Backend + ?Sized>(
             sample,
             enable: cmd.enable,
             fresh: reading.fresh,
-            status: reading.status,
+            status: status_seen,
             missed_in_row: reading.missed_in_row,
+            frames,
+            echo_age: oldest_age,
             stop: sup.stopped(),
             wake_ns: wake,
             compute_ns: compute,

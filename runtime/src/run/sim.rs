@@ -78,7 +78,7 @@ impl Backend for SimBackend {
         let rig = self.rig.as_ref().ok_or(NOT_CONFIGURED)?;
         self.p_aw = self.pressure.at(t_s);
         self.frames += 1;
-        Ok(Reading { sensors: rig.sense(self.p_aw), fresh: true, status: 0, missed_in_row: 0 })
+        Ok(Reading { sensors: rig.sense(self.p_aw), fresh: true, ..Reading::default() })
     }
     #[inline]
     fn write(&mut self, cmd: &PwmCommand) -> Result<(), BackendError> {

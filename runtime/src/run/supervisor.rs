@@ -1,19 +1,29 @@
 //! The safety supervisor: checks every reading and every command of the
 //! loop and decides a safe stop (PWM 0, enable off) in the same cycle.
 //!
-//! Checks, in this order, on each cycle's reading:
+//! Checks, in this order, on every frame received (the loop hands each one,
+//! not only the newest of a cycle, see `Backend::read_each`):
 //! 1. missed bridge frames: more than `max_missed_in_row` cycles in a row
 //!    without a new reading;
-//! 2. any sensor not finite (NaN, ±∞);
-//! 3. any sensor outside its range (pressures, flow, height within the stroke);
-//! 4. the plate height outside the working range (2 … 31 mm by default);
-//! 5. a sensor frozen: bit-identical on `frozen_cycles` fresh readings in a row.
+//! 2. the bridge's status: SENSOR_FAULT, WATCHDOG or SAFE set, or ENABLED not
+//!    what the answered command asked for (the bridge is not doing what the
+//!    host believes);
+//! 3. stale data: a frame answering a command more than `max_echo_age`
+//!    cycles old;
+//! 4. any sensor not finite (NaN, ±∞);
+//! 5. any sensor outside its range (pressures, flow, height within the stroke);
+//! 6. the plate height outside the working range (2 … 31 mm by default);
+//! 7. a sensor frozen: bit-identical on `frozen_cycles` fresh readings in a row.
+//!
+//! The defaults of 3 and 7 follow from what the plate can do in that time
+//! ([`blind_time`]).
 //!
 //! and on the command: a non-finite duty demand (controller fault) or a
 //! written duty beyond the PWM limit. The first violation wins and is
 //! latched; a stop never clears itself. SI units throughout.
 //!
-//! Signals: [`StopFlag`] installs SIGINT/SIGTERM handlers. The first signal
+//! Signals: [`StopFlag`] installs SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1,
+//! SIGUSR2 and SIGPIPE handlers. The first signal
 //! sets a flag the loop polls every cycle (→ safe stop, log flushed, exit 0);
 //! a second signal writes 0 to the registered emergency files (the Linux
 //! backend's duty and enable files, with async-signal-safe `write(2)`) and
@@ -22,7 +32,8 @@
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::Arc;
 
-use super::backend::{ErrorKind, Reading, Sensors};
+use super::backend::{status, ErrorKind, Reading, Sensors};
+use testlung::params::{PlantParams, RigParams};
 
 /// A sensor channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -96,6 +107,19 @@ pub enum StopReason {
     /// The run's duration ended while the plate was still being armed: the
     /// experiment itself never ran.
     EndedDuringArming,
+    /// The bridge reports a sensor fault (status SENSOR_FAULT).
+    BridgeSensorFault,
+    /// The bridge's watchdog fired while the host was commanding (status
+    /// WATCHDOG): it went without commands long enough to switch its output off.
+    BridgeWatchdog,
+    /// The bridge is in its safe state while the host commands (status SAFE):
+    /// an emergency stop on the bridge, or a SAFE_STOP from elsewhere.
+    BridgeSafe,
+    /// The bridge's ENABLED bit differs from the enable of the command it
+    /// answers: its output stage is not doing what the host commanded.
+    EnableMismatch,
+    /// A frame answers a command older than `max_echo_age` cycles.
+    StaleData,
 }
 
 impl StopReason {
@@ -133,6 +157,11 @@ impl StopReason {
             StopReason::DeadlineOverruns => "deadline_overruns",
             StopReason::LogWrite => "log_write",
             StopReason::EndedDuringArming => "ended_during_arming",
+            StopReason::BridgeSensorFault => "bridge_sensor_fault",
+            StopReason::BridgeWatchdog => "bridge_watchdog",
+            StopReason::BridgeSafe => "bridge_safe",
+            StopReason::EnableMismatch => "bridge_enable_mismatch",
+            StopReason::StaleData => "stale_data",
         }
     }
     /// A sentence for the operator.
@@ -156,6 +185,11 @@ impl StopReason {
             StopReason::DeadlineOverruns => "too many cycles in a row overran their period (deadline monitor)".into(),
             StopReason::LogWrite => "the log could not be written (disk full or I/O error)".into(),
             StopReason::EndedDuringArming => "the duration ended during arming: the experiment never started".into(),
+            StopReason::BridgeSensorFault => "the bridge reports a sensor fault (status SENSOR_FAULT)".into(),
+            StopReason::BridgeWatchdog => "the bridge's watchdog fired while the host was commanding (status WATCHDOG)".into(),
+            StopReason::BridgeSafe => "the bridge is in its safe state while the host commands (status SAFE: an emergency stop on the bridge?)".into(),
+            StopReason::EnableMismatch => "the bridge's output stage (status ENABLED) does not match the commanded enable".into(),
+            StopReason::StaleData => format!("a bridge frame answered a command more than {} cycles old (stale data)", cfg.max_echo_age),
         }
     }
 }
@@ -180,6 +214,8 @@ pub struct SupervisorConfig {
     pub frozen_channels: [bool; 4],
     /// Cycles in a row without a new reading that are still tolerated.
     pub max_missed_in_row: u32,
+    /// Oldest command (in cycles before the newest sent) a frame may answer.
+    pub max_echo_age: u32,
     /// Largest allowed |duty| written.
     pub duty_limit: f64,
 }
@@ -197,9 +233,61 @@ impl Default for SupervisorConfig {
             frozen_cycles: 500,
             frozen_channels: [true; 4],
             max_missed_in_row: 10,
+            max_echo_age: 2,
             duty_limit: 1.0,
         }
     }
+}
+
+/// Time (s) the plate needs, starting at rest, to travel `dist_m` under the
+/// largest force it can get: full duty `duty_limit`·K_vc·V_vc/R_vc (3) plus
+/// gravity m·g in the same direction, against the nominal mass–spring–damper
+/// m ẍ + d ẋ + k x = F of (6) (docs/design.md §9.3). Integrated with RK4
+/// at 1 µs (an independent closed form checks it in the tests); capped at 10 s.
+///
+/// Paper values, 2 mm, full duty: F = 75.98 + 9.32 = 85.3 N, t = 7.38 ms;
+/// in 2 ms the plate moves 0.17 mm.
+pub fn blind_time(plant: &PlantParams, rig: &RigParams, duty_limit: f64, dist_m: f64) -> f64 {
+    let (m, d, k) = (plant.mass, plant.damping, plant.stiffness);
+    let f = duty_limit.abs() * plant.force_per_duty() + m * rig.gravity.abs();
+    if !(m > 0.0 && f > 0.0 && dist_m > 0.0) {
+        return 10.0;
+    }
+    let acc = |x: f64, v: f64| (f - d * v - k * x) / m;
+    let dt = 1e-6;
+    let (mut x, mut v, mut t) = (0.0f64, 0.0f64, 0.0f64);
+    while t < 10.0 {
+        let (k1x, k1v) = (v, acc(x, v));
+        let (k2x, k2v) = (v + 0.5 * dt * k1v, acc(x + 0.5 * dt * k1x, v + 0.5 * dt * k1v));
+        let (k3x, k3v) = (v + 0.5 * dt * k2v, acc(x + 0.5 * dt * k2x, v + 0.5 * dt * k2v));
+        let (k4x, k4v) = (v + dt * k3v, acc(x + dt * k3x, v + dt * k3v));
+        let xn = x + dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        v += dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        if xn >= dist_m {
+            // linear interpolation inside the last step
+            return t + dt * (dist_m - x) / (xn - x);
+        }
+        x = xn;
+        t += dt;
+    }
+    10.0
+}
+
+/// Default frozen-sensor window, cycles of `ts_s`: the [`blind_time`] over
+/// the rig's margin, rounded down, at least 2 (paper values: 7.38 ms, i.e.
+/// 7 cycles at 1 kHz, 73 at 10 kHz).
+pub fn default_frozen_cycles(plant: &PlantParams, rig: &RigParams, duty_limit: f64, ts_s: f64) -> u32 {
+    let t = blind_time(plant, rig, duty_limit, rig.margin);
+    ((t / ts_s).floor() as u32).max(2)
+}
+
+/// Default largest echo age, cycles of `ts_s`: 2 ms (at least 2 cycles).
+/// The protocol promises an answer within half a cycle; 2 ms of stale data
+/// is one more step of delay than the controller was designed for at 1 kHz,
+/// and in 2 ms the plate moves at most 0.17 mm from rest (full force,
+/// paper values; [`blind_time`]).
+pub fn default_max_echo_age(ts_s: f64) -> u32 {
+    ((2e-3 / ts_s).floor() as u32).max(2)
 }
 
 /// Supervisor state (the log's `state` column: 0 active, 1 safe stop).
@@ -257,6 +345,26 @@ impl Supervisor {
         let c = &self.cfg;
         if r.missed_in_row > c.max_missed_in_row {
             return Some(StopReason::MissedFrames);
+        }
+        if r.fresh {
+            // The bridge's own view of itself, on each new frame.
+            if r.status & status::SENSOR_FAULT != 0 {
+                return Some(StopReason::BridgeSensorFault);
+            }
+            if r.status & status::WATCHDOG != 0 {
+                return Some(StopReason::BridgeWatchdog);
+            }
+            if r.status & status::SAFE != 0 {
+                return Some(StopReason::BridgeSafe);
+            }
+            if let Some(e) = r.echo_enable {
+                if (r.status & status::ENABLED != 0) != e {
+                    return Some(StopReason::EnableMismatch);
+                }
+            }
+            if r.echo_age.is_some_and(|a| a > c.max_echo_age) {
+                return Some(StopReason::StaleData);
+            }
         }
         let s = &r.sensors;
         for ch in Channel::ALL {
@@ -356,8 +464,13 @@ impl StopFlag {
         use signal_hook::consts::{SIGHUP, SIGINT, SIGQUIT, SIGTERM, SIGUSR1, SIGUSR2};
         // Every signal whose default action would end the process without a
         // safe stop (an SSH hang-up, a stray kill -USR1) stops it safely
-        // instead. SIGPIPE stays ignored, as the Rust runtime sets it: a
-        // closed pipe is then an EPIPE error where it is written.
+        // instead. SIGPIPE (a closed stdout or pipe, or kill -PIPE) also
+        // stops safely, but never escalates: the report written to a closed
+        // stdout raises it once per write, and those writes are ignored
+        // (`out!`), so a second SIGPIPE must not end the process.
+        let f = Arc::clone(&flag);
+        // SAFETY: only an atomic store in the handler.
+        ids.push(unsafe { signal_hook::low_level::register(signal_hook::consts::SIGPIPE, move || f.store(true, Ordering::SeqCst)) }?);
         for sig in [SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2] {
             let f = Arc::clone(&flag);
             // SAFETY: the handler only does async-signal-safe things: atomic
@@ -409,8 +522,7 @@ mod tests {
         Reading {
             sensors: Sensors { p_aw_pa: 500.0, p_bel_pa: 500.0, flow_m3ps: 0.0, h_m: h_mm * 1e-3 },
             fresh: true,
-            status: 0,
-            missed_in_row: 0,
+            ..Reading::default()
         }
     }
 
@@ -477,5 +589,123 @@ mod tests {
         assert_eq!(s.check_command(0.5, 0.81), Some(StopReason::DutyLimit));
         let mut s = Supervisor::new(SupervisorConfig::default());
         assert_eq!(s.check_command(f64::NAN, 0.0), Some(StopReason::ControllerFault));
+    }
+
+    #[test]
+    fn bridge_status_bits_and_stale_data() {
+        use crate::run::backend::status as st;
+        for (bits, want) in [
+            (st::SENSOR_FAULT | st::ENABLED, StopReason::BridgeSensorFault),
+            (st::WATCHDOG, StopReason::BridgeWatchdog),
+            (st::SAFE, StopReason::BridgeSafe),
+        ] {
+            let mut s = Supervisor::new(SupervisorConfig::default());
+            let r = Reading { status: bits, ..reading(10.0) };
+            assert_eq!(s.check_reading(&r), Some(want), "{bits:#x}");
+        }
+        // ENABLED against the echoed command's enable.
+        let mut s = Supervisor::new(SupervisorConfig::default());
+        assert_eq!(s.check_reading(&Reading { status: st::ENABLED, echo_enable: Some(true), ..reading(10.0) }), None);
+        assert_eq!(s.check_reading(&Reading { status: 0, echo_enable: Some(false), ..reading(10.0) }), None);
+        assert_eq!(s.check_reading(&Reading { status: 0, echo_enable: Some(true), ..reading(10.0) }), Some(StopReason::EnableMismatch));
+        let mut s = Supervisor::new(SupervisorConfig::default());
+        assert_eq!(s.check_reading(&Reading { status: st::ENABLED, echo_enable: Some(false), ..reading(10.0) }), Some(StopReason::EnableMismatch));
+        // SATURATED alone is information, not a fault.
+        let mut s = Supervisor::new(SupervisorConfig::default());
+        assert_eq!(s.check_reading(&Reading { status: st::SATURATED, ..reading(10.0) }), None);
+        // Echo age: max_echo_age is still fine, one more is stale.
+        let mut s = Supervisor::new(SupervisorConfig { max_echo_age: 3, ..Default::default() });
+        assert_eq!(s.check_reading(&Reading { echo_age: Some(3), ..reading(10.0) }), None);
+        assert_eq!(s.check_reading(&Reading { echo_age: Some(4), ..reading(10.0) }), Some(StopReason::StaleData));
+    }
+
+    /// blind_time against the closed-form step response of the overdamped
+    /// mass–spring–damper (an independent method), and the defaults it gives.
+    #[test]
+    fn blind_time_matches_the_closed_form_and_scales_the_defaults() {
+        let params = testlung::params::Params::default();
+        let (pl, rig) = (params.plant, params.rig);
+        let f = pl.force_per_duty() + pl.mass * rig.gravity;
+        let (m, d, k) = (pl.mass, pl.damping, pl.stiffness);
+        let disc = (d * d - 4.0 * m * k).sqrt();
+        assert!(disc.is_finite() && disc > 0.0, "the paper's plant is overdamped");
+        let (r1, r2) = ((-d + disc) / (2.0 * m), (-d - disc) / (2.0 * m));
+        let x = |t: f64| f / k * (1.0 - (r2 * (r1 * t).exp() - r1 * (r2 * t).exp()) / (r2 - r1));
+        let t = blind_time(&pl, &rig, 1.0, 2e-3);
+        assert!((x(t) - 2e-3).abs() < 1e-9, "x({t}) = {}", x(t));
+        assert!((t - 7.375e-3).abs() < 1e-5, "{t}");
+        assert!((x(2e-3) - 0.17e-3).abs() < 0.01e-3);
+        assert_eq!(default_frozen_cycles(&pl, &rig, 1.0, 1e-3), 7);
+        assert_eq!(default_frozen_cycles(&pl, &rig, 1.0, 1e-4), 73);
+        assert_eq!(default_frozen_cycles(&pl, &rig, 1.0, 1e-2), 2);
+        // Half the force: slower, so a longer window.
+        assert!(blind_time(&pl, &rig, 0.5, 2e-3) > t);
+        assert_eq!((default_max_echo_age(1e-3), default_max_echo_age(1e-4)), (2, 20));
+    }
+
+    mod prop {
+        use super::*;
+        use crate::run::backend::status as st;
+        use proptest::prelude::*;
+
+        fn any_reading() -> impl Strategy<Value = Reading> {
+            let val = prop_oneof![
+                4 => -0.05f64..0.05,
+                1 => Just(f64::NAN),
+                1 => Just(f64::INFINITY),
+                1 => any::<f64>(),
+                2 => Just(0.0166),
+            ];
+            (val.clone(), val.clone(), val.clone(), val, any::<bool>(), any::<u16>(), 0u32..30, proptest::option::of(0u32..10), proptest::option::of(any::<bool>()))
+                .prop_map(|(a, b, f, h, fresh, status, missed, echo_age, echo_enable)| Reading {
+                    sensors: Sensors { p_aw_pa: a * 1e5, p_bel_pa: b * 1e5, flow_m3ps: f * 1e-1, h_m: h },
+                    fresh,
+                    status,
+                    missed_in_row: missed,
+                    echo_age,
+                    echo_enable,
+                })
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+            /// Random frame sequences: the supervisor never panics, a stop
+            /// is latched for good (so no later cycle may enable the
+            /// output), and a frame it lets pass is sane by every rule.
+            #[test]
+            fn supervisor_latches_and_passes_only_sane_frames(rs in proptest::collection::vec(any_reading(), 1..60), arming in any::<bool>()) {
+                let cfg = SupervisorConfig { frozen_cycles: 3, ..Default::default() };
+                let mut s = Supervisor::new(cfg);
+                s.set_arming(arming);
+                let mut stopped: Option<StopReason> = None;
+                for r in &rs {
+                    let v = s.check_reading(r);
+                    if let Some(first) = stopped {
+                        prop_assert_eq!(v, Some(first), "a stop never clears itself");
+                        continue;
+                    }
+                    match v {
+                        Some(reason) => stopped = Some(reason),
+                        None => {
+                            prop_assert!(r.missed_in_row <= cfg.max_missed_in_row);
+                            for ch in Channel::ALL { prop_assert!(ch.of(&r.sensors).is_finite()); }
+                            prop_assert!(r.sensors.h_m >= cfg.h_sensor_min_m && r.sensors.h_m <= cfg.h_sensor_max_m);
+                            prop_assert!(r.sensors.flow_m3ps.abs() <= cfg.flow_abs_max_m3ps);
+                            if !arming { prop_assert!(r.sensors.h_m >= cfg.h_min_m && r.sensors.h_m <= cfg.h_max_m); }
+                            if r.fresh {
+                                prop_assert_eq!(r.status & (st::SENSOR_FAULT | st::WATCHDOG | st::SAFE), 0);
+                                prop_assert!(r.echo_age.unwrap_or(0) <= cfg.max_echo_age);
+                                if let Some(e) = r.echo_enable { prop_assert_eq!(r.status & st::ENABLED != 0, e); }
+                            }
+                        }
+                    }
+                    // The command check after a stop also reports the stop.
+                    if stopped.is_some() {
+                        prop_assert_eq!(s.check_command(0.1, 0.1), stopped);
+                    }
+                }
+            }
+        }
     }
 }

@@ -1,5 +1,8 @@
-//! The `udp` backend and the bridge protocol (version 1), documented for
-//! implementers in `docs/udp-protocol.md`.
+//! The `udp` backend and the bridge protocol, documented for implementers
+//! in `docs/udp-protocol.md`: version 2 (default) authenticates every frame
+//! with HMAC-SHA256 under a pre-shared key and a per-session key from a
+//! nonce exchange ([`super::auth`]); version 1 (CRC-32 only, no
+//! authentication) only behind `[runtime.udp] insecure = true`.
 //!
 //! The host (this runtime) is the master clock: every cycle it sends one
 //! [`CommandFrame`] to the bridge and, at the start of the next cycle,
@@ -17,12 +20,30 @@ use std::time::{Duration, Instant};
 
 use serde::Deserialize;
 
-use super::backend::{status, Backend, BackendError, BackendStats, ErrorKind, PwmCommand, Reading, Sensors};
+use super::auth::{self, HmacSha256, Key, NONCE_LEN, TAG_LEN};
+use super::backend::{Backend, BackendError, BackendStats, ErrorKind, PwmCommand, Reading, Sensors};
 
 /// `"TL"` little-endian.
 pub const MAGIC: u16 = 0x4C54;
-/// Protocol version.
+/// Protocol version 1 (CRC-32, unauthenticated; `insecure` only).
 pub const VERSION: u8 = 1;
+/// Protocol version 2 (HMAC-SHA256 tags, session nonces).
+pub const VERSION_2: u8 = 2;
+/// Frame type (v2): HELLO answer (bridge → host).
+pub const TYPE_HELLO_ACK: u8 = 0x03;
+/// Frame type (v2): HELLO (host → bridge).
+pub const TYPE_HELLO: u8 = 0x04;
+/// v2 lengths, bytes: the v1 body without its CRC, then a 16-byte tag.
+pub const SENSOR_LEN_V2: usize = 40 + TAG_LEN;
+pub const COMMAND_LEN_V2: usize = 24 + TAG_LEN;
+/// v2 HELLO: header, seq, time_us, host nonce, tag (under the long-term key).
+pub const HELLO_LEN: usize = 32 + TAG_LEN;
+/// v2 HELLO answer: a sensor body, the host's and the bridge's nonce, tag.
+pub const HELLO_ACK_LEN: usize = 40 + 2 * NONCE_LEN + TAG_LEN;
+/// Slack of the sequence window: a sensor frame's `seq` may advance by at
+/// most the number of commands sent since the last accepted frame plus this
+/// (a bridge answers each command at most once).
+pub const SEQ_SLACK: u32 = 8;
 /// Frame type: sensors (bridge → host).
 pub const TYPE_SENSOR: u8 = 0x01;
 /// Frame type: command (host → bridge).
@@ -78,6 +99,8 @@ pub enum FrameError {
     Magic,
     Version,
     Type,
+    /// The tag does not verify (protocol v2): wrong key, wrong session, forged.
+    Auth,
 }
 
 /// Sensor frame (bridge → host), 44 bytes.
@@ -211,6 +234,240 @@ pub fn seq_newer(new: u32, last: u32) -> bool {
     (new.wrapping_sub(last) as i32) > 0
 }
 
+/// Whether `new` is after `last` by at most `window` (a sequence number that
+/// jumps further is not trusted: it cannot be the peer's next frame).
+#[inline]
+pub fn seq_in_window(new: u32, last: u32, window: u32) -> bool {
+    let d = new.wrapping_sub(last);
+    d >= 1 && d <= window
+}
+
+/// A datagram on the wire (the longest frame fits).
+#[derive(Clone, Copy)]
+pub struct Wire {
+    buf: [u8; HELLO_ACK_LEN],
+    len: usize,
+}
+
+impl Wire {
+    pub fn bytes(&self) -> &[u8] {
+        &self.buf[..self.len]
+    }
+    /// Flip one bit of the frame body (fault injection): byte `j` modulo
+    /// the body length, so the CRC or tag no longer matches.
+    pub fn corrupt(&mut self, j: usize) {
+        let body = self.len.saturating_sub(4).max(1);
+        self.buf[j % body] ^= 0x04;
+    }
+    fn from(b: &[u8]) -> Wire {
+        let mut w = Wire { buf: [0; HELLO_ACK_LEN], len: b.len() };
+        w.buf[..b.len()].copy_from_slice(b);
+        w
+    }
+}
+
+fn check_v2(buf: &[u8], len: usize, kind: u8, mac: &HmacSha256) -> Result<(), FrameError> {
+    if buf.len() != len {
+        return Err(FrameError::Length);
+    }
+    if !auth::verify(mac, &buf[..len - TAG_LEN], &buf[len - TAG_LEN..]) {
+        return Err(FrameError::Auth);
+    }
+    if u16::from_le_bytes([buf[0], buf[1]]) != MAGIC {
+        return Err(FrameError::Magic);
+    }
+    if buf[2] != VERSION_2 {
+        return Err(FrameError::Version);
+    }
+    if buf[3] != kind {
+        return Err(FrameError::Type);
+    }
+    Ok(())
+}
+
+fn header_v2(buf: &mut [u8], kind: u8) {
+    buf[0..2].copy_from_slice(&MAGIC.to_le_bytes());
+    buf[2] = VERSION_2;
+    buf[3] = kind;
+}
+
+fn put_sensor_body(b: &mut [u8], f: &SensorFrame) {
+    b[4..8].copy_from_slice(&f.seq.to_le_bytes());
+    b[8..16].copy_from_slice(&f.timestamp_us.to_le_bytes());
+    b[16..20].copy_from_slice(&f.echo_seq.to_le_bytes());
+    b[20..22].copy_from_slice(&f.status.to_le_bytes());
+    b[24..28].copy_from_slice(&f.p_aw_pa.to_le_bytes());
+    b[28..32].copy_from_slice(&f.p_bel_pa.to_le_bytes());
+    b[32..36].copy_from_slice(&f.flow_m3ps.to_le_bytes());
+    b[36..40].copy_from_slice(&f.h_m.to_le_bytes());
+}
+
+fn sensor_body(b: &[u8]) -> SensorFrame {
+    SensorFrame {
+        seq: u32_at(b, 4),
+        timestamp_us: u64_at(b, 8),
+        echo_seq: u32_at(b, 16),
+        status: u16::from_le_bytes([b[20], b[21]]),
+        p_aw_pa: f32_at(b, 24),
+        p_bel_pa: f32_at(b, 28),
+        flow_m3ps: f32_at(b, 32),
+        h_m: f32_at(b, 36),
+    }
+}
+
+fn nonce_at(b: &[u8], i: usize) -> [u8; NONCE_LEN] {
+    let mut n = [0u8; NONCE_LEN];
+    n.copy_from_slice(&b[i..i + NONCE_LEN]);
+    n
+}
+
+/// The framing of one side of a link: v1 (CRC) or v2 (tags under the
+/// long-term key for the HELLO exchange and under the session key after it).
+#[derive(Clone)]
+pub enum Link {
+    /// Protocol v1: CRC-32 only, no authentication (`insecure`).
+    V1,
+    /// Protocol v2.
+    V2 { long: HmacSha256, session: Option<HmacSha256> },
+}
+
+impl Link {
+    /// A v2 link with `key`, before the HELLO exchange.
+    pub fn v2(key: &Key) -> Link {
+        Link::V2 { long: key.mac(), session: None }
+    }
+    pub fn version(&self) -> u8 {
+        match self {
+            Link::V1 => VERSION,
+            Link::V2 { .. } => VERSION_2,
+        }
+    }
+    /// Start the session of nonces `host`, `bridge` (v2; no-op for v1).
+    pub fn start_session(&mut self, host: &[u8; NONCE_LEN], bridge: &[u8; NONCE_LEN]) {
+        if let Link::V2 { long, session } = self {
+            *session = Some(auth::session_mac(long, host, bridge));
+        }
+    }
+    fn session(long: &HmacSha256, session: &Option<HmacSha256>) -> HmacSha256 {
+        // Before a session exists, frames are tagged with the long-term key,
+        // which the peer refuses for session frames: harmless, never trusted.
+        session.as_ref().unwrap_or(long).clone()
+    }
+    pub fn encode_command(&self, c: &CommandFrame) -> Wire {
+        match self {
+            Link::V1 => Wire::from(&c.encode()),
+            Link::V2 { long, session } => {
+                let mut b = [0u8; COMMAND_LEN_V2];
+                header_v2(&mut b, TYPE_COMMAND);
+                b[4..8].copy_from_slice(&c.seq.to_le_bytes());
+                b[8..16].copy_from_slice(&c.timestamp_us.to_le_bytes());
+                b[16..20].copy_from_slice(&c.duty.to_le_bytes());
+                // HELLO is a frame type of its own in v2, never a flag.
+                b[20] = c.flags & !flags::HELLO;
+                let t = auth::tag(&Self::session(long, session), &b[..24]);
+                b[24..].copy_from_slice(&t);
+                Wire::from(&b)
+            }
+        }
+    }
+    pub fn decode_command(&self, b: &[u8]) -> Result<CommandFrame, FrameError> {
+        match self {
+            Link::V1 => CommandFrame::decode(b),
+            Link::V2 { long, session } => {
+                let Some(s) = session else { return Err(FrameError::Auth) };
+                let _ = long;
+                check_v2(b, COMMAND_LEN_V2, TYPE_COMMAND, s)?;
+                if b[20] & flags::HELLO != 0 {
+                    return Err(FrameError::Type);
+                }
+                Ok(CommandFrame { seq: u32_at(b, 4), timestamp_us: u64_at(b, 8), duty: f32_at(b, 16), flags: b[20] })
+            }
+        }
+    }
+    pub fn encode_sensor(&self, f: &SensorFrame) -> Wire {
+        match self {
+            Link::V1 => Wire::from(&f.encode()),
+            Link::V2 { long, session } => {
+                let mut b = [0u8; SENSOR_LEN_V2];
+                header_v2(&mut b, TYPE_SENSOR);
+                put_sensor_body(&mut b, f);
+                let t = auth::tag(&Self::session(long, session), &b[..40]);
+                b[40..].copy_from_slice(&t);
+                Wire::from(&b)
+            }
+        }
+    }
+    pub fn decode_sensor(&self, b: &[u8]) -> Result<SensorFrame, FrameError> {
+        match self {
+            Link::V1 => SensorFrame::decode(b),
+            Link::V2 { session, .. } => {
+                let Some(s) = session else { return Err(FrameError::Auth) };
+                check_v2(b, SENSOR_LEN_V2, TYPE_SENSOR, s)?;
+                Ok(sensor_body(b))
+            }
+        }
+    }
+    /// The host's HELLO (v1: a command frame with the HELLO flag; v2: its
+    /// own frame with the host's nonce, under the long-term key).
+    pub fn encode_hello(&self, seq: u32, timestamp_us: u64, host_nonce: &[u8; NONCE_LEN]) -> Wire {
+        match self {
+            Link::V1 => Wire::from(&CommandFrame { seq, timestamp_us, duty: 0.0, flags: flags::HELLO }.encode()),
+            Link::V2 { long, .. } => {
+                let mut b = [0u8; HELLO_LEN];
+                header_v2(&mut b, TYPE_HELLO);
+                b[4..8].copy_from_slice(&seq.to_le_bytes());
+                b[8..16].copy_from_slice(&timestamp_us.to_le_bytes());
+                b[16..32].copy_from_slice(host_nonce);
+                let t = auth::tag(long, &b[..32]);
+                b[32..].copy_from_slice(&t);
+                Wire::from(&b)
+            }
+        }
+    }
+    /// A v2 HELLO: its seq and the host's nonce.
+    pub fn decode_hello(&self, b: &[u8]) -> Result<(u32, [u8; NONCE_LEN]), FrameError> {
+        match self {
+            Link::V1 => Err(FrameError::Version),
+            Link::V2 { long, .. } => {
+                check_v2(b, HELLO_LEN, TYPE_HELLO, long)?;
+                Ok((u32_at(b, 4), nonce_at(b, 16)))
+            }
+        }
+    }
+    /// The bridge's answer to a HELLO (v1: a sensor frame; v2: a sensor body
+    /// with both nonces, under the long-term key).
+    pub fn encode_hello_ack(&self, f: &SensorFrame, host_nonce: &[u8; NONCE_LEN], bridge_nonce: &[u8; NONCE_LEN]) -> Wire {
+        match self {
+            Link::V1 => Wire::from(&f.encode()),
+            Link::V2 { long, .. } => {
+                let mut b = [0u8; HELLO_ACK_LEN];
+                header_v2(&mut b, TYPE_HELLO_ACK);
+                put_sensor_body(&mut b, f);
+                b[40..56].copy_from_slice(host_nonce);
+                b[56..72].copy_from_slice(bridge_nonce);
+                let t = auth::tag(long, &b[..72]);
+                b[72..].copy_from_slice(&t);
+                Wire::from(&b)
+            }
+        }
+    }
+    /// A HELLO answer for `host_nonce` (v2: any other nonce is refused as
+    /// [`FrameError::Auth`], so answers to an older HELLO do not count):
+    /// the frame and the bridge's nonce.
+    pub fn decode_hello_ack(&self, b: &[u8], host_nonce: &[u8; NONCE_LEN]) -> Result<(SensorFrame, [u8; NONCE_LEN]), FrameError> {
+        match self {
+            Link::V1 => Ok((SensorFrame::decode(b)?, [0; NONCE_LEN])),
+            Link::V2 { long, .. } => {
+                check_v2(b, HELLO_ACK_LEN, TYPE_HELLO_ACK, long)?;
+                if &nonce_at(b, 40) != host_nonce {
+                    return Err(FrameError::Auth);
+                }
+                Ok((sensor_body(b), nonce_at(b, 56)))
+            }
+        }
+    }
+}
+
 /// `[runtime.udp]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -221,23 +478,46 @@ pub struct UdpConfig {
     pub bridge: String,
     /// How long `activate` waits for the bridge's first frame, s.
     pub handshake_timeout: f64,
+    /// The pre-shared key's file (protocol v2; mode 0600). Empty = none.
+    pub key_file: String,
+    /// Protocol v1 without authentication (no key; a spoofed datagram can
+    /// steer the plate): only for bridges that cannot do v2.
+    pub insecure: bool,
 }
 
 impl Default for UdpConfig {
     fn default() -> Self {
-        Self { bind: "0.0.0.0:0".into(), bridge: "127.0.0.1:5005".into(), handshake_timeout: 1.0 }
+        Self { bind: "0.0.0.0:0".into(), bridge: "127.0.0.1:5005".into(), handshake_timeout: 1.0, key_file: String::new(), insecure: false }
+    }
+}
+
+impl UdpConfig {
+    /// The link this configuration asks for: v2 with the key file's key, or
+    /// v1 when `insecure`. The error names the key and the file, never the key.
+    pub fn link(&self) -> Result<Link, String> {
+        match (self.insecure, self.key_file.is_empty()) {
+            (true, true) => Ok(Link::V1),
+            (true, false) => Err("runtime.udp: insecure = true (protocol v1) and a key_file (protocol v2) exclude each other".into()),
+            (false, true) => Err("runtime.udp.key_file: protocol v2 needs a pre-shared key file (hex, mode 0600, docs/udp-protocol.md); runtime.udp.insecure = true selects the unauthenticated v1".into()),
+            (false, false) => Key::load(std::path::Path::new(&self.key_file)).map(|k| Link::v2(&k)).map_err(|e| format!("runtime.udp.key_file: {e}")),
+        }
     }
 }
 
 /// The UDP bridge backend.
 pub struct UdpBackend {
     cfg: UdpConfig,
+    link: Link,
     sock: Option<UdpSocket>,
     peer: Option<SocketAddr>,
     seq_out: u32,
+    /// Enable of the last 128 commands sent, bit i = seq_out − i.
+    enable_hist: u128,
+    /// Commands sent since the last accepted frame (the sequence window).
+    sent_since_rx: u32,
     last_seq_in: Option<u32>,
     last: Reading,
-    pending: Option<SensorFrame>,
+    pending: Option<Reading>,
     stats: BackendStats,
     t0: Instant,
 }
@@ -248,9 +528,12 @@ impl UdpBackend {
     pub fn new(cfg: UdpConfig) -> Self {
         Self {
             cfg,
+            link: Link::V1,
             sock: None,
             peer: None,
             seq_out: 0,
+            enable_hist: 0,
+            sent_since_rx: 0,
             last_seq_in: None,
             last: Reading::default(),
             pending: None,
@@ -262,12 +545,16 @@ impl UdpBackend {
     pub fn local_addr(&self) -> Option<SocketAddr> {
         self.sock.as_ref().and_then(|s| s.local_addr().ok())
     }
+    /// The protocol version in use (after `configure`).
+    pub fn version(&self) -> u8 {
+        self.link.version()
+    }
 
-    fn send(&mut self, duty: f64, fl: u8) -> Result<(), BackendError> {
+    fn send_wire(&mut self, w: &Wire, enable: bool) -> Result<(), BackendError> {
         let (Some(sock), Some(peer)) = (self.sock.as_ref(), self.peer) else { return Err(NOT_CONFIGURED) };
-        self.seq_out = self.seq_out.wrapping_add(1);
-        let f = CommandFrame { seq: self.seq_out, timestamp_us: self.t0.elapsed().as_micros() as u64, duty: duty as f32, flags: fl };
-        match sock.send_to(&f.encode(), peer) {
+        self.enable_hist = self.enable_hist << 1 | enable as u128;
+        self.sent_since_rx = self.sent_since_rx.saturating_add(1);
+        match sock.send_to(w.bytes(), peer) {
             Ok(_) => {
                 self.stats.commands_sent += 1;
                 Ok(())
@@ -277,34 +564,67 @@ impl UdpBackend {
         }
     }
 
-    /// Drain the socket; returns the newest valid frame. Allocation-free.
-    fn drain(&mut self) -> Result<Option<SensorFrame>, BackendError> {
-        let sock = self.sock.as_ref().ok_or(NOT_CONFIGURED)?;
-        let mut newest: Option<SensorFrame> = self.pending.take();
+    fn send(&mut self, duty: f64, fl: u8) -> Result<(), BackendError> {
+        self.seq_out = self.seq_out.wrapping_add(1);
+        let f = CommandFrame { seq: self.seq_out, timestamp_us: self.t0.elapsed().as_micros() as u64, duty: duty as f32, flags: fl };
+        let w = self.link.encode_command(&f);
+        self.send_wire(&w, fl & flags::ENABLE != 0)
+    }
+
+    fn send_hello(&mut self, host_nonce: &[u8; NONCE_LEN]) -> Result<(), BackendError> {
+        self.seq_out = self.seq_out.wrapping_add(1);
+        let w = self.link.encode_hello(self.seq_out, self.t0.elapsed().as_micros() as u64, host_nonce);
+        self.send_wire(&w, false)
+    }
+
+    /// Sequence window and echo of an authentic frame; the reading it gives,
+    /// or None (dropped and counted).
+    fn accept(&mut self, f: &SensorFrame) -> Option<Reading> {
+        if let Some(last) = self.last_seq_in {
+            if !seq_newer(f.seq, last) {
+                self.stats.dropped_stale += 1;
+                return None;
+            }
+            if !seq_in_window(f.seq, last, self.sent_since_rx.saturating_add(SEQ_SLACK)) {
+                self.stats.dropped_window += 1;
+                return None;
+            }
+        }
+        // echo_seq must name a command that was sent: age in 0 … seq_out.
+        let age = self.seq_out.wrapping_sub(f.echo_seq);
+        if (age as i32) < 0 {
+            self.stats.dropped_window += 1;
+            return None;
+        }
+        self.last_seq_in = Some(f.seq);
+        self.sent_since_rx = 0;
+        self.stats.frames_ok += 1;
+        let echo_enable = (age < 128).then(|| (self.enable_hist >> age) & 1 == 1);
+        Some(Reading { sensors: f.sensors(), fresh: true, status: f.status, missed_in_row: 0, echo_age: Some(age), echo_enable })
+    }
+
+    /// Drain the socket: every accepted frame but the newest goes to
+    /// `earlier` (oldest first); returns the newest. Allocation-free.
+    fn drain(&mut self, earlier: &mut dyn FnMut(&Reading)) -> Result<Option<Reading>, BackendError> {
+        let mut newest: Option<Reading> = self.pending.take();
         let mut buf = [0u8; 256];
         loop {
+            let sock = self.sock.as_ref().ok_or(NOT_CONFIGURED)?;
             match sock.recv_from(&mut buf) {
                 Ok((n, src)) => {
                     if Some(src) != self.peer {
                         self.stats.dropped_source += 1;
                         continue;
                     }
-                    match SensorFrame::decode(&buf[..n]) {
+                    match self.link.decode_sensor(&buf[..n]) {
                         Ok(f) => {
-                            let stale = match self.last_seq_in {
-                                Some(last) => !seq_newer(f.seq, last),
-                                None => false,
-                            };
-                            if stale {
-                                self.stats.dropped_stale += 1;
-                                continue;
+                            if let Some(r) = self.accept(&f) {
+                                if let Some(prev) = newest.replace(r) {
+                                    earlier(&prev);
+                                }
                             }
-                            self.last_seq_in = Some(f.seq);
-                            self.stats.frames_ok += 1;
-                            newest = Some(f);
                         }
-                        Err(FrameError::Crc) => self.stats.dropped_crc += 1,
-                        Err(_) => self.stats.dropped_malformed += 1,
+                        Err(e) => self.count(e),
                     }
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => break,
@@ -317,6 +637,61 @@ impl UdpBackend {
         }
         Ok(newest)
     }
+
+    fn count(&mut self, e: FrameError) {
+        match e {
+            FrameError::Crc => self.stats.dropped_crc += 1,
+            FrameError::Auth => self.stats.dropped_auth += 1,
+            _ => self.stats.dropped_malformed += 1,
+        }
+    }
+
+    /// The HELLO exchange; the first reading. v2: a fresh host nonce per
+    /// attempt, and only the answer naming the latest one starts the session.
+    fn handshake(&mut self) -> Result<Reading, BackendError> {
+        let timeout = Duration::try_from_secs_f64(self.cfg.handshake_timeout)
+            .map_err(|_| BackendError::new(ErrorKind::Config, "runtime.udp.handshake_timeout must be a positive number of seconds"))?;
+        let deadline = Instant::now() + timeout;
+        let mut next_hello = Instant::now();
+        let mut host_nonce = [0u8; NONCE_LEN];
+        let mut buf = [0u8; 256];
+        while Instant::now() < deadline {
+            if Instant::now() >= next_hello {
+                if matches!(self.link, Link::V2 { .. }) {
+                    host_nonce = auth::nonce().map_err(|e| BackendError::io("reading /dev/urandom for the session nonce", &e))?;
+                }
+                self.send_hello(&host_nonce)?;
+                next_hello = Instant::now() + Duration::from_millis(100);
+            }
+            loop {
+                let sock = self.sock.as_ref().ok_or(NOT_CONFIGURED)?;
+                match sock.recv_from(&mut buf) {
+                    Ok((n, src)) => {
+                        if Some(src) != self.peer {
+                            self.stats.dropped_source += 1;
+                            continue;
+                        }
+                        match self.link.decode_hello_ack(&buf[..n], &host_nonce) {
+                            Ok((f, bridge_nonce)) => {
+                                if let Some(r) = self.accept(&f) {
+                                    self.link.start_session(&host_nonce, &bridge_nonce);
+                                    return Ok(r);
+                                }
+                            }
+                            Err(e) => self.count(e),
+                        }
+                    }
+                    Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::ConnectionRefused | std::io::ErrorKind::Interrupted) => break,
+                    Err(e) => return Err(BackendError::io("udp receive", &e)),
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Err(BackendError::owned(
+            ErrorKind::Timeout,
+            format!("no valid frame (protocol v{}) from the bridge {} within {} s", self.link.version(), self.cfg.bridge, self.cfg.handshake_timeout),
+        ))
+    }
 }
 
 impl Backend for UdpBackend {
@@ -324,6 +699,7 @@ impl Backend for UdpBackend {
         "udp"
     }
     fn configure(&mut self, _ts_s: f64) -> Result<(), BackendError> {
+        self.link = self.cfg.link().map_err(|e| BackendError::owned(ErrorKind::Config, e))?;
         let peer = self
             .cfg
             .bridge
@@ -339,37 +715,19 @@ impl Backend for UdpBackend {
         Ok(())
     }
     fn activate(&mut self) -> Result<(), BackendError> {
-        if !(self.cfg.handshake_timeout > 0.0 && self.cfg.handshake_timeout.is_finite()) {
-            return Err(BackendError::new(ErrorKind::Config, "runtime.udp.handshake_timeout must be a positive number of seconds"));
-        }
-        let deadline = Instant::now() + Duration::from_secs_f64(self.cfg.handshake_timeout);
-        let mut next_hello = Instant::now();
-        while Instant::now() < deadline {
-            if Instant::now() >= next_hello {
-                self.send(0.0, flags::HELLO)?;
-                next_hello = Instant::now() + Duration::from_millis(100);
-            }
-            if let Some(f) = self.drain()? {
-                self.last = Reading { sensors: f.sensors(), fresh: true, status: f.status, missed_in_row: 0 };
-                self.pending = Some(f);
-                return Ok(());
-            }
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        Err(BackendError::owned(
-            ErrorKind::Timeout,
-            format!("no valid frame from the bridge {} within {} s", self.cfg.bridge, self.cfg.handshake_timeout),
-        ))
+        let r = self.handshake()?;
+        self.last = r;
+        self.pending = Some(r);
+        Ok(())
     }
     #[inline]
-    fn read(&mut self, _t_s: f64) -> Result<Reading, BackendError> {
-        match self.drain()? {
-            Some(f) => {
-                if f.status & status::SENSOR_FAULT != 0 {
-                    return Err(BackendError::new(ErrorKind::Sensor, "the bridge reports a sensor fault"));
-                }
-                self.last = Reading { sensors: f.sensors(), fresh: true, status: f.status, missed_in_row: 0 };
-            }
+    fn read(&mut self, t_s: f64) -> Result<Reading, BackendError> {
+        self.read_each(t_s, &mut |_| {})
+    }
+    #[inline]
+    fn read_each(&mut self, _t_s: f64, earlier: &mut dyn FnMut(&Reading)) -> Result<Reading, BackendError> {
+        match self.drain(earlier)? {
+            Some(r) => self.last = r,
             None => {
                 self.stats.frames_missed += 1;
                 self.last.fresh = false;
@@ -405,6 +763,7 @@ impl Backend for UdpBackend {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::backend::status;
 
     #[test]
     fn crc_check_value() {
@@ -491,6 +850,8 @@ mod tests {
             bind: "127.0.0.1:0".into(),
             bridge: peer.local_addr().unwrap().to_string(),
             handshake_timeout: 0.5,
+            insecure: true,
+            ..Default::default()
         });
         b.configure(1e-3).unwrap();
         b
@@ -522,9 +883,10 @@ mod tests {
         assert!(!r.fresh);
         assert_eq!(r.missed_in_row, 1);
         assert_eq!(r.sensors.h_m, 0.010f32 as f64);
-        // The newest valid frame wins.
-        bridge.send_to(&frame(20, 0.011), host).unwrap();
-        bridge.send_to(&frame(21, 0.012), host).unwrap();
+        // The newest valid frame wins (within the sequence window: no
+        // command was sent, so at most SEQ_SLACK ahead of the last one).
+        bridge.send_to(&frame(14, 0.011), host).unwrap();
+        bridge.send_to(&frame(15, 0.012), host).unwrap();
         std::thread::sleep(Duration::from_millis(20));
         let r = b.read(0.002).unwrap();
         assert_eq!((r.fresh, r.missed_in_row, r.sensors.h_m), (true, 0, 0.012f32 as f64));
@@ -547,5 +909,123 @@ mod tests {
         assert_eq!((got[0].seq, got[0].duty, got[0].flags), (1, 0.5, flags::ENABLE));
         assert_eq!((got[1].seq, got[1].duty, got[1].flags), (2, 0.0, 0));
         assert!(got[2..].iter().all(|c| c.duty == 0.0 && c.flags == flags::SAFE_STOP));
+    }
+
+    // ── issue 14: every frame, the window, the echo, protocol v2 ─────────
+
+    /// Two frames in one cycle, the first insane or flagged: the loop's
+    /// callback sees the first, the newest is returned; both counted.
+    #[test]
+    fn every_frame_of_a_burst_is_handed_out() {
+        let bridge = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let mut b = backend_with_peer(&bridge);
+        let host = b.local_addr().unwrap();
+        let f1 = SensorFrame { seq: 1, status: status::SENSOR_FAULT, h_m: 0.040, ..Default::default() };
+        let f2 = SensorFrame { seq: 2, h_m: 0.016, ..Default::default() };
+        bridge.send_to(&f1.encode(), host).unwrap();
+        bridge.send_to(&f2.encode(), host).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        let mut seen = Vec::new();
+        let r = b.read_each(0.0, &mut |e| seen.push(*e)).unwrap();
+        assert_eq!(seen.len(), 1);
+        assert_eq!((seen[0].sensors.h_m, seen[0].status), (0.040f32 as f64, status::SENSOR_FAULT));
+        assert_eq!(r.sensors.h_m, 0.016f32 as f64);
+        assert_eq!(b.stats().frames_ok, 2);
+    }
+
+    /// A forged jump of 2³¹ − 16 no longer makes every genuine frame stale:
+    /// it lies outside the window and is dropped; an echo of a command never
+    /// sent is dropped; the echo age and the echoed enable are reported.
+    #[test]
+    fn sequence_window_and_echo() {
+        let bridge = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let mut b = backend_with_peer(&bridge);
+        let host = b.local_addr().unwrap();
+        let frame = |seq: u32, echo: u32| SensorFrame { seq, echo_seq: echo, h_m: 0.016, ..Default::default() }.encode();
+        let settle = || std::thread::sleep(Duration::from_millis(20));
+        b.write(&PwmCommand { duty: 0.1, enable: true }).unwrap(); // seq 1, enable
+        b.write(&PwmCommand { duty: 0.0, enable: false }).unwrap(); // seq 2, off
+        b.write(&PwmCommand { duty: 0.1, enable: true }).unwrap(); // seq 3, enable
+        bridge.send_to(&frame(100, 3), host).unwrap();
+        settle();
+        let r = b.read(0.0).unwrap();
+        assert_eq!((r.fresh, r.echo_age, r.echo_enable), (true, Some(0), Some(true)));
+        bridge.send_to(&frame(100u32.wrapping_add((1 << 31) - 16), 3), host).unwrap(); // forged jump
+        bridge.send_to(&frame(101, 2), host).unwrap(); // genuine, answers seq 2 (enable off), 1 cycle late
+        settle();
+        let r = b.read(0.0).unwrap();
+        assert_eq!((r.fresh, r.echo_age, r.echo_enable), (true, Some(1), Some(false)));
+        assert_eq!(b.stats().dropped_window, 1);
+        bridge.send_to(&frame(102, 9), host).unwrap(); // echo of a command never sent
+        settle();
+        assert!(!b.read(0.0).unwrap().fresh);
+        assert_eq!(b.stats().dropped_window, 2);
+        // After 20 commands without an answer the window has grown with them.
+        for _ in 0..20 {
+            b.write(&PwmCommand { duty: 0.1, enable: true }).unwrap();
+        }
+        bridge.send_to(&frame(125, 23), host).unwrap();
+        settle();
+        assert_eq!(b.read(0.0).unwrap().echo_age, Some(0));
+    }
+
+    /// The test vector of docs/udp-protocol.md, computed there with Python's
+    /// `hmac`/`hashlib` (an implementation independent of this one).
+    #[test]
+    fn v2_test_vector() {
+        let key = Key::from_bytes(&(0u8..32).collect::<Vec<_>>()).unwrap();
+        let hn: [u8; 16] = std::array::from_fn(|i| 0xA0 + i as u8);
+        let bn: [u8; 16] = std::array::from_fn(|i| 0xB0 + i as u8);
+        let hex = |b: &[u8]| b.iter().map(|x| format!("{x:02X}")).collect::<Vec<_>>().join(" ");
+        let mut host = Link::v2(&key);
+        assert_eq!(
+            hex(host.encode_hello(1, 0, &hn).bytes()),
+            "54 4C 02 04 01 00 00 00 00 00 00 00 00 00 00 00 A0 A1 A2 A3 A4 A5 A6 A7 A8 A9 AA AB AC AD AE AF 72 DE F5 9F 1F 93 4E 35 21 E2 7B 18 BC 3A 9D DC"
+        );
+        host.start_session(&hn, &bn);
+        let cmd = CommandFrame { seq: 2, timestamp_us: 1000, duty: 0.25, flags: flags::ENABLE };
+        assert_eq!(
+            hex(host.encode_command(&cmd).bytes()),
+            "54 4C 02 02 02 00 00 00 E8 03 00 00 00 00 00 00 00 00 80 3E 01 00 00 00 64 C5 C4 74 7C E4 B9 F8 E3 6C BB 84 0D 2A 03 FE"
+        );
+        let sen = SensorFrame { seq: 1, timestamp_us: 1000, echo_seq: 2, status: 1, p_aw_pa: 500.0, p_bel_pa: 501.0, flow_m3ps: 1e-4, h_m: 0.0166 };
+        let w = host.encode_sensor(&sen);
+        assert_eq!(
+            hex(w.bytes()),
+            "54 4C 02 01 01 00 00 00 E8 03 00 00 00 00 00 00 02 00 00 00 01 00 00 00 00 00 FA 43 00 80 FA 43 17 B7 D1 38 B9 FC 87 3C B5 AF 21 F1 1E DC E0 79 9E 5B 5D 0D D8 B2 E4 8F"
+        );
+        assert_eq!(host.decode_sensor(w.bytes()), Ok(sen));
+    }
+
+    /// v2 refuses what v1 would take: a frame without the key (valid CRC or
+    /// a tag under another key), a frame of an old session, a HELLO answer
+    /// for another nonce, a v1 frame; every bit flip.
+    #[test]
+    fn v2_refuses_spoofed_replayed_and_mutated_frames() {
+        let key = Key::from_bytes(&[7u8; 32]).unwrap();
+        let other = Key::from_bytes(&[8u8; 32]).unwrap();
+        let (hn, bn, bn2) = ([1u8; 16], [2u8; 16], [3u8; 16]);
+        let mut a = Link::v2(&key);
+        a.start_session(&hn, &bn);
+        let f = SensorFrame { seq: 5, echo_seq: 4, h_m: 0.016, ..Default::default() };
+        let good = a.encode_sensor(&f);
+        assert_eq!(a.decode_sensor(good.bytes()), Ok(f));
+        let mut spoof = Link::v2(&other);
+        spoof.start_session(&hn, &bn);
+        assert_eq!(a.decode_sensor(spoof.encode_sensor(&f).bytes()), Err(FrameError::Auth));
+        assert_eq!(a.decode_sensor(&f.encode()), Err(FrameError::Length), "a v1 frame");
+        let mut next = Link::v2(&key);
+        next.start_session(&hn, &bn2); // the next session: same host nonce even
+        assert_eq!(next.decode_sensor(good.bytes()), Err(FrameError::Auth), "replay from an old session");
+        for i in 0..good.bytes().len() * 8 {
+            let mut m = good.bytes().to_vec();
+            m[i / 8] ^= 1 << (i % 8);
+            assert!(a.decode_sensor(&m).is_err(), "bit {i}");
+        }
+        let ack = a.encode_hello_ack(&f, &hn, &bn);
+        assert_eq!(a.decode_hello_ack(ack.bytes(), &hn), Ok((f, bn)));
+        assert_eq!(a.decode_hello_ack(ack.bytes(), &[9u8; 16]), Err(FrameError::Auth), "an answer to an older HELLO");
+        let fresh = Link::v2(&key);
+        assert_eq!(fresh.decode_sensor(good.bytes()), Err(FrameError::Auth), "no session yet");
     }
 }
