@@ -77,29 +77,46 @@ fn sim_loop_allocates_nothing() {
     assert_eq!(n, 0, "{n} allocations in the loop");
 }
 
+/// The udp loop, protocol v2 (every frame tagged and verified with
+/// HMAC-SHA256, every frame checked by the supervisor), allocates nothing.
 #[test]
 fn udp_loop_allocates_nothing() {
-    use run::udp::{CommandFrame, SensorFrame};
+    use run::udp::{CommandFrame, Link, SensorFrame};
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let key_path = dir.path().join("k.key");
+    std::fs::write(&key_path, "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n").unwrap();
+    std::fs::set_permissions(&key_path, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let key = run::auth::Key::load(&key_path).unwrap();
     let bridge = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     bridge.set_read_timeout(Some(std::time::Duration::from_millis(200))).unwrap();
     let addr = bridge.local_addr().unwrap();
-    // A minimal bridge thread: answers every command with a plausible frame.
+    // A minimal v2 bridge thread: the HELLO exchange, then answers every
+    // command with a plausible frame whose ENABLED mirrors the command.
     let t = std::thread::spawn(move || {
-        let mut buf = [0u8; 64];
+        let mut link = Link::v2(&key);
+        let mut buf = [0u8; 128];
         let mut seq = 0u32;
         while let Ok((n, src)) = bridge.recv_from(&mut buf) {
-            let Ok(c) = CommandFrame::decode(&buf[..n]) else { continue };
+            let plausible = |seq: u32, echo_seq: u32, status: u16| SensorFrame { seq, echo_seq, status, p_aw_pa: 500.0 + (seq % 7) as f32, p_bel_pa: 500.0 - (seq % 5) as f32, flow_m3ps: 1e-6 * (seq % 11) as f32, h_m: 0.0166 + 1e-6 * (seq % 3) as f32, ..Default::default() };
+            if let Ok((hseq, hn)) = link.decode_hello(&buf[..n]) {
+                let bn = [0x5Au8; 16];
+                link.start_session(&hn, &bn);
+                seq += 1;
+                let _ = bridge.send_to(link.encode_hello_ack(&plausible(seq, hseq, 0), &hn, &bn).bytes(), src);
+                continue;
+            }
+            let Ok(c): Result<CommandFrame, _> = link.decode_command(&buf[..n]) else { continue };
             seq += 1;
-            let f = SensorFrame { seq, echo_seq: c.seq, p_aw_pa: 500.0 + (seq % 7) as f32, p_bel_pa: 500.0 - (seq % 5) as f32, flow_m3ps: 1e-6 * (seq % 11) as f32, h_m: 0.0166 + 1e-6 * (seq % 3) as f32, ..Default::default() };
-            let _ = bridge.send_to(&f.encode(), src);
+            let status = (c.flags & run::udp::flags::ENABLE != 0) as u16 * run::backend::status::ENABLED;
+            let _ = bridge.send_to(link.encode_sensor(&plausible(seq, c.seq, status)).bytes(), src);
             if c.flags & run::udp::flags::SAFE_STOP != 0 {
                 break;
             }
         }
     });
-    let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("u.toml");
-    std::fs::write(&cfg, format!("[runtime]\nbackend = \"udp\"\n[runtime.udp]\nbind = \"127.0.0.1:0\"\nbridge = \"{addr}\"\n[runtime.supervisor]\nmax_missed_in_row = 1000\n")).unwrap();
+    std::fs::write(&cfg, format!("[runtime]\nbackend = \"udp\"\n[runtime.udp]\nbind = \"127.0.0.1:0\"\nbridge = \"{addr}\"\nkey_file = \"k.key\"\n[runtime.supervisor]\nmax_missed_in_row = 1000\nmax_echo_age = 1000\n")).unwrap();
     let args = run::RunArgs { config: Some(cfg), backend: None, ..run::RunArgs::sim(1.0, "unused.csv".into()) };
     let p = run::prepare(&args).unwrap();
     let (n, out) = count_loop(p, 1000);

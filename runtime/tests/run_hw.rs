@@ -130,12 +130,40 @@ struct Bridge {
     child: std::process::Child,
     addr: String,
     out: std::io::BufReader<std::process::ChildStdout>,
+    /// The pre-shared key file (protocol v2), None with `--insecure`.
+    key: Option<std::path::PathBuf>,
+    _keydir: tempfile::TempDir,
+}
+
+/// A fresh random key in a file of mode 0600 in `dir`.
+fn key_file(dir: &Path) -> std::path::PathBuf {
+    use std::os::unix::fs::PermissionsExt;
+    let mut k = [0u8; 32];
+    use std::io::Read;
+    std::fs::File::open("/dev/urandom").unwrap().read_exact(&mut k).unwrap();
+    let p = dir.join("bridge.key");
+    std::fs::write(&p, k.iter().map(|b| format!("{b:02x}")).collect::<String>() + "\n").unwrap();
+    std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600)).unwrap();
+    p
 }
 
 impl Bridge {
+    /// A bridge-sim speaking protocol v2 with a fresh key (v1 when `opts`
+    /// says `--insecure`). Its watchdog is 600 ms unless `opts` sets it: the
+    /// host honours WATCHDOG now, and a loaded test machine can deschedule
+    /// the host loop for more than the 100 ms default.
     fn start(opts: &str) -> Bridge {
         use std::io::BufRead;
         let one = ONE_BRIDGE.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let keydir = tempfile::tempdir().unwrap();
+        let key = (!opts.contains("--insecure")).then(|| key_file(keydir.path()));
+        let mut opts = opts.to_string();
+        if let Some(k) = &key {
+            opts += &format!(" --key-file {}", k.display());
+        }
+        if !opts.contains("--watchdog-ms") {
+            opts += " --watchdog-ms 600";
+        }
         let mut child = testlung(&format!("bridge-sim --listen 127.0.0.1:0 {opts}"))
             .stdout(std::process::Stdio::piped())
             .spawn()
@@ -150,7 +178,7 @@ impl Bridge {
                 break line[i + "bridge-sim listening on ".len()..].trim().to_string();
             }
         };
-        Bridge { _one: one, child, addr, out }
+        Bridge { _one: one, child, addr, out, key, _keydir: keydir }
     }
     /// SIGTERM, wait, and return the summary line.
     fn stop(mut self) -> String {
@@ -167,14 +195,22 @@ impl Bridge {
 /// For the udp tests that are about another fault: on a loaded test machine
 /// the bridge-sim child can be descheduled for more than the default 10
 /// cycles, and a `missed_frames` stop would pre-empt the fault under test.
-const TOLERATE_LATE_ANSWERS: &str = "[runtime.supervisor]\nmax_missed_in_row = 500\n";
+/// (Late answers are also old ones: the echo-age rule is relaxed with it.)
+const TOLERATE_LATE_ANSWERS: &str = "[runtime.supervisor]\nmax_missed_in_row = 500\nmax_echo_age = 500\n";
 
 fn udp_run(bridge: &Bridge, duration: f64, extra: &str) -> (run::RunReport, std::path::PathBuf, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("rig.toml");
     std::fs::write(
         &cfg,
-        format!("[runtime]\nbackend = \"udp\"\n# these tests are about the protocol, not timing: tolerate a loaded test machine\ndeadline_late = 500.0\n[runtime.udp]\nbind = \"127.0.0.1:0\"\nbridge = \"{}\"\n{extra}", bridge.addr),
+        format!(
+            "[runtime]\nbackend = \"udp\"\n# these tests are about the protocol, not timing: tolerate a loaded test machine\ndeadline_late = 500.0\n[runtime.udp]\nbind = \"127.0.0.1:0\"\nbridge = \"{}\"\n{}\n{extra}",
+            bridge.addr,
+            match &bridge.key {
+                Some(k) => format!("key_file = \"{}\"", k.display()),
+                None => "insecure = true".into(),
+            }
+        ),
     )
     .unwrap();
     let log = dir.path().join("udp.csv");
@@ -194,7 +230,7 @@ fn last_command_is_safe(summary: &str) {
 fn udp_normal_run_completes() {
     let b = Bridge::start("");
     // Tolerant of a loaded CI machine: only a half-second blackout stops it.
-    let (r, log, _d) = udp_run(&b, 10.0, "[runtime.supervisor]\nmax_missed_in_row = 500\n");
+    let (r, log, _d) = udp_run(&b, 10.0, TOLERATE_LATE_ANSWERS);
     let summary = b.stop();
     assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
     assert_eq!(r.cycles, 10_000);
@@ -211,8 +247,10 @@ fn udp_normal_run_completes() {
 
 #[test]
 fn udp_with_five_percent_drops_runs_and_counts() {
-    let b = Bridge::start("--drop 0.05 --corrupt 0.01 --seed 3");
-    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nmax_missed_in_row = 500\n");
+    // v1, where a corrupted frame fails its CRC (under v2 it fails the MAC:
+    // `v2_refuses_spoofed_replayed_and_mutated_frames`).
+    let b = Bridge::start("--drop 0.05 --corrupt 0.01 --seed 3 --insecure");
+    let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
     let summary = b.stop();
     assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
     let s = r.backend;
@@ -267,17 +305,20 @@ fn udp_height_excursion_stops_in_the_same_cycle() {
 #[test]
 fn udp_stuck_sensor_stops_after_n_identical_readings() {
     let b = Bridge::start("--stuck h --fault-at 1.0");
-    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nfrozen_cycles = 200\nmax_missed_in_row = 500\n");
+    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nfrozen_cycles = 200\nmax_missed_in_row = 500\nmax_echo_age = 500\n");
     let summary = b.stop();
     assert_eq!(r.reason, run::supervisor::StopReason::Frozen(run::supervisor::Channel::H));
     let (h, rows) = assert_stop_row(&log, "frozen_h");
-    let (ch, cfr) = (col(&h, "h [mm]"), col(&h, "fresh"));
-    // The first fresh row completing 200 identical fresh readings is the stop row.
+    let (ch, cfr, cn) = (col(&h, "h [mm]"), col(&h, "fresh"), col(&h, "frames"));
+    // The first fresh row completing 200 identical fresh readings is the stop
+    // row. Every frame counts (a row of a cycle that received two frames
+    // holds the newest; once stuck, both carry the stuck value).
     let fresh: Vec<usize> = (0..rows.len()).filter(|&i| rows[i][cfr] == "1").collect();
     let mut run_len = 0;
     let mut stop_at = None;
     for w in 0..fresh.len() {
-        run_len = if w > 0 && rows[fresh[w]][ch] == rows[fresh[w - 1]][ch] { run_len + 1 } else { 1 };
+        let frames: u32 = rows[fresh[w]][cn].parse().unwrap();
+        run_len = if w > 0 && rows[fresh[w]][ch] == rows[fresh[w - 1]][ch] { run_len + frames } else { 1 };
         if run_len >= 200 {
             stop_at = Some(fresh[w]);
             break;
@@ -290,7 +331,7 @@ fn udp_stuck_sensor_stops_after_n_identical_readings() {
 #[test]
 fn udp_run_of_lost_frames_stops() {
     let b = Bridge::start("--lose-frames 50 --fault-at 1.0");
-    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nmax_missed_in_row = 10\n");
+    let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nmax_missed_in_row = 10\nmax_echo_age = 500\n");
     let summary = b.stop();
     assert_eq!(r.reason, run::supervisor::StopReason::MissedFrames);
     let (h, rows) = assert_stop_row(&log, "missed_frames");
@@ -346,7 +387,7 @@ fn bridge_sim_starts_at_h_start_and_its_watchdog_turns_the_output_off() {
     // No noise, so heights compare exactly; 5 hPa and gravity hold the plate
     // on the lower stop once the coil lets go (docs/design.md §4).
     std::fs::write(&cfg, "[sim]\nh_start = 10.0\n[rig]\nnoise_h = 0.0\nnoise_flow = 0.0\nnoise_p = 0.0\n").unwrap();
-    let bridge = Bridge::start(&format!("--config {} --watchdog-ms 50", cfg.display()));
+    let bridge = Bridge::start(&format!("--config {} --watchdog-ms 50 --insecure", cfg.display()));
     let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     sock.set_read_timeout(Some(std::time::Duration::from_secs(2))).unwrap();
     let hello = exchange(&sock, &bridge.addr, 1, 0.0, flags::HELLO);
@@ -390,5 +431,212 @@ fn bridge_sim_refuses_nan_and_huge_numbers() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(key) && err.contains("out of range"), "{opt}: {err}");
         assert!(!String::from_utf8_lossy(&out.stdout).contains("listening"), "{opt}: it started");
+    }
+}
+
+// ── issue 14: the bridge's status, every frame, stale data, protocol v2 ──
+
+/// The first row whose `status` (the OR over the cycle's frames) has `bit`.
+fn first_with_status(h: &[String], rows: &[Vec<String>], bit: u16) -> Option<usize> {
+    let cs = col(h, "status");
+    rows.iter().position(|r| r[cs].parse::<u16>().unwrap() & bit != 0)
+}
+
+/// An emergency stop on the bridge (status SAFE) while the host commands:
+/// a safe stop `bridge_safe` in the cycle the first SAFE frame arrived.
+#[test]
+fn udp_bridge_safe_state_is_a_safe_stop() {
+    let b = Bridge::start("--e-stop --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::BridgeSafe, "{}", r.reason_text);
+    let (h, rows) = assert_stop_row(&log, "bridge_safe");
+    assert_eq!(first_with_status(&h, &rows, run::backend::status::SAFE), Some(rows.len() - 1));
+    assert!(rows.len() > 900, "{} rows: the fault is at 1 s", rows.len());
+    assert!(summary.contains("protocol v2"), "{summary}");
+}
+
+/// The bridge hangs for 300 ms, its 100 ms watchdog cuts the output: the
+/// host stops `bridge_watchdog` in the cycle the WATCHDOG frame arrived.
+#[test]
+fn udp_bridge_watchdog_is_a_safe_stop() {
+    let b = Bridge::start("--stall-ms 300 --watchdog-ms 100 --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::BridgeWatchdog, "{}", r.reason_text);
+    let (h, rows) = assert_stop_row(&log, "bridge_watchdog");
+    assert_eq!(first_with_status(&h, &rows, run::backend::status::WATCHDOG), Some(rows.len() - 1));
+    // The 300 ms without frames came right before it.
+    let cm = col(&h, "missed_in_row");
+    assert!(rows[rows.len() - 2][cm].parse::<u32>().unwrap() >= 200, "{:?}", rows[rows.len() - 2][cm]);
+    last_command_is_safe(&summary);
+}
+
+/// SENSOR_FAULT with plausible values is a stop (`bridge_sensor_fault`).
+#[test]
+fn udp_bridge_sensor_fault_is_a_safe_stop() {
+    let b = Bridge::start("--sensor-fault --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
+    let summary = b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::BridgeSensorFault, "{}", r.reason_text);
+    let (h, rows) = assert_stop_row(&log, "bridge_sensor_fault");
+    assert_eq!(first_with_status(&h, &rows, run::backend::status::SENSOR_FAULT), Some(rows.len() - 1));
+    last_command_is_safe(&summary);
+}
+
+/// The bridge's output stage drops out (ENABLED clear while the host
+/// enables it): `bridge_enable_mismatch` in the first such cycle.
+#[test]
+fn udp_bridge_output_off_is_an_enable_mismatch() {
+    let b = Bridge::start("--output-off --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
+    b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::EnableMismatch, "{}", r.reason_text);
+    let (h, rows) = assert_stop_row(&log, "bridge_enable_mismatch");
+    let (cs, cf) = (col(&h, "status"), col(&h, "fresh"));
+    // From cycle 2 on (the answers to enabled commands) every fresh row
+    // before the stop has ENABLED; the stop row does not.
+    for r in &rows[2..rows.len() - 1] {
+        if r[cf] == "1" {
+            assert_ne!(r[cs].parse::<u16>().unwrap() & run::backend::status::ENABLED, 0);
+        }
+    }
+    assert_eq!(rows[rows.len() - 1][cs].parse::<u16>().unwrap() & run::backend::status::ENABLED, 0);
+    assert!(rows.len() > 900);
+}
+
+/// Network jitter: one answer with h = 40 mm (outside the stroke) held back
+/// and delivered together with the next, normal one. Only the newest frame
+/// used to be checked, so this passed as "ok"; now the stop is `range_h`
+/// in the cycle the pair arrived.
+#[test]
+fn udp_an_insane_frame_hidden_behind_a_normal_one_is_caught() {
+    let b = Bridge::start("--glitch-h-mm 40 --fault-at 1.0");
+    let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
+    b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::OutOfRange(run::supervisor::Channel::H), "{}", r.reason_text);
+    let (h, rows) = assert_stop_row(&log, "range_h");
+    let last = &rows[rows.len() - 1];
+    let (ch, cn) = (col(&h, "h [mm]"), col(&h, "frames"));
+    let h_logged = num(last, ch);
+    if last[cn] == "2" {
+        // The usual case: both in one cycle; the logged (newest) height is normal.
+        assert!((2.0..=31.0).contains(&h_logged), "{h_logged}");
+    } else {
+        // The host happened to read between the two datagrams.
+        assert_eq!((last[cn].as_str(), h_logged), ("1", 40.0f32 as f64 * 1.0), "{last:?}");
+    }
+    assert!(rows[..rows.len() - 1].iter().all(|r| (2.0..=31.0).contains(&num(r, ch))));
+}
+
+/// Every answer 5 ms late (5 cycles at 1 kHz): stale data by the echo age
+/// (default 2 cycles at 1 kHz) in the first cycle such a frame arrived.
+#[test]
+fn udp_delayed_frames_are_stale_data() {
+    let b = Bridge::start("--delay-ms 5");
+    let (r, log, _d) = udp_run(&b, 5.0, "");
+    b.stop();
+    assert_eq!(r.reason, run::supervisor::StopReason::StaleData, "{}", r.reason_text);
+    let (h, rows) = assert_stop_row(&log, "stale_data");
+    let ca = col(&h, "echo_age");
+    let age = |r: &Vec<String>| r[ca].parse::<u32>().ok();
+    assert!(age(&rows[rows.len() - 1]).unwrap() > 2);
+    assert!(rows[..rows.len() - 1].iter().all(|r| age(r).is_none_or(|a| a <= 2)));
+    assert!(rows.len() < 50, "stopped within the first cycles, not after {}", rows.len());
+}
+
+/// Protocol v2 against bridge-sim, the test in the host's seat: frames of
+/// an old session, a replayed HELLO, commands without the key (v1 frames
+/// with a valid CRC, v2 frames under another key) move nothing and get no
+/// answer; the genuine session works.
+#[test]
+fn bridge_sim_v2_refuses_spoofed_and_replayed_frames() {
+    use run::udp::{flags, CommandFrame, Link};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("b.toml");
+    std::fs::write(&cfg, "[rig]\nnoise_h = 0.0\nnoise_flow = 0.0\nnoise_p = 0.0\n").unwrap();
+    let bridge = Bridge::start(&format!("--config {} --watchdog-ms 0", cfg.display()));
+    let key = run::auth::Key::load(bridge.key.as_ref().unwrap()).unwrap();
+    let sock = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(std::time::Duration::from_millis(300))).unwrap();
+    let mut buf = [0u8; 128];
+    let recv = |link: &Link, hn: Option<&[u8; 16]>| -> Option<(run::udp::SensorFrame, [u8; 16])> {
+        let mut buf = [0u8; 128];
+        let (n, _) = sock.recv_from(&mut buf).ok()?;
+        Some(match hn {
+            Some(hn) => link.decode_hello_ack(&buf[..n], hn).unwrap(),
+            None => (link.decode_sensor(&buf[..n]).unwrap(), [0; 16]),
+        })
+    };
+    let hello = |link: &mut Link, seq: u32, hn: [u8; 16]| {
+        let w = link.encode_hello(seq, 0, &hn);
+        sock.send_to(w.bytes(), &bridge.addr).unwrap();
+        w
+    };
+    // Session 1.
+    let mut s1 = Link::v2(&key);
+    let hn1 = [0x11u8; 16];
+    let hello1 = hello(&mut s1, 1, hn1);
+    let (_, bn1) = recv(&s1, Some(&hn1)).expect("HELLO answered");
+    s1.start_session(&hn1, &bn1);
+    let up = CommandFrame { seq: 2, timestamp_us: 0, duty: 0.5, flags: flags::ENABLE };
+    let old = s1.encode_command(&up);
+    sock.send_to(old.bytes(), &bridge.addr).unwrap();
+    let (f, _) = recv(&s1, None).expect("session 1 works");
+    assert_eq!(f.echo_seq, 2);
+    // Session 2.
+    let mut s2 = Link::v2(&key);
+    let hn2 = [0x22u8; 16];
+    hello(&mut s2, 10, hn2);
+    let (f0, bn2) = recv(&s2, Some(&hn2)).expect("HELLO 2 answered");
+    s2.start_session(&hn2, &bn2);
+    // A command of session 1, replayed: no answer, no step.
+    sock.send_to(old.bytes(), &bridge.addr).unwrap();
+    assert!(recv(&s2, None).is_none(), "a command of the old session was answered");
+    // The old HELLO, replayed: refused (no new session, no answer).
+    sock.send_to(hello1.bytes(), &bridge.addr).unwrap();
+    assert!(sock.recv_from(&mut buf).is_err(), "a replayed HELLO was answered");
+    // Without the key: a v1 command with a valid CRC, a v2 command under another key.
+    let v1 = CommandFrame { seq: 11, timestamp_us: 0, duty: 1.0, flags: flags::ENABLE };
+    sock.send_to(&v1.encode(), &bridge.addr).unwrap();
+    let mut forger = Link::v2(&run::auth::Key::from_bytes(&[9u8; 32]).unwrap());
+    forger.start_session(&hn2, &bn2);
+    sock.send_to(forger.encode_command(&v1).bytes(), &bridge.addr).unwrap();
+    assert!(sock.recv_from(&mut buf).is_err(), "a frame without the key was answered");
+    // The genuine session 2 still works, and the plate has not moved.
+    sock.send_to(s2.encode_command(&CommandFrame { seq: 11, timestamp_us: 0, duty: 0.0, flags: 0 }).bytes(), &bridge.addr).unwrap();
+    let (f1, _) = recv(&s2, None).expect("session 2 works");
+    assert_eq!(f1.echo_seq, 11);
+    assert!((f1.h_m - f0.h_m).abs() < 1e-4, "the rig moved under forged commands: {} → {}", f0.h_m, f1.h_m);
+    let summary = bridge.stop();
+    assert!(summary.contains("replayed hellos 1"), "{summary}");
+    assert!(summary.contains("commands 4,"), "{summary}");
+}
+
+/// A run with a key file readable by others is refused before anything is
+/// activated, naming the key and the mode (and never printing the key);
+/// without a key and without `insecure` it is refused too.
+#[test]
+fn udp_key_file_is_checked_and_v1_needs_insecure() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let secret = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+    std::fs::write(dir.path().join("k"), secret).unwrap();
+    std::fs::set_permissions(dir.path().join("k"), std::fs::Permissions::from_mode(0o644)).unwrap();
+    for (extra, needles) in [
+        ("key_file = \"k\"\n", vec!["runtime.udp.key_file", "mode 0644", "chmod 600"]),
+        ("", vec!["runtime.udp.key_file", "insecure"]),
+    ] {
+        let cfg = dir.path().join("c.toml");
+        std::fs::write(&cfg, format!("[runtime]\nbackend = \"udp\"\n[runtime.udp]\nbind = \"127.0.0.1:0\"\nbridge = \"127.0.0.1:9\"\n{extra}")).unwrap();
+        let log = dir.path().join("u.csv");
+        let args = run::RunArgs { config: Some(cfg), backend: None, ..run::RunArgs::sim(1.0, log.clone()) };
+        let p = run::prepare(&args).unwrap();
+        let e = format!("{:#}", run::execute(p, &log, &run::supervisor::StopFlag::manual(), false).unwrap_err());
+        for n in needles {
+            assert!(e.contains(n), "{e}");
+        }
+        assert!(!e.contains(secret) && !e.contains("00112233"), "{e}");
+        assert!(partials(dir.path()).is_empty(), "nothing left behind");
     }
 }

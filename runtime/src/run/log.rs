@@ -68,9 +68,14 @@ pub struct LogRecord {
 /// Summary of a finished log.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogSummary {
+    /// The log: the target when complete, else the `.partial` kept.
     pub path: PathBuf,
+    /// Complete rows in the file.
     pub rows: u64,
     pub dropped: u64,
+    /// Why the log is incomplete (a write failed: disk full, I/O error);
+    /// it is then left as the `.partial`, cut back to its last complete row.
+    pub error: Option<String>,
 }
 
 /// Rows reach the kernel at least this often (a crash loses at most this).
@@ -86,7 +91,7 @@ pub struct Logger {
     producer: rtrb::Producer<LogRecord>,
     dropped: u64,
     done: Arc<AtomicBool>,
-    writer: Option<JoinHandle<io::Result<u64>>>,
+    writer: Option<JoinHandle<(u64, Option<io::Error>)>>,
     /// Set by the writer thread when a write, flush or sync failed.
     failed: Arc<AtomicBool>,
     tmp: PathBuf,
@@ -188,17 +193,27 @@ impl Logger {
     pub fn create(target: &Path, capacity: usize) -> io::Result<Self> {
         let tmp = unique_tmp(target, "partial");
         let mut file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
-        file.write_all(format!("{}\n", header()).as_bytes())?;
+        let head = format!("{}\n", header());
+        file.write_all(head.as_bytes())?;
         file.sync_all()?;
         sync_dir(&tmp);
-        let mut w = BufWriter::with_capacity(1 << 20, file);
+        Self::start(file, head.len() as u64, tmp, target, capacity)
+    }
+
+    /// The writer thread over an open `sink` that already holds `written`
+    /// bytes (the header).
+    fn start<S: Sink>(sink: S, written: u64, tmp: PathBuf, target: &Path, capacity: usize) -> io::Result<Self> {
+        let mut w = BufWriter::with_capacity(1 << 20, sink);
         let (producer, mut consumer) = rtrb::RingBuffer::<LogRecord>::new(capacity.max(16));
         let done = Arc::new(AtomicBool::new(false));
         let done_w = Arc::clone(&done);
         let failed = Arc::new(AtomicBool::new(false));
         let failed_w = Arc::clone(&failed);
-        let writer = std::thread::Builder::new().name("testlung-log".into()).spawn(move || -> io::Result<u64> {
-            let mut rows = 0u64;
+        let writer = std::thread::Builder::new().name("testlung-log".into()).spawn(move || -> (u64, Option<io::Error>) {
+            // Rows handed to the buffer, and how many of them (and their
+            // bytes) are known to be in the file after the last good flush.
+            let (mut rows, mut bytes) = (0u64, written);
+            let (mut rows_ok, mut bytes_ok) = (0u64, written);
             let mut row = Vec::with_capacity(512);
             let mut last_flush = std::time::Instant::now();
             let mut last_sync = last_flush;
@@ -210,6 +225,7 @@ impl Logger {
                         write_row(&mut row, &r)?;
                         w.write_all(&row)?; // whole rows only
                         rows += 1;
+                        bytes += row.len() as u64;
                         any = true;
                         if last_flush.elapsed() >= FLUSH_EVERY {
                             break;
@@ -217,9 +233,10 @@ impl Logger {
                     }
                     if last_flush.elapsed() >= FLUSH_EVERY {
                         w.flush()?;
+                        (rows_ok, bytes_ok) = (rows, bytes);
                         last_flush = std::time::Instant::now();
                         if last_sync.elapsed() >= SYNC_EVERY {
-                            w.get_ref().sync_data()?;
+                            w.get_mut().sync()?;
                             last_sync = last_flush;
                         }
                     }
@@ -231,19 +248,26 @@ impl Logger {
                     }
                 }
                 w.flush()?;
-                w.get_ref().sync_all()
+                (rows_ok, bytes_ok) = (rows, bytes);
+                w.get_mut().sync()
             })();
             if let Err(e) = result {
                 failed_w.store(true, Ordering::Release);
+                // Discard what is buffered (no flush on drop) and cut the
+                // file back to its last complete row, so even a failed log
+                // holds only whole rows.
+                let (mut sink, _unwritten) = w.into_parts();
+                let _ = sink.truncate(bytes_ok);
+                let _ = sink.sync();
                 // Keep draining (and discarding) so the loop never sees a full ring
                 // because of the failure; the loop stops on `failed()`.
                 while !(done_w.load(Ordering::Acquire) && consumer.is_empty()) {
                     while consumer.pop().is_ok() {}
                     std::thread::sleep(Duration::from_millis(2));
                 }
-                return Err(e);
+                return (rows_ok, Some(e));
             }
-            Ok(rows)
+            (rows_ok, None)
         })?;
         Ok(Self { producer, dropped: 0, done, writer: Some(writer), failed, tmp, target: target.to_path_buf() })
     }
@@ -273,17 +297,39 @@ impl Logger {
         self.dropped
     }
 
-    /// Drain, sync and rename the log to its final name.
+    /// Drain, sync and rename the log to its final name. A log whose
+    /// writing failed stays the `.partial` (only complete rows) and says why
+    /// in [`LogSummary::error`]; the run's report is still due.
     pub fn finish(mut self) -> io::Result<LogSummary> {
         self.done.store(true, Ordering::Release);
-        let rows = match self.writer.take().map(|h| h.join()) {
-            Some(Ok(r)) => r?,
+        let (rows, error) = match self.writer.take().map(|h| h.join()) {
+            Some(Ok(r)) => r,
             Some(Err(_)) => return Err(io::Error::other("the log writer thread panicked")),
-            None => 0,
+            None => (0, None),
         };
+        if let Some(e) = error {
+            return Ok(LogSummary { path: self.tmp.clone(), rows, dropped: self.dropped, error: Some(e.to_string()) });
+        }
         std::fs::rename(&self.tmp, &self.target)?;
         sync_dir(&self.target);
-        Ok(LogSummary { path: self.target.clone(), rows, dropped: self.dropped })
+        Ok(LogSummary { path: self.target.clone(), rows, dropped: self.dropped, error: None })
+    }
+}
+
+/// Where the writer thread puts the rows: a file, or a test's stand-in.
+trait Sink: Write + Send + 'static {
+    /// Make the written bytes durable (fdatasync for a file).
+    fn sync(&mut self) -> io::Result<()>;
+    /// Cut the data back to `len` bytes.
+    fn truncate(&mut self, len: u64) -> io::Result<()>;
+}
+
+impl Sink for File {
+    fn sync(&mut self) -> io::Result<()> {
+        self.sync_data()
+    }
+    fn truncate(&mut self, len: u64) -> io::Result<()> {
+        self.set_len(len)
     }
 }
 
@@ -360,5 +406,74 @@ mod tests {
         assert_eq!(s.rows + s.dropped, 100_000);
         assert!(text.starts_with("t [s],flow [L/s],"), "{}", &text[..80]);
         assert!(header().contains("stop_reason"));
+    }
+
+    /// A file that fills up after `room` bytes (ENOSPC from then on, and
+    /// a short write at the edge, as a full disk does).
+    struct Full {
+        data: Arc<std::sync::Mutex<Vec<u8>>>,
+        room: usize,
+    }
+    impl Write for Full {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            let mut d = self.data.lock().unwrap();
+            let free = self.room.saturating_sub(d.len());
+            if free == 0 {
+                return Err(io::Error::from_raw_os_error(libc::ENOSPC));
+            }
+            let n = free.min(b.len());
+            d.extend_from_slice(&b[..n]);
+            Ok(n)
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+    impl Sink for Full {
+        fn sync(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+        fn truncate(&mut self, len: u64) -> io::Result<()> {
+            self.data.lock().unwrap().truncate(len as usize);
+            Ok(())
+        }
+    }
+
+    /// Disk full in the middle of a run: the failure is latched for the
+    /// loop, the summary says so and keeps the `.partial`, and the data is
+    /// cut back to whole rows (the last write was cut mid-row).
+    #[test]
+    fn a_full_disk_is_latched_and_leaves_whole_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("full.csv");
+        let data = Arc::new(std::sync::Mutex::new(b"h\n".to_vec()));
+        let sink = Full { data: Arc::clone(&data), room: 1_000_000 };
+        let tmp = dir.path().join("full.csv.x.partial");
+        let mut log = Logger::start(sink, 2, tmp.clone(), &target, 1 << 12).unwrap();
+        let t0 = std::time::Instant::now();
+        let mut k = 0u64;
+        while !log.failed() {
+            assert!(t0.elapsed().as_secs() < 20, "the failure was never reported");
+            let mut r = LogRecord { k, ..Default::default() };
+            r.sample.t = k as f64 * 1e-3;
+            log.push(&r);
+            k += 1;
+            if k % 100 == 0 {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+        let s = log.finish().unwrap();
+        assert_eq!(s.path, tmp, "an incomplete log keeps its temporary name");
+        assert!(s.error.as_deref().is_some_and(|e| e.contains("No space left")), "{:?}", s.error);
+        assert!(!target.exists());
+        let text = String::from_utf8(data.lock().unwrap().clone()).unwrap();
+        assert!(text.ends_with('\n'), "cut back to a row boundary");
+        let n = header().split(',').count();
+        let rows: Vec<&str> = text.lines().skip(1).collect();
+        assert_eq!(rows.len() as u64, s.rows);
+        assert!(s.rows > 10 && s.rows < k, "{} rows of {k}", s.rows);
+        for (i, r) in rows.iter().enumerate() {
+            assert_eq!(r.split(',').count(), n, "row {i} complete");
+        }
     }
 }

@@ -558,6 +558,9 @@ pub fn print_report(r: &RunReport, backend: &str) {
     out!("  compute time µs:    p50 {:.2}  p99 {:.2}  max {:.2}", t.compute_us.p50, t.compute_us.p99, t.compute_us.max);
     out!("  overruns: {}", t.overruns);
     out!("  log: {} ({} rows, {} dropped samples)", r.log.path.display(), r.log.rows, r.log.dropped);
+    if let Some(e) = &r.log.error {
+        out!("  log INCOMPLETE: writing it failed ({e}); the {} complete rows are kept in {}", r.log.rows, r.log.path.display());
+    }
     let b = &r.backend;
     if b.dropped_source + b.dropped_crc + b.dropped_stale + b.dropped_malformed + b.dropped_auth + b.dropped_window + b.frames_missed > 0 || backend == "udp" {
         out!(
@@ -594,6 +597,14 @@ pub fn run(args: &RunArgs) -> Result<()> {
         if let Err(e) = after_run_metrics(&report.log.path, &params, report.armed_after as usize) {
             eprintln!("warning: metrics of the run not written: {e:#}");
         }
+    }
+    if let Some(e) = &report.log.error {
+        bail!(
+            "safe stop: {} — PWM 0, enable off; the log could not be written ({e}): {} complete rows in {}",
+            report.reason_text,
+            report.log.rows,
+            report.log.path.display()
+        );
     }
     if report.reason.is_fault() {
         bail!("safe stop: {} — PWM 0, enable off; the log {} is complete", report.reason_text, report.log.path.display());
