@@ -72,7 +72,7 @@ fn assert_safe_stop(log: &Path, reason: &str) -> usize {
 
 #[test]
 fn every_terminating_signal_is_a_safe_stop() {
-    for (sig, name) in [(libc::SIGHUP, "SIGHUP"), (libc::SIGQUIT, "SIGQUIT"), (libc::SIGUSR1, "SIGUSR1"), (libc::SIGUSR2, "SIGUSR2")] {
+    for (sig, name) in [(libc::SIGHUP, "SIGHUP"), (libc::SIGQUIT, "SIGQUIT"), (libc::SIGUSR1, "SIGUSR1"), (libc::SIGUSR2, "SIGUSR2"), (libc::SIGPIPE, "SIGPIPE")] {
         let dir = tempfile::tempdir().unwrap();
         let (child, log) = start_run(dir.path(), 500);
         unsafe { libc::kill(child.id() as i32, sig) };
@@ -202,4 +202,148 @@ fn a_week_at_10_khz_is_checked_against_the_disk_not_aborted() {
     }
     assert!(t0.elapsed().as_secs_f64() < 5.0);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing left behind");
+}
+
+// ── every frame checked, the bridge's status honoured (deterministic) ────
+
+use run::backend::{status, Backend, BackendError, BackendStats, PwmCommand, Reading, Truth};
+
+/// The sim backend with a scripted fault at cycle `at`: an extra frame
+/// handed to the supervisor before the cycle's reading (as a UDP burst
+/// does), and/or a change to the reading itself.
+struct Scripted {
+    inner: Box<dyn Backend + Send>,
+    k: u64,
+    at: u64,
+    earlier: Option<fn(Reading) -> Reading>,
+    newest: Option<fn(Reading) -> Reading>,
+}
+
+impl Backend for Scripted {
+    fn name(&self) -> &'static str {
+        "scripted"
+    }
+    fn configure(&mut self, ts: f64) -> Result<(), BackendError> {
+        self.inner.configure(ts)
+    }
+    fn activate(&mut self) -> Result<(), BackendError> {
+        self.inner.activate()
+    }
+    fn read(&mut self, t: f64) -> Result<Reading, BackendError> {
+        self.read_each(t, &mut |_| {})
+    }
+    fn read_each(&mut self, t: f64, earlier: &mut dyn FnMut(&Reading)) -> Result<Reading, BackendError> {
+        let r = self.inner.read(t)?;
+        let k = self.k;
+        self.k += 1;
+        if k == self.at {
+            if let Some(f) = self.earlier {
+                earlier(&f(r));
+            }
+            if let Some(f) = self.newest {
+                return Ok(f(r));
+            }
+        }
+        Ok(r)
+    }
+    fn write(&mut self, c: &PwmCommand) -> Result<(), BackendError> {
+        self.inner.write(c)
+    }
+    fn safe_stop(&mut self) -> Result<(), BackendError> {
+        self.inner.safe_stop()
+    }
+    fn deactivate(&mut self) -> Result<(), BackendError> {
+        self.inner.deactivate()
+    }
+    fn stats(&self) -> BackendStats {
+        self.inner.stats()
+    }
+    fn truth(&self) -> Option<Truth> {
+        self.inner.truth()
+    }
+}
+
+/// Run 2 s of the sim loop with the scripted fault at cycle 500; the stop
+/// must come in exactly that cycle with PWM 0 and the enable off, every
+/// earlier cycle enabled.
+fn scripted_stop(earlier: Option<fn(Reading) -> Reading>, newest: Option<fn(Reading) -> Reading>, reason: &str) -> Vec<Vec<String>> {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("s.csv");
+    let mut p = run::prepare(&run::RunArgs::sim(2.0, log.clone())).unwrap();
+    let inner = std::mem::replace(&mut p.backend, Box::new(run::sim::SimBackend::new(p.params.rig, 0.0, run::sim::PressureSource::Constant(0.0))));
+    p.backend = Box::new(Scripted { inner, k: 0, at: 500, earlier, newest });
+    let r = run::execute_paced(p, &log, &run::supervisor::StopFlag::manual(), false, Some(10_000)).unwrap();
+    assert_eq!(r.reason.code(), reason, "{}", r.reason_text);
+    assert_eq!(assert_safe_stop(&log, reason), 501, "stopped in cycle 500");
+    let (h, rows) = read_rows(&log);
+    let ce = col(&h, "enable");
+    assert!(rows[..500].iter().all(|r| r[ce] == "1"));
+    rows
+}
+
+/// An insane frame (h = 40 mm, beyond the stroke) followed at once by a
+/// normal one: caught in that cycle, though the logged (newest) one is normal.
+#[test]
+fn an_insane_frame_before_a_normal_one_stops_in_its_cycle() {
+    let rows = scripted_stop(Some(|r| Reading { sensors: run::backend::Sensors { h_m: 0.040, ..r.sensors }, ..r }), None, "range_h");
+    // The logged reading of the stop cycle is the normal (newest) one.
+    let h_mm: f64 = rows[500][header_index("h [mm]")].parse().unwrap();
+    assert!((2.0..=31.0).contains(&h_mm), "{h_mm}");
+}
+
+fn header_index(name: &str) -> usize {
+    run::log::header().split(',').position(|c| c == name).unwrap()
+}
+
+/// A SENSOR_FAULT frame followed at once by a normal one.
+#[test]
+fn a_sensor_fault_frame_before_a_normal_one_stops_in_its_cycle() {
+    scripted_stop(Some(|r| Reading { status: status::SENSOR_FAULT, ..r }), None, "bridge_sensor_fault");
+}
+
+/// SAFE, WATCHDOG, an ENABLED that contradicts the command, a stale frame.
+#[test]
+fn bridge_status_and_stale_frames_stop_in_their_cycle() {
+    scripted_stop(None, Some(|r| Reading { status: status::SAFE, ..r }), "bridge_safe");
+    scripted_stop(None, Some(|r| Reading { status: status::WATCHDOG, ..r }), "bridge_watchdog");
+    scripted_stop(None, Some(|r| Reading { status: 0, echo_enable: Some(true), ..r }), "bridge_enable_mismatch");
+    // 1 kHz: the largest echo age is 2 cycles.
+    scripted_stop(None, Some(|r| Reading { echo_age: Some(3), ..r }), "stale_data");
+}
+
+/// A full disk mid-run (RLIMIT_FSIZE of 300 kB on the child: its writes
+/// beyond fail with EFBIG, as on a full filesystem): a safe stop
+/// `log_write`, the report still printed with PWM 0 and the enable off, a
+/// non-zero exit, and the `.partial` kept with only complete rows.
+#[test]
+fn a_full_disk_mid_run_is_a_safe_stop_with_the_report_printed() {
+    use std::os::unix::process::CommandExt;
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("full.csv");
+    let mut c = common::testlung(&format!("run --backend sim --duration 30 --no-plots --no-rt --log {}", log.display()));
+    c.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(|| {
+            let lim = libc::rlimit { rlim_cur: 300_000, rlim_max: 300_000 };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    let t0 = std::time::Instant::now();
+    let out = c.output().unwrap();
+    assert!(t0.elapsed().as_secs() < 20, "it ran {:?}: the failure did not stop it", t0.elapsed());
+    let (so, se) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(!out.status.success(), "{so}\n{se}");
+    assert!(so.contains("stop: log_write"), "{so}\n{se}");
+    assert!(so.contains("last command duty 0 %, enable false"), "{so}");
+    assert!(so.contains("log INCOMPLETE"), "{so}");
+    assert!(se.contains("could not be written"), "{se}");
+    assert!(!log.exists());
+    let p = partials(dir.path());
+    assert_eq!(p.len(), 1, "{p:?}");
+    let (_, rows) = read_rows(&p[0]);
+    assert!(rows.len() > 100, "{} rows", rows.len());
+    assert!(std::fs::metadata(&p[0]).unwrap().len() <= 300_000);
 }
