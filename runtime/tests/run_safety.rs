@@ -347,3 +347,104 @@ fn a_full_disk_mid_run_is_a_safe_stop_with_the_report_printed() {
     assert!(rows.len() > 100, "{} rows", rows.len());
     assert!(std::fs::metadata(&p[0]).unwrap().len() <= 300_000);
 }
+
+/// The sim loop under a random sequence of frame faults (an earlier frame
+/// and/or the cycle's reading replaced by a faulty one, or nothing): never
+/// a panic, the stop comes in the first cycle that carried a faulty frame,
+/// and no cycle at or after it has the enable on (checked from the log and
+/// from the commands the backend received).
+struct Sequenced {
+    inner: Box<dyn Backend + Send>,
+    k: usize,
+    plan: Vec<(u8, u8)>,
+    writes: std::sync::Arc<std::sync::Mutex<Vec<PwmCommand>>>,
+}
+
+/// Fault palette: 0 = none; 1… a faulty frame of one kind.
+fn faulty(kind: u8, r: Reading) -> Reading {
+    use run::backend::Sensors;
+    match kind {
+        1 => Reading { sensors: Sensors { h_m: 0.040, ..r.sensors }, ..r },
+        2 => Reading { sensors: Sensors { flow_m3ps: f64::NAN, ..r.sensors }, ..r },
+        3 => Reading { status: status::SENSOR_FAULT, ..r },
+        4 => Reading { status: status::WATCHDOG, ..r },
+        5 => Reading { status: status::SAFE, ..r },
+        6 => Reading { echo_age: Some(50), ..r },
+        7 => Reading { sensors: Sensors { p_aw_pa: 1e9, ..r.sensors }, ..r },
+        _ => r,
+    }
+}
+const KINDS: u8 = 8;
+
+impl Backend for Sequenced {
+    fn name(&self) -> &'static str {
+        "sequenced"
+    }
+    fn configure(&mut self, ts: f64) -> Result<(), BackendError> {
+        self.inner.configure(ts)
+    }
+    fn activate(&mut self) -> Result<(), BackendError> {
+        self.inner.activate()
+    }
+    fn read(&mut self, t: f64) -> Result<Reading, BackendError> {
+        self.read_each(t, &mut |_| {})
+    }
+    fn read_each(&mut self, t: f64, earlier: &mut dyn FnMut(&Reading)) -> Result<Reading, BackendError> {
+        let r = self.inner.read(t)?;
+        let (e, n) = self.plan.get(self.k).copied().unwrap_or((0, 0));
+        self.k += 1;
+        if e != 0 {
+            earlier(&faulty(e, r));
+        }
+        Ok(faulty(n, r))
+    }
+    fn write(&mut self, c: &PwmCommand) -> Result<(), BackendError> {
+        self.writes.lock().unwrap().push(*c);
+        self.inner.write(c)
+    }
+    fn safe_stop(&mut self) -> Result<(), BackendError> {
+        self.inner.safe_stop()
+    }
+    fn deactivate(&mut self) -> Result<(), BackendError> {
+        self.inner.deactivate()
+    }
+    fn truth(&self) -> Option<Truth> {
+        self.inner.truth()
+    }
+}
+
+mod prop {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        #[test]
+        fn no_cycle_enabled_at_or_after_a_faulty_frame(
+            plan in proptest::collection::vec((prop_oneof![6 => Just(0u8), 1 => 1..KINDS], prop_oneof![6 => Just(0u8), 1 => 1..KINDS]), 1..300)
+        ) {
+            let dir = tempfile::tempdir().unwrap();
+            let log = dir.path().join("p.csv");
+            let mut p = run::prepare(&run::RunArgs::sim(0.3, log.clone())).unwrap();
+            let inner = std::mem::replace(&mut p.backend, Box::new(run::sim::SimBackend::new(p.params.rig, 0.0, run::sim::PressureSource::Constant(0.0))));
+            let writes = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+            let first_fault = plan.iter().position(|&(e, n)| e != 0 || n != 0);
+            p.backend = Box::new(Sequenced { inner, k: 0, plan, writes: writes.clone() });
+            let r = run::execute_paced(p, &log, &run::supervisor::StopFlag::manual(), false, Some(10_000)).unwrap();
+            let w = writes.lock().unwrap();
+            match first_fault {
+                Some(k) => {
+                    prop_assert!(r.reason.is_fault(), "{:?}", r.reason);
+                    prop_assert_eq!(w.len(), k + 1, "stopped in the first faulty cycle");
+                }
+                None => prop_assert_eq!(r.reason, run::supervisor::StopReason::Completed),
+            }
+            prop_assert!(w[..w.len() - 1].iter().all(|c| c.enable));
+            prop_assert_eq!(*w.last().unwrap(), PwmCommand::SAFE);
+            let (h, rows) = read_rows(&log);
+            let (ce, cst) = (col(&h, "enable"), col(&h, "state"));
+            prop_assert_eq!(rows.len(), w.len());
+            prop_assert!(rows.iter().all(|r| !(r[ce] == "1" && r[cst] == "1")), "enable on in a stopped cycle");
+        }
+    }
+}

@@ -1028,4 +1028,108 @@ mod tests {
         let fresh = Link::v2(&key);
         assert_eq!(fresh.decode_sensor(good.bytes()), Err(FrameError::Auth), "no session yet");
     }
+
+    /// The udp backend on v2 against a scripted bridge: the handshake starts
+    /// a session; then v1 frames with a valid CRC, frames under another key
+    /// and frames of another session from the bridge's own address are
+    /// dropped as unauthenticated and never become a reading.
+    #[test]
+    fn v2_backend_accepts_only_its_session() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let kp = dir.path().join("k");
+        std::fs::write(&kp, "0f".repeat(32)).unwrap();
+        std::fs::set_permissions(&kp, std::fs::Permissions::from_mode(0o600)).unwrap();
+        let key = Key::load(&kp).unwrap();
+        let bridge = UdpSocket::bind("127.0.0.1:0").unwrap();
+        bridge.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        let mut b = UdpBackend::new(UdpConfig {
+            bind: "127.0.0.1:0".into(),
+            bridge: bridge.local_addr().unwrap().to_string(),
+            handshake_timeout: 2.0,
+            key_file: kp.display().to_string(),
+            ..Default::default()
+        });
+        b.configure(1e-3).unwrap();
+        assert_eq!(b.version(), 2);
+        let k2 = key.clone();
+        let t = std::thread::spawn(move || {
+            let mut link = Link::v2(&k2);
+            let mut buf = [0u8; 128];
+            let (n, host) = bridge.recv_from(&mut buf).unwrap();
+            let (seq, hn) = link.decode_hello(&buf[..n]).unwrap();
+            let bn = [0x42u8; 16];
+            let f = |seq: u32, echo_seq: u32, h: f32| SensorFrame { seq, echo_seq, h_m: h, ..Default::default() };
+            bridge.send_to(link.encode_hello_ack(&f(1, seq, 0.016), &hn, &bn).bytes(), host).unwrap();
+            link.start_session(&hn, &bn);
+            // Forgeries, then one genuine frame.
+            bridge.send_to(&f(2, seq, 0.030).encode(), host).unwrap();
+            let mut other = Link::v2(&Key::from_bytes(&[1u8; 32]).unwrap());
+            other.start_session(&hn, &bn);
+            bridge.send_to(other.encode_sensor(&f(3, seq, 0.030)).bytes(), host).unwrap();
+            let mut old = Link::v2(&k2);
+            old.start_session(&hn, &[0x41u8; 16]);
+            bridge.send_to(old.encode_sensor(&f(4, seq, 0.030)).bytes(), host).unwrap();
+            bridge.send_to(link.encode_sensor(&f(5, seq, 0.017)).bytes(), host).unwrap();
+        });
+        b.activate().unwrap();
+        t.join().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+        let mut earlier = Vec::new();
+        let r = b.read_each(0.0, &mut |e| earlier.push(*e)).unwrap();
+        // The HELLO answer (pending) and the genuine frame; nothing forged.
+        assert_eq!(earlier.len(), 1);
+        assert_eq!(earlier[0].sensors.h_m, 0.016f32 as f64);
+        assert_eq!(r.sensors.h_m, 0.017f32 as f64);
+        let s = b.stats();
+        assert_eq!((s.frames_ok, s.dropped_auth, s.dropped_malformed), (2, 2, 1), "{s:?}");
+    }
+
+    mod prop {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn links() -> (Link, Link) {
+            let key = Key::from_bytes(&[0x33u8; 32]).unwrap();
+            let mut l = Link::v2(&key);
+            l.start_session(&[1u8; 16], &[2u8; 16]);
+            (Link::V1, l)
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig { cases: 4000, ..ProptestConfig::default() })]
+
+            /// Any bytes: no decoder of either version panics.
+            #[test]
+            fn decoders_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..120)) {
+                let (v1, v2) = links();
+                for l in [&v1, &v2] {
+                    let _ = l.decode_sensor(&bytes);
+                    let _ = l.decode_command(&bytes);
+                    let _ = l.decode_hello(&bytes);
+                    let _ = l.decode_hello_ack(&bytes, &[1u8; 16]);
+                }
+            }
+
+            /// Any frame round-trips bit for bit (NaN payloads included),
+            /// and any change of its bytes is refused by v2.
+            #[test]
+            fn v2_round_trip_and_every_mutation_refused(
+                seq in any::<u32>(), ts in any::<u64>(), echo in any::<u32>(), st in any::<u16>(),
+                v in proptest::array::uniform4(any::<u32>()), flip in 0usize..(SENSOR_LEN_V2 * 8), cut in 0usize..SENSOR_LEN_V2
+            ) {
+                let (_, l) = links();
+                let f = SensorFrame { seq, timestamp_us: ts, echo_seq: echo, status: st,
+                    p_aw_pa: f32::from_bits(v[0]), p_bel_pa: f32::from_bits(v[1]), flow_m3ps: f32::from_bits(v[2]), h_m: f32::from_bits(v[3]) };
+                let w = l.encode_sensor(&f);
+                let g = l.decode_sensor(w.bytes()).unwrap();
+                prop_assert_eq!((g.seq, g.timestamp_us, g.echo_seq, g.status), (seq, ts, echo, st));
+                prop_assert_eq!([g.p_aw_pa.to_bits(), g.p_bel_pa.to_bits(), g.flow_m3ps.to_bits(), g.h_m.to_bits()], v);
+                let mut m = w.bytes().to_vec();
+                m[flip / 8] ^= 1 << (flip % 8);
+                prop_assert!(l.decode_sensor(&m).is_err());
+                prop_assert!(l.decode_sensor(&w.bytes()[..cut]).is_err());
+            }
+        }
+    }
 }
