@@ -67,7 +67,7 @@ impl Key {
     /// Parse the hexadecimal text of a key file.
     pub fn from_hex(text: &str) -> Option<Key> {
         let t = text.trim();
-        if t.len() % 2 != 0 || !t.bytes().all(|c| c.is_ascii_hexdigit()) {
+        if !t.len().is_multiple_of(2) || !t.bytes().all(|c| c.is_ascii_hexdigit()) {
             return None;
         }
         let bytes: Option<Vec<u8>> = (0..t.len() / 2).map(|i| u8::from_str_radix(&t[2 * i..2 * i + 2], 16).ok()).collect();

@@ -458,7 +458,7 @@ mod tests {
             r.sample.t = k as f64 * 1e-3;
             log.push(&r);
             k += 1;
-            if k % 100 == 0 {
+            if k.is_multiple_of(100) {
                 std::thread::sleep(Duration::from_millis(5));
             }
         }

@@ -324,6 +324,9 @@ fn nonce_at(b: &[u8], i: usize) -> [u8; NONCE_LEN] {
 /// The framing of one side of a link: v1 (CRC) or v2 (tags under the
 /// long-term key for the HELLO exchange and under the session key after it).
 #[derive(Clone)]
+// The keyed states are a few hundred bytes; one Link per backend, never
+// moved in the loop: boxing would only add an indirection per frame.
+#[allow(clippy::large_enum_variant)]
 pub enum Link {
     /// Protocol v1: CRC-32 only, no authentication (`insecure`).
     V1,
