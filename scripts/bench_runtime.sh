@@ -4,7 +4,11 @@
 # Part 1 (sim backend): 60 s at 1 kHz and 10 kHz (DURATION=…): compute time
 # per cycle, wake-up latency p50/p99/max, overruns, dropped log samples.
 #
-# Part 2 (udp backend against bridge-sim, issue 14): the loop's compute-time
+# Part 2a (issue 14): the work the safety contract adds per cycle, CPU only:
+# one sensor frame decoded and checked, one command encoded, v1 vs v2
+# (runtime/benches/frame_path.rs), p50/p99 side by side, ROUNDS rounds.
+#
+# Part 2b (udp backend against bridge-sim): the loop's compute-time
 # p99 (wake → after the write: receive, decode, verify, every per-frame
 # check, control, encode, send) side by side in one run, alternating, REPEAT
 # times (default 3) at 1 kHz and 10 kHz, UDP_DURATION s each (default 10):
@@ -36,7 +40,11 @@ if [ "$SKIP_SIM" != 1 ]; then
   done
 fi
 
-# ── part 2 ──
+# ── part 2a: the added per-cycle work alone (CPU only, no syscalls) ──
+echo "== frame path: v1 (CRC) vs v2 (HMAC-SHA256), decode + check + encode per cycle =="
+cargo bench -p testlung-runtime --bench frame_path 2>/dev/null | grep -E "round|over|frame path"
+
+# ── part 2b: the whole udp loop ──
 BASE_BIN="target/bench-base/release/testlung"
 if [ ! -x "$BASE_BIN" ]; then
   echo "building the baseline $BASE into target/bench-base …" >&2
@@ -78,7 +86,7 @@ TOML
   kill -TERM $bpid 2>/dev/null || true; wait $bpid 2>/dev/null || true
   local p99 stop
   p99=$(sed -n 's/.*compute time µs: *p50 [0-9.]* *p99 \([0-9.]*\).*/\1/p' "$OUT/$label.out")
-  stop=$(sed -n 's/.*stop: \([a-z_0-9]*\).*/\1/p' "$OUT/$label.out")
+  stop=$(sed -n 's/^  stop: \([a-z_0-9]*\).*/\1/p' "$OUT/$label.out")
   echo "${p99:-NA} ${stop:-none}"
 }
 

@@ -411,4 +411,37 @@ mod tests {
         assert_eq!(p("[runtime]\nsupervisor = 3\n"), "[runtime.supervisor] must be a section (a TOML table), found integer");
         assert_eq!(p("[runtime]\nlog_capacity = 1024.0\n"), "runtime.log_capacity must be an integer, found float");
     }
+
+    /// Every numeric key of the table refuses NaN, ±∞, a value just beyond
+    /// each end and an absurd one, naming the key and its range; the switch
+    /// refuses anything but a boolean.
+    #[test]
+    fn every_numeric_key_refuses_nan_inf_and_out_of_range() {
+        let mut numeric = 0;
+        for key in RUNTIME_KEYS {
+            let (section, name) = key.split();
+            let doc = |v: &str| format!("[{section}]\n{name} = {v}\n").parse::<toml::Table>().unwrap();
+            let parse_at = |t: &toml::Table| parse(&t["runtime"]).map(|_| ());
+            match key.access {
+                KeyAccess::Real { .. } | KeyAccess::Integer { .. } => {
+                    numeric += 1;
+                    let span = key.max - key.min;
+                    let is_int = matches!(key.access, KeyAccess::Integer { .. });
+                    let fmt = |x: f64| if is_int { format!("{}", x as i128) } else { format!("{x:?}") };
+                    for v in ["nan".to_string(), "inf".into(), "-inf".into(), "1e300".into(), fmt(key.max + span.max(1.0)), fmt(key.min - span.max(1.0))] {
+                        let e = parse_at(&doc(&v)).unwrap_err().to_string();
+                        assert!(e.contains(key.name), "{} = {v}: {e}", key.name);
+                        assert!(e.contains("allowed") || e.contains("integer"), "{} = {v}: {e}", key.name);
+                    }
+                }
+                KeyAccess::Bool { .. } => {
+                    let e = parse_at(&doc("1")).unwrap_err().to_string();
+                    assert_eq!(e, format!("{} must be true or false, found integer", key.name));
+                    parse_at(&doc("true")).unwrap();
+                }
+                KeyAccess::Text { .. } => {}
+            }
+        }
+        assert!(numeric >= 30, "{numeric} numeric keys");
+    }
 }
