@@ -16,7 +16,15 @@
 //! the output off, as a real plate would, until the next valid command. Faults can be injected: random frame drops,
 //! a reply delay, corrupted frames (one bit flipped after the CRC), a stuck
 //! or NaN sensor channel from a given time on, a height excursion, and a
-//! run of lost frames. Times are rig time (steps × 1/rate).
+//! run of lost frames; from `--fault-at` on also a hang (`--stall-ms`, its
+//! watchdog fires), an emergency stop (`--e-stop`: SAFE), `--sensor-fault`,
+//! an output stage that drops out (`--output-off`: ENABLED clear), and one
+//! glitch frame delivered together with the next (`--glitch-h-mm`). Times
+//! are rig time (steps × 1/rate).
+//!
+//! Protocol v2 with `--key-file` (HELLO nonces seen recently are refused as
+//! replays; a command `seq` must advance by 1 … [`COMMAND_WINDOW`]), v1 only
+//! with `--insecure`.
 //!
 //! On exit (SIGINT/SIGTERM) it prints one summary line to stdout:
 //! `bridge-sim: last command seq=… duty=… enable=… safe=…; commands …`.

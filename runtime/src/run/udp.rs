@@ -6,11 +6,15 @@
 //!
 //! The host (this runtime) is the master clock: every cycle it sends one
 //! [`CommandFrame`] to the bridge and, at the start of the next cycle,
-//! takes the newest valid [`SensorFrame`] the bridge sent back. A frame is
-//! trusted only if it has the exact length, the magic, version and type,
-//! a correct CRC-32, the configured source address and a sequence number
-//! newer than the last accepted one; anything else is dropped and counted
-//! (never an error, never a panic). A cycle without a new frame repeats the
+//! reads every valid [`SensorFrame`] the bridge sent back: each one goes to
+//! the supervisor (`Backend::read_each`), the newest is the reading. A
+//! frame is trusted only if it has the exact length, the magic, version and
+//! type, a correct CRC-32 (v1) or tag (v2), the configured source address,
+//! a sequence number newer than the last accepted one and inside the window
+//! ([`SEQ_SLACK`]) and an `echo_seq` of a command that was sent; anything
+//! else is dropped and counted (never an error, never a panic). Each
+//! accepted frame carries its echo age and the enable of the command it
+//! answers, for the supervisor's stale-data and ENABLED checks. A cycle without a new frame repeats the
 //! last values with `fresh = false`; the supervisor stops the run after too
 //! many in a row. All multi-byte fields are little-endian; sensor values are
 //! IEEE-754 `f32` in SI units.
