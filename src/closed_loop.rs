@@ -211,6 +211,8 @@ pub enum ClosedLoopError {
          ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort or compliance, or a lower reference.p_aw_max (docs/patients.md §8)"
     )]
     PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64 },
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
     #[error("{0} cannot change during a run (it changes the kind of lung model); set it before the run")]
     ModelKind(String),
 }
@@ -270,6 +272,9 @@ pub struct ControlStep {
     /// Working range of the plate, m (set-points must lie inside).
     h_lo: f64,
     h_hi: f64,
+    /// A scenario being played ([`crate::scenario`]), if any.
+    #[serde(default)]
+    scenario: Option<Box<crate::scenario::Player>>,
 }
 
 /// What the controller side computed for one step.
@@ -315,7 +320,55 @@ impl ControlStep {
             duty_limit: rp.duty_limit,
             h_lo: rp.h_min_safe(),
             h_hi: rp.h_max_safe(),
+            scenario: None,
         })
+    }
+
+    /// Play `player` from the current step on.
+    pub fn set_scenario(&mut self, player: crate::scenario::Player) {
+        self.scenario = Some(Box::new(player));
+    }
+    /// The scenario being played.
+    pub fn scenario(&self) -> Option<&crate::scenario::Player> {
+        self.scenario.as_deref()
+    }
+
+    /// Apply the patient of `params` to the running reference (see
+    /// [`ClosedLoop::retune_patient`]).
+    pub fn retune_patient(&mut self, params: &Params) -> Result<(), ClosedLoopError> {
+        let cfg = crate::patient::table::config_of(params)?;
+        match (&mut self.reference, cfg) {
+            (FlowReference::Lung(l), None) => l.retune(params.lung, params.effort)?,
+            (FlowReference::Patient(p), Some(c)) => {
+                let pat = &mut p.patient;
+                c.validate(pat.ts())?;
+                if pat.lungs().mechanics() != &c.mechanics {
+                    pat.set_mechanics(c.mechanics, Continuity::Recoil)?;
+                }
+                if pat.effort().config() != &c.effort {
+                    pat.set_effort(c.effort)?;
+                }
+            }
+            (FlowReference::Replay(_), _) => {}
+            (FlowReference::Lung(_), Some(_)) | (FlowReference::Patient(_), None) => {
+                return Err(ClosedLoopError::ModelKind(
+                    "the patient's structure (compartments, Rohrer K2, expiratory resistance, tube, compliance model, effort shape, variability, sigh, cough, apnea)".into(),
+                ))
+            }
+        }
+        Ok(())
+    }
+
+    /// The scenario's changes due at this step, applied before it.
+    fn play(&mut self, p_aw_meas: f64) {
+        let Some(mut pl) = self.scenario.take() else { return };
+        let onsets = self.reference.output(p_aw_meas).onset_count;
+        if let Some(p) = pl.due(self.k, onsets, self.ts).cloned() {
+            if let Err(e) = self.retune_patient(&p) {
+                pl.log.push((self.k as f64 * self.ts, format!("REFUSED: {e}")));
+            }
+        }
+        self.scenario = Some(pl);
     }
 
     /// Hold the set-point h* = `h` (m) from the current step on. Refused
@@ -397,6 +450,9 @@ impl ControlStep {
     /// controller to the next step. Allocates nothing.
     #[inline]
     pub fn step(&mut self, meas: &Sensors) -> Command {
+        if self.scenario.is_some() {
+            self.play(meas.p_aw_pa);
+        }
         let r = self.reference.step(meas.p_aw_pa);
         let c = self.command(meas, r);
         self.controller.update(c.e);
@@ -479,7 +535,12 @@ impl ClosedLoop {
     /// `reference.placement = "auto"`, the plate placed for it ([`crate::sizing`]).
     pub fn from_params(params: &Params) -> Result<Self, ClosedLoopError> {
         let p = crate::sizing::check_and_place(params)?;
-        Self::new(&p, build_reference(&p)?, build_controller(&p)?)
+        let mut cl = Self::new(&p, build_reference(&p)?, build_controller(&p)?)?;
+        if !p.scenario.is_empty() {
+            let sc = crate::scenario::Scenario::load(std::path::Path::new(&p.scenario), &p)?;
+            cl.ctrl.set_scenario(crate::scenario::Player::new(sc, p.clone()));
+        }
+        Ok(cl)
     }
 
     /// Step Ts, s.
@@ -519,27 +580,7 @@ impl ClosedLoop {
     /// breath start. Refused (nothing changed) if the change needs the other
     /// kind of lung model, or the patient refuses it.
     pub fn retune_patient(&mut self, params: &Params) -> Result<(), ClosedLoopError> {
-        let cfg = crate::patient::table::config_of(params)?;
-        match (self.ctrl.reference_mut(), cfg) {
-            (FlowReference::Lung(l), None) => l.retune(params.lung, params.effort)?,
-            (FlowReference::Patient(p), Some(c)) => {
-                let pat = &mut p.patient;
-                c.validate(pat.ts())?;
-                if pat.lungs().mechanics() != &c.mechanics {
-                    pat.set_mechanics(c.mechanics, Continuity::Recoil)?;
-                }
-                if pat.effort().config() != &c.effort {
-                    pat.set_effort(c.effort)?;
-                }
-            }
-            (FlowReference::Replay(_), _) => {}
-            (FlowReference::Lung(_), Some(_)) | (FlowReference::Patient(_), None) => {
-                return Err(ClosedLoopError::ModelKind(
-                    "the patient's structure (compartments, Rohrer K2, expiratory resistance, tube, compliance model, effort shape, variability, sigh, cough, apnea)".into(),
-                ))
-            }
-        }
-        Ok(())
+        self.ctrl.retune_patient(params)
     }
 
     /// Hold the plate set-point h* = `h` (m) from the current step on;

@@ -96,11 +96,14 @@ pub fn load(path: &Path) -> Result<Params, ConfigError> {
 /// Resolve a relative `reference.replay_file` against `dir` (the config
 /// file's directory) when the file itself set that key (`given` are the
 /// keys it set, as [`apply_table`] returns them).
+/// The same for the `scenario` file.
 pub fn rebase_replay_file(p: &mut Params, given: &[String], dir: &Path) {
-    if given.iter().any(|k| k == "reference.replay_file") && !p.reference.replay_file.is_empty() {
-        let f = PathBuf::from(&p.reference.replay_file);
-        if f.is_relative() {
-            p.reference.replay_file = dir.join(f).display().to_string();
+    for (key, file) in [("reference.replay_file", &mut p.reference.replay_file), ("scenario", &mut p.scenario)] {
+        if given.iter().any(|k| k == key) && !file.is_empty() {
+            let f = PathBuf::from(&*file);
+            if f.is_relative() {
+                *file = dir.join(f).display().to_string();
+            }
         }
     }
 }

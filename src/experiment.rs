@@ -80,6 +80,8 @@ pub struct RunResult {
     pub params: Params,
     pub trace: Vec<Sample>,
     pub metrics: Metrics,
+    /// Scenario events as they fired: (time s, what was set).
+    pub events: Vec<(f64, String)>,
 }
 
 /// How breaths and the compliance reference follow from the parameters:
@@ -108,7 +110,8 @@ pub fn run_loop(params: &Params, mut cl: ClosedLoop, progress: &mut dyn FnMut(u6
     let n = (params.sim.duration / params.sim.ts).round() as u64;
     let trace = cl.run_constant(params.sim.p_aw, n, progress);
     let metrics = metrics::compute(&trace, &metrics_setup(params));
-    Ok(RunResult { params: params.clone(), trace, metrics })
+    let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    Ok(RunResult { params: params.clone(), trace, metrics, events })
 }
 
 /// The trace as CSV: `t`, the input `p_aw` and every output of the
@@ -291,6 +294,15 @@ pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) ->
         "–",
     );
     row(&mut s, "PWM saturation time (s)", format!("{:.3}", m.saturation_time), "–");
+    let g = &m.rig;
+    row(&mut s, "end stop: episodes, time (s)", format!("{}, {:.3}", g.stop_episodes, g.stop_time), "–");
+    row(&mut s, "tracking lost: episodes, time (s)", format!("{}, {:.3}", g.tracking_lost_episodes, g.tracking_lost_time), "–");
+    if !r.events.is_empty() {
+        s += "\n## Scenario events\n\n| t (s) | set |\n|---|---|\n";
+        for (t, what) in &r.events {
+            s += &format!("| {} | {what} |\n", units::fmt_edge(*t));
+        }
+    }
     s += "\nThe paper's numbers come from the physical rig; ours from the virtual rig described above. \
           Compliance error here is (estimate − C)/C (negative = the test lung moves less volume than the lung model).\n";
     s

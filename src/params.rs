@@ -639,6 +639,9 @@ pub struct Params {
     /// Which virtual rig `rig` and `plant` were last sized as.
     pub rig_size: RigSize,
     pub monitor: MonitorParams,
+    /// Scenario file ([`crate::scenario`]); empty = none.
+    #[serde(default)]
+    pub scenario: String,
     pub control: ControlParams,
     pub reference: ReferenceParams,
     pub sim: SimParams,
@@ -654,6 +657,7 @@ impl Default for Params {
             patient: PatientParams::default(),
             rig_size: RigSize::Paper,
             monitor: MonitorParams::default(),
+            scenario: String::new(),
             control: ControlParams::default(),
             reference: ReferenceParams::default(),
             sim: SimParams::default(),

@@ -364,6 +364,13 @@ pub static VARIABLES: &[Variable] = &[
             }),
         },
     },
+    Variable {
+        name: "scenario", vr: 91, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "Scenario file (TOML timeline of parameter changes, docs/patients.md §9); absolute, or relative to the FMU resources / the config file",
+        scope: Scope::All,
+        access: Access::String { get: |p| p.scenario.clone(), set: |p, v| { p.scenario = v.to_string(); Ok(()) } },
+    },
     // ── lung mechanics and effort (tunable) ───────────────────────────────
     real!("lung.resistance", 100, Tunable, Some(units::HPA_S_PER_L), 0.01, 100.0, "Airway resistance R of the lung model (14)", lung.resistance),
     real!("lung.compliance", 101, Tunable, Some(units::L_PER_HPA), 1e-4, 0.5, "Compliance C of the lung model (14)", lung.compliance),

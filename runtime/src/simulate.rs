@@ -45,6 +45,9 @@ pub struct CommonArgs {
     /// sets); keys of --config and --set override it.
     #[arg(long, value_name = "NAME")]
     pub patient: Option<String>,
+    /// Scenario file: a TOML timeline of parameter changes (docs/patients.md §9).
+    #[arg(long, value_name = "FILE.toml")]
+    pub scenario: Option<PathBuf>,
 }
 
 /// Which keys the user gave (configuration file or `--set`), by their full
@@ -82,6 +85,9 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
     given.0 = config::apply_table(p, &table, &name)?;
     if let Some(dir) = a.config.as_ref().and_then(|c| c.parent()) {
         config::rebase_replay_file(p, &given.0, dir);
+    }
+    if let Some(sc) = &a.scenario {
+        p.scenario = sc.display().to_string();
     }
     if a.ideal_rig {
         p.rig = testlung::params::RigParams::ideal();
@@ -277,6 +283,9 @@ pub fn simulate(a: &CommonArgs) -> Result<()> {
     let r = run_with_progress(&p, a.controller_file.as_deref())?;
     out!("simulate: {} s, {}", p.sim.duration, controller_note(&p, a.controller_file.as_deref()));
     print_metrics(&r);
+    for (t, what) in &r.events {
+        out!("scenario at {} s: {what}", units::fmt_edge(*t));
+    }
     for f in write_outputs(&a.out, &r)? {
         out!("wrote {}", f.display());
     }

@@ -285,10 +285,11 @@ impl TestLung {
             return Ok(());
         }
         let mut p = self.params.clone();
-        let f = &p.reference.replay_file;
-        if !f.is_empty() && Path::new(f).is_relative() {
-            if let Some(res) = env.resources {
-                p.reference.replay_file = res.join(f).to_string_lossy().into_owned();
+        for f in [&mut p.reference.replay_file, &mut p.scenario] {
+            if !f.is_empty() && Path::new(f.as_str()).is_relative() {
+                if let Some(res) = env.resources {
+                    *f = res.join(f.as_str()).to_string_lossy().into_owned();
+                }
             }
         }
         let lp = ClosedLoop::from_params(&p).map_err(|e| ModelError::Failed(e.to_string()))?;

@@ -1,0 +1,97 @@
+//! Scenario scripts: validated before the run, applied on the exact step.
+
+use testlung::closed_loop::ClosedLoop;
+use testlung::experiment;
+use testlung::params::Params;
+use testlung::scenario::Scenario;
+
+fn with_scenario(text: &str, name: &str) -> Params {
+    let dir = std::env::temp_dir().join(format!("testlung-scenario-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    Params { scenario: f.display().to_string(), ..Params::default() }
+}
+
+#[test]
+fn a_time_event_lands_on_its_step() {
+    // effort off at t = 0.5 s (inside the first inspiration): p_mus is the
+    // paper's up to step 499 and 0 from step 500
+    let mut p = with_scenario("[[event]]\nt = 0.5\nset = { \"effort.enabled\" = false }\n", "time");
+    p.sim.duration = 1.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    assert!(r.trace[499].lung.p_mus < -100.0, "{}", r.trace[499].lung.p_mus);
+    assert_eq!(r.trace[500].lung.p_mus, 0.0);
+    assert_eq!(r.events.len(), 1);
+    assert!((r.events[0].0 - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn a_breath_event_lands_on_the_onset_step() {
+    // amplitude 10 → 5 hPa at the onset of breath 3 (step 2·4000 + 1 on the
+    // 4 s grid, the first step with p_mus ≠ 0 of that breath)
+    let mut p = with_scenario("[[event]]\nbreath = 3\nset = { \"effort.amplitude\" = 5.0 }\n", "breath");
+    p.sim.duration = 9.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    let pm = |t: f64, a: f64| -a * (1.0 - (-5.0 * t / 1.3f64).exp());
+    let k = 8001;
+    assert_eq!(r.trace[k].lung.onset_count, 3);
+    assert!((r.trace[k].lung.p_mus - pm(1e-3, 500.0)).abs() < 1e-9, "{}", r.trace[k].lung.p_mus);
+    assert!((r.trace[4001].lung.p_mus - pm(1e-3, 1000.0)).abs() < 1e-9, "breath 2 keeps 10 hPa");
+    assert!((r.trace[k + 499].lung.p_mus - pm(0.5, 500.0)).abs() < 1e-9);
+}
+
+#[test]
+fn next_breath_waits_for_the_onset() {
+    let mut p = with_scenario("[[event]]\nt = 1.0\nat = \"next_breath\"\nset = { \"effort.amplitude\" = 5.0 }\n", "next");
+    p.sim.duration = 6.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    assert!((r.events[0].0 - 4.001).abs() < 1e-9, "fired at {}", r.events[0].0);
+    assert!(r.trace[1100].lung.p_mus < -900.0, "breath 1 keeps 10 hPa after t = 1 s: {}", r.trace[1100].lung.p_mus);
+}
+
+#[test]
+fn a_ramp_moves_linearly() {
+    let mut p = with_scenario("[[event]]\nt = 1\nramp = 2\nset = { \"lung.compliance\" = 0.025 }\n", "ramp");
+    p.sim.duration = 4.0;
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    for _ in 0..2001 {
+        cl.step(500.0);
+    }
+    // half-way through the ramp (step 2000 applied): C = 0.015 + 0.5·0.01
+    let c = cl.control().scenario().unwrap().params().lung.compliance;
+    assert!((c - 2.0e-7).abs() < 1e-18, "{c}");
+}
+
+#[test]
+fn bad_scenarios_are_refused_before_the_run_naming_event_and_key() {
+    let p = Params::default();
+    let cases: [(&str, &[&str]); 7] = [
+        ("[[event]]\nt = 1\nset = { \"plant.mass\" = 1.0 }\n", &["event 1", "plant.mass", "tunable"]),
+        ("[[event]]\nt = 1\nset = { \"lung.complianc\" = 1.0 }\n", &["event 1", "lung.complianc"]),
+        ("[[event]]\nt = 1\nset = { \"lung.compliance\" = 9.0 }\n", &["event 1", "lung.compliance", "allowed"]),
+        ("[[event]]\nt = 5\nset = { \"effort.amplitude\" = 1.0 }\n[[event]]\nt = 2\nset = { \"effort.amplitude\" = 2.0 }\n", &["event 2", "decrease"]),
+        ("[[event]]\nt = 1\nset = { \"effort.rate\" = 30.0 }\n", &["event 1", "T_i + T_e"]),
+        // endpoints consistent (1.5 s = 1/40 min), the ramp's step at 90 % is not (1.63 s > 1.6 s)
+        (
+            "[[event]]\nt = 1\nramp = 10\nset = { \"effort.rate\" = 40.0, \"effort.t_insp\" = 0.6, \"effort.t_exp\" = 0.9 }\n",
+            &["event 1", "ramp step", "T_i + T_e"],
+        ),
+        ("[[event]]\nt = 1\nramp = 5\nset = { \"effort.amplitude\" = 1.0 }\n[[event]]\nt = 3\nset = { \"effort.amplitude\" = 2.0 }\n", &["event 2", "ramp"]),
+    ];
+    for (text, want) in cases {
+        let e = Scenario::parse(text, "s.toml", &p).expect_err(text).to_string();
+        for w in want {
+            assert!(e.contains(w), "`{w}` missing in: {e}");
+        }
+    }
+    // the shipped examples are valid for the paper's defaults or the presets they name
+    for f in ["weaning", "apnea_recovery", "rate_change"] {
+        let path = format!("{}/examples/scenarios/{f}.toml", env!("CARGO_MANIFEST_DIR"));
+        Scenario::load(std::path::Path::new(&path), &p).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+    let mut ards = Params::default();
+    testlung::config::set_override(&mut ards, "patient=ards_mild").unwrap();
+    let path = format!("{}/examples/scenarios/ards_worsening.toml", env!("CARGO_MANIFEST_DIR"));
+    Scenario::load(std::path::Path::new(&path), &ards).unwrap();
+}
