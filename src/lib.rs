@@ -26,3 +26,4 @@ pub mod sim_rig;
 pub mod units;
 pub mod variables;
 pub mod ventilation;
+pub mod ventilator;

@@ -1,0 +1,93 @@
+//! The reference ventilator (issue 11, item 4): a sampled model of a
+//! ventilator in the modes PCV, PSV, VC-AC and CPAP, and its closed loop
+//! with the test lung ([`couple`]). The module owns the ventilator's
+//! settings and their key table, the per-tick state machine and the
+//! in-process coupling; `Ventilator.fmu` (crate `testlung-fmu`) and
+//! `testlung simulate --ventilator` are thin edges over it.
+//! Specification: docs/ventilator.md.
+//!
+//! **Ports.** Input: the measured airway flow q_k at the ventilator's port
+//! (m³/s, positive into the lung) at t_k = k·Ts. Output: the airway
+//! pressure p_k (Pa) it applies over [t_k, t_{k+1}).
+//!
+//! **Tick k** (all times are whole ticks, settings rounded to the nearest
+//! tick once):
+//! 1. *Expiration* (not CPAP): the trigger is armed once ≥ `lockout` has
+//!    passed since the last cycle-off. Flow trigger: q_k > `trigger_flow`;
+//!    pressure trigger: the port pressure PEEP − R_exp·q_k is at least
+//!    `trigger_pressure` below PEEP, i.e. R_exp·q_k ≥ Δp_trig. A mandatory
+//!    breath starts when ≥ 60/`rate` has passed since the last breath start
+//!    (PCV, VC-AC: the first breath at t = 0; PSV: backup after one period
+//!    of apnea from t = 0). A breath that starts at tick k has its first
+//!    inspiratory pressure over [t_k, t_{k+1}) (j = 0).
+//! 2. *Inspiration*, tick j = k − k_start ≥ 1: V += q_k·Ts (rectangle rule),
+//!    q_peak = max(q_peak, q_k); cycle-off when PCV: j ≥ n(T_i); PSV:
+//!    q_k < `cycle_off`·q_peak (q_peak > 0) or j ≥ n(T_i,max); VC-AC:
+//!    V ≥ V_t or j ≥ n(T_i,max). The pressure of a cycle-off tick is
+//!    already the expiratory one, so PCV holds the inspiratory pressure for
+//!    exactly n(T_i) ticks.
+//! 3. *Pressure*: expiration p = PEEP − R_exp·q_k; PCV/PSV inspiration
+//!    p = PEEP + ΔP·min(1, (j+1)·Ts/T_rise) (ΔP = `p_insp` or `p_support`;
+//!    T_rise = 0: a step); VC-AC inspiration, a flow source realised by
+//!    pressure (proportional on the volume error):
+//!    p = clamp(PEEP + (q_set·(j+1)·Ts − V)/C_v, PEEP, p_max); always
+//!    p ≤ p_max.
+//!
+//! For a lung p = R·q + V/C + p_mus, the VC-AC law is an integral flow
+//! controller dp/dt = (q_set − q)/C_v with closed-loop time constant
+//! R·C_v (for C_v ≪ C); volume cycling makes the delivered volume exact
+//! to one sample whatever the flow's rise.
+
+pub mod keys;
+mod machine;
+mod params;
+
+pub use machine::{Event, Phase, VentOutput, VentStats, Ventilator};
+pub use params::{Mode, Trigger, VentError, VentParams};
+
+use crate::closed_loop::{ClosedLoop, Sample};
+
+/// One coupled step: the lung's sample and the ventilator's output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoupledStep {
+    pub sample: Sample,
+    pub vent: VentOutput,
+}
+
+/// Why a coupled run cannot start or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum CoupleError {
+    #[error("the ventilator's step ventilator.ts = {vent} s differs from the lung's sim.ts = {lung} s")]
+    StepMismatch { vent: f64, lung: f64 },
+    #[error(transparent)]
+    Vent(#[from] VentError),
+}
+
+/// The closed loop ventilator → test lung → measured flow → ventilator,
+/// in the order a co-simulation master with communication step Ts uses
+/// for the two FMUs: at t_k the lung's measured flow q_k (evaluated with
+/// the pressure still held from the previous step, as the FMU shows it),
+/// the ventilator's tick k with q_k, then the lung's step with p_k.
+pub fn couple(cl: &mut ClosedLoop, vent: &mut Ventilator, n: u64, mut each: impl FnMut(&CoupledStep)) -> Result<(), CoupleError> {
+    if (cl.ts() - vent.ts()).abs() > 1e-12 * cl.ts() {
+        return Err(CoupleError::StepMismatch { vent: vent.ts(), lung: cl.ts() });
+    }
+    let mut p_held = vent.params().peep;
+    for _ in 0..n {
+        let q = cl.evaluate(p_held).meas.flow_m3ps;
+        let out = vent.step(q)?;
+        let sample = cl.step(out.p_aw);
+        p_held = out.p_aw;
+        each(&CoupledStep { sample, vent: out });
+    }
+    Ok(())
+}
+
+/// A lung sample as the ventilation analysis reads it: the true airway
+/// pressure, the *measured* flow (what a ventilator sees) and p_mus.
+pub fn analysis_sample(s: &Sample) -> crate::ventilation::VentSample {
+    crate::ventilation::VentSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: None, p_mus: Some(s.p_mus), p_alv: None }
+}
+
+#[cfg(test)]
+mod tests;
