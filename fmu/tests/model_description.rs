@@ -6,7 +6,7 @@ use testlung_fmu::models::ALL;
 
 #[test]
 fn checked_in_model_descriptions_are_current() {
-    assert!(ALL.iter().any(|m| m.identifier == "TestLung") && ALL.iter().any(|m| m.identifier == "Lag"));
+    assert!(["TestLung", "Lag", "Ventilator"].iter().all(|id| ALL.iter().any(|m| m.identifier == *id)));
     for m in ALL {
         let path = format!("{}/../modelDescription/{}.xml", env!("CARGO_MANIFEST_DIR"), m.identifier);
         let on_disk = std::fs::read_to_string(&path).unwrap_or_default();

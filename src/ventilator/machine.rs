@@ -54,9 +54,9 @@ pub struct VentStats {
     pub breaths: u64,
     pub triggered: u64,
     pub mandatory: u64,
-    /// Start and cycle-off time of the last breath, s (NaN before the first).
-    pub t_last_start: f64,
-    pub t_last_cycle: f64,
+    /// Start and cycle-off time of the last breath, s (None before the first).
+    pub t_last_start: Option<f64>,
+    pub t_last_cycle: Option<f64>,
     /// Volume of the current or last inspiration, integrated from the measured flow, m³.
     pub vt_delivered: f64,
     /// Peak measured flow of the current or last inspiration, m³/s.
@@ -105,7 +105,7 @@ impl Ventilator {
             k_start: None,
             k_cycle: None,
             vc_integral: 0.0,
-            stats: VentStats { t_last_start: f64::NAN, t_last_cycle: f64::NAN, ..VentStats::default() },
+            stats: VentStats::default(),
         })
     }
     pub fn params(&self) -> &VentParams {
@@ -167,7 +167,7 @@ impl Ventilator {
                         } else {
                             self.stats.mandatory += 1;
                         }
-                        self.stats.t_last_start = k as f64 * ts;
+                        self.stats.t_last_start = Some(k as f64 * ts);
                         self.stats.vt_delivered = 0.0;
                         self.stats.peak_flow = q;
                         self.vc_integral = 0.0;
@@ -188,7 +188,7 @@ impl Ventilator {
                     event = Some(Event::CycleOff);
                     self.phase = Phase::Expiration;
                     self.k_cycle = Some(k);
-                    self.stats.t_last_cycle = k as f64 * ts;
+                    self.stats.t_last_cycle = Some(k as f64 * ts);
                 }
             }
         }

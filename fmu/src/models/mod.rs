@@ -5,6 +5,7 @@
 
 pub mod lag;
 pub mod test_lung;
+pub mod ventilator;
 
 use std::path::Path;
 
@@ -32,8 +33,11 @@ const fn packable<M: Model>(cdylib_package: &'static str) -> Packable {
 }
 
 /// Every model with its own `.fmu`.
-pub const ALL: &[Packable] =
-    &[packable::<test_lung::TestLung>("testlung-fmu-testlung"), packable::<lag::Lag>("testlung-fmu-lag")];
+pub const ALL: &[Packable] = &[
+    packable::<test_lung::TestLung>("testlung-fmu-testlung"),
+    packable::<lag::Lag>("testlung-fmu-lag"),
+    packable::<ventilator::Ventilator>("testlung-fmu-ventilator"),
+];
 
 /// The entry of `identifier`.
 pub fn by_identifier(identifier: &str) -> Option<&'static Packable> {
