@@ -21,6 +21,7 @@ macro_rules! outp {
 }
 
 pub mod analyze;
+pub mod couple;
 pub mod identify;
 pub mod plot;
 pub mod run;

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use testlung::experiment::Experiment;
 
-use testlung_runtime::{analyze, identify, run, simulate, synthesize};
+use testlung_runtime::{analyze, couple, identify, run, simulate, synthesize};
 
 #[derive(Parser)]
 #[command(name = "testlung", version, about = "Mechatronic test lung with spontaneous breathing: simulation, experiments, synthesis, identification, hardware runtime")]
@@ -17,8 +17,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the closed loop on the virtual rig and write trace, metrics and plots.
-    Simulate(simulate::CommonArgs),
+    /// Run the closed loop on the virtual rig and write trace, metrics and plots
+    /// (with --ventilator: coupled to the reference ventilator, plus the per-breath analysis).
+    Simulate(couple::SimulateArgs),
     /// Run one of the paper's experiments and write a report next to the paper's numbers.
     Experiment {
         #[command(subcommand)]
@@ -51,7 +52,7 @@ enum ExperimentCmd {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Command::Simulate(a) => simulate::simulate(a),
+        Command::Simulate(a) => couple::simulate(a),
         Command::Experiment { which: ExperimentCmd::LungModel(a) } => simulate::experiment(Experiment::LungModel, a, None),
         Command::Experiment { which: ExperimentCmd::Replay(r) } => simulate::experiment(Experiment::Replay, &r.common, Some(r)),
         Command::Experiment { which: ExperimentCmd::Identification(a) } => identify::run_experiment(a),

@@ -1,0 +1,118 @@
+"""Ventilator.fmu: validation (fmpy, fmutool), its contract, the pair with
+TestLung.fmu in fmpy at 1 ms and 10 ms, agreement with the in-process
+`testlung simulate --ventilator` run, and examples/vent_lung.ssp in
+fmpy.ssp.simulation.simulate_ssp."""
+
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmu_common import ROOT, cli_path, fmu_path, read_trace, unzipped
+
+sys.path.insert(0, str(ROOT / "examples"))
+import vent_lung_fmpy  # noqa: E402
+
+
+def vent_fmu():
+    return fmu_path("Ventilator", env="TESTLUNG_VENTILATOR_FMU")
+
+
+def test_validate_fmu_reports_nothing():
+    assert validate_fmu(str(vent_fmu())) == []
+
+
+def test_fmutool_check_passes():
+    """fmu-manipulation-toolbox's conformity and semantic checks (the
+    `fmutool` next to this interpreter, pinned in requirements.txt)."""
+    exe = pathlib.Path(sys.executable).parent / "fmutool"
+    assert exe.is_file(), f"{exe} missing: pip install -r tests/python/requirements.txt"
+    for fmu in (vent_fmu(), fmu_path()):
+        r = subprocess.run([str(exe), "-input", str(fmu), "-check"], capture_output=True, text=True, timeout=120)
+        text = r.stdout + r.stderr
+        assert r.returncode == 0, text
+        assert "compliant with FMI-2.0" in text and "No semantic error" in text, text
+        assert "ERROR" not in text.upper().replace("NO SEMANTIC ERROR", ""), text
+
+
+def test_ports_match_testlung():
+    _, vmd = unzipped(vent_fmu())
+    _, lmd = unzipped(fmu_path())
+    v = {x.name: x for x in vmd.modelVariables}
+    lv = {x.name: x for x in lmd.modelVariables}
+    assert v["flow"].causality == "input" and lv["flow"].causality == "output"
+    assert v["flow"].unit == lv["flow"].unit == "L/s"
+    assert v["p_aw"].causality == "output" and lv["p_aw"].causality == "input"
+    assert v["p_aw"].unit == lv["p_aw"].unit == "hPa"
+    deps = {o.variable.name: [d.name for d in o.dependencies] for o in vmd.outputs}
+    assert deps["p_aw"] == ["flow"]
+    for x in vmd.modelVariables:
+        if x.causality == "parameter":
+            assert x.description, x.name
+            if x.type == "Real":
+                assert x.unit and x.min is not None and x.max is not None, x.name
+
+
+def _events(rows_p, peep=5.0):
+    p = np.array(rows_p)
+    return int(np.sum(np.diff((p > peep + 0.5).astype(int)) == 1))
+
+
+@pytest.mark.parametrize("step", [1e-3, 1e-2])
+def test_pair_runs_in_fmpy(step):
+    rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 20.0, step)
+    t, p, q, vol, p_mus = (np.array(c) for c in zip(*rows))
+    assert len(t) == int(round(20.0 / step))
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(vol))
+    # PSV defaults: PEEP 5, support 15 hPa; 5 efforts in 20 s (15/min) trigger breaths
+    assert p.min() == pytest.approx(5.0) and p.max() == pytest.approx(20.0)
+    starts = _events(p)
+    assert 5 <= starts <= 20, starts
+    # every rising edge of p_aw follows an inspiratory flow above the 2 L/min trigger
+    up = np.nonzero(np.diff((p > 5.0).astype(int)) == 1)[0] + 1
+    assert np.all(q[up] > 2.0 / 60.0)
+
+
+def test_in_process_ventilator_agrees_with_the_two_fmu_run(tmp_path):
+    """`testlung simulate --ventilator psv` runs the same core models in the
+    master's order (TestLung.flow at t_k, the ventilator's tick k, TestLung's
+    step with its p_aw) on the same 1 ms grid. The one difference: the FMU
+    boundary carries p_aw in hPa, and Pa → hPa → Pa may cost one ulp (the
+    in-process loop passes Pa), so the lung sees pressures up to one ulp
+    apart. The loop is stable, so the difference stays at rounding level
+    (measured over 20 s: flow ≤ 5.3e-15 L/s, volume ≤ 2.2e-16 L; p_aw and
+    p_mus identical). Tolerance: p_aw and p_mus exact (so every breath
+    starts and cycles at the same tick), flow and volume 1e-12 (L/s, L), a
+    thousand times the measured difference and far below any physical one."""
+    rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 20.0, 1e-3)
+    r = subprocess.run([str(cli_path()), "simulate", "--ventilator", "psv", "--duration", "20", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    tr = read_trace(tmp_path / "trace.csv")
+    t, p, q, vol, p_mus = (np.array(c) for c in zip(*rows))
+    assert len(tr["t"]) == len(t)
+    np.testing.assert_allclose(np.array(tr["t"]), t, rtol=0, atol=1e-9)
+    for name, a, tol in (("p_aw", p, 0.0), ("p_mus", p_mus, 0.0), ("flow", q, 1e-12), ("volume", vol, 1e-12)):
+        b = np.array(tr[name])
+        bad = np.nonzero(np.abs(a - b) > tol)[0]
+        assert bad.size == 0, f"{name} first differs at t = {t[bad[0]]}: fmpy {a[bad[0]]!r}, in-process {b[bad[0]]!r}"
+    assert _events(p) >= 10
+    assert "double triggers" in r.stdout
+
+
+def test_ssp_runs_in_simulate_ssp(tmp_path):
+    from fmpy.ssp.simulation import simulate_ssp
+    ssp = tmp_path / "vent_lung.ssp"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "make_ssp.py"), "--out", str(ssp),
+                    "--fmu-dir", str(vent_fmu().parent)], check=True, capture_output=True, timeout=60)
+    res = simulate_ssp(str(ssp), stop_time=20.0, step_size=1e-3)
+    p = res["Ventilator.p_aw"]
+    assert len(res) == 20000
+    # fmpy's SSP master is Jacobi: the connection carries each output to the other FMU one step later
+    np.testing.assert_array_equal(res["TestLung.p_aw"], p)
+    assert np.all(np.isfinite(res["TestLung.flow"]))
+    assert p.min() == pytest.approx(5.0) and p.max() == pytest.approx(20.0)
+    assert 5 <= _events(p) <= 20, _events(p)
