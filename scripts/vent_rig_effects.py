@@ -1,0 +1,135 @@
+#!/usr/bin/env python3
+"""What the mechatronic rig adds to the lung model, per ventilator mode (issue 11, item 5).
+
+For each mode (psv, pcv, vcv, cpap) and rig configuration, run
+`testlung simulate --ventilator MODE` on the default patient and report:
+
+- trigger delay: effort onset → ventilator pressure rise (the analysis'
+  `trigger_delay_pressure`, mean over the triggered breaths), and the part
+  the rig adds = the delay minus that of the run without mechatronics
+  (`control.kind = ideal`: the port flow *is* the lung model's flow);
+- volume error: per ventilator inspiration (breath start → cycle-off, from
+  ventilator_events.csv), ∫flow_true dt (what the plate delivered) minus
+  ∫flow_ref dt (what the lung model asked for), mean and mean |·| in mL and
+  relative to the model's volume;
+- flow RMSE (flow_ref vs measured flow, metrics.json) and breaths / double triggers.
+
+Configurations: `ideal` (control.kind = ideal, no mechatronics), `ideal rig`
+(H∞ control of a rig without gravity, friction, noise, delay), the ideal rig
+plus one effect each (gravity, 2 N friction, one step of actuator delay,
+sensor noise + flow offset), and the `default rig` (all of them).
+
+    python3 scripts/vent_rig_effects.py [--duration 60] [--bin target/release/testlung] > table.md
+"""
+
+import argparse
+import csv
+import json
+import pathlib
+import subprocess
+import sys
+import tempfile
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+CONFIGS = [
+    ("ideal (no mechatronics)", ["--controller", "ideal", "--ideal-rig"]),
+    ("ideal rig", ["--ideal-rig"]),
+    ("+ gravity", ["--ideal-rig", "--set", "rig.gravity=9.81"]),
+    ("+ friction 2 N", ["--ideal-rig", "--set", "rig.friction=2"]),
+    ("+ delay 1 step", ["--ideal-rig", "--set", "rig.delay_steps=1"]),
+    ("+ sensor noise, offset", ["--ideal-rig", "--set", "rig.noise_h=0.02", "--set", "rig.noise_flow=0.005",
+                                "--set", "rig.flow_offset=0.001", "--set", "rig.noise_p=0.01"]),
+    ("default rig", []),
+]
+MODES = ["psv", "pcv", "vcv", "cpap"]
+# "default": the default patient (R 1 hPa.s/L, C 0.015 L/hPa, effort 10 hPa) with the ventilator's defaults;
+# its breaths need more volume and peak flow than the rig has (0.2 L above h*, ≈10 L/s), so the
+# numbers there are dominated by the stroke and the VCA. "within-limits": R 5 hPa.s/L, C 0.01 L/hPa
+# (τ = 50 ms), effort 5 hPa, support/inspiratory pressure 8 hPa, VC 0.1 L at 30 L/min.
+PATIENTS = {
+    "default": [],
+    "within-limits": ["--set", "lung.resistance=5", "--set", "lung.compliance=0.01", "--set", "effort.amplitude=5",
+                      "--set", "ventilator.p_support=8", "--set", "ventilator.p_insp=8", "--set", "ventilator.vt=0.1"],
+}
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    names = [h.split(" [")[0] for h in rows[0]]
+    return {n: [r[i] for r in rows[1:]] for i, n in enumerate(names)}
+
+
+def volume_errors(out):
+    tr = read_csv(out / "trace.csv")
+    t = [float(x) for x in tr["t"]]
+    q_true = [float(x) for x in tr["flow_true"]]
+    q_ref = [float(x) for x in tr["flow_ref"]]
+    ev = read_csv(out / "ventilator_events.csv")
+    dt = t[1] - t[0]
+    errs, rel = [], []
+    start = None
+    for te, name in zip(ev["t"], ev["name"]):
+        k = int(round(float(te) / dt))
+        if name.endswith("_start"):
+            start = k
+        elif name == "cycle_off" and start is not None:
+            v_true = sum(q_true[start:k]) * dt
+            v_ref = sum(q_ref[start:k]) * dt
+            errs.append(1e3 * (v_true - v_ref))
+            if abs(v_ref) > 1e-6:
+                rel.append((v_true - v_ref) / v_ref)
+            start = None
+    return errs, rel
+
+
+def run(binary, mode, extra, duration):
+    with tempfile.TemporaryDirectory() as d:
+        out = pathlib.Path(d)
+        cmd = [binary, "simulate", "--ventilator", mode, "--duration", str(duration), "--out", str(out)] + extra
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            sys.exit(f"{' '.join(cmd)}: {r.stderr}")
+        s = json.loads((out / "summary.json").read_text())
+        m = json.loads((out / "metrics.json").read_text())
+        errs, rel = volume_errors(out)
+        return {
+            "delay": s["means"].get("trigger_delay_pressure_s"),
+            "breaths": s["breaths"],
+            "double": s["asynchrony"]["double_triggers"],
+            "dv": sum(errs) / len(errs) if errs else None,
+            "dv_abs": sum(abs(e) for e in errs) / len(errs) if errs else None,
+            "rel": 100 * sum(rel) / len(rel) if rel else None,
+            "rmse": m["flow_rmse_lps"],
+            "h": (m["h_min_mm"], m["h_max_mm"]),
+        }
+
+
+def fmt(x, p):
+    return "–" if x is None else f"{x:.{p}f}"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--bin", default=str(ROOT / "target" / "release" / "testlung"))
+    ap.add_argument("--patient", choices=sorted(PATIENTS), default="default")
+    a = ap.parse_args()
+    print(f"Patient `{a.patient}`, {a.duration:g} s per run (`scripts/vent_rig_effects.py --patient {a.patient} --duration {a.duration:g}`).\n")
+    print("| mode | rig | breaths (double) | trigger delay ms | added by the rig ms | ΔVt mean mL | mean abs ΔVt mL | ΔVt % | flow RMSE L/s | h mm |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for mode in MODES:
+        base = None
+        for name, extra in CONFIGS:
+            r = run(a.bin, mode, extra + PATIENTS[a.patient], a.duration)
+            if base is None:
+                base = r
+            added = None if r["delay"] is None or base["delay"] is None else 1e3 * (r["delay"] - base["delay"])
+            print(f"| {mode} | {name} | {r['breaths']} ({r['double']}) | {fmt(r['delay'] and 1e3 * r['delay'], 1)} | "
+                  f"{fmt(added, 1)} | {fmt(r['dv'], 2)} | {fmt(r['dv_abs'], 2)} | {fmt(r['rel'], 2)} | {r['rmse']:.4f} | "
+                  f"{r['h'][0]:.1f} … {r['h'][1]:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
