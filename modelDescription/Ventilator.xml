@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Ventilator" guid="{e4175e87-9d80-c107-8d55-5eef2f5e6f56}" description="Reference ventilator (PCV, PSV, VC-AC, CPAP): measured airway flow in, airway pressure out" version="0.1.0" generationTool="testlung-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Ventilator" guid="{915d0006-1474-756c-9a5d-52460f9a7885}" description="Reference ventilator (PCV, PSV, VC-AC, CPAP): measured airway flow in, airway pressure out" version="0.1.0" generationTool="testlung-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Ventilator" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
@@ -116,7 +116,7 @@
       <Real unit="1/min" min="0" max="60" start="12"/>
     </ScalarVariable>
     <ScalarVariable name="vt" valueReference="122" description="VC-AC: set tidal volume (volume-cycled on the integrated measured flow)" causality="parameter" variability="fixed">
-      <Real unit="L" min="0.01" max="2" start="0.25"/>
+      <Real unit="L" min="0.01" max="2" start="0.15"/>
     </ScalarVariable>
     <ScalarVariable name="insp_flow" valueReference="123" description="VC-AC: inspiratory flow target (square wave)" causality="parameter" variability="fixed">
       <Real unit="L/min" min="1" max="120" start="30"/>

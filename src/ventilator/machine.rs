@@ -150,13 +150,9 @@ impl Ventilator {
                             Trigger::Pressure => self.p.r_exp * q >= self.p.trigger_pressure,
                             Trigger::Off => false,
                         };
-                    let mandatory = self.n_period > 0
-                        && match (self.k_start, self.p.mode) {
-                            (Some(s), _) => k - s >= self.n_period,
-                            // PCV, VC-AC start with a breath; PSV's backup waits one period of apnea
-                            (None, Mode::Psv) => k >= self.n_period,
-                            (None, _) => true,
-                        };
+                    // the mandatory timer starts at t = 0 as if a breath had started there,
+                    // so every trace begins in expiration
+                    let mandatory = self.n_period > 0 && k - self.k_start.unwrap_or(0) >= self.n_period;
                     if triggered || mandatory {
                         event = Some(Event::BreathStart { triggered });
                         self.phase = Phase::Inspiration;

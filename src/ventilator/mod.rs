@@ -17,8 +17,8 @@
 //!    pressure trigger: the port pressure PEEP − R_exp·q_k is at least
 //!    `trigger_pressure` below PEEP, i.e. R_exp·q_k ≥ Δp_trig. A mandatory
 //!    breath starts when ≥ 60/`rate` has passed since the last breath start
-//!    (PCV, VC-AC: the first breath at t = 0; PSV: backup after one period
-//!    of apnea from t = 0). A breath that starts at tick k has its first
+//!    (the timer starts at t = 0: the first mandatory breath is at 60/rate,
+//!    so a trace always begins in expiration). A breath that starts at tick k has its first
 //!    inspiratory pressure over [t_k, t_{k+1}) (j = 0).
 //! 2. *Inspiration*, tick j = k − k_start ≥ 1: V += q_k·Ts (rectangle rule),
 //!    q_peak = max(q_peak, q_k); cycle-off when PCV: j ≥ n(T_i); PSV:

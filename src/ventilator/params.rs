@@ -139,7 +139,7 @@ impl Default for VentParams {
             t_insp: 1.0,
             t_insp_max: 2.0,
             rate: 12.0 / 60.0,
-            vt: 0.25e-3,
+            vt: 0.15e-3,
             insp_flow: 0.5e-3,
             vc_compliance: 2e-7,
             vc_ti: 0.2,

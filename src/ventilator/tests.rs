@@ -42,12 +42,12 @@ fn pcv_on_a_passive_rc_lung_delivers_the_closed_form_volume() {
     let tr = run(&p, v, 7.0);
     let starts: Vec<usize> = tr.iter().enumerate().filter(|(_, s)| matches!(s.vent.event, Some(Event::BreathStart { .. }))).map(|(i, _)| i).collect();
     let cycles: Vec<usize> = tr.iter().enumerate().filter(|(_, s)| s.vent.event == Some(Event::CycleOff)).map(|(i, _)| i).collect();
-    assert_eq!(starts, vec![0, 3000, 6000], "mandatory breaths at t = 0, 3, 6 s");
-    assert_eq!(cycles, vec![300, 3300, 6300], "T_i = 0.3 s = 300 ticks");
+    assert_eq!(starts, vec![3000, 6000], "mandatory breaths at t = 3, 6 s (the timer starts at t = 0)");
+    assert_eq!(cycles, vec![3300, 6300], "T_i = 0.3 s = 300 ticks");
     let tau = r * c; // s
     let vt_closed = c * dp * (1.0 - (-ti / tau).exp()); // L
     for &s in &starts[..2] {
-        // the lung is back at rest after 3 s = 30 τ (e^-30 ≈ 1e-13)
+        // the lung is at rest at PEEP before each breath (3 s = 30 τ after the last, e^-30 ≈ 1e-13)
         let dv = units::LITRE.from_si(tr[s + 300].sample.volume - tr[s].sample.volume);
         assert!((dv - vt_closed).abs() < 1e-9, "Vt {dv} L vs closed form {vt_closed} L");
         for k in s..s + 300 {
@@ -59,7 +59,7 @@ fn pcv_on_a_passive_rc_lung_delivers_the_closed_form_volume() {
     // same breath within one step's share of the volume
     let mut vent = Ventilator::new(v).unwrap();
     let mut cl = ClosedLoop::from_params(&p).unwrap();
-    couple(&mut cl, &mut vent, 400, |_| {}).unwrap();
+    couple(&mut cl, &mut vent, 3400, |_| {}).unwrap();
     let own = units::LITRE.from_si(vent.stats().vt_delivered);
     assert!((own - vt_closed).abs() < 0.02 * vt_closed, "{own} vs {vt_closed}");
 }
@@ -69,6 +69,9 @@ fn pcv_on_a_passive_rc_lung_delivers_the_closed_form_volume() {
 fn pressure_ramp_rises_linearly_over_the_rise_time() {
     let v = VentParams { mode: Mode::Pcv, trigger: Trigger::Off, rise_time: 0.1, t_insp: 0.5, rate: 0.2, ..VentParams::default() };
     let mut vent = Ventilator::new(v).unwrap();
+    for _ in 0..5000 {
+        assert_eq!(vent.step(0.0).unwrap().p_aw, 500.0, "PEEP until the first mandatory breath at 60/rate = 5 s");
+    }
     for j in 0..200u32 {
         let p = units::HPA.from_si(vent.step(0.0).unwrap().p_aw);
         let expect = 5.0 + 10.0 * (f64::from(j + 1) * 1e-3 / 0.1).min(1.0);
@@ -173,7 +176,7 @@ fn vc_ac_delivers_the_set_volume_at_the_set_flow() {
         rate: 0.2,
         ..VentParams::default()
     };
-    let tr = run(&p, v, 4.0);
+    let tr = run(&p, v, 7.0);
     let s = tr.iter().position(|s| matches!(s.vent.event, Some(Event::BreathStart { .. }))).unwrap();
     let e = tr.iter().position(|s| s.vent.event == Some(Event::CycleOff)).unwrap();
     // In ideal mode the flow measured at t_k is the lung's mean flow over

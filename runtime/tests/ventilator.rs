@@ -1,0 +1,69 @@
+//! `testlung simulate --ventilator`: the files it writes, the breaths of a
+//! controlled PCV run where every time is known in advance, and the errors.
+
+use std::process::Command;
+
+fn testlung() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_testlung"))
+}
+
+/// PCV without patient trigger at 12/min on a passive lung: mandatory breaths
+/// at 5, 10, 15 s (the timer starts at t = 0), cycle-off 1 s after each; the analysis (pressure
+/// segmentation) sees the same breaths with T_i = 1 s and PIP = PEEP + 10 hPa.
+#[test]
+fn pcv_controlled_breaths_are_where_the_settings_put_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = testlung()
+        .args(["simulate", "--ventilator", "pcv", "--duration", "16", "--set", "effort.enabled=false"])
+        .args(["--set", "ventilator.trigger=off", "--set", "ventilator.rise_time=0", "--set", "ventilator.p_insp=8"])
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("ventilator: 3 breaths (0 triggered, 3 mandatory)"), "{stdout}");
+    let ev = std::fs::read_to_string(dir.path().join("ventilator_events.csv")).unwrap();
+    let rows: Vec<&str> = ev.lines().skip(1).collect();
+    assert_eq!(
+        rows,
+        ["5,2,mandatory_start", "6,3,cycle_off", "10,2,mandatory_start", "11,3,cycle_off", "15,2,mandatory_start", "16,3,cycle_off"][..5]
+    );
+    let breaths = std::fs::read_to_string(dir.path().join("breaths.csv")).unwrap();
+    let header: Vec<&str> = breaths.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| h.split(" [").next() == Some(name)).unwrap();
+    let rows: Vec<Vec<f64>> =
+        breaths.lines().skip(1).map(|l| l.split(',').map(|c| c.parse().unwrap_or(f64::NAN)).collect()).collect();
+    // the breath at 15 s is still open at 16 s
+    assert_eq!(rows.len(), 2, "{breaths}");
+    assert_eq!([rows[0][col("t_start")], rows[1][col("t_start")]], [5.0, 10.0]);
+    for r in &rows {
+        assert!((r[col("t_i")] - 1.0).abs() < 1.5e-3, "T_i {}", r[col("t_i")]);
+        assert!((r[col("pip")] - 13.0).abs() < 1e-9, "PIP {}", r[col("pip")]);
+        assert!((r[col("peep")] - 5.0).abs() < 1e-9);
+    }
+    for f in ["trace.csv", "metrics.json", "summary.json", "breaths_window.svg"] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+}
+
+#[test]
+fn bad_ventilator_settings_are_refused_with_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let o = testlung().args(args).arg("--out").arg(dir.path()).output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    let (c, e) = run(&["simulate", "--ventilator", "psv", "--set", "ventilator.peep=31"]);
+    assert_eq!(c, Some(2));
+    assert!(e.contains("ventilator.peep = 31 hPa is out of range: allowed 0 … 30 hPa"), "{e}");
+    let (c, e) = run(&["simulate", "--ventilator", "bipap"]);
+    assert_eq!(c, Some(2));
+    assert!(e.contains("--ventilator: ventilator.mode = `bipap` is not one of"), "{e}");
+    let (c, e) = run(&["simulate", "--set", "ventilator.peep=5"]);
+    assert_eq!(c, Some(2));
+    assert!(e.contains("ventilator keys need --ventilator"), "{e}");
+    let (c, e) = run(&["simulate", "--ventilator", "psv", "--set", "ventilator.ts=0.002"]);
+    assert_eq!(c, Some(2));
+    assert!(e.contains("differs from the lung's sim.ts"), "{e}");
+}
