@@ -13,8 +13,7 @@ fn psv_direct() -> VentParams {
 /// A passive RC lung (R hPa·s/L, C L/hPa) at rest at PEEP with the ideal
 /// rig and the ideal controller (the plate moves exactly as the lung model's flow).
 fn passive_lung(r_hpa_s_l: f64, c_l_hpa: f64, peep_hpa: f64) -> Params {
-    let mut p = Params::default();
-    p.rig = RigParams::ideal();
+    let mut p = Params { rig: RigParams::ideal(), ..Params::default() };
     p.control.kind = ControllerKind::Ideal;
     p.effort.enabled = false;
     p.lung.resistance = units::HPA_S_PER_L.to_si(r_hpa_s_l);
@@ -50,8 +49,8 @@ fn pcv_on_a_passive_rc_lung_delivers_the_closed_form_volume() {
         // the lung is at rest at PEEP before each breath (3 s = 30 τ after the last, e^-30 ≈ 1e-13)
         let dv = units::LITRE.from_si(tr[s + 300].sample.volume - tr[s].sample.volume);
         assert!((dv - vt_closed).abs() < 1e-9, "Vt {dv} L vs closed form {vt_closed} L");
-        for k in s..s + 300 {
-            assert_eq!(units::HPA.from_si(tr[k].vent.p_aw), 15.0, "tick {k}");
+        for (k, step) in tr.iter().enumerate().skip(s).take(300) {
+            assert_eq!(units::HPA.from_si(step.vent.p_aw), 15.0, "tick {k}");
         }
         assert_eq!(units::HPA.from_si(tr[s + 300].vent.p_aw), 5.0);
     }

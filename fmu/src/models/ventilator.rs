@@ -265,7 +265,7 @@ mod tests {
         i.enter_initialization_mode();
         assert_eq!(i.exit_initialization_mode(), Status::Ok);
         let mut core = Core::new(VentParams::default()).unwrap();
-        let flow = |k: u32| if k % 2000 < 300 { 0.4 * (f64::from(k % 2000) / 300.0 * 3.14).sin() } else { -0.05 };
+        let flow = |k: u32| if k % 2000 < 300 { 0.4 * (f64::from(k % 2000) / 300.0 * std::f64::consts::PI).sin() } else { -0.05 };
         let mut p = [0.0];
         let mut e = [0];
         let mut events = 0;
