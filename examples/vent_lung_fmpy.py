@@ -124,7 +124,12 @@ def write_trace(rows, path):
 
 
 def testlung_bin():
-    for c in (ROOT / "target" / "release" / "testlung", shutil.which("testlung")):
+    """$TESTLUNG_BIN, $CARGO_TARGET_DIR/release/testlung, target/release/testlung, or `testlung` on PATH."""
+    import os
+    cands = [os.environ.get("TESTLUNG_BIN"),
+             os.environ.get("CARGO_TARGET_DIR") and pathlib.Path(os.environ["CARGO_TARGET_DIR"]) / "release" / "testlung",
+             ROOT / "target" / "release" / "testlung", shutil.which("testlung")]
+    for c in cands:
         if c and pathlib.Path(c).is_file():
             return str(c)
     sys.exit("testlung not found: cargo build --release -p testlung-runtime")

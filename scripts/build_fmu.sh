@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Build one .fmu per model into target/fmu/: TestLung.fmu and Lag.fmu
+# Build one .fmu per model into target/fmu/: TestLung.fmu, Lag.fmu and Ventilator.fmu
 # (binaries/linux64/<Model>.so, modelDescription.xml, documentation/index.html,
 # resources/). Each model's shared library is its cdylib crate fmu/cdylib/<Model>/.
 # Honors CARGO_TARGET_DIR. With an argument, TestLung.fmu goes there instead.
