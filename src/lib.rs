@@ -28,3 +28,4 @@ pub mod sizing;
 pub mod units;
 pub mod variables;
 pub mod ventilation;
+pub mod ventilator;
