@@ -87,7 +87,10 @@ def volume_errors(out):
 def run(binary, mode, extra, duration):
     with tempfile.TemporaryDirectory() as d:
         out = pathlib.Path(d)
-        cmd = [binary, "simulate", "--ventilator", mode, "--duration", str(duration), "--out", str(out)] + extra
+        # the default patient overflows the paper rig under support (the study
+        # shows what that costs), so the volume check before the run is off
+        cmd = [binary, "simulate", "--ventilator", mode, "--duration", str(duration), "--out", str(out),
+               "--set", "reference.volume_check=false"] + extra
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             sys.exit(f"{' '.join(cmd)}: {r.stderr}")

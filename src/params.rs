@@ -365,9 +365,17 @@ pub struct ReferenceParams {
     /// constant `sim.p_aw`), for the volume check before a run.
     #[serde(default)]
     pub p_aw_max: f64,
+    /// Refuse a patient the rig cannot hold before the run (off: run and
+    /// let the rig report its end stops).
+    #[serde(default = "yes")]
+    pub volume_check: bool,
     /// Plate placement for the breath ([`crate::sizing`]).
     #[serde(default = "fixed")]
     pub placement: crate::sizing::Placement,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn fixed() -> crate::sizing::Placement {
@@ -386,6 +394,7 @@ impl Default for ReferenceParams {
             replay_loop: true,
             h_schedule: vec![(0.0, 16.6e-3)],
             p_aw_max: 0.0,
+            volume_check: true,
             placement: crate::sizing::Placement::Fixed,
         }
     }

@@ -113,11 +113,12 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
     Ok(Some(VolumeNeed { lo, hi, mean: sum / n.max(1) as f64, available: rig.plant.area * (rig.h_max_safe() - rig.h_min_safe()) }))
 }
 
-/// Refuse a patient the rig cannot hold (module doc); with placement
+/// Refuse a patient the rig cannot hold (module doc; unless
+/// `reference.volume_check` is off); with placement
 /// `auto`, return the parameters with the start height and h* placed.
 pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
     let Some(need) = volume_need(params)? else { return Ok(params.clone()) };
-    if !need.fits() {
+    if !need.fits() && params.reference.volume_check {
         return Err(ClosedLoopError::PatientTooLarge {
             needed_l: units::to_litre(need.needed()),
             available_l: units::to_litre(need.available),

@@ -545,6 +545,7 @@ pub static VARIABLES: &[Variable] = &[
         },
     },
     real!("reference.p_aw_max", 508, Fixed, Some(units::HPA), 0.0, 200.0, "Highest airway pressure the ventilator will apply, for the volume check before the run (0 = only sim.p_aw)", reference.p_aw_max),
+    boolean!("reference.volume_check", 510, Fixed, "Refuse before the run a patient whose volume excursion exceeds the rig's (off: run, and the rig reports its end stops)", reference.volume_check),
     string!("reference.placement", 509, Fixed, "Plate placement: fixed (sim.h_start, h_schedule) or auto (start height and h* from the expected excursion)", crate::sizing::Placement, reference.placement),
     boolean!("reference.replay_loop", 506, Fixed, "Start the replay again at the end of the window", reference.replay_loop),
     // ── simulation ────────────────────────────────────────────────────────

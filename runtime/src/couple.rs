@@ -14,7 +14,7 @@ use testlung::closed_loop::ClosedLoop;
 use testlung::experiment::{self, RunResult};
 use testlung::files::write_atomic;
 use testlung::params::Params;
-use testlung::ventilator::{self, Event, VentParams, Ventilator};
+use testlung::ventilator::{self, Event, Mode, VentParams, Ventilator};
 
 use crate::analyze::{self, AnalyzeArgs};
 use crate::simulate::{self, CommonArgs};
@@ -62,6 +62,15 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
     if !given.has("sim.p_aw") {
         p.sim.p_aw = v.peep;
     }
+    if !given.has("reference.p_aw_max") {
+        // the volume check before the run uses the pressure this ventilator will apply
+        p.reference.p_aw_max = match v.mode {
+            Mode::Pcv => v.peep + v.p_insp,
+            Mode::Psv => v.peep + v.p_support,
+            Mode::VcAc => v.p_max,
+            Mode::Cpap => v.peep,
+        };
+    }
     Ok((p, v))
 }
 
@@ -80,7 +89,8 @@ pub fn run_coupled(p: &Params, v: VentParams) -> Result<(RunResult, Vec<(f64, Ev
         trace.push(s.sample);
     })?;
     let metrics = testlung::metrics::compute(&trace, &experiment::metrics_setup(p));
-    Ok((RunResult { params: p.clone(), trace, metrics }, events))
+    let scenario = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    Ok((RunResult { params: p.clone(), trace, metrics, events: scenario }, events))
 }
 
 /// `ventilator_events.csv`: one row per event.

@@ -86,7 +86,7 @@ pub fn couple(cl: &mut ClosedLoop, vent: &mut Ventilator, n: u64, mut each: impl
 /// A lung sample as the ventilation analysis reads it: the true airway
 /// pressure, the *measured* flow (what a ventilator sees) and p_mus.
 pub fn analysis_sample(s: &Sample) -> crate::ventilation::VentSample {
-    crate::ventilation::VentSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: None, p_mus: Some(s.p_mus), p_alv: None }
+    crate::ventilation::VentSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: None, p_mus: Some(s.lung.p_mus), p_alv: Some(s.lung.p_alv[0]) }
 }
 
 #[cfg(test)]

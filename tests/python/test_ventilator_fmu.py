@@ -88,7 +88,8 @@ def test_in_process_ventilator_agrees_with_the_two_fmu_run(tmp_path):
     starts and cycles at the same tick), flow and volume 1e-12 (L/s, L), a
     thousand times the measured difference and far below any physical one."""
     rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 20.0, 1e-3)
-    r = subprocess.run([str(cli_path()), "simulate", "--ventilator", "psv", "--duration", "20", "--out", str(tmp_path)],
+    r = subprocess.run([str(cli_path()), "simulate", "--ventilator", "psv", "--duration", "20", "--out", str(tmp_path),
+                        "--set", "reference.volume_check=false"],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     tr = read_trace(tmp_path / "trace.csv")
