@@ -51,6 +51,46 @@ fn bench(c: &mut Criterion) {
     g.bench_function("patient_paper", |b| b.iter(|| black_box(paper.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0))));
     g.bench_function("patient_rohrer_two_paper", |b| b.iter(|| black_box(two.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0))));
     g.bench_function("closed_loop_step", |b| b.iter(|| black_box(cl.step(black_box(500.0)))));
+    // the closed loop (H∞ + virtual rig) with a library patient in it: the
+    // wired path, one step
+    let mut cl_two = {
+        let mut p = Params::default();
+        for s in ["rig.size=adult", "patient=two_compartment", "lung.k2=4", "reference.volume_check=false"] {
+            if let Err(e) = testlung::config::set_override(&mut p, s) {
+                panic!("{e}");
+            }
+        }
+        match ClosedLoop::from_params(&p) {
+            Ok(cl) => cl,
+            Err(e) => panic!("{e}"),
+        }
+    };
+    g.bench_function("closed_loop_step_rohrer_two_paper", |b| b.iter(|| black_box(cl_two.step(black_box(500.0)))));
+    g.finish();
+    // a whole preset run: 300 s at 1 ms (the compute only, no files)
+    let mut g = c.benchmark_group("preset_300s");
+    g.sample_size(10);
+    for name in ["paper", "normal_adult", "copd", "ards_severe", "two_compartment"] {
+        let mut p = Params::default();
+        for s in [format!("rig.size={}", if name == "paper" { "paper" } else { "adult" }), format!("patient={name}")] {
+            if let Err(e) = testlung::config::set_override(&mut p, &s) {
+                panic!("{e}");
+            }
+        }
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let mut cl = match ClosedLoop::from_params(&p) {
+                    Ok(cl) => cl,
+                    Err(e) => panic!("{e}"),
+                };
+                let mut acc = 0.0;
+                for _ in 0..300_000 {
+                    acc += cl.step(500.0).flow;
+                }
+                black_box(acc)
+            })
+        });
+    }
     g.finish();
 }
 

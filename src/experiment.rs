@@ -87,12 +87,21 @@ pub struct RunResult {
 /// How breaths and the compliance reference follow from the parameters:
 /// the lung model's period, or zero crossings of a replayed reference.
 pub fn metrics_setup(params: &Params) -> MetricsSetup {
-    let (breaths, effort) = match params.reference.source {
-        FlowSource::LungModel => (
+    // the paper's compliance estimate (∫ inflow / p̂) is its method for its
+    // lung (14)–(17); a library patient (another shape, Rohrer, sigmoid, two
+    // compartments) has no such reference, so none is scored; breaths of a
+    // varying rate are delimited by the reference flow's zero crossings
+    let library = crate::patient::table::config_of(params).ok().flatten();
+    let (breaths, effort) = match (params.reference.source, library) {
+        (FlowSource::LungModel, None) => (
             Breaths::Period(crate::lung::period_steps(&params.effort, params.sim.ts)),
             params.effort.enabled.then_some((params.effort.amplitude, params.lung.compliance)),
         ),
-        FlowSource::Replay => (Breaths::ZeroCrossings, None),
+        (FlowSource::LungModel, Some(c)) if c.effort.variability.is_none() && c.effort.apnea.is_none() => {
+            (Breaths::Period(crate::lung::period_steps(&params.effort, params.sim.ts)), None)
+        }
+        (FlowSource::LungModel, Some(_)) => (Breaths::ZeroCrossings, None),
+        (FlowSource::Replay, _) => (Breaths::ZeroCrossings, None),
     };
     MetricsSetup { ts: params.sim.ts, breaths, effort, h_lo: params.rig.h_min_safe(), h_hi: params.rig.h_max_safe() }
 }

@@ -563,6 +563,62 @@ pub static VARIABLES: &[Variable] = &[
     real!("sim.h_start", 603, Fixed, Some(units::MM), 0.0, 200.0, "Initial plate height (0 = at the first set-point h*)", sim.h_start),
 ];
 
+/// The table as Markdown (docs/variables.md, proven current by a test):
+/// every entry with its kind, unit, range, variability, where it is
+/// available and its description; start values from `Params::default()`.
+pub fn markdown() -> String {
+    let p = Params::default();
+    let mut s = String::from(
+        "# Variables\n\nGenerated from `src/variables.rs` (the one table behind configuration files, `--set`, the FMU's \
+         modelDescription and trace columns); `tests/variables_doc.rs` proves this file current \
+         (`TESTLUNG_WRITE_DOCS=1 cargo test -p testlung --test variables_doc` rewrites it). Units are the edge \
+         (clinical) units; `config` = configuration files and the command line only, `fmu` = the FMU only.\n\n\
+         | name | vr | kind | unit | start | range | variability | where | description |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for v in VARIABLES {
+        let kind = match (v.causality, v.var_type()) {
+            (Causality::Input, _) => "input",
+            (Causality::Output, VarType::Boolean) => "output (Boolean)",
+            (Causality::Output, VarType::Integer) => "output (Integer)",
+            (Causality::Output, _) => "output",
+            (_, VarType::Real) => "Real",
+            (_, VarType::Integer) => "Integer",
+            (_, VarType::Boolean) => "Boolean",
+            (_, VarType::String) => "String",
+        };
+        let start = match v.access {
+            Access::Real { get, .. } | Access::Input { get } => v.unit.map(|u| u.fmt_si(get(&p))).unwrap_or_else(|| fmt_edge(get(&p))),
+            Access::Integer { get, .. } => get(&p).to_string(),
+            Access::Boolean { get, .. } => get(&p).to_string(),
+            Access::String { get, .. } => format!("`{}`", get(&p)),
+            _ => String::new(),
+        };
+        let range = match v.access {
+            Access::Real { .. } | Access::Integer { .. } | Access::Input { .. } => format!("{} … {}", fmt_edge(v.min), fmt_edge(v.max)),
+            _ => String::new(),
+        };
+        let var = match v.variability {
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Continuous => "continuous",
+            Variability::Discrete => "discrete",
+        };
+        let scope = match v.scope {
+            Scope::All => "all",
+            Scope::ConfigOnly => "config",
+            Scope::FmuOnly => "fmu",
+        };
+        s += &format!(
+            "| `{}` | {} | {kind} | {} | {start} | {range} | {var} | {scope} | {} |\n",
+            v.name,
+            v.vr,
+            v.unit_symbol(),
+            v.description.replace('|', "\\|")
+        );
+    }
+    s
+}
+
 /// Look an entry up by name.
 pub fn by_name(name: &str) -> Option<&'static Variable> {
     VARIABLES.iter().find(|v| v.name == name)
