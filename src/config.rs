@@ -67,6 +67,10 @@ pub enum KeyError {
     Schedule(#[from] ScheduleError),
     #[error("`{spec}` must look like key=value, e.g. lung.compliance=0.02")]
     Override { spec: String },
+    #[error("`{spec}`: the key before `=` is empty; known sections: {}", .known.join(", "))]
+    EmptyKey { spec: String, known: Vec<&'static str> },
+    #[error("`{spec}`: the value must be one TOML value; found more after it (`{rest}`)")]
+    TrailingToml { spec: String, rest: String },
 }
 
 /// A malformed `reference.h_schedule` list (entries counted from 1).
@@ -152,6 +156,9 @@ pub fn apply_table(p: &mut Params, table: &toml::Table, name: &str) -> Result<Ve
 pub fn set_value(p: &mut Params, full: &str, v: &toml::Value) -> Result<(), KeyError> {
     let Some(var) = variables::by_name(full) else {
         let section = full.split('.').next().unwrap_or("");
+        if !sections().contains(&section) {
+            return Err(KeyError::UnknownSection { section: section.into(), known: sections() });
+        }
         return Err(KeyError::UnknownKey { key: full.into(), section: section.into(), known: keys_of(section) });
     };
     if var.scope == Scope::FmuOnly {
@@ -186,14 +193,49 @@ pub fn set_value(p: &mut Params, full: &str, v: &toml::Value) -> Result<(), KeyE
     }
 }
 
+/// Check every Real and Integer entry of the table in the given sections
+/// (`["plant", "control"]`; all sections when empty) of an already
+/// assembled `p` against its range, as if each had been set one by one:
+/// for values that arrive as a whole (a controller file's design inputs,
+/// a restored FMU state). NaN is out of every range. The comparison is in
+/// SI against the converted bounds, so a value set exactly at an edge
+/// passes; the error names the key and gives the value in its edge unit.
+pub fn check_params(p: &Params, sections: &[&str]) -> Result<(), VariableError> {
+    for v in variables::VARIABLES {
+        let section = v.name.split_once('.').map(|(s, _)| s).unwrap_or("");
+        if !sections.is_empty() && !sections.contains(&section) {
+            continue;
+        }
+        let si = match v.access {
+            Access::Real { get, .. } => get(p),
+            Access::Integer { get, .. } => get(p) as f64,
+            _ => continue,
+        };
+        let (lo, hi) = (v.to_si(v.min), v.to_si(v.max));
+        if si.is_nan() || si < lo || si > hi {
+            return Err(VariableError::OutOfRange { name: v.name, value: v.to_edge(si), unit: v.unit_symbol(), min: v.min, max: v.max });
+        }
+    }
+    Ok(())
+}
+
 /// Parse `key=value` (value in TOML syntax, bare words taken as strings)
 /// and set it. Returns the key that was set.
 pub fn set_override<'s>(p: &mut Params, spec: &'s str) -> Result<&'s str, KeyError> {
     let (k, v) = spec.split_once('=').ok_or_else(|| KeyError::Override { spec: spec.into() })?;
     let (k, v) = (k.trim(), v.trim());
+    if k.is_empty() {
+        return Err(KeyError::EmptyKey { spec: spec.into(), known: sections() });
+    }
     let doc = format!("x = {v}");
     let value = match doc.parse::<toml::Table>() {
-        Ok(t) => t.get("x").cloned().unwrap_or(toml::Value::String(v.into())),
+        Ok(t) => {
+            // `x = 0.02\ny = 5` parses as two keys: the second is not ignored
+            if let Some(extra) = t.keys().find(|key| key.as_str() != "x") {
+                return Err(KeyError::TrailingToml { spec: spec.into(), rest: extra.clone() });
+            }
+            t.get("x").cloned().unwrap_or(toml::Value::String(v.into()))
+        }
         Err(_) => toml::Value::String(v.into()),
     };
     if k == "reference.h_schedule" {
@@ -321,6 +363,55 @@ mod tests {
         assert_eq!(p.rig.friction, 0.0);
         assert_eq!(p.reference.h_schedule, vec![(0.0, 0.01), (5.0, 0.02)]);
         assert!(set_override(&mut p, "nonsense").is_err());
+    }
+
+    /// Issue 15: `--set =5` answered "known keys in []:", an unknown
+    /// section listed no keys, and trailing TOML after the value was ignored.
+    #[test]
+    fn override_errors_say_what_is_wrong() {
+        let mut p = Params::default();
+        let e = set_override(&mut p, "=5").unwrap_err();
+        assert!(matches!(e, KeyError::EmptyKey { .. }), "{e}");
+        assert!(e.to_string().contains("known sections: lung"), "{e}");
+        assert!(!e.to_string().contains("[]"), "{e}");
+        let e = set_override(&mut p, "lungs.compliance=0.02").unwrap_err();
+        assert!(matches!(e, KeyError::UnknownSection { .. }) && e.to_string().contains("[lungs]"), "{e}");
+        let before = p.clone();
+        let e = set_override(&mut p, "lung.compliance=0.02\nresistance = 5").unwrap_err();
+        assert!(matches!(e, KeyError::TrailingToml { .. }) && e.to_string().contains("resistance"), "{e}");
+        let e = set_override(&mut p, "lung.compliance=0.02\n[rig]\nfriction = 9").unwrap_err();
+        assert!(matches!(e, KeyError::TrailingToml { .. }), "{e}");
+        assert_eq!(p, before, "a refused override changes nothing");
+        set_override(&mut p, "lung.compliance=0.02 # a comment is fine").unwrap();
+        assert!((p.lung.compliance - 2e-7).abs() < 1e-20);
+    }
+
+    /// The whole-struct check: the defaults pass, each table edge passes
+    /// (set through the table, so at the exact converted bound), one step
+    /// beyond fails naming the key, NaN fails.
+    #[test]
+    fn check_params_matches_the_table_edges() {
+        assert_eq!(check_params(&Params::default(), &[]), Ok(()));
+        for v in variables::VARIABLES.iter().filter(|v| matches!(v.access, Access::Real { .. })) {
+            for edge in [v.min, v.max].into_iter().filter(|x| x.is_finite()) {
+                let mut p = Params::default();
+                v.set_real(&mut p, edge).unwrap();
+                assert_eq!(check_params(&p, &[]), Ok(()), "{} = {edge}", v.name);
+            }
+            let Access::Real { set, .. } = v.access else { unreachable!() };
+            let mut p = Params::default();
+            set(&mut p, f64::NAN);
+            let e = check_params(&p, &[]).unwrap_err();
+            assert!(e.to_string().starts_with(v.name), "{e}");
+            if v.max.is_finite() {
+                let mut p = Params::default();
+                set(&mut p, v.to_si(v.max) * (1.0 + 1e-9) + 1e-300);
+                assert!(check_params(&p, &[]).is_err(), "{} above max", v.name);
+                let sec = v.name.split_once('.').unwrap().0;
+                let other = if sec == "lung" { "rig" } else { "lung" };
+                assert_eq!(check_params(&p, &[other]), Ok(()), "only the named sections are checked");
+            }
+        }
     }
 
     #[test]

@@ -19,6 +19,7 @@ pub const STANDARD_GRAVITY: f64 = 9.81;
 /// stop (m), positive up; volume grows with `h`; positive duty `u` and
 /// positive bellow pressure both push toward larger `h`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PlantParams {
     /// Moving mass m (plate, coil, bellow), kg. Paper: 0.95 kg.
     pub mass: f64,
@@ -268,6 +269,7 @@ impl ReductionMethod {
 
 /// Loop-shaping design inputs (12)–(13) and the PI baseline's gains. SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ControlParams {
     pub kind: ControllerKind,
     /// Maximum height h_max of the scaling D_e (12), m. Paper: 0.035 m.

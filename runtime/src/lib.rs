@@ -26,3 +26,48 @@ pub mod plot;
 pub mod run;
 pub mod simulate;
 pub mod synthesize;
+
+/// An error as the one line `testlung` prints: the chain of causes joined
+/// by `: `, each cause once. Library errors that already show their source
+/// in their own message (`config file a.toml: lung.x = …`) and also expose
+/// it as `source()` would otherwise print it twice (`…: X: X`); a cause
+/// whose text the line already ends with is skipped. Line breaks inside a
+/// message become spaces, so the error is one line.
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string().split_whitespace().collect::<Vec<_>>().join(" ");
+        if text.is_empty() || line.ends_with(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::error_line;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("inner {0}")]
+    struct Inner(u8);
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer: {source}")]
+    struct Outer {
+        source: Inner,
+    }
+
+    #[test]
+    fn each_cause_once_on_one_line() {
+        let e = anyhow::Error::new(Outer { source: Inner(1) }).context("reading x.toml");
+        assert_eq!(format!("{e:#}"), "reading x.toml: outer: inner 1: inner 1", "the defect this fixes");
+        assert_eq!(error_line(&e), "reading x.toml: outer: inner 1");
+        let io = anyhow::Error::new(std::io::Error::other("No space left\non device")).context("writing a.png");
+        assert_eq!(error_line(&io), "writing a.png: No space left on device");
+    }
+}

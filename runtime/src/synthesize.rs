@@ -55,7 +55,9 @@ pub fn run(args: &SynthesizeArgs) -> Result<()> {
         None => Params::default(),
     };
     if let Some(o) = args.order {
-        params.control.order = o;
+        // the configuration's key and range (no silent clamp)
+        testlung::config::set_value(&mut params, "control.order", &toml::Value::Integer(i64::from(o)))
+            .map_err(|e| anyhow::anyhow!("--order {o}: {e}"))?;
     }
     if let Some(f) = args.factor {
         if !(f >= 1.0 && f.is_finite()) {
@@ -71,6 +73,13 @@ pub fn run(args: &SynthesizeArgs) -> Result<()> {
     }
     let ts = params.sim.ts;
     let s = synthesize(&params.plant, &params.control, ts).context("controller synthesis failed")?;
+    if params.control.order as usize > s.design.controller.order() {
+        eprintln!(
+            "note: control.order = {} is above the full controller's order {}: the full controller is kept (not reduced)",
+            params.control.order,
+            s.design.controller.order()
+        );
+    }
     let text = report(&params, &s)?;
     {
         use std::io::Write as _;

@@ -334,6 +334,7 @@ pub fn stability_range_sampled(
 
 /// A continuous state-space block of the controller file (row-major).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MatrixBlock {
     pub order: usize,
     pub a: Vec<Vec<f64>>,
@@ -364,6 +365,7 @@ impl MatrixBlock {
 
 /// The sampled controller block of the file: `x⁺ = A x + B e`, `u = C x + D e`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DiscreteBlock {
     /// Control step, s.
     pub ts: f64,
@@ -378,6 +380,7 @@ pub struct DiscreteBlock {
 
 /// Design summary of the file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DesignBlock {
     pub gamma_min: f64,
     pub gamma: f64,
@@ -442,6 +445,16 @@ pub enum ControllerFileError {
     Configuration { sections: Vec<String> },
     #[error("controller file: {0}")]
     Discrete(#[from] DiscreteError),
+    /// A design input outside the configuration's range (named by its
+    /// configuration key, in the configuration's unit).
+    #[error("controller file: [design_plant_si]/[control_design_si] (checked as the configuration keys): {0}")]
+    DesignInput(#[from] crate::variables::VariableError),
+    /// The sampled controller does not stabilize its own design plant.
+    #[error(
+        "controller file: the sampled loop of [discrete] with the design plant [design_plant_si] and {delay} step(s) \
+         of actuator delay is unstable: spectral radius {} (must be < 1)", crate::units::fmt_edge(*.rho)
+    )]
+    Unstable { delay: usize, rho: f64 },
 }
 
 /// Convention string stored in controller files.
@@ -497,18 +510,62 @@ pub fn parse_controller_file(text: &str) -> Result<ControllerFile, ControllerFil
     table.try_into().map_err(|e: toml::de::Error| ControllerFileError::Parse(e.message().to_string()))
 }
 
-/// Read the sampled controller from a controller file's text. Checks the
-/// sample time, the order against the matrices and [`MAX_ORDER`], and finiteness.
+/// Read the sampled controller from a controller file's text and validate
+/// the whole file before anything runs: the layout (no unknown field, see
+/// [`parse_controller_file`]), the sample time and method, every order
+/// against its matrices (exact dimensions) and [`MAX_ORDER`], every number
+/// finite, the design inputs inside the configuration's ranges
+/// ([`crate::config::check_params`]) and the sampled closed loop of
+/// `[discrete]` with the design plant `[design_plant_si]` stable (spectral
+/// radius < 1) with 0 and with 1 step of actuator delay (the checks the
+/// synthesis report prints).
 pub fn load_controller_toml(text: &str) -> Result<DiscreteController, ControllerFileError> {
     let f = parse_controller_file(text)?;
+    let invalid = |m: String| ControllerFileError::Invalid(m);
     let k = &f.discrete;
     if !(k.ts > 0.0 && k.ts.is_finite()) {
-        return Err(ControllerFileError::Invalid(format!("discrete.ts = {} must be positive", k.ts)));
+        return Err(invalid(format!("discrete.ts = {} s must be positive and finite", crate::units::fmt_edge(k.ts))));
+    }
+    if k.method != "tustin" {
+        return Err(invalid(format!("discrete.method = {:?}: only \"tustin\" is written by `testlung synthesize`", k.method)));
     }
     if k.order != k.a.len() {
-        return Err(ControllerFileError::Invalid(format!("discrete.order = {} but A has {} rows", k.order, k.a.len())));
+        return Err(invalid(format!("discrete.order = {} but A has {} rows", k.order, k.a.len())));
     }
-    Ok(DiscreteController::new(&k.a, &k.b, &k.c, k.d, k.ts)?)
+    for (name, block) in [("continuous_full", &f.continuous_full), ("continuous_reduced", &f.continuous_reduced)] {
+        let ss = block.to_ss().map_err(|e| invalid(format!("{name}: {e}")))?;
+        if ss.b.ncols() != 2 || ss.c.nrows() != 1 {
+            return Err(invalid(format!("{name}: must have 2 inputs (e_h, e_flow) and 1 output (duty), has {} and {}", ss.b.ncols(), ss.c.nrows())));
+        }
+        if [&ss.a, &ss.b, &ss.c, &ss.d].iter().any(|m| m.iter().any(|v| !v.is_finite())) {
+            return Err(invalid(format!("{name}: contains a non-finite number")));
+        }
+    }
+    let d = &f.design;
+    if d.full_order != f.continuous_full.order || d.reduced_order != f.continuous_reduced.order || d.reduced_order != k.order {
+        return Err(invalid(format!(
+            "design.full_order = {}, design.reduced_order = {} disagree with the blocks (continuous_full {}, continuous_reduced {}, discrete {})",
+            d.full_order, d.reduced_order, f.continuous_full.order, f.continuous_reduced.order, k.order
+        )));
+    }
+    if ![d.gamma_min, d.gamma, d.epsilon].iter().chain(&d.hankel_singular_values).all(|v| v.is_finite()) {
+        return Err(invalid("design: gamma_min, gamma, epsilon and hankel_singular_values must be finite".into()));
+    }
+    let design = crate::params::Params { plant: f.plant, control: f.control, ..Default::default() };
+    crate::config::check_params(&design, &["plant", "control"])?;
+    let ctrl = DiscreteController::new(&k.a, &k.b, &k.c, k.d, k.ts)?;
+    let g = plant_ss(&f.plant);
+    for delay in [0usize, 1] {
+        let rho = closed_loop_discrete(&g, &ctrl, delay)
+            .ok()
+            .and_then(|cl| cl.poles().ok())
+            .map(|ps| ps.iter().fold(0.0f64, |m, z| if z.norm().is_nan() { f64::NAN } else { m.max(z.norm()) }))
+            .unwrap_or(f64::NAN);
+        if !(rho < 1.0) {
+            return Err(ControllerFileError::Unstable { delay, rho });
+        }
+    }
+    Ok(ctrl)
 }
 
 #[cfg(test)]
@@ -591,6 +648,66 @@ mod tests {
         assert!(e.to_string().contains("[control], [plant]"), "{e}");
         let bad = text.replace("ts = 0.001", "ts = -1.0");
         assert!(load_controller_toml(&bad).is_err());
+    }
+
+    /// Issue 15: every part of a controller file is validated before a run.
+    /// Each edit below was accepted (and ran) before: unknown fields in the
+    /// blocks, a wrong `b`/`d` size in the continuous blocks, an unstable or
+    /// absurdly large controller, design inputs outside the ranges.
+    #[test]
+    fn controller_file_is_validated_whole() {
+        let s = nominal();
+        let text = controller_toml(&s, &PlantParams::default(), &ControlParams::default()).unwrap();
+        assert!(load_controller_toml(&text).is_ok());
+        let edit = |from: &str, to: &str| {
+            assert!(text.contains(from), "{from}");
+            load_controller_toml(&text.replacen(from, to, 1)).unwrap_err()
+        };
+        // unknown fields, in every block
+        for sec in ["[discrete]\n", "[design]\n", "[continuous_full]\n", "[design_plant_si]\n", "[control_design_si]\n"] {
+            let e = edit(sec, &format!("{sec}foo = 1\n"));
+            assert!(e.to_string().contains("unknown field `foo`"), "{sec}: {e}");
+        }
+        // the line of `key` in `[section]`
+        let line = |section: &str, key: &str| -> String {
+            let body = text.split(&format!("[{section}]\n")).nth(1).unwrap();
+            body.lines().find(|l| l.starts_with(&format!("{key} = "))).unwrap().to_string()
+        };
+        // its first number replaced
+        let first = |l: &str, to: &str| -> String {
+            let start = l.find(|ch: char| ch == '-' || ch.is_ascii_digit()).unwrap();
+            let end = start + l[start..].find(',').unwrap();
+            format!("{}{to}{}", &l[..start], &l[end..])
+        };
+        // exact dimensions: an extra column in the sampled B and D
+        let b = line("discrete", "b");
+        assert!(matches!(edit(&b, &b.replacen("]", ", 5.0]", 1)), ControllerFileError::Parse(_)));
+        let d = line("discrete", "d");
+        assert!(matches!(edit(&d, &d.replacen("]", ", 7.0]", 1)), ControllerFileError::Parse(_)));
+        // … and in a continuous block (only its D row is changed)
+        let cont_d = line("continuous_reduced", "d");
+        let e = edit(&cont_d, &cont_d.replace("]]", ", 1.0]]"));
+        assert!(e.to_string().contains("continuous_reduced"), "{e}");
+        // an unstable controller: A's first entry 1.5 (an eigenvalue outside the unit circle)
+        let a = line("discrete", "a");
+        let e = edit(&a, &first(&a, "1.5"));
+        match &e {
+            ControllerFileError::Unstable { delay: 0, rho } => assert!(*rho > 1.0, "{rho}"),
+            other => panic!("{other}"),
+        }
+        assert!(e.to_string().contains("spectral radius 1.") && e.to_string().contains("must be < 1"), "{e}");
+        // 1e300 gains: not finite in the loop, refused
+        let c = line("discrete", "c");
+        assert!(matches!(edit(&c, &first(&c, "1e300")), ControllerFileError::Unstable { .. }));
+        // design inputs: the configuration's key and range
+        let e = edit("mass = 0.95", "mass = -1.0");
+        assert!(e.to_string().contains("plant.mass") && e.to_string().contains("allowed"), "{e}");
+        let e = edit("gamma = 2.", "gamma = nan\ngamma_x = 2.");
+        assert!(matches!(e, ControllerFileError::Parse(_)), "{e}");
+        let e = edit("method = \"tustin\"", "method = \"zoh\"");
+        assert!(e.to_string().contains("discrete.method"), "{e}");
+        let e = edit("reduced_order = 3", "reduced_order = 2");
+        assert!(e.to_string().contains("reduced_order"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,91 @@
+//! Issue 15 (bad input and first contact): child-process checks of the
+//! exit codes and messages, one test per defect, each seen failing on the
+//! code before its fix. The fuzz over every configuration edge runs
+//! in-process (tests/config_edges.rs of the core); here only a handful of
+//! child processes check that the binary turns refusals into exit 2.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn testlung() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_testlung"))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into()
+}
+
+/// A clean refusal: exit code 2, no panic, every needle in stderr.
+fn assert_refused(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "exit code; stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr lacks `{n}`: {err}");
+    }
+}
+
+fn synthesize_into(dir: &Path) -> String {
+    let o = testlung().args(["synthesize", "--no-plot", "--out"]).arg(dir).output().expect("spawn");
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::read_to_string(dir.join("controller.toml")).expect("controller.toml")
+}
+
+#[test]
+fn synthesize_order_outside_the_config_range_is_refused_not_clamped() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = testlung().args(["synthesize", "--no-plot", "--order", "100", "--out"]).arg(dir.path()).output().unwrap();
+    assert_refused(&o, &["--order 100", "control.order = 100", "allowed 0 … 8"]);
+    assert!(!dir.path().join("controller.toml").exists());
+    // inside the range but above the full order: runs and says so
+    let o = testlung().args(["synthesize", "--no-plot", "--order", "7", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("above the full controller's order 5"), "{}", stderr(&o));
+}
+
+#[test]
+fn unstable_controller_file_is_refused_before_the_run_with_its_spectral_radius() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = synthesize_into(dir.path());
+    // [discrete] a's first entry → 1.5
+    let body = text.split("[discrete]\n").nth(1).unwrap();
+    let a = body.lines().find(|l| l.starts_with("a = [[")).unwrap();
+    let rest = &a["a = [[".len()..];
+    let bad = text.replacen(a, &format!("a = [[1.5{}", &rest[rest.find(',').unwrap()..]), 1);
+    let f = dir.path().join("unstable.toml");
+    std::fs::write(&f, bad).unwrap();
+    let out = dir.path().join("sim");
+    let o = testlung().args(["simulate", "--duration", "1", "--controller-file"]).arg(&f).arg("--out").arg(&out).output().unwrap();
+    assert_refused(&o, &["unstable.toml", "unstable: spectral radius 1."]);
+    assert!(!out.join("trace.csv").exists(), "nothing ran");
+    // an unknown field in a block
+    let f2 = dir.path().join("unknown.toml");
+    std::fs::write(&f2, text.replacen("[discrete]\n", "[discrete]\nfoo = 1\n", 1)).unwrap();
+    let o = testlung().args(["simulate", "--duration", "1", "--controller-file"]).arg(&f2).arg("--out").arg(&out).output().unwrap();
+    assert_refused(&o, &["unknown field `foo`"]);
+}
+
+#[test]
+fn a_range_error_is_printed_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = dir.path().join("c.toml");
+    std::fs::write(&c, "[lung]\ncompliance = -1\n").unwrap();
+    let o = testlung().args(["simulate", "--duration", "1", "--config"]).arg(&c).arg("--out").arg(dir.path()).output().unwrap();
+    assert_refused(&o, &["lung.compliance = -1 L/hPa is out of range: allowed 0.0001 … 0.5 L/hPa"]);
+    assert_eq!(stderr(&o).matches("out of range").count(), 1, "{}", stderr(&o));
+    assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
+}
+
+#[test]
+fn set_with_an_empty_key_or_trailing_toml_is_refused_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = testlung().args(["simulate", "--duration", "1", "--set", "=5", "--out"]).arg(dir.path()).output().unwrap();
+    assert_refused(&o, &["the key before `=` is empty", "known sections: lung"]);
+    assert!(!stderr(&o).contains("known keys in []"), "{}", stderr(&o));
+    let o = testlung()
+        .args(["simulate", "--duration", "1", "--set", "lung.compliance=0.02\nresistance = 50", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_refused(&o, &["more after it", "resistance"]);
+}
