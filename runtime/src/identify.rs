@@ -162,7 +162,21 @@ pub fn run_identify(args: &IdentifyArgs) -> Result<()> {
     let src = format!("recording `{}`", args.data.display());
     write_outputs(&args.out, &id, &c, &train, val.as_ref(), &src, elapsed, &params)?;
     print_summary(&id, &c, &args.out, elapsed);
-    Ok(())
+    verdict(&id, &args.out)
+}
+
+/// A failed fit ([`testlung::identify::checks::assess`]) is an error of the
+/// command (exit ≠ 0), about the estimate.
+fn verdict(id: &Identification, out: &Path) -> Result<()> {
+    let a = &id.assessment;
+    if a.ok() {
+        return Ok(());
+    }
+    bail!(
+        "the fit failed: {}; no params.toml was written (report.md and fit.json in {} show the attempt)",
+        a.failures.join("; "),
+        out.display()
+    )
 }
 
 fn fit_error(data: &Path, e: IdentifyError) -> anyhow::Error {
@@ -203,7 +217,7 @@ pub fn run_experiment(args: &IdentificationExperimentArgs) -> Result<()> {
     );
     write_outputs(&args.out, &id, &c, &rec.train, Some(&rec.validation), &src, elapsed, &params)?;
     print_summary(&id, &c, &args.out, elapsed);
-    Ok(())
+    verdict(&id, &args.out)
 }
 
 fn pct(c: &ModelConstants, m: f64) -> f64 {
@@ -249,6 +263,17 @@ fn print_summary(id: &Identification, c: &ModelConstants, out: &Path, elapsed: s
         );
     }
     out!("  residual lag-1 autocorrelation ρ₁ = {:.3}", f.residual_rho1);
+    out!(
+        "  information matrix condition number {:.3e}, variance of h explained {:.1} %",
+        f.information_cond,
+        100.0 * id.assessment.r_squared
+    );
+    for w in &id.assessment.warnings {
+        out!("  warning: {w}");
+    }
+    for w in &id.assessment.failures {
+        out!("  FAILED: {w}");
+    }
     out!("\nTable I — error of the simulated height h\n{}", table_one(id, c));
     out!("written to {}", out.display());
 }
@@ -293,11 +318,19 @@ fn write_outputs(
         let p = out.join(name);
         std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
     };
-    let toml_text = params_toml(id, src);
-    // the file must be readable by the project's config loader
-    let mut check = Params::default();
-    testlung::config::apply_toml(&mut check, &toml_text, "params.toml").map_err(|e| anyhow!("{e}"))?;
-    write("params.toml", &toml_text)?;
+    if id.assessment.ok() {
+        let toml_text = params_toml(id, src);
+        // the file must be readable by the project's config loader
+        let mut check = Params::default();
+        testlung::config::apply_toml(&mut check, &toml_text, "params.toml").map_err(|e| anyhow!("{e}"))?;
+        write("params.toml", &toml_text)?;
+    } else {
+        // a failed fit leaves no estimate behind (not even an earlier run's)
+        let stale = out.join("params.toml");
+        if stale.exists() {
+            std::fs::remove_file(&stale).with_context(|| format!("cannot remove the earlier {}", stale.display()))?;
+        }
+    }
     write("report.md", &report_md(id, c, train, val, src, elapsed, params))?;
     write("fit.json", &fit_json(id, c, elapsed).to_string())?;
 
@@ -362,6 +395,12 @@ fn fit_json(id: &Identification, c: &ModelConstants, elapsed: std::time::Duratio
         "samples": f.n,
         "dof": f.dof,
         "residual_rho1": f.residual_rho1,
+        "information_cond": f.information_cond,
+        "r_squared": id.assessment.r_squared,
+        "ci_reliable": id.assessment.ci_reliable,
+        "fit_ok": id.assessment.ok(),
+        "failures": id.assessment.failures,
+        "warnings": id.assessment.warnings,
         "ts_s": f.ts,
         "resampled": f.resampled,
         "training": stats(&id.train.stats),
@@ -407,6 +446,24 @@ fn report_md(
         } else {
             "virtual force and spring off (model (2))".into()
         }
+    );
+    let a = &id.assessment;
+    if !a.ok() {
+        let _ = writeln!(s, "## FIT FAILED\n");
+        for x in &a.failures {
+            let _ = writeln!(s, "- {x}");
+        }
+        let _ = writeln!(s, "\nThe numbers below are the attempt, not an estimate; no `params.toml` was written.\n");
+    }
+    for x in &a.warnings {
+        let _ = writeln!(s, "**Warning:** {x}\n");
+    }
+    let _ = writeln!(
+        s,
+        "Information matrix (correlation form) condition number {:.3e}; the model explains {:.1} % of the training \
+         height's variance.\n",
+        f.information_cond,
+        100.0 * a.r_squared
     );
     let _ = writeln!(s, "## Estimates\n");
     let _ = writeln!(s, "| Parameter | Estimate | SE (white residuals) | 95 % interval | SE (AR(1)-corrected) | Paper | Initial guess |");

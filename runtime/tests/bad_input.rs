@@ -89,3 +89,34 @@ fn set_with_an_empty_key_or_trailing_toml_is_refused_clearly() {
         .unwrap();
     assert_refused(&o, &["more after it", "resistance"]);
 }
+
+/// A seeded normal generator (LCG + Box–Muller), independent of the core.
+fn normals(seed: u64, n: usize) -> Vec<f64> {
+    let mut s = seed;
+    let mut u = || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    (0..n).map(|_| (-2.0 * u().ln()).sqrt() * (std::f64::consts::TAU * u()).cos()).collect()
+}
+
+#[test]
+fn identify_on_pure_noise_is_a_failed_fit_with_a_non_zero_exit() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 20_000;
+    let (p, h) = (normals(11, n), normals(12, n));
+    let mut csv = String::from("t,p_bel,h\n");
+    for i in 0..n {
+        csv += &format!("{:.3},{:.4},{:.4}\n", i as f64 * 1e-3, p[i], 16.0 + h[i]);
+    }
+    let data = dir.path().join("noise.csv");
+    std::fs::write(&data, csv).unwrap();
+    let out = dir.path().join("fit");
+    let o = testlung().args(["identify", "--fit", "friction,offset", "--data"]).arg(&data).arg("--out").arg(&out).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string() + &stderr(&o);
+    assert_ne!(o.status.code(), Some(0), "{text}");
+    assert!(!text.contains("panicked"), "{text}");
+    assert!(text.contains("fit failed") || text.contains("not identifiable"), "{text}");
+    assert!(!text.contains("config file params.toml"), "{text}");
+    assert!(!out.join("params.toml").exists(), "params.toml written for a failed fit");
+}

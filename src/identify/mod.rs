@@ -28,10 +28,18 @@
 //! effective-sample-size correction), which are the more honest numbers for
 //! real data.
 //!
+//! **Plausibility** ([`checks`]): [`identify`] refuses data with a column
+//! outside its plausible range or an isolated outlier before fitting, and
+//! assesses the fit after it (estimates inside the configuration's physical
+//! ranges, m, d, k determined by the data, the information matrix's
+//! condition number, the share of the height's variance explained, the
+//! whiteness of the residuals).
+//!
 //! A fit whose Levenberg–Marquardt run did not end in one of the crate's
 //! successful terminations is returned as [`IdentifyError::NotConverged`],
 //! never as a [`FitReport`].
 
+pub mod checks;
 pub mod data;
 pub mod model;
 pub mod protocol;
@@ -155,6 +163,12 @@ pub struct FitReport {
     pub dof: usize,
     /// Lag-1 autocorrelation of the training residuals.
     pub residual_rho1: f64,
+    /// Condition number of the information matrix JᵀJ at the estimate in
+    /// its correlation form D^-1/2·JᵀJ·D^-1/2 (D = diag JᵀJ; independent of
+    /// the parameters' units): how well the data excite the parameters
+    /// separately (1 = orthogonal sensitivities; ≥ [`checks::MAX_INFORMATION_COND`]
+    /// is a failed fit, see [`checks::assess`]).
+    pub information_cond: f64,
     /// Sample interval used, s, and whether the data were resampled.
     pub ts: f64,
     pub resampled: bool,
@@ -458,6 +472,7 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
     let r = gram.r.ok_or_else(|| {
         IdentifyError::NotIdentifiable("JᵀJ is singular at the estimate (the data do not excite all parameters)".into())
     })?;
+    let information_cond = checks::correlation_condition(&(r.transpose() * &r));
     let r_inv = r.try_inverse().ok_or_else(|| {
         IdentifyError::NotIdentifiable("JᵀJ is singular at the estimate (the data do not excite all parameters)".into())
     })?;
@@ -499,6 +514,7 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
         n,
         dof,
         residual_rho1: rho1,
+        information_cond,
         ts: train.ts,
         resampled: train.resampled,
         train: ErrorStats::of(&sim, &train.rec.h),
@@ -548,6 +564,9 @@ pub struct Identification {
     pub fit: FitReport,
     pub train: WindowSim,
     pub validation: Option<WindowSim>,
+    /// Whether the data support the fit ([`checks::assess`]): failures make
+    /// the estimate unusable, warnings qualify its intervals.
+    pub assessment: checks::Assessment,
 }
 
 /// Fit on `train_w` of `rec` and validate on `val_w` (if given).
@@ -558,6 +577,7 @@ pub fn identify(
     val_w: Option<&Window>,
     opts: &FitOptions,
 ) -> Result<Identification, IdentifyError> {
+    checks::inputs(c, rec)?;
     let train = Prepared::new(c, rec, train_w)?;
     let val = match val_w {
         Some(w) => Some(Prepared::new(c, rec, Some(w))?),
@@ -571,5 +591,6 @@ pub fn identify(
     let fit = fit(c, &train, opts)?;
     let train_sim = train.evaluate(c, &fit.params);
     let validation = val.map(|v| v.evaluate(c, &fit.params));
-    Ok(Identification { fit, train: train_sim, validation })
+    let assessment = checks::assess(&fit, &train_sim);
+    Ok(Identification { fit, train: train_sim, validation, assessment })
 }
