@@ -161,6 +161,96 @@ def case_percent_in_log():
     alive(s)
 
 
+# ── issue 15 ──────────────────────────────────────────────────────────────
+
+def _fnv1a64(b):
+    h = 0xcbf29ce484222325
+    for x in b:
+        h ^= x
+        h = (h * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _state_with_compliance(value):
+    """A serialized state whose first lung.compliance (SI 1.5e-7 m³/Pa, the
+    staged parameter) is replaced by `value`, with the header's checksum
+    recomputed (layout: marker 8, GUID hash 8, payload length 8, FNV-1a 8)."""
+    import struct
+    s = Slave("src").init()
+    s.step(1e-3)
+    blob = bytearray(s.fmu.serializeFMUstate(s.fmu.getFMUstate()))
+    s.close()
+    old = struct.pack("<d", 1.5e-7)
+    i = blob.index(old, 32)
+    blob[i:i + 8] = struct.pack("<d", value)
+    blob[24:32] = struct.pack("<Q", _fnv1a64(bytes(blob[32:])))
+    return bytes(blob)
+
+
+def _restored_compliance(value):
+    s = logged_slave().init()
+    st = s.fmu.getFMUstate()
+    r = status_of(lambda: s.fmu.deSerializeFMUstate(_state_with_compliance(value), st))
+    report(r)
+    # the live state is untouched and finite
+    c = s.fmu.getReal([s.vr["lung.compliance"]])[0]
+    print(f"COMPLIANCE {c}", flush=True)
+    assert abs(c - 0.015) < 1e-12, c
+    alive(s)
+
+
+def case_state_nan_compliance():
+    _restored_compliance(math.nan)
+
+
+def case_state_negative_compliance():
+    _restored_compliance(-1e-7)   # -0.01 L/hPa
+
+
+def case_state_huge_compliance():
+    _restored_compliance(1e300)   # 1e305 L/hPa
+
+
+def case_batch_set_all_or_nothing():
+    s = logged_slave().init()
+    vr = [s.vr["lung.compliance"], s.vr["lung.resistance"]]
+    report(status_of(lambda: s.fmu.setReal(vr, [0.03, math.nan])))
+    c = s.fmu.getReal([vr[0]])[0]
+    print(f"COMPLIANCE {c}", flush=True)
+    assert abs(c - 0.015) < 1e-12, f"the first value of a refused batch was applied: {c}"
+    alive(s)
+
+
+def case_boolean_seven():
+    s = logged_slave().init()
+    vr = s.vr["effort.enabled"]
+    before = s.fmu.getBoolean([vr])[0]
+    report(status_of(lambda: s.fmu.fmi2SetBoolean(s.fmu.component, (ctypes.c_uint * 1)(vr), 1,
+                                                 (ctypes.c_int * 1)(7))))
+    assert s.fmu.getBoolean([vr])[0] == before
+    alive(s)
+
+
+def case_unknown_debug_category():
+    s = Slave("abuse", logging=False)
+    report(status_of(lambda: s.fmu.setDebugLogging(True, ["logNoSuchThing"])))
+    alive(s)
+
+
+def case_bad_resource_uri():
+    d, md = unzipped()
+    f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TestLung", instanceName="raw")
+    c = f.fmi2Instantiate(b"raw", 1, md.guid.encode(), b"file:///tmp/%zz/resources", ctypes.byref(defaultCallbacks), 0, 1)
+    print("STATUS NULL" if not c else "STATUS INSTANCE", flush=True)
+    alive()
+
+
+def case_huge_start_time():
+    s = logged_slave()
+    report(status_of(lambda: s.fmu.setupExperiment(startTime=1e300)))
+    alive(s)
+
+
 CASES = {k[5:]: v for k, v in dict(globals()).items() if k.startswith("case_")}
 
 if __name__ == "__main__":

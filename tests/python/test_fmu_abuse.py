@@ -29,6 +29,15 @@ CASES = {
     "truncated_state": ("3", ["fmi2DeSerializeFMUstate", "truncated"]),
     "corrupted_state": ("3", ["fmi2DeSerializeFMUstate", "checksum"]),
     "percent_in_log": ("3", ["control.kind", "100%s%n%x%%", "hinf"]),
+    # issue 15
+    "state_nan_compliance": ("3", ["fmi2DeSerializeFMUstate", "lung.compliance = NaN", "not restored"]),
+    "state_negative_compliance": ("3", ["lung.compliance = -0.01", "out of range"]),
+    "state_huge_compliance": ("3", ["lung.compliance = 1e305", "out of range"]),
+    "batch_set_all_or_nothing": ("3", ["lung.resistance", "NaN", "COMPLIANCE 0.01"]),
+    "boolean_seven": ("3", ["fmi2SetBoolean", "value 7", "neither fmi2True (1) nor fmi2False (0)"]),
+    "unknown_debug_category": ("3", ["unknown log category `logNoSuchThing`"]),
+    "bad_resource_uri": ("NULL", ["fmuResourceLocation", "%zz", "file://"]),
+    "huge_start_time": ("3", ["startTime = 1e300", "could not advance"]),
 }
 
 

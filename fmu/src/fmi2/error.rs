@@ -2,6 +2,8 @@
 //! variable (name or value reference) and what is allowed; the instance
 //! queues the text in `logStatusError` and returns `fmi2Error`.
 
+use testlung::units::fmt_edge;
+
 use super::model::VarType;
 
 /// What a model reports to the layer (from an accessor or a lifecycle hook).
@@ -53,19 +55,31 @@ pub enum CallError {
     /// A lifecycle step of the model failed.
     #[error("{func}: {source}")]
     Model { func: &'static str, source: ModelError },
-    #[error("fmi2SetupExperiment: startTime = {0} is not finite")]
+    #[error("fmi2SetupExperiment: startTime = {} is not finite", fmt_edge(*.0))]
     StartTime(f64),
-    #[error("fmi2SetupExperiment: stopTime = {stop} s is before startTime = {start} s")]
+    /// A start time so large that the model's step cannot advance it (t + Ts == t).
+    #[error(
+        "fmi2SetupExperiment: startTime = {} s is too large for the step Ts = {} s: t + Ts rounds back to t, \
+         the time could not advance (at most {max:.3e} s)", fmt_edge(*.start), fmt_edge(*.ts)
+    )]
+    StartTimeTooLarge { start: f64, ts: f64, max: f64 },
+    /// An fmi2Boolean that is neither fmi2True (1) nor fmi2False (0).
+    #[error("fmi2SetBoolean: value {value} for value reference {vr} is neither fmi2True (1) nor fmi2False (0); nothing was set")]
+    NotABoolean { vr: u32, value: i32 },
+    /// fmuResourceLocation given but not a file URI this FMU can read.
+    #[error("fmuResourceLocation `{0}` is not a file:// URI with a valid percent-encoded UTF-8 path")]
+    ResourceUri(String),
+    #[error("fmi2SetupExperiment: stopTime = {} s is before startTime = {} s", fmt_edge(*.stop), fmt_edge(*.start))]
     StopTime { start: f64, stop: f64 },
-    #[error("fmi2DoStep: currentCommunicationPoint = {0} is not finite")]
+    #[error("fmi2DoStep: currentCommunicationPoint = {} is not finite", fmt_edge(*.0))]
     CommunicationPoint(f64),
-    #[error("fmi2DoStep: communicationStepSize = {0} s must be positive and finite")]
+    #[error("fmi2DoStep: communicationStepSize = {} s must be positive and finite", fmt_edge(*.0))]
     StepSize(f64),
-    #[error("fmi2DoStep: currentCommunicationPoint = {t} s differs from the FMU's time {time} s (restore an FMU state to go back)")]
+    #[error("fmi2DoStep: currentCommunicationPoint = {} s differs from the FMU's time {} s (restore an FMU state to go back)", fmt_edge(*.t), fmt_edge(*.time))]
     NotNow { t: f64, time: f64 },
-    #[error("fmi2DoStep: step of {h} s needs more than {max:e} control steps of {ts} s; use shorter steps")]
+    #[error("fmi2DoStep: step of {} s needs more than {max:e} control steps of {} s; use shorter steps", fmt_edge(*.h), fmt_edge(*.ts))]
     TooManyTicks { h: f64, max: f64, ts: f64 },
-    #[error("fmi2DoStep: the simulation produced a non-finite value before t = {0} s")]
+    #[error("fmi2DoStep: the simulation produced a non-finite value before t = {} s", fmt_edge(*.0))]
     NonFinite(f64),
     #[error("fmi2GetFMUstate: cannot store the state `{0}`")]
     StateNotStorable(&'static str),
@@ -94,4 +108,10 @@ pub enum StateError {
     Encode(String),
     #[error("serialized state is inconsistent ({0})")]
     Inconsistent(ModelError),
+    /// A parameter or input of the state that a set would refuse.
+    #[error("serialized state holds {name} = {value} {unit}, out of range: allowed {min} … {max} {unit}; the state was not restored")]
+    OutOfRange { name: &'static str, value: String, unit: &'static str, min: String, max: String },
+    /// The state's time or start time is not finite (or the time before the start).
+    #[error("serialized state has time {} s with start time {} s; the state was not restored", fmt_edge(*.time), fmt_edge(*.t_start))]
+    Time { time: f64, t_start: f64 },
 }

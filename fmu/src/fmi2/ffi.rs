@@ -353,9 +353,14 @@ pub unsafe fn instantiate<M: Model>(
             return fail(format!("fmuGUID {guid} does not match this binary's GUID {own} (modelDescription.xml and binary differ)"));
         }
         // SAFETY: a string argument of the importer (module contract); NULL is allowed.
+        // NULL or "" = no resources; anything else must be a readable file URI
         let resources = match unsafe { c_str(fmu_resource_location, "fmuResourceLocation") } {
-            Ok(u) => file_uri_to_path(u),
-            Err(_) => None,
+            Ok("") | Err(ArgError::Null(_)) => None,
+            Err(e) => return fail(e.to_string()),
+            Ok(u) => match file_uri_to_path(u) {
+                Some(p) => Some(p),
+                None => return fail(CallError::ResourceUri(u.to_string()).to_string()),
+            },
         };
         let inst = match Instance::<M>::new(&name, logging_on != FMI2_FALSE, resources) {
             Ok(i) => i,
@@ -535,7 +540,10 @@ pub unsafe fn set_boolean<M: Model>(c: Component, vr: *const ValueReference, nvr
         let vr = try_arg!(inst, "fmi2SetBoolean", unsafe { slice(vr, nvr, "vr") });
         // SAFETY: the importer's array of `nvr` values (module contract).
         let v = try_arg!(inst, "fmi2SetBoolean", unsafe { slice(value, nvr, "value") });
-        let b: Vec<bool> = v.iter().map(|&x| x != FMI2_FALSE).collect();
+        if let Some((&r, &x)) = vr.iter().zip(v).find(|(_, &x)| x != FMI2_FALSE && x != FMI2_TRUE) {
+            return inst.error(CallError::NotABoolean { vr: r, value: x });
+        }
+        let b: Vec<bool> = v.iter().map(|&x| x == FMI2_TRUE).collect();
         inst.set::<bool>(vr, &b)
     })
 }

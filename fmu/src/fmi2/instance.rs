@@ -146,7 +146,7 @@ impl FmiValue for f64 {
         Some(*self)
     }
     fn show(&self) -> String {
-        format!("{self}")
+        fmt_number(*self)
     }
 }
 
@@ -221,7 +221,19 @@ fn fmt_bound(x: f64) -> String {
     if x.is_infinite() {
         return if x > 0.0 { "∞".into() } else { "-∞".into() };
     }
-    format!("{x}")
+    fmt_number(x)
+}
+
+/// A number in a message: as Rust displays it (`0.000001`) when that is
+/// short, otherwise through [`testlung::units::fmt_edge`] (`1e300`, not 301
+/// digits; `-0.01`, not `-0.009999999999999998`).
+fn fmt_number(x: f64) -> String {
+    let plain = format!("{x}");
+    if plain.len() <= 12 {
+        plain
+    } else {
+        testlung::units::fmt_edge(x)
+    }
 }
 
 /// An FMU instance of model `M`.
@@ -286,6 +298,9 @@ impl<M: Model> Instance<M> {
         if !start.is_finite() {
             return self.error(CallError::StartTime(start));
         }
+        if let Err(e) = Self::check_start_time(start, self.sim.model.ts()) {
+            return self.error(e);
+        }
         if let Some(s) = stop {
             if s.is_nan() || s < start {
                 return self.error(CallError::StopTime { start, stop: s });
@@ -296,12 +311,29 @@ impl<M: Model> Instance<M> {
         Status::Ok
     }
 
+    /// The grid `t_start + k·Ts` must be resolvable at `start`: the rounding
+    /// of a time near `start` (|start|·ε) must stay below Ts/1024, far inside
+    /// the half step the time rule rounds to; beyond that `t + Ts` may even
+    /// round back to `t` (1e300 + 1e-3 == 1e300) and the FMU's time could
+    /// never advance.
+    fn check_start_time(start: f64, ts: f64) -> Result<(), CallError> {
+        let max = ts / (1024.0 * f64::EPSILON);
+        if start.abs() > max || start + ts == start {
+            return Err(CallError::StartTimeTooLarge { start, ts, max });
+        }
+        Ok(())
+    }
+
     pub fn enter_initialization_mode(&mut self) -> Status {
         self.state = State::InitializationMode;
         Status::Ok
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {
+        // Ts may have been set after fmi2SetupExperiment
+        if let Err(e) = Self::check_start_time(self.sim.t_start, self.sim.model.ts()) {
+            return self.error(e);
+        }
         let mut env = Env::new(self.resources.as_deref(), &mut self.log);
         if let Err(e) = self.sim.model.exit_initialization(&mut env) {
             return self.error(CallError::Model { func: "fmi2ExitInitializationMode", source: e });
@@ -406,8 +438,11 @@ impl<M: Model> Instance<M> {
         })
     }
 
-    /// fmi2Set{Real,Integer,Boolean,String}: `vrs[i]` = `vals[i]`, in order;
-    /// the first refused value stops the call (earlier ones stay set).
+    /// fmi2Set{Real,Integer,Boolean,String}: `vrs[i]` = `vals[i]`, in order,
+    /// all or nothing: every value is checked against the table (known
+    /// value reference of this type, settable now, inside its range) before
+    /// any is applied, and if the model still rejects one while applying a
+    /// batch, the model is put back as it was before the call.
     pub fn set<T: FmiValue>(&mut self, vrs: &[u32], vals: &[T]) -> Status {
         for (&vr, x) in vrs.iter().zip(vals) {
             let Some(v) = Self::entry::<T>(vr) else {
@@ -421,13 +456,21 @@ impl<M: Model> Instance<M> {
                     return self.out_of_range(v, x);
                 }
             }
-            match T::call_setter(&v.access, &mut self.sim.model, v.key, x) {
-                None => return self.error(CallError::ReadOnly { func: T::SET, name: v.name }),
+        }
+        // a batch is undone as a whole if the model rejects a later value
+        let backup = if vrs.len() > 1 { Some(self.sim.model.clone()) } else { None };
+        for (&vr, x) in vrs.iter().zip(vals) {
+            let Some(v) = Self::entry::<T>(vr) else {
+                return self.bad_entry::<T>(vr, T::SET);
+            };
+            let refused = match T::call_setter(&v.access, &mut self.sim.model, v.key, x) {
+                None => CallError::ReadOnly { func: T::SET, name: v.name },
                 Some(Ok(())) => {
                     if v.variability == Variability::Tunable && self.state == State::StepComplete {
                         let text = format!("tunable parameter {} changed at t = {} s", v.name, self.sim.time);
                         self.log.event(text);
                     }
+                    continue;
                 }
                 Some(Err(e @ ModelError::Rejected(_))) => {
                     let shown = x.show();
@@ -436,10 +479,17 @@ impl<M: Model> Instance<M> {
                         (false, "") => format!(" = {shown}"),
                         (false, u) => format!(" = {shown} {u}"),
                     };
-                    return self.error(CallError::Rejected { func: T::SET, name: v.name, value, source: e });
+                    CallError::Rejected { func: T::SET, name: v.name, value, source: e }
                 }
-                Some(Err(e)) => return self.error(CallError::Invalid { func: T::SET, source: e }),
+                Some(Err(e)) => CallError::Invalid { func: T::SET, source: e },
+            };
+            if let Some(m) = backup {
+                self.sim.model = m;
+                let st = self.error(refused);
+                self.log.push(Status::Error, "logStatusError", format!("{}: none of the {} values of the call was set", T::SET, vrs.len()));
+                return st;
             }
+            return self.error(refused);
         }
         Status::Ok
     }
@@ -552,8 +602,42 @@ impl<M: Model> Instance<M> {
             return Err(StateError::Checksum);
         }
         let s: Snapshot<M> = bincode_options().with_limit(len).deserialize(payload).map_err(|e| StateError::Decode(e.to_string()))?;
+        Self::check_values(&s)?;
         s.model.check_state().map_err(StateError::Inconsistent)?;
         Ok(s)
+    }
+
+    /// A decoded state is checked like a set of start values before it may
+    /// replace the live one: its times finite (and the time not before the
+    /// start), every Real and Integer parameter and input finite and inside
+    /// the range a set would allow (read through the table's getters, so
+    /// this holds for every model of the layer).
+    fn check_values(s: &Snapshot<M>) -> Result<(), StateError> {
+        if !(s.time.is_finite() && s.t_start.is_finite() && s.time >= s.t_start) {
+            return Err(StateError::Time { time: s.time, t_start: s.t_start });
+        }
+        for v in M::interface().variables() {
+            if v.causality == Causality::Output {
+                continue;
+            }
+            let x = match v.access {
+                Access::Real { get, .. } => get(&s.model, v.key).ok(),
+                Access::Integer { get, .. } => get(&s.model, v.key).ok().map(f64::from),
+                _ => continue,
+            };
+            // a getter that fails on the state is as bad as a value out of range
+            let x = x.unwrap_or(f64::NAN);
+            if x.is_nan() || x < v.min || x > v.max {
+                return Err(StateError::OutOfRange {
+                    name: v.name,
+                    value: fmt_number(x),
+                    unit: v.unit_symbol(),
+                    min: fmt_bound(v.min),
+                    max: fmt_bound(v.max),
+                });
+            }
+        }
+        Ok(())
     }
 }
 

@@ -362,12 +362,33 @@ impl Model for TestLung {
         Ok(())
     }
 
+    /// A restored state is checked like start values: every entry of the
+    /// core table in range (the configuration-only ones too, which the
+    /// layer's table does not hold), after initialization the cross-checks
+    /// of the lung and the effort, a finite input, and a loop (if built) with the state's step
+    /// whose next sample is finite.
     fn check_state(&self) -> Result<(), ModelError> {
+        let bad = |e: String| ModelError::Failed(e);
+        testlung::config::check_params(&self.params, &[]).map_err(|e| bad(e.to_string()))?;
+        if self.running {
+            // the cross-checks ExitInitializationMode applied (mid-initialization they may not hold yet)
+            testlung::lung::validate_lung(&self.params.lung).map_err(|e| bad(e.to_string()))?;
+            testlung::lung::validate_effort(&self.params.effort, self.params.sim.ts).map_err(|e| bad(e.to_string()))?;
+        }
+        if !self.p_aw.is_finite() {
+            return Err(bad(format!("p_aw = {} Pa is not finite", self.p_aw)));
+        }
         match &self.lp {
-            Some(lp) if (lp.ts() - self.params.sim.ts).abs() > 0.0 => {
-                Err(ModelError::Failed("loop step differs from sim.ts".into()))
+            Some(lp) if (lp.ts() - self.params.sim.ts).abs() > 0.0 => Err(bad("loop step differs from sim.ts".into())),
+            Some(lp) => {
+                let s = lp.evaluate(self.p_aw);
+                if [s.meas.h_m, s.meas.flow_m3ps, s.u, s.flow_ref, s.h].iter().all(|v| v.is_finite()) {
+                    Ok(())
+                } else {
+                    Err(bad("the closed loop's state is not finite".into()))
+                }
             }
-            _ => Ok(()),
+            None => Ok(()),
         }
     }
 }
@@ -378,6 +399,7 @@ mod tests {
     use crate::fmi2::description::{guid, guid_hash, model_description};
     use crate::fmi2::types::Status;
     use crate::fmi2::Instance;
+    use testlung::units;
 
     type I = Instance<TestLung>;
 
@@ -529,5 +551,72 @@ mod tests {
         let mut bad = bytes.clone();
         bad[40] ^= 0xff;
         assert!(I::deserialize(&bad).unwrap_err().to_string().contains("checksum"));
+    }
+
+    /// Issue 15: a serialized state with a valid checksum but values a set
+    /// would refuse (NaN, negative, 1e305 compliance; a NaN input; T_i + T_e
+    /// beyond the breath) was accepted and getReal returned NaN with fmi2OK.
+    #[test]
+    fn a_restored_state_is_checked_like_start_values() {
+        let mut i = running();
+        for k in 0..50 {
+            i.do_step(k as f64 * 1e-3, 1e-3);
+        }
+        let snap = i.snapshot().unwrap();
+        for c in [f64::NAN, -0.01, 1e305] {
+            let mut s = snap.clone();
+            s.model.params.lung.compliance = units::L_PER_HPA.to_si(c);
+            let e = I::deserialize(&I::serialize(&s).unwrap()).unwrap_err().to_string();
+            assert!(e.contains("lung.compliance") && e.contains("out of range"), "{c}: {e}");
+        }
+        let mut s = snap.clone();
+        s.model.p_aw = f64::NAN;
+        let e = I::deserialize(&I::serialize(&s).unwrap()).unwrap_err().to_string();
+        assert!(e.contains("p_aw"), "{e}");
+        let mut s = snap.clone();
+        s.model.params.sim.duration = f64::INFINITY; // a configuration-only entry (not in the FMU's table)
+        let e = I::deserialize(&I::serialize(&s).unwrap()).unwrap_err().to_string();
+        assert!(e.contains("sim.duration"), "{e}");
+        let mut s = snap.clone();
+        s.model.params.effort.t_insp = 3.9; // rate 15/min: T_i + T_e > 4 s
+        let e = I::deserialize(&I::serialize(&s).unwrap()).unwrap_err().to_string();
+        assert!(e.contains("inconsistent"), "{e}");
+        let mut s = snap.clone();
+        s.time = f64::NAN;
+        assert!(I::deserialize(&I::serialize(&s).unwrap()).unwrap_err().to_string().contains("time"));
+        // the untouched state still restores
+        assert_eq!(I::deserialize(&I::serialize(&snap).unwrap()).unwrap(), snap);
+    }
+
+    /// Issue 15: setReal([0.03, NaN]) applied the first value although the call failed.
+    #[test]
+    fn a_batch_is_set_all_or_nothing() {
+        let mut i = running();
+        let (c, r, h) = (vr("lung.compliance"), vr("lung.resistance"), vr("reference.h_ref"));
+        let before = i.model().clone();
+        assert_eq!(i.set::<f64>(&[c, r], &[0.03, f64::NAN]), Status::Error);
+        assert_eq!(*i.model(), before, "nothing set by a refused batch");
+        // a value the running model rejects (outside the working range) undoes the batch too
+        assert_eq!(i.set::<f64>(&[c, h], &[0.03, 40.0]), Status::Error);
+        assert_eq!(i.model().params.lung, before.params.lung);
+        let m = i.take_messages();
+        assert!(m.iter().any(|m| m.text.contains("none of the 2 values")), "{m:?}");
+        assert_eq!(i.set::<f64>(&[c, r], &[0.03, 2.0]), Status::Ok);
+        assert!((i.model().params.lung.compliance - 3e-7).abs() < 1e-20);
+    }
+
+    /// Issue 15: startTime = 1e300 was accepted and doStep returned OK while the time could not advance.
+    #[test]
+    fn a_start_time_where_the_grid_cannot_advance_is_refused() {
+        let mut i = I::new("t", true, None).unwrap();
+        assert_eq!(i.setup_experiment(1e300, None), Status::Error);
+        assert!(i.take_messages().iter().any(|m| m.text.contains("startTime = 1e300") && m.text.contains("could not advance")));
+        assert_eq!(i.setup_experiment(1e6, None), Status::Ok, "11.6 days at 1 ms is fine");
+        // Ts set after the start time: checked again at ExitInitializationMode
+        let mut i = I::new("t", true, None).unwrap();
+        assert_eq!(i.setup_experiment(4.0e9, None), Status::Ok);
+        i.enter_initialization_mode();
+        assert_eq!(i.set::<f64>(&[vr("sim.ts")], &[1e-4]), Status::Ok);
+        assert_eq!(i.exit_initialization_mode(), Status::Error);
     }
 }
