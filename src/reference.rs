@@ -27,10 +27,19 @@ pub enum ReferenceError {
     #[error("replay file {path}: {msg}")]
     Data { path: String, msg: String },
     #[error(
-        "the replayed flow needs {needed_l:.3} L of stroke but only {available_l:.3} L fit between {} and {} mm \
-         (scale {}); lower reference.replay_scale or shorten the window", fmt_edge(*.lo_mm), fmt_edge(*.hi_mm), fmt_edge(*.scale)
+        "the replayed flow needs {} L of stroke but only {} L fit between {} and {} mm (reference.replay_scale = {}); \
+         the largest scale that fits is {} (or shorten the window, or correct the recording's drift: \
+         experiment replay --drift)",
+        fmt_volume(*.needed_l, *.available_l).0, fmt_volume(*.needed_l, *.available_l).1, fmt_edge(*.lo_mm),
+        fmt_edge(*.hi_mm), fmt_edge(*.scale), fmt_scale_down(*.max_scale)
     )]
-    TooMuchVolume { needed_l: f64, available_l: f64, lo_mm: f64, hi_mm: f64, scale: f64 },
+    TooMuchVolume { needed_l: f64, available_l: f64, lo_mm: f64, hi_mm: f64, scale: f64, max_scale: f64 },
+    /// A replay file above the size limit.
+    #[error(
+        "replay file {path} is larger than the limit of {limit} bytes (a recording at 1 kHz takes ≈ 20 bytes a sample); \
+         set TESTLUNG_REPLAY_MAX_BYTES to raise it"
+    )]
+    TooLarge { path: String, limit: u64 },
     #[error("reference.h_schedule: {0}")]
     Schedule(String),
     /// The replay window (start, length, scale, step) does not fit the recording.
@@ -41,6 +50,38 @@ pub enum ReferenceError {
     SetpointOutside { h_mm: f64, lo_mm: f64, hi_mm: f64 },
 }
 
+/// Two volumes (L) printed with enough digits to differ when they do
+/// (`0.360` vs `0.360` said "needs 0.360 L … only 0.360 L fit").
+fn fmt_volume(needed: f64, available: f64) -> (String, String) {
+    for digits in 3..=9 {
+        let (a, b) = (format!("{needed:.digits$}"), format!("{available:.digits$}"));
+        if a != b {
+            return (a, b);
+        }
+    }
+    (fmt_edge(needed), fmt_edge(available))
+}
+
+/// A scale rounded *down* to 3 significant digits (so it still fits).
+fn fmt_scale_down(x: f64) -> String {
+    if !(x > 0.0 && x.is_finite()) {
+        return fmt_edge(x);
+    }
+    let e = x.log10().floor() as i32 - 2;
+    let m = 10f64.powi(e);
+    fmt_edge((x / m).floor() * m)
+}
+
+/// Default size limit of a replay file, bytes (2 GiB; a week at 1 kHz is ≈ 12 GB,
+/// a day ≈ 1.7 GB). `TESTLUNG_REPLAY_MAX_BYTES` overrides it.
+pub const DEFAULT_MAX_REPLAY_BYTES: u64 = 2 << 30;
+
+/// The size limit of replay files in force: `TESTLUNG_REPLAY_MAX_BYTES`
+/// (a whole number of bytes) or [`DEFAULT_MAX_REPLAY_BYTES`].
+pub fn max_replay_bytes() -> u64 {
+    std::env::var("TESTLUNG_REPLAY_MAX_BYTES").ok().and_then(|v| v.trim().parse().ok()).unwrap_or(DEFAULT_MAX_REPLAY_BYTES)
+}
+
 /// A recorded flow: time stamps (s, strictly increasing) and flow (m³/s).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
@@ -48,26 +89,51 @@ pub struct Recording {
     pub flow: Vec<f64>,
 }
 
-/// Read a recording from CSV. The first row is a header; the first column is
-/// time in s, the second flow in L/s (or L/min when `lpm`). Extra columns are
-/// ignored. Irregular time stamps are fine; they must strictly increase.
+/// Read a recording from CSV. The first row is a header, unless both of its
+/// first two fields are numbers: then it is the first sample (a file without
+/// a header loses nothing). The first column is time in s, the second flow
+/// in L/s (or L/min when `lpm`). Extra columns are ignored. Irregular time
+/// stamps are fine; they must strictly increase. Files above
+/// [`max_replay_bytes`] are refused before they are read whole (`/dev/zero`
+/// included, which has no size).
 pub fn read_recording(path: &Path, lpm: bool) -> Result<Recording, ReferenceError> {
+    read_recording_limited(path, lpm, max_replay_bytes())
+}
+
+/// [`read_recording`] with an explicit size limit in bytes.
+pub fn read_recording_limited(path: &Path, lpm: bool, limit: u64) -> Result<Recording, ReferenceError> {
+    use std::io::Read as _;
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ReferenceError::Io { path: name.clone(), source })?;
+    let io = |source| ReferenceError::Io { path: name.clone(), source };
+    let file = std::fs::File::open(path).map_err(io)?;
+    if file.metadata().map(|m| m.len() > limit).unwrap_or(false) {
+        return Err(ReferenceError::TooLarge { path: name, limit });
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(ReferenceError::TooLarge { path: name, limit });
+    }
+    let text = String::from_utf8(bytes).map_err(|e| ReferenceError::Data { path: name.clone(), msg: format!("is not UTF-8 text: {e}") })?;
     parse_recording(&text, &name, lpm)
 }
 
 /// [`read_recording`] on text already in memory (`name` is used in messages).
 pub fn parse_recording(text: &str, name: &str, lpm: bool) -> Result<Recording, ReferenceError> {
     let unit = if lpm { units::L_PER_MIN } else { units::L_PER_S };
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).flexible(true).from_reader(text.as_bytes());
+    let mut rdr = csv::ReaderBuilder::new().has_headers(false).trim(csv::Trim::All).flexible(true).from_reader(text.as_bytes());
     let (mut t, mut flow) = (Vec::new(), Vec::new());
-    for rec in rdr.records() {
+    for (row, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(|e| ReferenceError::Csv {
             path: name.into(),
             line: e.position().map(|p| p.line()).unwrap_or(0),
             msg: e.to_string(),
         })?;
+        // the first row is a header unless it holds two numbers
+        let numbers = rec.len() >= 2 && rec[0].parse::<f64>().is_ok() && rec[1].parse::<f64>().is_ok();
+        if row == 0 && !numbers {
+            continue;
+        }
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
         let err = |msg: String| ReferenceError::Csv { path: name.into(), line, msg };
         if rec.len() < 2 {
@@ -85,7 +151,7 @@ pub fn parse_recording(text: &str, name: &str, lpm: bool) -> Result<Recording, R
         let qi = parse(1, "flow")?;
         if let Some(&last) = t.last() {
             if ti <= last {
-                return Err(err(format!("time {ti} s does not increase (previous {last} s)")));
+                return Err(err(format!("time {} s does not increase (previous {} s)", fmt_edge(ti), fmt_edge(last))));
             }
         }
         t.push(ti);
@@ -123,8 +189,99 @@ impl Recording {
     ///
     /// The error is a message (not a [`ReferenceError`]) because
     /// The error is `ReferenceError::Window` with the reason.
+    /// A window that ends after the recording is cut at its end (a note,
+    /// [`Recording::window_note`], says so; a looping replay loops what is there).
     pub fn resample(&self, ts: f64, start: f64, length: f64, scale: f64) -> Result<Vec<f64>, ReferenceError> {
         self.resample_checked(ts, start, length, scale).map_err(ReferenceError::Window)
+    }
+
+    /// The note for a window [`start`, `start + length`] that ends after the
+    /// recording (None when it fits or `length` is 0 = to the end).
+    pub fn window_note(&self, start: f64, length: f64) -> Option<String> {
+        let t1 = self.t[self.t.len() - 1];
+        let end = start + length;
+        (length > 0.0 && end > t1 + 1e-9).then(|| {
+            format!(
+                "note: the replay window {} … {} s ends after the recording ({} s): the {} s there are replayed",
+                fmt_edge(start),
+                fmt_edge(end),
+                fmt_edge(t1),
+                fmt_edge(t1 - start)
+            )
+        })
+    }
+
+    /// The recording with its volume drift removed by `drift` (see [`Drift`]);
+    /// [`Drift::None`] returns it unchanged.
+    pub fn without_drift(&self, drift: Drift) -> Recording {
+        match drift {
+            Drift::None => self.clone(),
+            Drift::Balance => self.balanced(),
+            Drift::HighPass { cutoff_hz } => self.high_passed(cutoff_hz),
+        }
+    }
+
+    /// Per-breath volume balancing: breaths start where the flow turns
+    /// positive (a crossing from ≤ 0 to > 0, at least [`MIN_BREATH_S`] after
+    /// the previous start); in each breath the expiratory (negative) flow is
+    /// scaled by V_insp/V_exp, so every breath returns to the volume it
+    /// started from. A breath without expiration is left as it is.
+    fn balanced(&self) -> Recording {
+        let (t, q) = (&self.t, &self.flow);
+        let n = t.len();
+        let mut starts = vec![0usize];
+        for i in 1..n {
+            if q[i - 1] <= 0.0 && q[i] > 0.0 && t[i] - t[*starts.last().unwrap_or(&0)] >= MIN_BREATH_S {
+                starts.push(i);
+            }
+        }
+        starts.push(n);
+        let mut out = q.clone();
+        for w in starts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            // trapezoidal volumes of the positive and negative parts, sample-weighted
+            let (mut v_in, mut v_out) = (0.0, 0.0);
+            for i in a..b {
+                let dt = if i + 1 < n { t[i + 1] - t[i] } else { t[i] - t[i - 1] };
+                if q[i] > 0.0 {
+                    v_in += q[i] * dt;
+                } else {
+                    v_out -= q[i] * dt;
+                }
+            }
+            if v_out > 0.0 && v_in > 0.0 {
+                let k = v_in / v_out;
+                for x in &mut out[a..b] {
+                    if *x < 0.0 {
+                        *x *= k;
+                    }
+                }
+            }
+        }
+        Recording { t: t.clone(), flow: out }
+    }
+
+    /// High-pass of the integrated volume: V(t) = ∫q, V_hp the first-order
+    /// high-pass of V with cut-off f_c (time constant τ = 1/(2π f_c),
+    /// V_hp,i = α_i (V_hp,i−1 + V_i − V_i−1), α_i = τ/(τ + Δt_i)), and the
+    /// flow its derivative, q_i = (V_hp,i+1 − V_hp,i)/Δt_i: volume drift slower
+    /// than f_c is removed, breaths (≫ f_c) pass nearly unchanged.
+    fn high_passed(&self, cutoff_hz: f64) -> Recording {
+        let (t, q) = (&self.t, &self.flow);
+        let n = t.len();
+        let tau = 1.0 / (std::f64::consts::TAU * cutoff_hz);
+        let mut v_hp = vec![0.0; n];
+        for i in 1..n {
+            let dt = t[i] - t[i - 1];
+            let dv = 0.5 * (q[i] + q[i - 1]) * dt;
+            v_hp[i] = tau / (tau + dt) * (v_hp[i - 1] + dv);
+        }
+        let mut out = vec![0.0; n];
+        for i in 0..n - 1 {
+            out[i] = (v_hp[i + 1] - v_hp[i]) / (t[i + 1] - t[i]);
+        }
+        out[n - 1] = out[n.saturating_sub(2)];
+        Recording { t: t.clone(), flow: out }
     }
 
     fn resample_checked(&self, ts: f64, start: f64, length: f64, scale: f64) -> Result<Vec<f64>, String> {
@@ -133,10 +290,8 @@ impl Recording {
         if !(start >= t0 && start < t1) {
             return Err(format!("reference.replay_start = {} s is outside the recording ({} … {} s)", f(start), f(t0), f(t1)));
         }
-        let end = if length > 0.0 { start + length } else { t1 };
-        if end > t1 + 1e-9 {
-            return Err(format!("the window {} … {} s ends after the recording ({} s)", f(start), f(end), f(t1)));
-        }
+        // a window longer than the recording plays what is there (see `window_note`)
+        let end = if length > 0.0 { (start + length).min(t1) } else { t1 };
         let steps = ((end - start) / ts).floor() as usize;
         if steps < 1 {
             return Err(format!("the window {} … {} s is shorter than one step of {} s", f(start), f(end), f(ts)));
@@ -153,6 +308,44 @@ impl Recording {
             v_prev = v;
         }
         Ok(out)
+    }
+}
+
+/// Shortest breath [`Drift::Balance`] splits at, s (a crossing of the zero
+/// line by noise does not start a breath).
+pub const MIN_BREATH_S: f64 = 0.5;
+
+/// How a real recording's volume drift (leaks, sensor offsets: the expired
+/// and inspired volumes of a breath differ) is removed before replay. Off
+/// ([`Drift::None`]) unless asked for (`testlung experiment replay --drift`);
+/// the paper's experiment replays the recording as it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Drift {
+    /// Replay the recording as it is.
+    None,
+    /// Per-breath volume balancing ([`Recording::without_drift`]).
+    Balance,
+    /// High-pass of the integrated volume with this cut-off, Hz.
+    HighPass { cutoff_hz: f64 },
+}
+
+impl Drift {
+    /// Parse `none`, `balance` or `highpass=HZ` (0 < HZ ≤ 1; e.g. `highpass=0.02`).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s.trim() {
+            "none" => Ok(Drift::None),
+            "balance" => Ok(Drift::Balance),
+            x => {
+                let hz = x
+                    .strip_prefix("highpass=")
+                    .and_then(|v| v.trim().parse::<f64>().ok())
+                    .ok_or_else(|| format!("`{x}`: allowed none, balance, highpass=HZ (e.g. highpass=0.02)"))?;
+                if !(hz > 0.0 && hz <= 1.0) {
+                    return Err(format!("highpass={}: the cut-off must lie in 0 < HZ ≤ 1 Hz", fmt_edge(hz)));
+                }
+                Ok(Drift::HighPass { cutoff_hz: hz })
+            }
+        }
     }
 }
 
@@ -213,6 +406,8 @@ impl Replay {
                 lo_mm: margins_mm.0,
                 hi_mm: margins_mm.1,
                 scale,
+                // the excursion is proportional to the scale
+                max_scale: scale * usable_volume / (hi - lo),
             });
         }
         Ok(Self { flow, looping, k: 0 })

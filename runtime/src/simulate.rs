@@ -167,7 +167,7 @@ pub fn write_outputs(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
-/// Fig. 9 (flow and height over the run) and Fig. 10 (one breath: flow and PWM).
+/// Fig. 9 (flow and height over the run; Fig. 11 for a replay) and Fig. 10 (one breath: flow and PWM).
 pub fn plot_run(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
     let tr = &r.trace;
     let series = |label: &str, color, dashed, f: &dyn Fn(&Sample) -> f64, part: &[Sample]| Series {
@@ -200,9 +200,14 @@ pub fn plot_run(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
         None => (0.0, 60.0f64.min(t_end)),
     };
     let window: Vec<Sample> = tr.iter().filter(|s| s.t >= w0 && s.t <= w1).copied().collect();
+    // the lung-model runs are Fig. 9, a replayed recording is Fig. 11
+    let fig = match r.params.reference.source {
+        testlung::params::FlowSource::Replay => "Fig. 11",
+        testlung::params::FlowSource::LungModel => "Fig. 9",
+    };
     files.extend(plot::stacked(
         &out.join("flow_height"),
-        &format!("Flow and plate height, {w0:.0} … {w1:.0} s (cf. paper Fig. 9)"),
+        &format!("Flow and plate height, {w0:.0} … {w1:.0} s (cf. paper {fig})"),
         "time (s)",
         &[flow_panel(&window), height_panel(&window)],
         (1400, 800),
@@ -274,8 +279,42 @@ pub struct ReplayArgs {
     /// Start of the 60 s window in the recording, s.
     #[arg(long, default_value_t = 0.0)]
     pub start: f64,
+    /// Volume drift of a real recording: none (default, the paper's
+    /// experiment), balance (per-breath volume balancing) or highpass=HZ (a
+    /// high-pass of the integrated volume with cut-off HZ, e.g. 0.02). The
+    /// corrected recording is written to OUT/replay_input.csv and replayed.
+    #[arg(long, value_name = "none|balance|highpass=HZ", default_value = "none")]
+    pub drift: String,
     #[command(flatten)]
     pub common: CommonArgs,
+}
+
+/// The replay's recording as it will be played: drift removed if asked
+/// (then written to `out/replay_input.csv`, L/s, and replayed from there),
+/// and a note when the window is longer than the recording.
+fn prepare_replay(p: &mut Params, r: &ReplayArgs, out: &Path) -> Result<()> {
+    use testlung::reference::{read_recording, Drift};
+    let drift = Drift::parse(&r.drift).map_err(|e| anyhow::anyhow!("--drift {e}"))?;
+    let rf = &p.reference;
+    let rec = read_recording(Path::new(&rf.replay_file), rf.replay_lpm)?;
+    if let Some(note) = rec.window_note(rf.replay_start, rf.replay_length) {
+        eprintln!("{note}{}", if rf.replay_loop { ", in a loop" } else { "" });
+    }
+    if drift == Drift::None {
+        return Ok(());
+    }
+    let fixed = rec.without_drift(drift);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory {}", out.display()))?;
+    let file = out.join("replay_input.csv");
+    let mut csv = String::from("t_s,flow_lps\n");
+    for (t, q) in fixed.t.iter().zip(&fixed.flow) {
+        csv += &format!("{t:?},{:?}\n", units::to_lps(*q));
+    }
+    write_atomic(&file, csv.as_bytes()).with_context(|| format!("writing {}", file.display()))?;
+    eprintln!("replay: drift corrected ({}), replaying {}", r.drift, file.display());
+    p.reference.replay_file = file.display().to_string();
+    p.reference.replay_lpm = false;
+    Ok(())
 }
 
 /// `testlung experiment lung-model|replay`.
@@ -290,6 +329,9 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
         (Experiment::Replay, None) => bail!("the replay experiment needs --flow FILE.csv"),
     };
     let given = apply_common(&mut p, a)?;
+    if let (Experiment::Replay, Some(r)) = (exp, replay) {
+        prepare_replay(&mut p, r, &a.out)?;
+    }
     if exp == Experiment::Replay && !given.has("reference.h_schedule") {
         // No set-point given: centre the recording's excursion in the working range.
         let (h, h0) = experiment::replay_set_point(&p)?;

@@ -120,3 +120,34 @@ fn identify_on_pure_noise_is_a_failed_fit_with_a_non_zero_exit() {
     assert!(!text.contains("config file params.toml"), "{text}");
     assert!(!out.join("params.toml").exists(), "params.toml written for a failed fit");
 }
+
+#[test]
+fn a_recording_shorter_than_the_window_replays_with_a_note_and_the_plot_says_fig_11() {
+    let dir = tempfile::tempdir().unwrap();
+    // 20 s of 4 s breaths at 200 Hz, L/s, no header (the first sample must not be lost)
+    let mut csv = String::new();
+    for i in 0..4000 {
+        let t = i as f64 * 0.005;
+        csv += &format!("{t:.3},{:.5}\n", 0.3 * (std::f64::consts::TAU * t / 4.0).sin());
+    }
+    let f = dir.path().join("short.csv");
+    std::fs::write(&f, csv).unwrap();
+    let out = dir.path().join("rp");
+    let o = testlung().args(["experiment", "replay", "--duration", "25", "--flow"]).arg(&f).arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("ends after the recording (19.995 s)"), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(out.join("flow_height.svg")).unwrap();
+    assert!(svg.contains("Fig. 11") && !svg.contains("Fig. 9"), "replay plot title");
+    // drift correction on request, refused when misspelt
+    let o = testlung()
+        .args(["experiment", "replay", "--duration", "5", "--drift", "highpass=0.02", "--flow"])
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("replay_input.csv").exists());
+    let o = testlung().args(["experiment", "replay", "--drift", "often", "--flow"]).arg(&f).arg("--out").arg(&out).output().unwrap();
+    assert_refused(&o, &["--drift", "allowed none, balance, highpass=HZ"]);
+}
