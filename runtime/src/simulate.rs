@@ -87,6 +87,15 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         }
         p.sim.duration = d;
     }
+    // a zero-length run (sim.duration = 0 in a file or --set) has no metrics to report
+    if !(p.sim.duration >= p.sim.ts) {
+        bail!(
+            "sim.duration = {} s is shorter than one control step (sim.ts = {} s): nothing would run; allowed {} … 1e7 s",
+            units::fmt_edge(p.sim.duration),
+            units::fmt_edge(p.sim.ts),
+            units::fmt_edge(p.sim.ts)
+        );
+    }
     Ok(given)
 }
 

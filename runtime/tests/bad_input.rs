@@ -151,3 +151,15 @@ fn a_recording_shorter_than_the_window_replays_with_a_note_and_the_plot_says_fig
     let o = testlung().args(["experiment", "replay", "--drift", "often", "--flow"]).arg(&f).arg("--out").arg(&out).output().unwrap();
     assert_refused(&o, &["--drift", "allowed none, balance, highpass=HZ"]);
 }
+
+#[test]
+fn a_zero_length_run_is_refused_wherever_it_comes_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = dir.path().join("c.toml");
+    std::fs::write(&c, "[sim]\nduration = 0\n").unwrap();
+    let o = testlung().args(["simulate", "--config"]).arg(&c).arg("--out").arg(dir.path()).output().unwrap();
+    assert_refused(&o, &["sim.duration = 0 s", "shorter than one control step"]);
+    let o = testlung().args(["experiment", "lung-model", "--set", "sim.duration=0", "--out"]).arg(dir.path()).output().unwrap();
+    assert_refused(&o, &["sim.duration = 0 s"]);
+    assert!(!dir.path().join("trace.csv").exists());
+}
