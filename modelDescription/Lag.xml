@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Lag" guid="{0459b8b5-dcb7-f3e0-9192-9e1ec693d9d9}" description="First-order lag tau*dy/dt = K*u - y, discretized exactly (zero-order hold) on its own grid" version="0.1.0" generationTool="testlung-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Lag" guid="{5e026d49-c4bc-c91f-6d73-966cbf120948}" description="First-order lag tau*dy/dt = K*u - y, discretized exactly (zero-order hold) on its own grid" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Lag" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">

@@ -1,15 +1,18 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{15f89c6b-31ef-c0c2-90a6-2ae8fa5c0895}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control, Lohse et al.): airway pressure in, test-lung flow out" version="0.1.0" generationTool="testlung-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{c8fb31ed-0035-27fe-7a6f-9fc0cee014e5}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
       <BaseUnit kg="1" m="-1" s="-2" factor="100"/>
+      <DisplayUnit name="cmH2O" factor="1.01971621297793"/>
     </Unit>
     <Unit name="L/s">
       <BaseUnit m="3" s="-1" factor="0.001"/>
+      <DisplayUnit name="L/min" factor="60"/>
     </Unit>
     <Unit name="L">
       <BaseUnit m="3" factor="0.001"/>
+      <DisplayUnit name="mL" factor="1000"/>
     </Unit>
     <Unit name="mm">
       <BaseUnit m="1" factor="0.001"/>
@@ -82,7 +85,7 @@
     <ScalarVariable name="flow" valueReference="1" description="Measured airway flow of the test lung, positive into the lung" causality="output" variability="continuous" initial="calculated">
       <Real unit="L/s"/>
     </ScalarVariable>
-    <ScalarVariable name="volume" valueReference="2" description="Test-lung volume A·h above the lower end stop" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="volume" valueReference="2" description="Plate volume A·h of the true plate height above the lower end stop (not the lung model&apos;s volume, no FRC offset)" causality="output" variability="continuous" initial="calculated">
       <Real unit="L"/>
     </ScalarVariable>
     <ScalarVariable name="h" valueReference="3" description="Measured plate height above the lower end stop" causality="output" variability="continuous" initial="calculated">
@@ -118,16 +121,16 @@
     <ScalarVariable name="saturated" valueReference="13" description="Whether the duty demand exceeded the duty limit" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="lung.resistance" valueReference="100" description="Airway resistance R of the lung model (14)" causality="parameter" variability="tunable">
+    <ScalarVariable name="lung.resistance" valueReference="100" description="Airway resistance R of the lung model, eq. (14) of Lohse et al." causality="parameter" variability="tunable">
       <Real unit="hPa.s/L" min="0.01" max="100" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="lung.compliance" valueReference="101" description="Compliance C of the lung model (14)" causality="parameter" variability="tunable">
+    <ScalarVariable name="lung.compliance" valueReference="101" description="Compliance C of the lung model, eq. (14) of Lohse et al." causality="parameter" variability="tunable">
       <Real unit="L/hPa" min="0.0001" max="0.5" start="0.014999999999999998"/>
     </ScalarVariable>
-    <ScalarVariable name="effort.enabled" valueReference="110" description="Spontaneous breathing on (p_mus of (15)-(17)) or a passive lung" causality="parameter" variability="tunable">
+    <ScalarVariable name="effort.enabled" valueReference="110" description="Spontaneous breathing on (p_mus, eqs. (15)-(17) of Lohse et al.) or a passive lung" causality="parameter" variability="tunable">
       <Boolean start="true"/>
     </ScalarVariable>
-    <ScalarVariable name="effort.amplitude" valueReference="111" description="Muscle pressure amplitude p̂_mus (15)-(17)" causality="parameter" variability="tunable">
+    <ScalarVariable name="effort.amplitude" valueReference="111" description="Muscle pressure amplitude p̂_mus, eqs. (15)-(17) of Lohse et al." causality="parameter" variability="tunable">
       <Real unit="hPa" min="0" max="50" start="10"/>
     </ScalarVariable>
     <ScalarVariable name="effort.rate" valueReference="112" description="Spontaneous breathing rate f_mus" causality="parameter" variability="tunable">
@@ -184,16 +187,16 @@
     <ScalarVariable name="rig.gravity" valueReference="307" description="Gravity on the moving mass (0 = off)" causality="parameter" variability="fixed">
       <Real unit="m/s2" min="0" max="20" start="9.81"/>
     </ScalarVariable>
-    <ScalarVariable name="rig.virtual_enabled" valueReference="308" description="Virtual force and spring of (5) active (identification aids)" causality="parameter" variability="fixed">
+    <ScalarVariable name="rig.virtual_enabled" valueReference="308" description="Virtual force and spring of eq. (5) of Lohse et al. active (identification aids)" causality="parameter" variability="fixed">
       <Boolean start="false"/>
     </ScalarVariable>
-    <ScalarVariable name="rig.virtual_force" valueReference="309" description="Virtual downward force F_vt (5)" causality="parameter" variability="fixed">
+    <ScalarVariable name="rig.virtual_force" valueReference="309" description="Virtual downward force F_vt, eq. (5) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="N" min="0" max="100" start="5.3"/>
     </ScalarVariable>
-    <ScalarVariable name="rig.virtual_spring" valueReference="310" description="Virtual spring k_vt (5)" causality="parameter" variability="fixed">
+    <ScalarVariable name="rig.virtual_spring" valueReference="310" description="Virtual spring k_vt, eq. (5) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="N/m" min="0" max="10000" start="490"/>
     </ScalarVariable>
-    <ScalarVariable name="rig.virtual_rest" valueReference="311" description="Rest length of the virtual spring (5)" causality="parameter" variability="fixed">
+    <ScalarVariable name="rig.virtual_rest" valueReference="311" description="Rest length of the virtual spring, eq. (5) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="mm" min="0" max="200" start="16.6"/>
     </ScalarVariable>
     <ScalarVariable name="rig.friction" valueReference="312" description="Coulomb friction force (0 = off)" causality="parameter" variability="fixed">
@@ -229,25 +232,25 @@
     <ScalarVariable name="control.kind" valueReference="400" description="Controller: hinf (H∞ loop shaping), pi (flow PI baseline) or ideal" causality="parameter" variability="fixed">
       <String start="hinf"/>
     </ScalarVariable>
-    <ScalarVariable name="control.h_scale" valueReference="401" description="Scaling h_max of D_e (12)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.h_scale" valueReference="401" description="Scaling h_max of D_e, eq. (12) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="mm" min="1" max="1000" start="35"/>
     </ScalarVariable>
-    <ScalarVariable name="control.flow_scale" valueReference="402" description="Scaling V̇_max of D_e (12)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.flow_scale" valueReference="402" description="Scaling V̇_max of D_e, eq. (12) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="L/s" min="0.01" max="100" start="1.7999999999999998"/>
     </ScalarVariable>
-    <ScalarVariable name="control.w_h_gain" valueReference="403" description="Height weight gain of W2 (13)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.w_h_gain" valueReference="403" description="Height weight gain of W2, eq. (13) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="1" min="0.001" max="1000" start="1.77"/>
     </ScalarVariable>
-    <ScalarVariable name="control.w_h_tau" valueReference="404" description="Height weight low-pass time constant (13)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.w_h_tau" valueReference="404" description="Height weight low-pass time constant, eq. (13) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="s" min="0.001" max="10000" start="80"/>
     </ScalarVariable>
-    <ScalarVariable name="control.w_f_gain" valueReference="405" description="Flow weight gain of W2 (13)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.w_f_gain" valueReference="405" description="Flow weight gain of W2, eq. (13) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="1" min="0.001" max="10000" start="17.8"/>
     </ScalarVariable>
-    <ScalarVariable name="control.w_f_zero" valueReference="406" description="Flow weight zero time constant (13)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.w_f_zero" valueReference="406" description="Flow weight zero time constant, eq. (13) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="s" min="0" max="100" start="0.02"/>
     </ScalarVariable>
-    <ScalarVariable name="control.w_f_tau" valueReference="407" description="Flow weight low-pass time constant (13)" causality="parameter" variability="fixed">
+    <ScalarVariable name="control.w_f_tau" valueReference="407" description="Flow weight low-pass time constant, eq. (13) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="s" min="0.0001" max="10000" start="2"/>
     </ScalarVariable>
     <ScalarVariable name="control.gamma_factor" valueReference="408" description="γ = factor·γ_min (1 = optimal)" causality="parameter" variability="fixed">
@@ -286,7 +289,7 @@
     <ScalarVariable name="reference.replay_length" valueReference="505" description="Length of the replayed window (0 = to the end)" causality="parameter" variability="fixed">
       <Real unit="s" min="0" max="1e7" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="reference.h_ref" valueReference="507" description="Plate height set-point h* (inside the working range); setting it replaces the schedule from now on" causality="parameter" variability="tunable">
+    <ScalarVariable name="reference.h_ref" valueReference="507" description="Plate height set-point h* (inside the working range); setting it replaces reference.h_schedule, the configuration&apos;s list of (time, h*) set-points, by this one value from now on" causality="parameter" variability="tunable">
       <Real unit="mm" min="0" max="200" start="16.6"/>
     </ScalarVariable>
     <ScalarVariable name="reference.replay_loop" valueReference="506" description="Start the replay again at the end of the window" causality="parameter" variability="fixed">

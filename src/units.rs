@@ -44,6 +44,8 @@ pub const L_PER_S: Unit = Unit { symbol: "L/s", factor: 1e-3, base: CUBIC_METRE_
 pub const L_PER_MIN: Unit = Unit { symbol: "L/min", factor: 1e-3 / 60.0, base: CUBIC_METRE_PER_SECOND };
 /// Litre: 1 L = 1e-3 m³.
 pub const LITRE: Unit = Unit { symbol: "L", factor: 1e-3, base: CUBIC_METRE };
+/// Millilitre (a display unit of the FMU's volumes; not used inside).
+pub const ML: Unit = Unit { symbol: "mL", factor: 1e-6, base: CUBIC_METRE };
 /// Millimetre: 1 mm = 1e-3 m.
 pub const MM: Unit = Unit { symbol: "mm", factor: 1e-3, base: METRE };
 /// Percent of the PWM duty range: 100 % = duty 1.

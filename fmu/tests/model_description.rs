@@ -38,3 +38,28 @@ fn model_descriptions_are_well_formed_xml() {
         assert_eq!(depth, 0, "{}", m.identifier);
     }
 }
+
+/// Issue 15: what a tool user reads — display units on the declared units,
+/// author and license, the paper cited, `volume` and `reference.h_ref` explained.
+#[test]
+fn metadata_a_tool_user_reads() {
+    let doc = ALL.iter().find(|m| m.identifier == "TestLung").map(|m| (m.model_description)()).unwrap();
+    for (unit, display, factor) in [("hPa", "cmH2O", 100.0 / 98.0665), ("L/s", "L/min", 60.0), ("L", "mL", 1000.0)] {
+        let block = doc.split(&format!("<Unit name=\"{unit}\">")).nth(1).unwrap().split("</Unit>").next().unwrap();
+        let f: f64 = block
+            .split(&format!("<DisplayUnit name=\"{display}\" factor=\""))
+            .nth(1)
+            .unwrap_or_else(|| panic!("{unit} has no display unit {display}: {block}"))
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!((f - factor).abs() < 1e-12 * factor, "{unit} → {display}: {f}");
+    }
+    assert!(doc.contains("author=\"testlung contributors\"") && doc.contains("license=\"MIT OR Apache-2.0\""));
+    assert!(doc.contains("Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing"));
+    assert!(doc.contains("eq. (14) of Lohse et al."));
+    assert!(doc.contains("A·h of the true plate height"));
+    assert!(doc.contains("replaces reference.h_schedule, the configuration&apos;s list of (time, h*) set-points"));
+}

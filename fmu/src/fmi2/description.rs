@@ -19,6 +19,21 @@ use testlung::units::Unit;
 use super::log::{LOG_CATEGORIES, LOG_DESCRIPTIONS};
 use super::model::{Access, Causality, Model, ModelInfo, VarType, Variability, Variable};
 
+/// Display units declared on the units a model uses (FMI 2.0 `DisplayUnit`:
+/// value in the display unit = factor · value in the unit): clinical
+/// alternatives a tool user may switch to. Factors follow from the units'
+/// SI factors ([`testlung::units`]; cmH2O is the ventilation edge's).
+pub const DISPLAY_UNITS: &[(&str, Unit)] = &[
+    ("hPa", testlung::ventilation::edge::CMH2O),
+    ("L/s", testlung::units::L_PER_MIN),
+    ("L", testlung::units::ML),
+];
+
+/// `author` of every modelDescription.xml (the workspace's `authors`).
+pub const AUTHOR: &str = env!("CARGO_PKG_AUTHORS");
+/// `copyright`/`license` of every modelDescription.xml (the workspace's `license`).
+pub const LICENSE: &str = env!("CARGO_PKG_LICENSE");
+
 const PLACEHOLDER_GUID: &str = "{00000000-0000-0000-0000-000000000000}";
 
 /// The GUID of this build's interface of `M`.
@@ -165,8 +180,10 @@ fn render<M: Model>(guid: &str) -> Res<String> {
             ("modelName", M::IDENTIFIER.into()),
             ("guid", guid.into()),
             ("description", info.description.into()),
+            ("author", AUTHOR.into()),
             ("version", env!("CARGO_PKG_VERSION").into()),
-            ("generationTool", concat!("testlung-fmu ", env!("CARGO_PKG_VERSION")).into()),
+            ("license", LICENSE.into()),
+            ("generationTool", concat!("testlung-fmu ", env!("CARGO_PKG_VERSION"), " (fmu/src/fmi2/description.rs)").into()),
             ("variableNamingConvention", "structured".into()),
             ("numberOfEventIndicators", "0".into()),
         ],
@@ -205,6 +222,9 @@ fn render<M: Model>(guid: &str) -> Res<String> {
                 a.push(("factor", fmt_real(u.factor)));
             }
             empty(&mut w, "BaseUnit", &a)?;
+            for (_, d) in DISPLAY_UNITS.iter().filter(|(sym, _)| *sym == u.symbol) {
+                empty(&mut w, "DisplayUnit", &[("name", d.symbol.into()), ("factor", testlung::units::fmt_edge(u.factor / d.factor))])?;
+            }
             end(&mut w, "Unit")?;
         }
         end(&mut w, "UnitDefinitions")?;

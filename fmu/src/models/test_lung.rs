@@ -238,7 +238,7 @@ impl TestLung {
     }
 }
 
-const DESCRIPTION: &str = "Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control, Lohse et al.): airway pressure in, test-lung flow out";
+const DESCRIPTION: &str = "Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper's: airway pressure in, test-lung flow out";
 
 const RESOURCES_README: &str = "TestLung FMU resources.\n\
 A recorded flow for replay (CSV: time in s, flow in L/s or L/min) may be placed here and selected with\n\
