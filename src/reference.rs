@@ -189,8 +189,9 @@ impl Recording {
     ///
     /// The error is a message (not a [`ReferenceError`]) because
     /// The error is `ReferenceError::Window` with the reason.
-    /// A window that ends after the recording is cut at its end (a note,
-    /// [`Recording::window_note`], says so; a looping replay loops what is there).
+    /// A window that ends after the recording is an error here; the command
+    /// line shortens such a window to [`Recording::fitting_length`] first
+    /// and prints [`Recording::window_note`].
     pub fn resample(&self, ts: f64, start: f64, length: f64, scale: f64) -> Result<Vec<f64>, ReferenceError> {
         self.resample_checked(ts, start, length, scale).map_err(ReferenceError::Window)
     }
@@ -209,6 +210,18 @@ impl Recording {
                 fmt_edge(t1 - start)
             )
         })
+    }
+
+    /// The length of the window from `start` that fits the recording:
+    /// `length`, or what is left after `start` when that is shorter (0 stays
+    /// 0 = to the end).
+    pub fn fitting_length(&self, start: f64, length: f64) -> f64 {
+        let left = self.t[self.t.len() - 1] - start;
+        if length > 0.0 && length > left {
+            left.max(0.0)
+        } else {
+            length
+        }
     }
 
     /// The recording with its volume drift removed by `drift` (see [`Drift`]);
@@ -290,8 +303,17 @@ impl Recording {
         if !(start >= t0 && start < t1) {
             return Err(format!("reference.replay_start = {} s is outside the recording ({} … {} s)", f(start), f(t0), f(t1)));
         }
-        // a window longer than the recording plays what is there (see `window_note`)
-        let end = if length > 0.0 { (start + length).min(t1) } else { t1 };
+        let end = if length > 0.0 { start + length } else { t1 };
+        if end > t1 + 1e-9 {
+            return Err(format!(
+                "the window {} … {} s ends after the recording ({} s); the longest window from {} s is {} s",
+                f(start),
+                f(end),
+                f(t1),
+                f(start),
+                f(t1 - start)
+            ));
+        }
         let steps = ((end - start) / ts).floor() as usize;
         if steps < 1 {
             return Err(format!("the window {} … {} s is shorter than one step of {} s", f(start), f(end), f(ts)));

@@ -1,6 +1,6 @@
 //! Issue 15, replay of real recordings: each test reproduces a defect of the
 //! parser/resampler before the fix (a window longer than the recording was
-//! refused, a file without a header lost its first sample, no size limit,
+//! refused without saying what fits (the command line now shortens it), a file without a header lost its first sample, no size limit,
 //! no largest scale in the refusal, no drift handling).
 
 use testlung::reference::{parse_recording, read_recording_limited, Drift, Recording, ReferenceError, Replay};
@@ -15,7 +15,13 @@ fn sine(n: usize, dt: f64, offset: f64) -> Recording {
 fn a_window_longer_than_the_recording_plays_what_is_there_with_a_note() {
     // 59.995 s at 200 Hz, the default 60 s window
     let rec = sine(12_000, 0.005, 0.0);
-    let q = rec.resample(1e-3, 0.0, 60.0, 1.0).expect("plays what is there");
+    // the core refuses the window and says what fits; the command line shortens it to that
+    let e = rec.resample(1e-3, 0.0, 60.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("the longest window from 0 s is 59.995 s"), "{e}");
+    assert!((rec.fitting_length(0.0, 60.0) - 59.995).abs() < 1e-12);
+    assert_eq!(rec.fitting_length(0.0, 30.0), 30.0);
+    assert_eq!(rec.fitting_length(0.0, 0.0), 0.0);
+    let q = rec.resample(1e-3, 0.0, rec.fitting_length(0.0, 60.0), 1.0).expect("plays what is there");
     assert_eq!(q.len(), 59_995, "every whole step of the recording, nothing invented");
     let note = rec.window_note(0.0, 60.0).expect("a note");
     assert!(note.contains("0 … 60 s ends after the recording (59.995 s)") && note.contains("59.995 s there"), "{note}");
@@ -52,7 +58,7 @@ fn a_replay_file_above_the_size_limit_is_refused_before_it_is_read() {
     // a file without a size: /dev/zero would be read until memory runs out
     let e = read_recording_limited(std::path::Path::new("/dev/zero"), false, 1 << 20).unwrap_err();
     assert!(matches!(e, ReferenceError::TooLarge { .. }), "{e}");
-    assert!(testlung::reference::DEFAULT_MAX_REPLAY_BYTES >= 1 << 30);
+    const { assert!(testlung::reference::DEFAULT_MAX_REPLAY_BYTES >= 1 << 30) };
 }
 
 #[test]

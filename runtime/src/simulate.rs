@@ -88,7 +88,7 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         p.sim.duration = d;
     }
     // a zero-length run (sim.duration = 0 in a file or --set) has no metrics to report
-    if !(p.sim.duration >= p.sim.ts) {
+    if p.sim.duration.is_nan() || p.sim.duration < p.sim.ts {
         bail!(
             "sim.duration = {} s is shorter than one control step (sim.ts = {} s): nothing would run; allowed {} … 1e7 s",
             units::fmt_edge(p.sim.duration),
@@ -267,6 +267,9 @@ fn controller_note(p: &Params, file: Option<&Path>) -> String {
 pub fn simulate(a: &CommonArgs) -> Result<()> {
     let mut p = Params::default();
     apply_common(&mut p, a)?;
+    if p.reference.source == testlung::params::FlowSource::Replay && !p.reference.replay_file.is_empty() {
+        fit_replay_window(&mut p)?;
+    }
     let r = run_with_progress(&p, a.controller_file.as_deref())?;
     out!("simulate: {} s, {}", p.sim.duration, controller_note(&p, a.controller_file.as_deref()));
     print_metrics(&r);
@@ -298,17 +301,27 @@ pub struct ReplayArgs {
     pub common: CommonArgs,
 }
 
+/// A replay window longer than the recording plays what is there: the
+/// window is shortened to the recording (with a note; a looping replay
+/// loops it). Returns the recording.
+fn fit_replay_window(p: &mut Params) -> Result<testlung::reference::Recording> {
+    let rf = &p.reference;
+    let rec = testlung::reference::read_recording(Path::new(&rf.replay_file), rf.replay_lpm)?;
+    if let Some(note) = rec.window_note(rf.replay_start, rf.replay_length) {
+        eprintln!("{note}{}", if rf.replay_loop { ", in a loop" } else { "" });
+        p.reference.replay_length = rec.fitting_length(rf.replay_start, rf.replay_length);
+    }
+    Ok(rec)
+}
+
 /// The replay's recording as it will be played: drift removed if asked
 /// (then written to `out/replay_input.csv`, L/s, and replayed from there),
 /// and a note when the window is longer than the recording.
 fn prepare_replay(p: &mut Params, r: &ReplayArgs, out: &Path) -> Result<()> {
     use testlung::reference::{read_recording, Drift};
     let drift = Drift::parse(&r.drift).map_err(|e| anyhow::anyhow!("--drift {e}"))?;
+    let rec = fit_replay_window(p)?;
     let rf = &p.reference;
-    let rec = read_recording(Path::new(&rf.replay_file), rf.replay_lpm)?;
-    if let Some(note) = rec.window_note(rf.replay_start, rf.replay_length) {
-        eprintln!("{note}{}", if rf.replay_loop { ", in a loop" } else { "" });
-    }
     if drift == Drift::None {
         return Ok(());
     }

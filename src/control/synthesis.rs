@@ -561,7 +561,7 @@ pub fn load_controller_toml(text: &str) -> Result<DiscreteController, Controller
             .and_then(|cl| cl.poles().ok())
             .map(|ps| ps.iter().fold(0.0f64, |m, z| if z.norm().is_nan() { f64::NAN } else { m.max(z.norm()) }))
             .unwrap_or(f64::NAN);
-        if !(rho < 1.0) {
+        if rho.is_nan() || rho >= 1.0 {
             return Err(ControllerFileError::Unstable { delay, rho });
         }
     }

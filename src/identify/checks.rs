@@ -71,10 +71,13 @@ impl Assessment {
     }
 }
 
+/// A column to check: name, values (SI), plausible range (SI), SI → edge, edge unit.
+type Column<'a> = (&'static str, &'a [f64], f64, f64, fn(f64) -> f64, &'static str);
+
 /// Check the recording's columns before a fit (see the module doc).
 pub fn inputs(c: &ModelConstants, rec: &Recording) -> Result<(), IdentifyError> {
     rec.validate()?;
-    let columns: [(&str, &[f64], f64, f64, fn(f64) -> f64, &str); 2] = [
+    let columns: [Column; 2] = [
         ("h", &rec.h, -H_MARGIN, c.stroke + H_MARGIN, units::to_mm, "mm"),
         ("p_bel", &rec.p_bel, -P_BEL_MAX, P_BEL_MAX, units::to_hpa, "hPa"),
     ];
@@ -159,7 +162,7 @@ pub fn correlation_condition(g: &DMatrix<f64>) -> f64 {
     let c = DMatrix::from_fn(n, n, |i, j| g[(i, j)] / (d[i] * d[j]).sqrt());
     let ev = c.symmetric_eigenvalues();
     let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if !(lo > 0.0) {
+    if lo.is_nan() || lo <= 0.0 {
         return f64::INFINITY;
     }
     hi / lo
@@ -215,7 +218,7 @@ pub fn assess(fit: &FitReport, train: &WindowSim) -> Assessment {
             ));
         }
     }
-    if !(fit.information_cond < MAX_INFORMATION_COND) {
+    if fit.information_cond.is_nan() || fit.information_cond >= MAX_INFORMATION_COND {
         a.failures.push(format!(
             "the data do not excite the parameters separately: the information matrix's condition number is {:.3e} \
              (at most {:.0e})",
@@ -227,7 +230,7 @@ pub fn assess(fit: &FitReport, train: &WindowSim) -> Assessment {
     let sst: f64 = train.measured.iter().map(|h| (h - mean).powi(2)).sum();
     let sse: f64 = train.measured.iter().zip(&train.simulated).map(|(m, s)| (m - s).powi(2)).sum();
     a.r_squared = if sst > 0.0 { 1.0 - sse / sst } else { f64::NEG_INFINITY };
-    if !(a.r_squared >= MIN_R_SQUARED) {
+    if a.r_squared.is_nan() || a.r_squared < MIN_R_SQUARED {
         a.failures.push(format!(
             "the model explains {:.1} % of the training height's variance (at least {:.0} % needed): \
              the height does not follow the pressure and duty the way model (5) says",
