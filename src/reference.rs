@@ -27,8 +27,8 @@ pub enum ReferenceError {
     #[error("replay file {path}: {msg}")]
     Data { path: String, msg: String },
     #[error(
-        "the replayed flow needs {} L of stroke but only {} L fit between {} and {} mm (reference.replay_scale = {}); \
-         the largest scale that fits is {} (or shorten the window, or correct the recording's drift: \
+        "the replayed flow needs {} L of stroke but only {} L fit between {} and {} mm (scale {}); \
+         the largest reference.replay_scale that fits is {} (or shorten the window, or correct the recording's drift: \
          experiment replay --drift)",
         fmt_volume(*.needed_l, *.available_l).0, fmt_volume(*.needed_l, *.available_l).1, fmt_edge(*.lo_mm),
         fmt_edge(*.hi_mm), fmt_edge(*.scale), fmt_scale_down(*.max_scale)

@@ -71,7 +71,7 @@ fn a_window_that_does_not_fit_names_the_largest_scale_that_does() {
     let ReferenceError::TooMuchVolume { max_scale, .. } = e else { panic!("{e}") };
     let expect = usable / (2.0 * 0.5e-3 * 4.0 / std::f64::consts::TAU);
     assert!((max_scale - expect).abs() < 1e-3 * expect, "{max_scale} vs {expect}");
-    assert!(e.to_string().contains("the largest scale that fits is 0.565"), "{e}");
+    assert!(e.to_string().contains("the largest reference.replay_scale that fits is 0.565"), "{e}");
     // and that scale does fit
     let scaled: Vec<f64> = q.iter().map(|x| x * 0.565).collect();
     assert!(Replay::new(scaled, 1e-3, false, usable, (2.0, 31.0), 0.565).is_ok());
