@@ -1,18 +1,21 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Ventilator" guid="{915d0006-1474-756c-9a5d-52460f9a7885}" description="Reference ventilator (PCV, PSV, VC-AC, CPAP): measured airway flow in, airway pressure out" version="0.1.0" generationTool="testlung-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Ventilator" guid="{e79393a5-f9a3-1f41-5fdb-9ac4f9df66a8}" description="Reference ventilator (PCV, PSV, VC-AC, CPAP): measured airway flow in, airway pressure out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Ventilator" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
       <BaseUnit kg="1" m="-1" s="-2" factor="100"/>
+      <DisplayUnit name="cmH2O" factor="1.01971621297793"/>
     </Unit>
     <Unit name="L/s">
       <BaseUnit m="3" s="-1" factor="0.001"/>
+      <DisplayUnit name="L/min" factor="60"/>
     </Unit>
     <Unit name="L/min">
       <BaseUnit m="3" s="-1" factor="1.6666666666666667e-5"/>
     </Unit>
     <Unit name="L">
       <BaseUnit m="3" factor="0.001"/>
+      <DisplayUnit name="mL" factor="1000"/>
     </Unit>
     <Unit name="%">
       <BaseUnit factor="0.01"/>
