@@ -51,9 +51,14 @@ fn a_destabilized_controller_is_detected() {
     for v in f.discrete.d.iter_mut() {
         *v = -*v;
     }
-    let flipped = load_controller_toml(&toml::to_string(&f).unwrap()).unwrap();
-    let cl = closed_loop_discrete(&s.plant, &flipped, 0).unwrap();
-    assert!(!cl.is_stable().unwrap());
+    // the loader checks the sampled loop with the design plant and refuses it
+    match load_controller_toml(&toml::to_string(&f).unwrap()) {
+        Err(testlung::control::synthesis::ControllerFileError::Unstable { rho, .. }) => assert!(rho > 1.0, "{rho}"),
+        other => panic!("the flipped controller must be refused as unstable, got {other:?}"),
+    }
+    // and the unflipped one builds a stable loop
+    let k = load_controller_toml(&text).unwrap();
+    assert!(closed_loop_discrete(&s.plant, &k, 0).unwrap().is_stable().unwrap());
 }
 
 #[test]

@@ -285,6 +285,14 @@ pub fn table(s: &Summary) -> String {
 /// The subcommand.
 pub fn run(a: &AnalyzeArgs) -> Result<()> {
     let s = analyze_file(a)?;
+    if a.trace.extension().is_some_and(|e| e == "partial") {
+        // a `testlung run` log left by a run that did not finish (killed,
+        // crashed): its rows are complete, but it ends where the run ended
+        outp!(
+            "note: {} is a PARTIAL log (the run did not finish); every row is complete, the last breath may be cut off",
+            a.trace.display()
+        );
+    }
     outp!("{}", table(&s));
     out!("wrote {} and {}", a.out.join("breaths.csv").display(), a.out.join("summary.json").display());
     Ok(())

@@ -77,6 +77,10 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
 /// Run the coupled loop for `p.sim.duration`; returns the run and the
 /// ventilator's events (tick time, event).
 pub fn run_coupled(p: &Params, v: VentParams) -> Result<(RunResult, Vec<(f64, Event)>)> {
+    // the step check first: it is about the settings, not the patient
+    if (p.sim.ts - v.ts).abs() > 1e-12 * p.sim.ts {
+        return Err(ventilator::CoupleError::StepMismatch { vent: v.ts, lung: p.sim.ts }.into());
+    }
     let mut cl = ClosedLoop::from_params(p)?;
     let mut vent = Ventilator::new(v)?;
     let n = (p.sim.duration / p.sim.ts).round() as u64;

@@ -203,3 +203,22 @@ fn plot_of_the_first_seconds() {
     assert_eq!(code, 2);
     assert!(stderr.contains("--plot-seconds") && stderr.contains("0 ≤ S ≤ 3600"), "{stderr}");
 }
+
+/// A `.partial` log (a run that did not finish) is read like any trace, and
+/// the output says that it is partial; a complete file does not say so.
+#[test]
+fn a_partial_log_is_read_and_said_to_be_partial() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = String::from("time,p_aw,flow,p_mus\n");
+    for x in asynchrony_scenario().samples() {
+        s += &format!("{},{},{},{}\n", x.t, x.p_aw / 100.0, x.flow * 1e3, x.p_mus.unwrap() / 100.0);
+    }
+    for name in ["run.csv.1234-5-0.partial", "run.csv"] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, &s).unwrap();
+        let out = dir.path().join(format!("o-{name}"));
+        let (code, stdout, stderr) = run(&["--trace", path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 0, "{stderr}");
+        assert_eq!(stdout.contains("PARTIAL log"), name.ends_with(".partial"), "{name}: {stdout}");
+    }
+}

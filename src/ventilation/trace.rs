@@ -6,7 +6,7 @@
 //!
 //! Column roles and their default header names: `t` ← `t` or `time`,
 //! `p_aw` ← `p_aw`, `flow` ← `flow`, optional `volume` ← `volume`, `p_mus` ←
-//! `p_mus`, `p_alv` ← `p_alv`. A header cell's name is its text before ` [`.
+//! `p_mus`, `p_alv` ← `p_alv` or `p_alv_1`. A header cell's name is its text before ` [`.
 //! Units: an explicit option (flow/pressure) wins, else the header's
 //! `[unit]`, else L/s, hPa, L; time is in s.
 
@@ -120,7 +120,13 @@ impl<R: Read> TraceReader<R> {
                     available: available.clone(),
                 })?),
                 None => {
-                    let defaults: &[&str] = if i == 0 { &["t", "time"] } else { std::slice::from_ref(role) };
+                    // the project's own traces name the alveolar pressure of
+                    // compartment 1 `p_alv_1`
+                    let defaults: &[&str] = match i {
+                        0 => &["t", "time"],
+                        5 => &["p_alv", "p_alv_1"],
+                        _ => std::slice::from_ref(role),
+                    };
                     let hit = defaults.iter().find_map(|d| find(d));
                     if hit.is_none() && required {
                         return Err(TraceError::MissingColumn {
