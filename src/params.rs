@@ -208,13 +208,31 @@ pub struct UnknownName {
 }
 
 /// Look `s` up in a table of (choice, name) pairs.
-fn parse_name<T: Copy>(all: &[(T, &'static str)], what: &'static str, s: &str) -> Result<T, UnknownName> {
+pub(crate) fn parse_name<T: Copy>(all: &[(T, &'static str)], what: &'static str, s: &str) -> Result<T, UnknownName> {
     all.iter().find(|(_, n)| *n == s).map(|(k, _)| *k).ok_or_else(|| UnknownName {
         what,
         value: s.to_string(),
         allowed: all.iter().map(|(_, n)| *n).collect(),
     })
 }
+
+/// `name()` and `parse()` of a choice enum from its `ALL` table of
+/// (choice, name) pairs; `$what` names the kind of choice in errors.
+macro_rules! choice_names {
+    ($t:ty, $what:literal) => {
+        impl $t {
+            /// The name used in files, the FMU and on the command line.
+            pub fn name(self) -> &'static str {
+                Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
+            }
+            /// Parse a name; the error lists the allowed names.
+            pub fn parse(s: &str) -> Result<Self, $crate::params::UnknownName> {
+                $crate::params::parse_name(&Self::ALL, $what, s)
+            }
+        }
+    };
+}
+pub(crate) use choice_names;
 
 /// Which controller closes the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -228,18 +246,12 @@ pub enum ControllerKind {
     Ideal,
 }
 
+choice_names!(ControllerKind, "controller");
+
 impl ControllerKind {
     /// All kinds with their names, for parsing and help texts.
     pub const ALL: [(ControllerKind, &'static str); 3] =
         [(ControllerKind::Hinf, "hinf"), (ControllerKind::Pi, "pi"), (ControllerKind::Ideal, "ideal")];
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    /// Parse a name; the error lists the allowed names.
-    pub fn parse(s: &str) -> Result<Self, UnknownName> {
-        parse_name(&Self::ALL, "controller", s)
-    }
 }
 
 /// How the reduced controller is obtained from the full-order one. Its
@@ -254,17 +266,11 @@ pub enum ReductionMethod {
     MatchDc,
 }
 
+choice_names!(ReductionMethod, "reduction");
+
 impl ReductionMethod {
     /// All methods with their names.
     pub const ALL: [(ReductionMethod, &'static str); 2] = [(ReductionMethod::MatchDc, "matchdc"), (ReductionMethod::Truncate, "truncate")];
-    /// The name used in files and on the command line.
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    /// Parse a name; the error lists the allowed names.
-    pub fn parse(s: &str) -> Result<Self, UnknownName> {
-        parse_name(&Self::ALL, "reduction", s)
-    }
 }
 
 /// Loop-shaping design inputs (12)–(13) and the PI baseline's gains. SI units.
@@ -332,17 +338,11 @@ pub enum FlowSource {
     Replay,
 }
 
+choice_names!(FlowSource, "source");
+
 impl FlowSource {
     /// All sources with their names.
     pub const ALL: [(FlowSource, &'static str); 2] = [(FlowSource::LungModel, "lung-model"), (FlowSource::Replay, "replay")];
-    /// The name used in files and on the command line.
-    pub fn name(&self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    /// Parse a name; the error lists the allowed names.
-    pub fn parse(s: &str) -> Result<Self, UnknownName> {
-        parse_name(&Self::ALL, "source", s)
-    }
 }
 
 /// Reference settings: flow source, replay file and the height schedule.
@@ -418,6 +418,8 @@ pub enum ShapeKind {
     Fresnel,
 }
 
+choice_names!(ShapeKind, "effort shape");
+
 impl ShapeKind {
     pub const ALL: [(ShapeKind, &'static str); 5] = [
         (ShapeKind::Paper, "paper"),
@@ -426,12 +428,6 @@ impl ShapeKind {
         (ShapeKind::Trapezoid, "trapezoid"),
         (ShapeKind::Fresnel, "fresnel"),
     ];
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    pub fn parse(s: &str) -> Result<Self, UnknownName> {
-        parse_name(&Self::ALL, "effort shape", s)
-    }
 }
 
 /// Elastic law of compartment 1.
@@ -444,14 +440,10 @@ pub enum ComplianceModel {
     Sigmoid,
 }
 
+choice_names!(ComplianceModel, "compliance model");
+
 impl ComplianceModel {
     pub const ALL: [(ComplianceModel, &'static str); 2] = [(ComplianceModel::Linear, "linear"), (ComplianceModel::Sigmoid, "sigmoid")];
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    pub fn parse(s: &str) -> Result<Self, UnknownName> {
-        parse_name(&Self::ALL, "compliance model", s)
-    }
 }
 
 /// The patient beyond the paper's lung (14)–(17): the library of
@@ -554,14 +546,10 @@ pub enum RigSize {
     Adult,
 }
 
+choice_names!(RigSize, "rig size");
+
 impl RigSize {
     pub const ALL: [(RigSize, &'static str); 2] = [(RigSize::Paper, "paper"), (RigSize::Adult, "adult")];
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    pub fn parse(s: &str) -> Result<Self, UnknownName> {
-        parse_name(&Self::ALL, "rig size", s)
-    }
     /// Area scale s_A and stroke scale s_h against the paper's rig.
     pub fn scales(self) -> (f64, f64) {
         match self {

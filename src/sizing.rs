@@ -59,18 +59,10 @@ pub enum Placement {
     Auto,
 }
 
+crate::params::choice_names!(Placement, "placement");
+
 impl Placement {
     pub const ALL: [(Placement, &'static str); 2] = [(Placement::Fixed, "fixed"), (Placement::Auto, "auto")];
-    pub fn name(self) -> &'static str {
-        Self::ALL.iter().find(|(k, _)| *k == self).map(|(_, n)| *n).unwrap_or("?")
-    }
-    pub fn parse(s: &str) -> Result<Self, crate::params::UnknownName> {
-        Self::ALL.iter().find(|(_, n)| *n == s).map(|(k, _)| *k).ok_or_else(|| crate::params::UnknownName {
-            what: "placement",
-            value: s.into(),
-            allowed: Self::ALL.iter().map(|(_, n)| *n).collect(),
-        })
-    }
 }
 
 /// The excursion of the lung-model reference of `params` (module doc);
