@@ -136,3 +136,32 @@ fn a_closed_stdout_is_not_a_panic() {
         }
     }
 }
+
+/// `testlung run` checks the patient against the rig before the backend is
+/// activated (no log is created), and loads a scenario before the run.
+#[test]
+fn run_refuses_a_patient_the_rig_cannot_hold_before_activation() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(&cfg, "patient = \"normal_adult\"\n").expect("write");
+    let log = dir.path().join("run.csv");
+    let out = testlung()
+        .args(["run", "--backend", "sim", "--duration", "1", "--config"])
+        .arg(&cfg)
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .expect("spawn");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("rig.size") && err.contains("L of plate volume"), "{err}");
+    assert!(std::fs::read_dir(dir.path()).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains("run.csv")), "no log before the check");
+    // a scenario with an unknown key is refused the same way, before the run
+    std::fs::write(dir.path().join("s.toml"), "[[event]]\nt = 0.1\nset = { \"lung.nonsense\" = 1 }\n").expect("write");
+    std::fs::write(&cfg, "scenario = \"s.toml\"\n").expect("write");
+    let out = testlung().args(["run", "--backend", "sim", "--duration", "1", "--config"]).arg(&cfg).arg("--log").arg(&log).output().expect("spawn");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("lung.nonsense") && err.contains("event 1"), "{err}");
+}

@@ -366,6 +366,9 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
         bail!("--duration {} s is out of range: allowed (0, {}] s", units::fmt_edge(duration), units::fmt_edge(keys::MAX_DURATION_S));
     }
     let cycles = (duration * rate).round().max(1.0) as u64;
+    // before anything is activated: a patient the rig cannot hold is refused,
+    // and the plate placed for the breath when asked (testlung::sizing)
+    let params = testlung::sizing::check_and_place(&params)?;
     let reference = build_reference(&params)?;
     let controller = match experiment {
         Experiment::Identification => AnyController::Pi(PiController::new(0.0, 0.0, params.sim.ts)),
@@ -377,6 +380,11 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
         }
     };
     let mut ctrl = ControlStep::new(&params, reference, controller)?;
+    if !params.scenario.is_empty() {
+        let sc = testlung::scenario::Scenario::load(std::path::Path::new(&params.scenario), &params)?;
+        notes.push(format!("scenario {}: {} events", params.scenario, sc.events.len()));
+        ctrl.set_scenario(testlung::scenario::Player::new(sc, params.clone()));
+    }
     if experiment == Experiment::Identification {
         // The protocol needs the virtual force and spring of (5) acting, not
         // cancelled, and gravity left in (model (5) contains it): the
