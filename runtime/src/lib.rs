@@ -23,6 +23,7 @@ macro_rules! outp {
 pub mod analyze;
 pub mod couple;
 pub mod identify;
+pub mod patients;
 pub mod plot;
 pub mod run;
 pub mod simulate;

@@ -165,3 +165,13 @@ fn run_refuses_a_patient_the_rig_cannot_hold_before_activation() {
     assert_ne!(out.status.code(), Some(0), "{err}");
     assert!(err.contains("lung.nonsense") && err.contains("event 1"), "{err}");
 }
+
+#[test]
+fn patients_lists_every_preset_with_its_rig() {
+    let out = testlung().arg("patients").output().expect("spawn");
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for p in testlung::patient::PRESETS {
+        assert!(text.lines().any(|l| l.starts_with(p.name) && l.contains(p.rig.name())), "{}: {text}", p.name);
+    }
+}
