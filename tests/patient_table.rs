@@ -55,7 +55,10 @@ fn a_patient_larger_than_the_rig_is_refused_with_both_volumes() {
     set_override(&mut params, "patient=normal_adult").unwrap();
     let need = volume_need(&params).unwrap().unwrap();
     assert!(!need.fits());
-    let e = testlung::closed_loop::ClosedLoop::from_params(&params).err().expect("refused").to_string();
+    let e = match testlung::closed_loop::ClosedLoop::from_params(&params) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("a patient larger than the rig must be refused"),
+    };
     assert!(e.contains("rig.size") && e.contains("0.360 L"), "{e}");
     // the paper's lung at 5 hPa fits; declaring a 20 hPa ventilator does not
     let mut paper = Params::default();

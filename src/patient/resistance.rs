@@ -158,6 +158,28 @@ impl Ett {
     }
 }
 
+/// Name of the tube of inner diameter `id` (m) as the table spells it
+/// (`none` for 0).
+pub fn tube_name(id: f64) -> String {
+    if id <= 0.0 {
+        "none".into()
+    } else {
+        format!("{:.1}", units::to_mm(id))
+    }
+}
+
+/// The inner diameter (m) of a tube named as in [`tube_name`].
+pub fn parse_tube(s: &str) -> Result<f64, crate::params::UnknownName> {
+    const NAMES: [&str; 6] = ["none", "6.0", "6.5", "7.0", "7.5", "8.0"];
+    if s == "none" {
+        return Ok(0.0);
+    }
+    match FUTAGAWA_DP30_PA.iter().find(|(_, d, _)| format!("{d:.1}") == s) {
+        Some((_, d, _)) => Ok(units::mm(*d)),
+        None => Err(crate::params::UnknownName { what: "tube", value: s.into(), allowed: NAMES.to_vec() }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,27 +203,5 @@ mod tests {
             let q = r.flow(dp);
             assert!((r.drop(q) - dp).abs() <= 1e-12 * dp.abs().max(1.0));
         }
-    }
-}
-
-/// Name of the tube of inner diameter `id` (m) as the table spells it
-/// (`none` for 0).
-pub fn tube_name(id: f64) -> String {
-    if id <= 0.0 {
-        "none".into()
-    } else {
-        format!("{:.1}", units::to_mm(id))
-    }
-}
-
-/// The inner diameter (m) of a tube named as in [`tube_name`].
-pub fn parse_tube(s: &str) -> Result<f64, crate::params::UnknownName> {
-    const NAMES: [&str; 6] = ["none", "6.0", "6.5", "7.0", "7.5", "8.0"];
-    if s == "none" {
-        return Ok(0.0);
-    }
-    match FUTAGAWA_DP30_PA.iter().find(|(_, d, _)| format!("{d:.1}") == s) {
-        Some((_, d, _)) => Ok(units::mm(*d)),
-        None => Err(crate::params::UnknownName { what: "tube", value: s.into(), allowed: NAMES.to_vec() }),
     }
 }
