@@ -175,3 +175,25 @@ fn patients_lists_every_preset_with_its_rig() {
         assert!(text.lines().any(|l| l.starts_with(p.name) && l.contains(p.rig.name())), "{}: {text}", p.name);
     }
 }
+
+/// `--rate` is bounded by what the core's step allows (Ts 0.1 … 10 ms), with
+/// the reason, before anything runs; both edges are accepted.
+#[test]
+fn run_rate_outside_100_to_10000_hz_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (rate, ok) in [("50", false), ("99.9", false), ("20000", false), ("nan", false), ("100", true), ("10000", true)] {
+        let out = testlung()
+            .args(["run", "--backend", "sim", "--duration", "0.05", "--rate", rate, "--log"])
+            .arg(dir.path().join(format!("r{rate}.csv")))
+            .output()
+            .expect("spawn");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        if ok {
+            assert_eq!(out.status.code(), Some(0), "--rate {rate}: {err}");
+        } else {
+            assert_eq!(out.status.code(), Some(2), "--rate {rate}: {err}");
+            assert!(err.contains("runtime.rate") && err.contains("100 … 10000 Hz") && err.contains("Ts"), "--rate {rate}: {err}");
+        }
+    }
+}
