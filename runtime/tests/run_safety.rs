@@ -28,8 +28,19 @@ fn testlung(line: &str) -> std::process::Command {
 /// Start a 60 s sim run logging into `dir`, wait until its loop has run
 /// `after_ms`, and return the child.
 fn start_run(dir: &Path, after_ms: u64) -> (std::process::Child, PathBuf) {
+    start_run_with(dir, after_ms, "")
+}
+
+/// [`start_run`] with a `[runtime]` configuration (e.g. a deadline monitor
+/// relaxed for tests about something else on a loaded machine).
+fn start_run_with(dir: &Path, after_ms: u64, runtime_toml: &str) -> (std::process::Child, PathBuf) {
     let log = dir.join("run.csv");
-    let child = testlung(&format!("run --backend sim --duration 60 --no-plots --no-rt --log {}", log.display())).spawn().unwrap();
+    let cfg = dir.join("rig.toml");
+    std::fs::write(&cfg, format!("[runtime]\n{runtime_toml}")).unwrap();
+    let child =
+        testlung(&format!("run --backend sim --duration 60 --no-plots --no-rt --config {} --log {}", cfg.display(), log.display()))
+            .spawn()
+            .unwrap();
     let t0 = std::time::Instant::now();
     while partials(dir).is_empty() {
         assert!(t0.elapsed().as_secs() < 60, "the run did not start");
@@ -74,7 +85,9 @@ fn assert_safe_stop(log: &Path, reason: &str) -> usize {
 fn every_terminating_signal_is_a_safe_stop() {
     for (sig, name) in [(libc::SIGHUP, "SIGHUP"), (libc::SIGQUIT, "SIGQUIT"), (libc::SIGUSR1, "SIGUSR1"), (libc::SIGUSR2, "SIGUSR2"), (libc::SIGPIPE, "SIGPIPE")] {
         let dir = tempfile::tempdir().unwrap();
-        let (child, log) = start_run(dir.path(), 500);
+        // the test is about signals: a late wake-up on a loaded 2-core machine
+        // (it happened once, 20 ms) must not pre-empt the signal under test
+        let (child, log) = start_run_with(dir.path(), 500, "deadline_late = 2000\n");
         unsafe { libc::kill(child.id() as i32, sig) };
         let out = child.wait_with_output().unwrap();
         assert!(out.status.success(), "{name}: exit {} ({})", out.status, String::from_utf8_lossy(&out.stderr));
