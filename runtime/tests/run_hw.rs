@@ -180,6 +180,13 @@ impl Bridge {
         };
         Bridge { _one: one, child, addr, out, key, _keydir: keydir }
     }
+    /// [`Bridge::stop`] after giving the bridge 200 ms to read what the host
+    /// sent last (its safe-stop frames): on a loaded machine the child may not
+    /// have run since the host's run returned (seen once: last command unsafe).
+    fn stop_drained(self) -> String {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        self.stop()
+    }
     /// SIGTERM, wait, and return the summary line.
     fn stop(mut self) -> String {
         use std::io::Read;
@@ -231,7 +238,7 @@ fn udp_normal_run_completes() {
     let b = Bridge::start("");
     // Tolerant of a loaded CI machine: only a half-second blackout stops it.
     let (r, log, _d) = udp_run(&b, 10.0, TOLERATE_LATE_ANSWERS);
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
     assert_eq!(r.cycles, 10_000);
     let (h, rows) = read_log(&log);
@@ -251,7 +258,7 @@ fn udp_with_five_percent_drops_runs_and_counts() {
     // `v2_refuses_spoofed_replayed_and_mutated_frames`).
     let b = Bridge::start("--drop 0.05 --corrupt 0.01 --seed 3 --insecure");
     let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::Completed, "{}", r.reason_text);
     let s = r.backend;
     let missed = s.frames_missed as f64 / r.cycles as f64;
@@ -281,7 +288,7 @@ fn assert_stop_row(log: &Path, reason: &str) -> (Vec<String>, Vec<Vec<String>>) 
 fn udp_nan_sensor_stops_in_the_same_cycle() {
     let b = Bridge::start("--nan flow --fault-at 1.0");
     let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::NotFinite(run::supervisor::Channel::Flow));
     let (h, rows) = assert_stop_row(&log, "nan_flow");
     let cf = col(&h, "flow [L/s]");
@@ -294,7 +301,7 @@ fn udp_nan_sensor_stops_in_the_same_cycle() {
 fn udp_height_excursion_stops_in_the_same_cycle() {
     let b = Bridge::start("--height-excursion-mm 32.5 --fault-at 1.0");
     let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::HeightHigh);
     let (h, rows) = assert_stop_row(&log, "height_high");
     let ch = col(&h, "h [mm]");
@@ -306,7 +313,7 @@ fn udp_height_excursion_stops_in_the_same_cycle() {
 fn udp_stuck_sensor_stops_after_n_identical_readings() {
     let b = Bridge::start("--stuck h --fault-at 1.0");
     let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nfrozen_cycles = 200\nmax_missed_in_row = 500\nmax_echo_age = 500\n");
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::Frozen(run::supervisor::Channel::H));
     let (h, rows) = assert_stop_row(&log, "frozen_h");
     let (ch, cfr, cn) = (col(&h, "h [mm]"), col(&h, "fresh"), col(&h, "frames"));
@@ -332,7 +339,7 @@ fn udp_stuck_sensor_stops_after_n_identical_readings() {
 fn udp_run_of_lost_frames_stops() {
     let b = Bridge::start("--lose-frames 50 --fault-at 1.0");
     let (r, log, _d) = udp_run(&b, 5.0, "[runtime.supervisor]\nmax_missed_in_row = 10\nmax_echo_age = 500\n");
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::MissedFrames);
     let (h, rows) = assert_stop_row(&log, "missed_frames");
     let cm = col(&h, "missed_in_row");
@@ -462,7 +469,7 @@ fn udp_bridge_safe_state_is_a_safe_stop() {
 fn udp_bridge_watchdog_is_a_safe_stop() {
     let b = Bridge::start("--stall-ms 300 --watchdog-ms 100 --fault-at 1.0");
     let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::BridgeWatchdog, "{}", r.reason_text);
     let (h, rows) = assert_stop_row(&log, "bridge_watchdog");
     assert_eq!(first_with_status(&h, &rows, run::backend::status::WATCHDOG), Some(rows.len() - 1));
@@ -477,7 +484,7 @@ fn udp_bridge_watchdog_is_a_safe_stop() {
 fn udp_bridge_sensor_fault_is_a_safe_stop() {
     let b = Bridge::start("--sensor-fault --fault-at 1.0");
     let (r, log, _d) = udp_run(&b, 5.0, TOLERATE_LATE_ANSWERS);
-    let summary = b.stop();
+    let summary = b.stop_drained();
     assert_eq!(r.reason, run::supervisor::StopReason::BridgeSensorFault, "{}", r.reason_text);
     let (h, rows) = assert_stop_row(&log, "bridge_sensor_fault");
     assert_eq!(first_with_status(&h, &rows, run::backend::status::SENSOR_FAULT), Some(rows.len() - 1));
@@ -524,8 +531,9 @@ fn udp_an_insane_frame_hidden_behind_a_normal_one_is_caught() {
     let last = &rows[rows.len() - 1];
     let (ch, cn) = (col(&h, "h [mm]"), col(&h, "frames"));
     let h_logged = num(last, ch);
-    if last[cn] == "2" {
-        // The usual case: both in one cycle; the logged (newest) height is normal.
+    if last[cn] != "1" {
+        // The usual case: both (or, after the host was descheduled, more) in
+        // one cycle; the logged (newest) height is normal.
         assert!((2.0..=31.0).contains(&h_logged), "{h_logged}");
     } else {
         // The host happened to read between the two datagrams.
