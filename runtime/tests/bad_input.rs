@@ -4,32 +4,13 @@
 //! in-process (tests/config_edges.rs of the core); here only a handful of
 //! child processes check that the binary turns refusals into exit 2.
 
-use std::path::Path;
-use std::process::{Command, Output};
 
-fn testlung() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_testlung"))
-}
+mod cli_support;
+use cli_support::{assert_refused, stderr, synthesize_into, testlung};
 
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into()
-}
 
-/// A clean refusal: exit code 2, no panic, every needle in stderr.
-fn assert_refused(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "exit code; stderr: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "stderr lacks `{n}`: {err}");
-    }
-}
 
-fn synthesize_into(dir: &Path) -> String {
-    let o = testlung().args(["synthesize", "--no-plot", "--out"]).arg(dir).output().expect("spawn");
-    assert!(o.status.success(), "{}", stderr(&o));
-    std::fs::read_to_string(dir.join("controller.toml")).expect("controller.toml")
-}
+
 
 #[test]
 fn synthesize_order_outside_the_config_range_is_refused_not_clamped() {
