@@ -76,6 +76,10 @@ pub struct TestLung {
     /// last warning, for the rate limit of one warning per breath.
     events: u8,
     warned: Option<(u64, u64)>,
+    /// Effort onsets as of the last tick stepped (for that rate limit,
+    /// without evaluating the loop again after each step).
+    #[serde(default)]
+    onsets: u64,
 }
 
 /// A parameter value as set by the master (replayed on a group-key set).
@@ -411,6 +415,7 @@ impl Model for TestLung {
             explicit: Vec::new(),
             events: 0,
             warned: None,
+            onsets: 0,
         })
     }
 
@@ -437,6 +442,7 @@ impl Model for TestLung {
             let s = lp.step(p_now);
             finite &= s.meas.h_m.is_finite() & s.meas.flow_m3ps.is_finite() & s.u.is_finite();
             ev |= (s.on_stop as u8 * EV_STOP) | (s.saturated as u8 * EV_SATURATED) | (!s.tracking_ok as u8 * EV_TRACKING);
+            self.onsets = s.lung.onset_count;
             k += 1;
         }
         self.events |= ev;
@@ -505,7 +511,7 @@ impl Model for TestLung {
     /// end stop, saturated, lost tracking); without breaths every 5 s.
     fn after_step(&mut self, env: &mut Env) -> bool {
         let Some(lp) = self.lp.as_ref() else { return false };
-        let breath = lp.evaluate(self.p_aw).lung.onset_count;
+        let breath = self.onsets;
         let k = lp.step_index();
         let (b0, k0) = *self.warned.get_or_insert((breath, k));
         let gap = (5.0 / lp.ts()).round() as u64;
