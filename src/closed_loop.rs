@@ -208,7 +208,7 @@ pub enum ClosedLoopError {
     Patient(#[from] crate::patient::PatientError),
     #[error(
         "the patient needs {needed_l:.3} L of plate volume under the expected airway pressure (up to {p_max_hpa} hPa) but the {rig} rig holds {available_l:.3} L; \
-         ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort, compliance or pressure, or reference.volume_check = false to run anyway and see the end stops (docs/patients.md §8)"
+         ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort, compliance or pressure, or reference.volume_check = false to run anyway and see the end stops (docs/patients.md §12)"
     )]
     PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64 },
     #[error(transparent)]

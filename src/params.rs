@@ -587,7 +587,7 @@ impl RigSize {
     }
 }
 
-/// What the rig monitor calls "cannot follow" (docs/patients.md §8).
+/// What the rig monitor calls "cannot follow" (docs/patients.md §12).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MonitorParams {
     /// Flow error |V̇* − V̇| above which the rig is not tracking, m³/s.

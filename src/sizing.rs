@@ -11,7 +11,7 @@
 //! range over that run (lo, hi, relative to the start at rest) is the
 //! excursion the plate must hold: `needed = hi − lo` against the rig's
 //! usable volume `A·(h_max − h_min)`. A patient that needs more is refused
-//! with both numbers and the ways out (docs/patients.md §8).
+//! with both numbers and the ways out (docs/patients.md §12).
 //!
 //! **Placement** (`reference.placement = "auto"`): the rest volume is put
 //! where the whole excursion fits with equal slack at both ends,

@@ -14,7 +14,7 @@ use testlung::closed_loop::ClosedLoop;
 use testlung::experiment::{self, RunResult};
 use testlung::files::write_atomic;
 use testlung::params::Params;
-use testlung::ventilator::{self, Event, Mode, VentParams, Ventilator};
+use testlung::ventilator::{self, Event, VentParams, Ventilator};
 
 use crate::analyze::{self, AnalyzeArgs};
 use crate::simulate::{self, CommonArgs};
@@ -64,12 +64,7 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
     }
     if !given.has("reference.p_aw_max") {
         // the volume check before the run uses the pressure this ventilator will apply
-        p.reference.p_aw_max = match v.mode {
-            Mode::Pcv => v.peep + v.p_insp,
-            Mode::Psv => v.peep + v.p_support,
-            Mode::VcAc => v.p_max,
-            Mode::Cpap => v.peep,
-        };
+        p.reference.p_aw_max = v.peak_pressure();
     }
     Ok((p, v))
 }

@@ -169,6 +169,20 @@ pub enum VentError {
 }
 
 impl VentParams {
+    /// The highest airway pressure this ventilator applies in its mode, Pa:
+    /// PEEP + p_insp (PCV), PEEP + p_support (PSV), the pressure limit p_max
+    /// (VC-AC, where the pressure follows the patient), PEEP (CPAP). The
+    /// test lung's volume check before a coupled run declares it as
+    /// `reference.p_aw_max` (docs/patients.md §12).
+    pub fn peak_pressure(&self) -> f64 {
+        match self.mode {
+            Mode::Pcv => self.peep + self.p_insp,
+            Mode::Psv => self.peep + self.p_support,
+            Mode::VcAc => self.p_max,
+            Mode::Cpap => self.peep,
+        }
+    }
+
     /// Check every numeric key against its range (edge units, [`KEYS`]) and
     /// the cross-conditions: PEEP + p_insp and PEEP + p_support ≤ p_max;
     /// a pressure trigger needs r_exp > 0; in PCV with a rate, t_insp <

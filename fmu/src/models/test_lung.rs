@@ -535,7 +535,7 @@ impl Model for TestLung {
         }
         let span = if breath == b0 { format!("{} … {} s", fmt_t(k0, lp.ts()), fmt_t(k, lp.ts())) } else { format!("breath {b0}") };
         env.warning(format!(
-            "{span}: the test lung could not follow the patient: {} (rig {}: {} L usable; see rig.size and docs/patients.md §8)",
+            "{span}: the test lung could not follow the patient: {} (rig {}: {} L usable; see rig.size, and when a ventilator is coupled reference.p_aw_max with reference.placement = auto: docs/patients.md §12)",
             what.join(", "),
             self.params.rig_size.name(),
             units::fmt_edge(units::to_litre(self.params.rig.plant.area * (self.params.rig.h_max_safe() - self.params.rig.h_min_safe())))
