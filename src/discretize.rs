@@ -19,9 +19,10 @@
 //!   m, d, k, from the Fréchet derivative of the matrix exponential in the
 //!   block form `exp([[M, E], [0, M]]) = [[e^M, L(M, E)], [0, e^M]]`
 //!   (Van Loan 1978, "Computing integrals involving the matrix
-//!   exponential"), for the identification's exact sensitivities.
+//!   exponential"), for the identification's exact sensitivities;
+//!   [`MsdFoh::with_derivatives`] the same for Φ, Γ₀, Γ₁ (8×8 block form).
 
-use nalgebra::{Matrix3, Matrix4, Matrix6};
+use nalgebra::{Matrix3, Matrix4, Matrix6, SMatrix};
 use serde::{Deserialize, Serialize};
 
 /// `[[A, b], [0, 0]]·T` for the mass–spring–damper.
@@ -91,6 +92,29 @@ impl MsdZoh {
     }
 }
 
+/// Derivatives of [`MsdFoh`]'s Φ, Γ₀ and Γ₁ with respect to (m, d, k).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MsdFohDerivatives {
+    /// ∂Φ/∂m, ∂Φ/∂d, ∂Φ/∂k.
+    pub dphi: [[[f64; 2]; 2]; 3],
+    /// ∂Γ₀/∂(m, d, k).
+    pub dgamma0: [[f64; 2]; 3],
+    /// ∂Γ₁/∂(m, d, k).
+    pub dgamma1: [[f64; 2]; 3],
+}
+
+/// `[[A, b, 0], [0, 0, 1], [0, 0, 0]]·T`: states (h, v, F, Ḟ).
+fn foh_augmented(m: f64, d: f64, k: f64, ts: f64) -> Matrix4<f64> {
+    #[rustfmt::skip]
+    let big = Matrix4::new(
+        0.0, 1.0, 0.0, 0.0,
+        -k / m, -d / m, 1.0 / m, 0.0,
+        0.0, 0.0, 0.0, 1.0,
+        0.0, 0.0, 0.0, 0.0,
+    ) * ts;
+    big
+}
+
 /// Exact first-order-hold discretization of `m ḧ + d ḣ + k h = F` over a
 /// step `ts`, F linear from `F_k` to `F_{k+1}`: `x⁺ = Φ x + Γ₀ F_k + Γ₁ F_{k+1}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -108,23 +132,47 @@ impl MsdFoh {
     /// and step `ts` (s).
     pub fn new(m: f64, d: f64, k: f64, ts: f64) -> Self {
         // States (h, v, F, Ḟ): F' = Ḟ, Ḟ' = 0; over one step F(t) = F_k + Ḟ·t.
-        #[rustfmt::skip]
-        let big = Matrix4::new(
-            0.0, 1.0, 0.0, 0.0,
-            -k / m, -d / m, 1.0 / m, 0.0,
-            0.0, 0.0, 0.0, 1.0,
-            0.0, 0.0, 0.0, 0.0,
-        ) * ts;
         // exp gives x⁺ = Φ x + G F_k + H (Ḟ·T)/T·… with the slope scaled by T:
         // the (·,3) column multiplies Ḟ, and Ḟ = (F_{k+1} − F_k)/T.
-        let e = big.exp();
-        let g = [e[(0, 2)], e[(1, 2)]];
-        let hcol = [e[(0, 3)] / ts, e[(1, 3)] / ts];
-        Self {
-            phi: [[e[(0, 0)], e[(0, 1)]], [e[(1, 0)], e[(1, 1)]]],
-            gamma0: [g[0] - hcol[0], g[1] - hcol[1]],
-            gamma1: hcol,
+        let e = foh_augmented(m, d, k, ts).exp();
+        Self::from_blocks(|r, c| e[(r, c)], ts)
+    }
+
+    /// Φ, Γ₀, Γ₁ from the top rows of `exp(foh_augmented)` read by `e(r, c)`.
+    fn from_blocks(e: impl Fn(usize, usize) -> f64, ts: f64) -> Self {
+        let g = [e(0, 2), e(1, 2)];
+        let hcol = [e(0, 3) / ts, e(1, 3) / ts];
+        Self { phi: [[e(0, 0), e(0, 1)], [e(1, 0), e(1, 1)]], gamma0: [g[0] - hcol[0], g[1] - hcol[1]], gamma1: hcol }
+    }
+
+    /// Φ, Γ₀, Γ₁ and their derivatives with respect to m, d and k: the
+    /// Fréchet derivative of the 4×4 exponential from the upper-right block
+    /// of `exp([[M, E], [0, M]])` (Van Loan 1978), `E = ∂M/∂θ` (only row 1
+    /// of M depends on θ), mapped to Γ₀, Γ₁ by the same linear rule as in
+    /// [`MsdFoh::new`].
+    pub fn with_derivatives(m: f64, d: f64, k: f64, ts: f64) -> (Self, MsdFohDerivatives) {
+        let a = foh_augmented(m, d, k, ts);
+        let foh = Self::new(m, d, k, ts);
+        let mut der = MsdFohDerivatives { dphi: [[[0.0; 2]; 2]; 3], dgamma0: [[0.0; 2]; 3], dgamma1: [[0.0; 2]; 3] };
+        let dirs: [[f64; 3]; 3] = [
+            [k / (m * m), d / (m * m), -1.0 / (m * m)], // ∂/∂m
+            [0.0, -1.0 / m, 0.0],                       // ∂/∂d
+            [-1.0 / m, 0.0, 0.0],                       // ∂/∂k
+        ];
+        for (j, row) in dirs.iter().enumerate() {
+            let mut big = SMatrix::<f64, 8, 8>::zeros();
+            big.fixed_view_mut::<4, 4>(0, 0).copy_from(&a);
+            big.fixed_view_mut::<4, 4>(4, 4).copy_from(&a);
+            for c in 0..3 {
+                big[(1, 4 + c)] = row[c] * ts;
+            }
+            let e = big.exp();
+            let dd = Self::from_blocks(|r, c| e[(r, 4 + c)], ts);
+            der.dphi[j] = dd.phi;
+            der.dgamma0[j] = dd.gamma0;
+            der.dgamma1[j] = dd.gamma1;
         }
+        (foh, der)
     }
 
     /// One step from `(h, v)` with the force going linearly from `f0` to `f1` (N).
@@ -207,6 +255,38 @@ mod tests {
             assert!((foh.gamma0[i] + foh.gamma1[i] - zoh.gamma[i]).abs() < 1e-18);
             for j in 0..2 {
                 assert_eq!(foh.phi[i][j], zoh.phi[i][j]);
+            }
+        }
+    }
+
+    #[test]
+    fn foh_derivatives_match_central_differences() {
+        let (m, d, k, ts) = (0.95, 81.0, 647.0, 1e-3);
+        let (_, der) = MsdFoh::with_derivatives(m, d, k, ts);
+        let th = [m, d, k];
+        for j in 0..3 {
+            let eps = th[j] * 1e-4;
+            let (mut a, mut b) = (th, th);
+            a[j] += eps;
+            b[j] -= eps;
+            let (da, db) = (MsdFoh::new(a[0], a[1], a[2], ts), MsdFoh::new(b[0], b[1], b[2], ts));
+            let close = |fd: f64, an: f64, floor: f64, what: &str| assert!((fd - an).abs() <= 1e-6 * (an.abs() + floor), "{what} j={j}: {fd} vs {an}");
+            for r in 0..2 {
+                for c in 0..2 {
+                    close((da.phi[r][c] - db.phi[r][c]) / (2.0 * eps), der.dphi[j][r][c], 1e-9, "dphi");
+                }
+                close((da.gamma0[r] - db.gamma0[r]) / (2.0 * eps), der.dgamma0[j][r], 1e-12, "dgamma0");
+                close((da.gamma1[r] - db.gamma1[r]) / (2.0 * eps), der.dgamma1[j][r], 1e-12, "dgamma1");
+            }
+        }
+        // Φ's derivative is the ZOH's (the same exponential's top-left block)
+        let (_, dz) = MsdZoh::with_derivatives(m, d, k, ts);
+        for j in 0..3 {
+            for r in 0..2 {
+                for c in 0..2 {
+                    assert!((dz.dphi[j][r][c] - der.dphi[j][r][c]).abs() <= 1e-12 * dz.dphi[j][r][c].abs().max(1e-9));
+                }
+                assert!((dz.dgamma[j][r] - der.dgamma0[j][r] - der.dgamma1[j][r]).abs() <= 1e-9 * dz.dgamma[j][r].abs().max(1e-12));
             }
         }
     }

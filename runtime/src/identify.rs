@@ -16,7 +16,7 @@ use plotters::prelude::*;
 
 use testlung::identify::protocol::IdentificationExperiment;
 use testlung::identify::{
-    identify, FitOptions, FreeSet, Identification, IdentifyError, ModelConstants, ModelParams, Recording, Window,
+    identify, FitOptions, FreeSet, Hold, Identification, IdentifyError, ModelConstants, ModelParams, Recording, Window,
     WindowSim,
 };
 use testlung::params::{Params, RigParams};
@@ -53,6 +53,12 @@ pub struct IdentifyArgs {
     /// The recording was made without the virtual force and spring (model (2) instead of (5)).
     #[arg(long)]
     pub no_virtual: bool,
+    /// How the bellow pressure is read between samples: `foh` (linear from
+    /// one sample to the next: a physical bellow, whose pressure varies within
+    /// a sample) or `zoh` (held over the sample: a recording of the virtual
+    /// rig, `experiment identification` or `run --backend sim`).
+    #[arg(long, value_name = "foh|zoh", default_value = "foh")]
+    pub pressure_hold: String,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "identify-out")]
     pub out: PathBuf,
@@ -123,6 +129,8 @@ fn initial_from(params: &Params) -> ModelParams {
 
 /// Run `identify` on a recording.
 pub fn run_identify(args: &IdentifyArgs) -> Result<()> {
+    let hold = Hold::parse(&args.pressure_hold)
+        .ok_or_else(|| anyhow!("--pressure-hold `{}`: allowed foh (linear between samples) or zoh (held)", args.pressure_hold))?;
     let params = load_params(args.config.as_deref())?;
     let free = parse_fit(&args.fit)?;
     let mut initial = initial_from(&params);
@@ -155,7 +163,7 @@ pub fn run_identify(args: &IdentifyArgs) -> Result<()> {
             (Window::new(t_first, mid), Some(Window::new(mid, t_last)))
         }
     };
-    let opts = FitOptions { free, initial, ..Default::default() };
+    let opts = FitOptions { free, initial, hold, ..Default::default() };
     let started = std::time::Instant::now();
     let id = identify(&c, &rec, Some(&train), val.as_ref(), &opts).map_err(|e| fit_error(&args.data, e))?;
     let elapsed = started.elapsed();
@@ -199,7 +207,8 @@ pub fn run_experiment(args: &IdentificationExperimentArgs) -> Result<()> {
     let f = std::fs::File::create(&csv_path).with_context(|| format!("cannot write {}", csv_path.display()))?;
     rec.data.write_csv(std::io::BufWriter::new(f)).map_err(|e| anyhow!("{}: {e}", csv_path.display()))?;
     let c = ModelConstants::identification(&rig);
-    let opts = FitOptions { free, initial: initial_from(&params), ..Default::default() };
+    // the virtual rig holds its pressure input over each step
+    let opts = FitOptions { free, initial: initial_from(&params), hold: Hold::Zoh, ..Default::default() };
     let started = std::time::Instant::now();
     let id = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &opts)
         .map_err(|e| anyhow!("identification experiment: {e}"))?;
@@ -403,6 +412,7 @@ fn fit_json(id: &Identification, c: &ModelConstants, elapsed: std::time::Duratio
         "warnings": id.assessment.warnings,
         "ts_s": f.ts,
         "resampled": f.resampled,
+        "pressure_hold": f.hold.name(),
         "training": stats(&id.train.stats),
         "validation": id.validation.as_ref().map(|v| stats(&v.stats)),
     })
@@ -423,10 +433,14 @@ fn report_md(
     let _ = writeln!(s, "Data: {src}.\n");
     let _ = writeln!(
         s,
-        "Training window {train} s ({} samples at {:.1} Hz{}); validation window {}.\n",
+        "Training window {train} s ({} samples at {:.1} Hz{}, the pressure read {}); validation window {}.\n",
         f.n,
         1.0 / f.ts,
         if f.resampled { ", resampled to a uniform grid" } else { "" },
+        match f.hold {
+            Hold::Foh => "as linear between samples (foh)",
+            Hold::Zoh => "as held over each sample (zoh)",
+        },
         match (val, &id.validation) {
             (Some(w), Some(v)) => format!("{w} s ({} samples)", v.stats.n),
             _ => "none".into(),

@@ -95,17 +95,22 @@ impl Recording {
     }
 
     /// Index range `[i0, i1)` of the samples in `w`; errors when the window
-    /// is not inside the data (1 ms or half a sample of tolerance).
+    /// is not inside the data. The data cover `first … last + Δt` (Δt the
+    /// mean sample interval: the last sample stands for the interval after
+    /// it, so `52:100` is the end of data sampled at 1 kHz up to 99.999 s),
+    /// with 1 ms or half a sample of tolerance at both ends.
     pub fn window_indices(&self, w: &Window) -> Result<(usize, usize), IdentifyError> {
         let n = self.t.len();
         if n == 0 {
             return Err(IdentifyError::Data("no samples".into()));
         }
         let (first, last) = (self.t[0], self.t[n - 1]);
-        let tol = if n > 1 { (0.5 * (last - first) / (n - 1) as f64).min(1e-3) } else { 1e-3 };
-        if w.t0 < first - tol || w.t1 > last + tol || w.t1 <= w.t0 {
+        let dt = if n > 1 { (last - first) / (n - 1) as f64 } else { 0.0 };
+        let tol = if n > 1 { (0.5 * dt).min(1e-3) } else { 1e-3 };
+        if w.t0 < first - tol || w.t1 > last + dt + tol || w.t1 <= w.t0 {
             return Err(IdentifyError::BadWindow(format!(
-                "window {w} s is outside the data, which spans {first} … {last} s"
+                "window {w} s is outside the data, which cover {first} … {} s (samples {first} … {last} s)",
+                units::fmt_edge(last + dt)
             )));
         }
         let i0 = self.t.partition_point(|&t| t < w.t0 - tol);

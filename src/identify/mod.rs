@@ -48,7 +48,7 @@ use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
 
 pub use data::{Recording, Window};
-pub use model::{FreeSet, ModelConstants, ModelParams};
+pub use model::{FreeSet, Hold, ModelConstants, ModelParams};
 
 use model::SimInput;
 
@@ -95,6 +95,9 @@ pub struct FitOptions {
     pub tol: f64,
     /// The crate's patience: at most `patience·(p + 1)` residual evaluations.
     pub patience: usize,
+    /// How the bellow pressure is read between samples ([`model::Hold`]):
+    /// ZOH for recordings of the virtual rig, FOH for a physical bellow.
+    pub hold: model::Hold,
 }
 
 impl Default for FitOptions {
@@ -104,6 +107,7 @@ impl Default for FitOptions {
             initial: ModelParams { mass: 0.95, damping: 81.0, stiffness: 157.0, friction: 0.0, offset: 0.0 },
             tol: 1e-10,
             patience: 100,
+            hold: model::Hold::Zoh,
         }
     }
 }
@@ -172,6 +176,8 @@ pub struct FitReport {
     /// Sample interval used, s, and whether the data were resampled.
     pub ts: f64,
     pub resampled: bool,
+    /// How the bellow pressure was read between samples.
+    pub hold: model::Hold,
     /// Training error.
     pub train: ErrorStats,
     /// Initial guess the fit started from.
@@ -196,13 +202,21 @@ pub struct Prepared {
     pub ts: f64,
     pub resampled: bool,
     pub f_known: Vec<f64>,
+    /// The pressure ramp of a first-order hold (empty: held), N.
+    pub f_ramp: Vec<f64>,
+    pub hold: model::Hold,
     pub h0: f64,
     pub v0: f64,
 }
 
 impl Prepared {
-    /// Cut `w` out of `rec`, make it uniform and compute the known force.
+    /// Cut `w` out of `rec`, make it uniform and compute the known force,
+    /// the pressure held over each sample ([`model::Hold::Zoh`]).
     pub fn new(c: &ModelConstants, rec: &Recording, w: Option<&Window>) -> Result<Self, IdentifyError> {
+        Self::with_hold(c, rec, w, model::Hold::Zoh)
+    }
+    /// The same with the pressure read as `hold` between samples.
+    pub fn with_hold(c: &ModelConstants, rec: &Recording, w: Option<&Window>, hold: model::Hold) -> Result<Self, IdentifyError> {
         rec.validate()?;
         let (i0, i1) = match w {
             Some(w) => rec.window_indices(w)?,
@@ -213,8 +227,9 @@ impl Prepared {
         let resampled_flag = resampled.is_some();
         let part = resampled.unwrap_or(part);
         let f_known = model::known_force(c, &part.p_bel, part.u.as_deref());
+        let f_ramp = model::pressure_ramp(c, &part.p_bel, hold);
         let (h0, v0) = initial_state(&part.t, &part.h);
-        Ok(Self { rec: part, ts, resampled: resampled_flag, f_known, h0, v0 })
+        Ok(Self { rec: part, ts, resampled: resampled_flag, f_known, f_ramp, hold, h0, v0 })
     }
     pub fn len(&self) -> usize {
         self.rec.len()
@@ -223,7 +238,7 @@ impl Prepared {
         self.rec.is_empty()
     }
     fn input(&self) -> SimInput<'_> {
-        SimInput { ts: self.ts, f_known: &self.f_known, h0: self.h0, v0: self.v0 }
+        SimInput { ts: self.ts, f_known: &self.f_known, f_ramp: &self.f_ramp, h0: self.h0, v0: self.v0 }
     }
     /// Simulated height with parameters `p`.
     pub fn simulate(&self, c: &ModelConstants, p: &ModelParams) -> Vec<f64> {
@@ -517,6 +532,7 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
         information_cond,
         ts: train.ts,
         resampled: train.resampled,
+        hold: train.hold,
         train: ErrorStats::of(&sim, &train.rec.h),
         initial,
     })
@@ -578,9 +594,9 @@ pub fn identify(
     opts: &FitOptions,
 ) -> Result<Identification, IdentifyError> {
     checks::inputs(c, rec)?;
-    let train = Prepared::new(c, rec, train_w)?;
+    let train = Prepared::with_hold(c, rec, train_w, opts.hold)?;
     let val = match val_w {
-        Some(w) => Some(Prepared::new(c, rec, Some(w))?),
+        Some(w) => Some(Prepared::with_hold(c, rec, Some(w), opts.hold)?),
         None => None,
     };
     if let Some(v) = &val {

@@ -8,9 +8,17 @@
 //! recording was made with the identification aids on, `F_off` an optional
 //! constant offset force and `F_c` an optional Coulomb friction force.
 //!
-//! **Discretization.** The inputs `p_bel` and `u` are sampled and held over
-//! one sample (zero-order hold), so the linear part is discretized exactly:
-//! `x⁺ = Φ x + Γ F` with `[Φ Γ; 0 1] = exp([A b; 0 0]·T)`. The friction force
+//! **Discretization.** The duty `u` is held over one sample (zero-order
+//! hold: the PWM is). The bellow pressure `p_bel` is either held too
+//! ([`Hold::Zoh`], as the virtual rig and an FMI master hold it) or taken as
+//! linear between its samples ([`Hold::Foh`], first-order hold: a physical
+//! pressure varies within a sample). The linear part is discretized
+//! exactly ([`crate::discretize`]): ZOH `x⁺ = Φ x + Γ F_k` with
+//! `[Φ Γ; 0 1] = exp([A b; 0 0]·T)`; FOH of the pressure force
+//! `P_k = A·p_bel,k` adds `Γ₁·(P_{k+1} − P_k)` ([`crate::discretize::MsdFoh`]:
+//! `Γ₀ + Γ₁ = Γ`, so `Γ F_k + Γ₁ ΔP_k = Γ₀ P_k + Γ₁ P_{k+1} + Γ (F_k − P_k)`).
+//! With friction the ramp term is added to a free step after the
+//! stick–slip rule, which judges the step by the force at its start. The friction force
 //! is held over the step with the sign of the velocity at its start, and the
 //! stick–slip and end-stop rules are those of the virtual rig
 //! ([`crate::plant::Rig`]): a plate at rest stays at rest while the static
@@ -31,7 +39,7 @@
 //! locally and its sensitivity is set to zero: the derivative of the
 //! piecewise-smooth map almost everywhere.
 
-use crate::discretize::MsdZoh;
+use crate::discretize::{MsdFoh, MsdZoh};
 use crate::params::RigParams;
 use crate::plant::VirtualTerms;
 
@@ -88,6 +96,34 @@ impl ModelConstants {
     /// Constant force of the virtual terms, N: −F_vt + k_vt·h_vt.
     pub fn f_virtual(&self) -> f64 {
         self.virtual_terms().f_const()
+    }
+}
+
+/// How the sampled bellow pressure is read between its samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Hold {
+    /// Held over the sample (zero-order hold): recordings of the virtual
+    /// rig, whose pressure input is held over each step.
+    #[default]
+    Zoh,
+    /// Linear from one sample to the next (first-order hold): recordings of
+    /// a physical bellow, whose pressure varies within a sample.
+    Foh,
+}
+
+impl Hold {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "zoh" => Some(Self::Zoh),
+            "foh" => Some(Self::Foh),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Zoh => "zoh",
+            Self::Foh => "foh",
+        }
     }
 }
 
@@ -164,27 +200,37 @@ impl FreeSet {
     }
 }
 
-/// Exact ZOH discretization `x⁺ = Φ x + Γ F` ([`MsdZoh`]) and, optionally,
-/// its derivatives with respect to m, d, k (zero when not asked for).
+/// Exact discretization `x⁺ = Φ x + Γ F_k + Γ₁ ΔP_k` ([`MsdZoh`]; Γ₁ from
+/// [`MsdFoh`] with a pressure ramp, 0 without) and, optionally, the
+/// derivatives with respect to m, d, k (zero when not asked for).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Disc {
     pub phi: [[f64; 2]; 2],
     pub gamma: [f64; 2],
-    /// ∂Φ/∂(m, d, k) and ∂Γ/∂(m, d, k).
+    pub gamma1: [f64; 2],
+    /// ∂Φ/∂(m, d, k), ∂Γ/∂(m, d, k) and ∂Γ₁/∂(m, d, k).
     pub dphi: [[[f64; 2]; 2]; 3],
     pub dgamma: [[f64; 2]; 3],
+    pub dgamma1: [[f64; 2]; 3],
 }
 
 impl Disc {
-    /// Φ, Γ only.
-    pub fn new(m: f64, d: f64, k_eff: f64, ts: f64) -> Self {
+    /// Φ, Γ (and Γ₁ when `ramp`) only.
+    pub fn new(m: f64, d: f64, k_eff: f64, ts: f64, ramp: bool) -> Self {
         let z = MsdZoh::new(m, d, k_eff, ts);
-        Self { phi: z.phi, gamma: z.gamma, dphi: [[[0.0; 2]; 2]; 3], dgamma: [[0.0; 2]; 3] }
+        let gamma1 = if ramp { MsdFoh::new(m, d, k_eff, ts).gamma1 } else { [0.0; 2] };
+        Self { phi: z.phi, gamma: z.gamma, gamma1, dphi: [[[0.0; 2]; 2]; 3], dgamma: [[0.0; 2]; 3], dgamma1: [[0.0; 2]; 3] }
     }
-    /// Φ, Γ and their derivatives with respect to m, d and k (k_eff = k + k_extra).
-    pub fn with_derivatives(m: f64, d: f64, k_eff: f64, ts: f64) -> Self {
+    /// Φ, Γ, Γ₁ and their derivatives with respect to m, d and k (k_eff = k + k_extra).
+    pub fn with_derivatives(m: f64, d: f64, k_eff: f64, ts: f64, ramp: bool) -> Self {
         let (z, der) = MsdZoh::with_derivatives(m, d, k_eff, ts);
-        Self { phi: z.phi, gamma: z.gamma, dphi: der.dphi, dgamma: der.dgamma }
+        let mut disc = Self { phi: z.phi, gamma: z.gamma, gamma1: [0.0; 2], dphi: der.dphi, dgamma: der.dgamma, dgamma1: [[0.0; 2]; 3] };
+        if ramp {
+            let (f, fd) = MsdFoh::with_derivatives(m, d, k_eff, ts);
+            disc.gamma1 = f.gamma1;
+            disc.dgamma1 = fd.dgamma1;
+        }
+        disc
     }
 }
 
@@ -196,6 +242,10 @@ pub struct SimInput<'a> {
     /// Known part of the net force per sample, N: K u + A p_bel + the
     /// virtual terms' constant (without −m g, F_off and friction).
     pub f_known: &'a [f64],
+    /// With the pressure read as a ramp ([`Hold::Foh`]): its change over
+    /// each sample, `ΔP_k = A·(p_bel,k+1 − p_bel,k)`, N (one per sample, the
+    /// last 0). Empty: the pressure is held ([`Hold::Zoh`]).
+    pub f_ramp: &'a [f64],
     /// Initial height, m.
     pub h0: f64,
     /// Initial velocity, m/s.
@@ -211,11 +261,26 @@ pub fn known_force(c: &ModelConstants, p_bel: &[f64], u: Option<&[f64]>) -> Vec<
     }
 }
 
+/// The pressure ramp of [`SimInput::f_ramp`] for `hold`: `A·(p_{k+1} − p_k)`
+/// (N), the last entry 0; empty for [`Hold::Zoh`].
+pub fn pressure_ramp(c: &ModelConstants, p_bel: &[f64], hold: Hold) -> Vec<f64> {
+    match hold {
+        Hold::Zoh => Vec::new(),
+        Hold::Foh => {
+            let mut r: Vec<f64> = p_bel.windows(2).map(|w| c.area * (w[1] - w[0])).collect();
+            if !p_bel.is_empty() {
+                r.push(0.0);
+            }
+            r
+        }
+    }
+}
+
 /// Simulate the model: the height at every sample (m), `out.len() == f_known.len()`.
 /// `out[0]` is the initial height; `out[i+1]` follows from the input held over
 /// sample `i`.
 pub fn simulate(c: &ModelConstants, p: &ModelParams, inp: &SimInput<'_>, out: &mut Vec<f64>) {
-    let disc = Disc::new(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
+    let disc = Disc::new(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts, !inp.f_ramp.is_empty());
     let n = inp.f_known.len();
     out.clear();
     out.resize(n, 0.0);
@@ -256,7 +321,7 @@ pub fn for_each_sensitivity<F: FnMut(usize, f64, &[f64])>(
     inp: &SimInput<'_>,
     visit: F,
 ) {
-    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts);
+    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts, !inp.f_ramp.is_empty());
     match free.len() {
         3 => run_sens::<3, F>(c, p, free, inp, &disc, visit),
         4 => run_sens::<4, F>(c, p, free, inp, &disc, visit),
@@ -273,19 +338,32 @@ fn run_plain<F: FnMut(usize, f64)>(c: &ModelConstants, p: &ModelParams, inp: &Si
     let stroke = c.stroke;
     let ph = disc.phi;
     let g = disc.gamma;
+    let g1 = disc.gamma1;
     let (mut h, mut v) = (inp.h0.clamp(0.0, stroke), inp.v0);
     for (i, fk) in inp.f_known.iter().enumerate() {
         visit(i, h);
         let f_ext = fk + f_const;
+        let dp = inp.f_ramp.get(i).copied().unwrap_or(0.0);
         if fc == 0.0 {
-            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
-            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext + g1[0] * dp;
+            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext + g1[1] * dp;
             (h, v) = (hn, vn);
         } else {
-            let (hn, vn, _) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
-            (h, v) = (hn, vn);
+            let (hn, vn, kind) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
+            (h, v) = ramped(hn, vn, kind, g1, dp);
         }
         clamp_stops(&mut h, &mut v, stroke);
+    }
+}
+
+/// A free step of the stick–slip rule plus the pressure ramp `Γ₁·ΔP`
+/// (a stuck plate stays stuck; a zeroed velocity stays zero).
+#[inline]
+fn ramped(hn: f64, vn: f64, kind: StepKind, g1: [f64; 2], dp: f64) -> (f64, f64) {
+    match kind {
+        StepKind::Stuck => (hn, vn),
+        StepKind::Free { v_zeroed: true, .. } => (hn + g1[0] * dp, vn),
+        StepKind::Free { v_zeroed: false, .. } => (hn + g1[0] * dp, vn + g1[1] * dp),
     }
 }
 
@@ -306,6 +384,8 @@ fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
     let g = disc.gamma;
     let dph = disc.dphi;
     let dg = disc.dgamma;
+    let g1 = disc.gamma1;
+    let dg1 = disc.dgamma1;
     // ∂F/∂θ: −g for m, 1 for the offset, −sgn for the friction (set per step).
     let mut df = [0.0f64; NP];
     df[0] = -c.gravity;
@@ -320,12 +400,15 @@ fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
     for (i, fk) in inp.f_known.iter().enumerate() {
         visit(i, h, &sh);
         let f_ext = fk + f_const;
+        let dp = inp.f_ramp.get(i).copied().unwrap_or(0.0);
         let (hn, vn, kind) = if fc == 0.0 {
-            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
-            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext + g1[0] * dp;
+            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext + g1[1] * dp;
             (hn, vn, StepKind::Free { fric_sign: 0.0, v_zeroed: false })
         } else {
-            friction_step(&ph, &g, h, v, f_ext, fc, k_eff)
+            let (hn, vn, kind) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
+            let (hn, vn) = ramped(hn, vn, kind, g1, dp);
+            (hn, vn, kind)
         };
         match kind {
             StepKind::Stuck => {
@@ -345,9 +428,9 @@ fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
                     nv[j] = ph[1][0] * sh[j] + ph[1][1] * sv[j] + g[1] * df[j];
                 }
                 for j in 0..3 {
-                    // + ∂Φ x + ∂Γ F for m, d, k
-                    nh[j] += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f;
-                    nv[j] += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f;
+                    // + ∂Φ x + ∂Γ F + ∂Γ₁ ΔP for m, d, k
+                    nh[j] += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f + dg1[j][0] * dp;
+                    nv[j] += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f + dg1[j][1] * dp;
                 }
                 sh = nh;
                 sv = if v_zeroed { [0.0; NP] } else { nv };
@@ -378,7 +461,7 @@ mod tests {
         let ts = 1e-3;
         let p_bel: Vec<f64> = (0..n).map(|i| if (i / 700) % 2 == 0 { 600.0 } else { 1400.0 }).collect();
         let f = known_force(&c, &p_bel, None);
-        let inp = SimInput { ts, f_known: &f, h0: 1.5e-3, v0: 0.0 };
+        let inp = SimInput { ts, f_known: &f, f_ramp: &[], h0: 1.5e-3, v0: 0.0 };
         let free = FreeSet { offset: true, friction: false };
         let p = ModelParams { mass: 0.95, damping: 81.0, stiffness: 157.0, friction: 0.0, offset: 0.3 };
         let (mut out, mut jac) = (Vec::new(), Vec::new());
@@ -399,6 +482,72 @@ mod tests {
                 assert!((fd - jac[j * n + i]).abs() <= 1e-5 * scale, "j={j} i={i}: fd {fd} vs {}", jac[j * n + i]);
             }
         }
+    }
+
+    /// The same with the pressure as a ramp (FOH), with and without friction.
+    #[test]
+    fn ramp_sensitivities_match_finite_differences() {
+        let c = consts();
+        let n = 3000;
+        let ts = 1e-3;
+        let p_bel: Vec<f64> = (0..n).map(|i| 1000.0 + 400.0 * (i as f64 * 0.004).sin() + if (i / 700) % 2 == 0 { 0.0 } else { 300.0 }).collect();
+        let f = known_force(&c, &p_bel, None);
+        let ramp = pressure_ramp(&c, &p_bel, Hold::Foh);
+        assert_eq!(ramp.len(), n);
+        assert!(pressure_ramp(&c, &p_bel, Hold::Zoh).is_empty());
+        let inp = SimInput { ts, f_known: &f, f_ramp: &ramp, h0: 1.5e-2, v0: 0.0 };
+        for (free, fric) in [(FreeSet { offset: true, friction: false }, 0.0), (FreeSet { offset: false, friction: true }, 0.4)] {
+            let p = ModelParams { mass: 0.95, damping: 81.0, stiffness: 157.0, friction: fric, offset: 0.3 };
+            let (mut out, mut jac) = (Vec::new(), Vec::new());
+            simulate_with_sensitivities(&c, &p, free, &inp, &mut out, &mut jac);
+            let mut plain = Vec::new();
+            simulate(&c, &p, &inp, &mut plain);
+            assert_eq!(out, plain, "the sensitivity pass and the plain simulation agree");
+            let th = free.to_vec(&p);
+            for j in 0..3 {
+                let eps = 1e-6 * th[j].abs().max(1.0);
+                let (mut a, mut b) = (th.clone(), th.clone());
+                a[j] += eps;
+                b[j] -= eps;
+                let (mut oa, mut ob) = (Vec::new(), Vec::new());
+                simulate(&c, &free.apply(&p, &a), &inp, &mut oa);
+                simulate(&c, &free.apply(&p, &b), &inp, &mut ob);
+                let scale = (0..n).map(|i| jac[j * n + i].abs()).fold(0.0, f64::max);
+                let bad = (0..n).filter(|&i| ((oa[i] - ob[i]) / (2.0 * eps) - jac[j * n + i]).abs() > 1e-5 * scale).count();
+                // with friction, samples next to a stick/slip switch are not differentiable
+                assert!(bad <= if fric > 0.0 { n / 100 } else { 0 }, "j={j} friction {fric}: {bad} samples off");
+            }
+        }
+    }
+
+    /// The ramp changes the response like a half-sample earlier input: a
+    /// pressure ramp read as FOH gives the exact response to the ramp
+    /// (closed form of the discretization's own test), ZOH lags it.
+    #[test]
+    fn foh_pressure_is_exact_for_a_pressure_ramp() {
+        let c = ModelConstants { virtual_enabled: false, gravity: 0.0, stroke: 1.0, ..consts() };
+        let ts = 1e-3;
+        let n = 2000;
+        let slope = 2000.0; // Pa/s
+        let p_bel: Vec<f64> = (0..n).map(|i| slope * i as f64 * ts).collect();
+        let f = known_force(&c, &p_bel, None);
+        let ramp = pressure_ramp(&c, &p_bel, Hold::Foh);
+        let p = ModelParams { mass: 0.95, damping: 81.0, stiffness: 157.0, friction: 0.0, offset: 0.0 };
+        let (mut foh, mut zoh) = (Vec::new(), Vec::new());
+        simulate(&c, &p, &SimInput { ts, f_known: &f, f_ramp: &ramp, h0: 0.0, v0: 0.0 }, &mut foh);
+        simulate(&c, &p, &SimInput { ts, f_known: &f, f_ramp: &[], h0: 0.0, v0: 0.0 }, &mut zoh);
+        // closed form: m h'' + d h' + k h = A·slope·t from rest
+        let cf = c.area * slope;
+        let disc = (81.0f64 * 81.0 - 4.0 * 0.95 * 157.0).sqrt();
+        let (s1, s2) = ((-81.0 + disc) / 1.9, (-81.0 - disc) / 1.9);
+        let hp0 = -cf * 81.0 / (157.0 * 157.0);
+        let vp = cf / 157.0;
+        let b = (-vp + s1 * hp0) / (s2 - s1);
+        let a = -hp0 - b;
+        let exact = |t: f64| cf / 157.0 * (t - 81.0 / 157.0) + a * (s1 * t).exp() + b * (s2 * t).exp();
+        let worst = |v: &[f64]| (0..n).map(|i| (v[i] - exact(i as f64 * ts)).abs()).fold(0.0, f64::max);
+        assert!(worst(&foh) < 1e-13, "FOH {}", worst(&foh));
+        assert!(worst(&zoh) > 1e-6, "ZOH {}", worst(&zoh));
     }
 
     #[test]
@@ -426,7 +575,7 @@ mod tests {
         let pl = rig_p.plant;
         let mp = ModelParams { mass: pl.mass, damping: pl.damping, stiffness: pl.stiffness, friction: 1.5, offset: 0.0 };
         let mut out = Vec::new();
-        simulate(&c, &mp, &SimInput { ts: 1e-3, f_known: &f, h0: 0.0, v0: 0.0 }, &mut out);
+        simulate(&c, &mp, &SimInput { ts: 1e-3, f_known: &f, f_ramp: &[], h0: 0.0, v0: 0.0 }, &mut out);
         let worst = out.iter().zip(&h_rig).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         assert!(worst < 1e-12, "worst {worst}");
         // and the stops were exercised (0 hPa: below the lower stop; 22 hPa: ≈ 32 mm)

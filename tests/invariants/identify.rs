@@ -73,11 +73,14 @@ fn window_indices_bounds() {
     let r = rec((0..=100).map(|i| i as f64 * 0.01).collect()); // 0 … 1 s at 100 Hz
     assert_eq!(r.window_indices(&Window::new(0.0, 1.0)).unwrap(), (0, 101));
     assert_eq!(r.window_indices(&Window::new(0.2, 0.5)).unwrap(), (20, 51));
-    // tolerance 1 ms (< half a sample of 5 ms): 1 ms beyond the data is fine, 2 ms is not
+    // tolerance 1 ms (< half a sample of 5 ms): 1 ms before the data is fine, 2 ms is not;
+    // the data cover the last sample's interval too (1.0 … 1.01 s), plus the same tolerance
     assert!(r.window_indices(&Window::new(-0.0009, 0.5)).is_ok());
     assert!(r.window_indices(&Window::new(0.0, 1.0009)).is_ok());
     assert!(r.window_indices(&Window::new(-0.002, 0.5)).is_err());
-    assert!(r.window_indices(&Window::new(0.0, 1.002)).is_err());
+    assert_eq!(r.window_indices(&Window::new(0.5, 1.01)).unwrap(), (50, 101));
+    assert!(r.window_indices(&Window::new(0.0, 1.0109)).is_ok());
+    assert!(r.window_indices(&Window::new(0.0, 1.012)).is_err());
     assert!(r.window_indices(&Window::new(0.5, 0.5)).is_err());
     assert!(r.window_indices(&Window::new(0.6, 0.5)).is_err());
     // at 10 kHz the tolerance is half a sample, 50 µs
@@ -193,7 +196,7 @@ fn model_simulation_matches_an_independent_zoh_of_equation_5() {
         let z = ss.c2d_zoh(ts).unwrap();
         let (h0, v0) = (0.015, 0.01);
         let mut out = Vec::new();
-        simulate(&consts, &p, &SimInput { ts, f_known: &f, h0, v0 }, &mut out);
+        simulate(&consts, &p, &SimInput { ts, f_known: &f, f_ramp: &[], h0, v0 }, &mut out);
         assert_eq!(out.len(), n);
         let mut x = nalgebra::DVector::from_vec(vec![h0, v0]);
         for i in 0..n {
@@ -339,7 +342,7 @@ fn standard_errors_match_the_spread_over_noise_seeds() {
     let f = known_force(&c, &p_bel, None);
     let h0 = (prof.peep * c.area - truth.mass * c.gravity + c.f_virtual()) / (truth.stiffness + c.k_extra());
     let mut clean = Vec::new();
-    simulate(&c, &truth, &SimInput { ts, f_known: &f, h0, v0: 0.0 }, &mut clean);
+    simulate(&c, &truth, &SimInput { ts, f_known: &f, f_ramp: &[], h0, v0: 0.0 }, &mut clean);
     let sigma = 50e-6;
     let opts = FitOptions { initial: ModelParams { mass: 1.0, damping: 80.0, stiffness: 180.0, friction: 0.0, offset: 0.0 }, ..FitOptions::default() };
     let (mut est, mut se) = (vec![Vec::new(); 3], vec![0.0; 3]);
@@ -416,7 +419,7 @@ fn sensitivities_match_central_differences() {
     let prof = VentilatorProfile::training();
     let p_bel: Vec<f64> = (0..n).map(|i| prof.pressure(1.0 + i as f64 * ts)).collect();
     let f = known_force(&c, &p_bel, None);
-    let inp = SimInput { ts, f_known: &f, h0: 0.004, v0: 0.0 };
+    let inp = SimInput { ts, f_known: &f, f_ramp: &[], h0: 0.004, v0: 0.0 };
     for (friction, free) in [(0.0, FreeSet { offset: true, friction: false }), (1.5, FreeSet { offset: true, friction: true })] {
         let p = ModelParams { mass: 1.1, damping: 70.0, stiffness: 180.0, friction, offset: 0.3 };
         let (mut h, mut jac) = (Vec::new(), Vec::new());
@@ -483,7 +486,7 @@ fn window_length_and_ar1_inflation() {
     let f = known_force(&c, &p_bel, None);
     let h0 = (prof.peep * c.area - truth.mass * c.gravity + c.f_virtual()) / (truth.stiffness + c.k_extra());
     let mut h = Vec::new();
-    simulate(&c, &truth, &SimInput { ts, f_known: &f, h0: h0.max(0.0), v0: 0.0 }, &mut h);
+    simulate(&c, &truth, &SimInput { ts, f_known: &f, f_ramp: &[], h0: h0.max(0.0), v0: 0.0 }, &mut h);
     let rec = Recording { t: (0..n).map(|i| i as f64 * ts).collect(), p_bel: p_bel.clone(), h, u: None };
     let opts = FitOptions { initial: ModelParams { friction: 0.0, ..truth }, ..FitOptions::default() };
     let r = fit(&c, &Prepared::new(&c, &rec, None).unwrap(), &opts).unwrap();

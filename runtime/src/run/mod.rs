@@ -586,6 +586,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
         eprintln!("note: {n}");
     }
     let backend_name = p.backend.name();
+    // the sim backend holds its pressure over each step; a physical bellow's varies within it
+    let hold = match p.backend_kind {
+        BackendKind::Sim => testlung::identify::Hold::Zoh,
+        BackendKind::Udp | BackendKind::Linux => testlung::identify::Hold::Foh,
+    };
     let experiment = p.experiment;
     let stop = StopFlag::install().context("installing the SIGINT/SIGTERM handlers")?;
     let params = p.params.clone();
@@ -618,7 +623,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         bail!("safe stop: {} — PWM 0, enable off; the log {} is complete", report.reason_text, report.log.path.display());
     }
     if experiment == Experiment::Identification {
-        let id = identification_fit(&report.log.path, &params, report.armed_after as usize)?;
+        let id = identification_fit(&report.log.path, &params, report.armed_after as usize, hold)?;
         let c = testlung::identify::model::ModelConstants::identification(&params.rig);
         out!("identification fit of the run (model (5); first half training, second half validation):");
         outp!("{}", crate::identify::table_one(&id, &c));
@@ -632,7 +637,12 @@ pub fn run(args: &RunArgs) -> Result<()> {
 /// validated on the second (as `testlung identify` does by default). The
 /// recording is the measured bellow pressure and plate height; the duty
 /// beyond the virtual terms is 0 in this protocol, so `u` is left out.
-pub fn identification_fit(log: &Path, params: &Params, skip: usize) -> Result<testlung::identify::Identification> {
+pub fn identification_fit(
+    log: &Path,
+    params: &Params,
+    skip: usize,
+    hold: testlung::identify::Hold,
+) -> Result<testlung::identify::Identification> {
     use testlung::identify::model::ModelConstants;
     use testlung::identify::{FitOptions, Recording, Window};
     let text = std::fs::read_to_string(log).with_context(|| format!("reading the log {}", log.display()))?;
@@ -659,7 +669,7 @@ pub fn identification_fit(log: &Path, params: &Params, skip: usize) -> Result<te
         friction: 0.0,
         offset: 0.0,
     };
-    let opts = FitOptions { initial, ..Default::default() };
+    let opts = FitOptions { initial, hold, ..Default::default() };
     testlung::identify::identify(&c, &rec, Some(&Window::new(t0, mid)), Some(&Window::new(mid, t1)), &opts)
         .map_err(|e| anyhow!("identification fit of the run {}: {e}", log.display()))
 }
