@@ -160,6 +160,15 @@ pub fn fmt_edge(x: f64) -> String {
     shortest(x, 15)
 }
 
+/// A value for a table a user reads: rounded to `digits` significant
+/// digits (1 … 15), printed as [`fmt_edge`] prints (`0.0302`, `1.4e-5`).
+pub fn fmt_sig(x: f64, digits: usize) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    shortest(x, digits.clamp(1, 15))
+}
+
 /// `x` rounded to `digits` significant digits, printed in Rust's shortest
 /// round-trip form (`{:?}` of the rounded double), without a trailing `.0`
 /// and with a plain exponent (`1e-7`, not `1e-07`).

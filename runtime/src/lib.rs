@@ -27,6 +27,7 @@ pub mod patients;
 pub mod plot;
 pub mod run;
 pub mod simulate;
+pub mod sweep;
 pub mod synthesize;
 
 /// An error as the one line `testlung` prints: the chain of causes joined

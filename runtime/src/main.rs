@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use testlung::experiment::Experiment;
 
-use testlung_runtime::{analyze, couple, identify, patients, run, simulate, synthesize};
+use testlung_runtime::{analyze, couple, identify, patients, run, simulate, sweep, synthesize};
 
 #[derive(Parser)]
 #[command(name = "testlung", version, about = "Mechatronic test lung with spontaneous breathing: simulation, experiments, synthesis, identification, hardware runtime")]
@@ -35,6 +35,8 @@ enum Command {
     BridgeSim(run::BridgeSimArgs),
     /// Analyze a recorded trace breath by breath: ventilator and patient metrics, asynchrony (writes breaths.csv, summary.json).
     Analyze(analyze::AnalyzeArgs),
+    /// Run a grid of parameter sets (patients, ventilator settings, rig perturbations, seeds) in parallel; one summary row per run.
+    Sweep(sweep::SweepArgs),
     /// List the patient presets (with --plot DIR: draw one breath of every effort shape).
     Patients(patients::PatientsArgs),
     /// Print every configuration key, [runtime…] included, with its default value, unit and range (a valid config file).
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::BridgeSim(a) => run::bridge_sim(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Patients(a) => patients::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Config => {
             let defaults = testlung::params::Params::default();
             let text = testlung::config::to_toml(&defaults) + &run::keys::to_toml(&run::RuntimeSection::default(), &defaults);
