@@ -320,24 +320,26 @@ pub fn summary_csv(grid: &Grid, results: &[Result<RunSummary, String>]) -> Strin
     s
 }
 
-/// `summary.md`: the same as a Markdown table, rounded for reading.
+/// `summary.md`: the same as a Markdown table, rounded to 4 significant
+/// digits for reading, without the metric columns no run has.
 pub fn summary_md(grid: &Grid, results: &[Result<RunSummary, String>]) -> String {
+    let cols: Vec<&Column> = COLUMNS.iter().filter(|(_, _, f)| results.iter().any(|r| r.as_ref().ok().and_then(f).is_some())).collect();
     let mut s = String::from("| run |");
     for k in &grid.varied {
         s += &format!(" {k} |");
     }
-    for (_, h, _) in COLUMNS {
+    for (_, h, _) in &cols {
         s += &format!(" {h} |");
     }
     s += " status |\n|---|";
-    s += &"---|".repeat(grid.varied.len() + COLUMNS.len() + 1);
+    s += &"---|".repeat(grid.varied.len() + cols.len() + 1);
     s.push('\n');
     for (i, (spec, r)) in grid.runs.iter().zip(results).enumerate() {
         s += &format!("| {i} |");
         for k in &grid.varied {
             s += &format!(" {} |", value_of(spec, k));
         }
-        for (_, _, f) in COLUMNS {
+        for (_, _, f) in &cols {
             match r.as_ref().ok().and_then(f) {
                 Some(x) => s += &format!(" {} |", units::fmt_sig(x, 4)),
                 None => s += " – |",
