@@ -276,11 +276,19 @@ pub fn pressure_ramp(c: &ModelConstants, p_bel: &[f64], hold: Hold) -> Vec<f64> 
     }
 }
 
+/// Whether `inp` reads the pressure as a ramp: `f_ramp` has one entry per
+/// sample. (Empty is the held pressure; any other length is a caller's
+/// error, caught in debug builds and read as held.)
+fn has_ramp(inp: &SimInput<'_>) -> bool {
+    debug_assert!(inp.f_ramp.is_empty() || inp.f_ramp.len() == inp.f_known.len(), "f_ramp: one entry per sample or none");
+    !inp.f_ramp.is_empty() && inp.f_ramp.len() == inp.f_known.len()
+}
+
 /// Simulate the model: the height at every sample (m), `out.len() == f_known.len()`.
 /// `out[0]` is the initial height; `out[i+1]` follows from the input held over
 /// sample `i`.
 pub fn simulate(c: &ModelConstants, p: &ModelParams, inp: &SimInput<'_>, out: &mut Vec<f64>) {
-    let disc = Disc::new(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts, !inp.f_ramp.is_empty());
+    let disc = Disc::new(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts, has_ramp(inp));
     let n = inp.f_known.len();
     out.clear();
     out.resize(n, 0.0);
@@ -321,11 +329,16 @@ pub fn for_each_sensitivity<F: FnMut(usize, f64, &[f64])>(
     inp: &SimInput<'_>,
     visit: F,
 ) {
-    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts, !inp.f_ramp.is_empty());
+    let ramp = has_ramp(inp);
+    let disc = Disc::with_derivatives(p.mass, p.damping, p.stiffness + c.k_extra(), inp.ts, ramp);
     match free.len() {
-        3 => run_sens::<3, F>(c, p, free, inp, &disc, visit),
-        4 => run_sens::<4, F>(c, p, free, inp, &disc, visit),
-        _ => run_sens::<5, F>(c, p, free, inp, &disc, visit),
+        // the pressure ramp's terms only where there is a ramp (a loop each)
+        3 if !ramp => run_sens::<3, false, F>(c, p, free, inp, &disc, visit),
+        3 => run_sens::<3, true, F>(c, p, free, inp, &disc, visit),
+        4 if !ramp => run_sens::<4, false, F>(c, p, free, inp, &disc, visit),
+        4 => run_sens::<4, true, F>(c, p, free, inp, &disc, visit),
+        _ if !ramp => run_sens::<5, false, F>(c, p, free, inp, &disc, visit),
+        _ => run_sens::<5, true, F>(c, p, free, inp, &disc, visit),
     }
 }
 
@@ -340,17 +353,22 @@ fn run_plain<F: FnMut(usize, f64)>(c: &ModelConstants, p: &ModelParams, inp: &Si
     let g = disc.gamma;
     let g1 = disc.gamma1;
     let (mut h, mut v) = (inp.h0.clamp(0.0, stroke), inp.v0);
+    let ramp = has_ramp(inp);
     for (i, fk) in inp.f_known.iter().enumerate() {
         visit(i, h);
         let f_ext = fk + f_const;
-        let dp = inp.f_ramp.get(i).copied().unwrap_or(0.0);
+        let dp = if ramp { inp.f_ramp[i] } else { 0.0 };
         if fc == 0.0 {
-            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext + g1[0] * dp;
-            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext + g1[1] * dp;
+            let mut hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
+            let mut vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+            if ramp {
+                hn += g1[0] * dp;
+                vn += g1[1] * dp;
+            }
             (h, v) = (hn, vn);
         } else {
             let (hn, vn, kind) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
-            (h, v) = ramped(hn, vn, kind, g1, dp);
+            (h, v) = if ramp { ramped(hn, vn, kind, g1, dp) } else { (hn, vn) };
         }
         clamp_stops(&mut h, &mut v, stroke);
     }
@@ -367,7 +385,9 @@ fn ramped(hn: f64, vn: f64, kind: StepKind, g1: [f64; 2], dp: f64) -> (f64, f64)
     }
 }
 
-fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
+/// The sensitivity pass; `RAMP` says whether `inp.f_ramp` holds one entry
+/// per sample (FOH pressure) or is empty (ZOH: the ramp terms vanish).
+fn run_sens<const NP: usize, const RAMP: bool, F: FnMut(usize, f64, &[f64])>(
     c: &ModelConstants,
     p: &ModelParams,
     free: FreeSet,
@@ -400,14 +420,18 @@ fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
     for (i, fk) in inp.f_known.iter().enumerate() {
         visit(i, h, &sh);
         let f_ext = fk + f_const;
-        let dp = inp.f_ramp.get(i).copied().unwrap_or(0.0);
+        let dp = if RAMP { inp.f_ramp[i] } else { 0.0 };
         let (hn, vn, kind) = if fc == 0.0 {
-            let hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext + g1[0] * dp;
-            let vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext + g1[1] * dp;
+            let mut hn = ph[0][0] * h + ph[0][1] * v + g[0] * f_ext;
+            let mut vn = ph[1][0] * h + ph[1][1] * v + g[1] * f_ext;
+            if RAMP {
+                hn += g1[0] * dp;
+                vn += g1[1] * dp;
+            }
             (hn, vn, StepKind::Free { fric_sign: 0.0, v_zeroed: false })
         } else {
             let (hn, vn, kind) = friction_step(&ph, &g, h, v, f_ext, fc, k_eff);
-            let (hn, vn) = ramped(hn, vn, kind, g1, dp);
+            let (hn, vn) = if RAMP { ramped(hn, vn, kind, g1, dp) } else { (hn, vn) };
             (hn, vn, kind)
         };
         match kind {
@@ -428,9 +452,13 @@ fn run_sens<const NP: usize, F: FnMut(usize, f64, &[f64])>(
                     nv[j] = ph[1][0] * sh[j] + ph[1][1] * sv[j] + g[1] * df[j];
                 }
                 for j in 0..3 {
-                    // + ∂Φ x + ∂Γ F + ∂Γ₁ ΔP for m, d, k
-                    nh[j] += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f + dg1[j][0] * dp;
-                    nv[j] += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f + dg1[j][1] * dp;
+                    // + ∂Φ x + ∂Γ F (+ ∂Γ₁ ΔP) for m, d, k
+                    nh[j] += dph[j][0][0] * h + dph[j][0][1] * v + dg[j][0] * f;
+                    nv[j] += dph[j][1][0] * h + dph[j][1][1] * v + dg[j][1] * f;
+                    if RAMP {
+                        nh[j] += dg1[j][0] * dp;
+                        nv[j] += dg1[j][1] * dp;
+                    }
                 }
                 sh = nh;
                 sv = if v_zeroed { [0.0; NP] } else { nv };
