@@ -7,7 +7,7 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use testlung::identify::protocol::IdentificationExperiment;
-use testlung::identify::{fit, FitOptions, FreeSet, ModelConstants, ModelParams, Prepared};
+use testlung::identify::{fit, FitOptions, FreeSet, Hold, ModelConstants, ModelParams, Prepared};
 
 fn bench(cr: &mut Criterion) {
     let exp = IdentificationExperiment::default();
@@ -33,6 +33,14 @@ fn bench(cr: &mut Criterion) {
         }
         cr.bench_function(name, |b| b.iter(|| black_box(fit(&c, black_box(&train), opts).is_ok())));
     }
+    // the same data with the pressure read as linear between samples (the
+    // default of `testlung identify` on a recording)
+    let train_foh = match Prepared::with_hold(&c, &rec.data, Some(&rec.train), Hold::Foh) {
+        Ok(p) => p,
+        Err(e) => panic!("prepare: {e}"),
+    };
+    let foh = FitOptions { hold: Hold::Foh, ..Default::default() };
+    cr.bench_function("fit_m_d_k_50s_1kHz_foh", |b| b.iter(|| black_box(fit(&c, black_box(&train_foh), &foh).is_ok())));
     let p = ModelParams { mass: 0.95, damping: 81.0, stiffness: 157.0, friction: 0.0, offset: 0.0 };
     cr.bench_function("simulate_50s_1kHz", |b| b.iter(|| black_box(train.simulate(&c, black_box(&p)))));
 }
