@@ -270,3 +270,44 @@ fn run_constant_reports_progress_every_10000_steps_and_at_the_end() {
     assert!(trace.windows(2).all(|w| w[1].t > w[0].t));
     assert_eq!(cl.step_index(), 25_000);
 }
+
+/// Catches: `set_feedforward` not replacing the feed-forward. With gravity
+/// on, zero tracking error and a fresh PI controller (output 0), the duty
+/// demand is the feed-forward alone: m·g/K_f with the default, exactly 0
+/// after `set_feedforward(FeedForward::zero())`.
+#[test]
+fn set_feedforward_replaces_the_feed_forward() {
+    let mut p = params();
+    p.rig.gravity = 9.81;
+    let pi = AnyController::Pi(PiController::new(100.0, 50.0, 1e-3));
+    let mut cs = ControlStep::new(&p, replay(vec![2e-3; 10]), pi).unwrap();
+    let meas = Sensors { flow_m3ps: 2e-3, h_m: cs.h_ref_now(), ..Sensors::default() };
+    let kf = p.plant.force_constant * p.plant.supply_voltage / p.plant.coil_resistance;
+    let c = cs.evaluate(&meas);
+    assert_eq!(c.e, [0.0, 0.0]);
+    assert!((c.u_demand - p.plant.mass * 9.81 / kf).abs() < 1e-12, "{c:?}");
+    cs.set_feedforward(FeedForward::zero());
+    assert_eq!(cs.evaluate(&meas).u_demand, 0.0);
+}
+
+/// Catches: `on_stop` not flagging a plate resting on either end stop (or
+/// flagging one in between). No feedback, no feed-forward, no gravity: a
+/// bellow pressure of ±5 kPa (positive pressure pushes h up) drives the
+/// plate onto the upper stop (h = stroke) or the lower one (h = 0).
+#[test]
+fn on_stop_flags_both_end_stops_and_nothing_in_between() {
+    let p = params();
+    for (p_aw, h_end) in [(5000.0, p.rig.stroke), (-5000.0, 0.0)] {
+        let pi = AnyController::Pi(PiController::new(0.0, 0.0, 1e-3));
+        let mut cl = ClosedLoop::new(&p, replay(vec![0.0; 10]), pi).unwrap();
+        cl.control_mut().set_feedforward(FeedForward::zero());
+        let first = cl.step(p_aw);
+        assert!(first.h > 0.0 && first.h < p.rig.stroke && !first.on_stop, "{first:?}");
+        let mut last = first;
+        for _ in 0..5000 {
+            last = cl.step(p_aw);
+        }
+        assert_eq!(last.h, h_end, "{p_aw} Pa");
+        assert!(last.on_stop, "{p_aw} Pa: {last:?}");
+    }
+}
