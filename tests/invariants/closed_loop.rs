@@ -311,3 +311,66 @@ fn on_stop_flags_both_end_stops_and_nothing_in_between() {
         assert!(last.on_stop, "{p_aw} Pa: {last:?}");
     }
 }
+
+/// A loop whose plate cannot move (static friction far above every force,
+/// no feedback, no feed-forward): the true flow is exactly 0, so the flow
+/// error is the replayed reference itself.
+fn stuck_loop(p: &Params, flow: Vec<f64>) -> ClosedLoop {
+    let mut p = p.clone();
+    p.rig.friction = 1000.0;
+    let pi = AnyController::Pi(PiController::new(0.0, 0.0, 1e-3));
+    let mut cl = ClosedLoop::new(&p, replay(flow), pi).unwrap();
+    cl.control_mut().set_feedforward(FeedForward::zero());
+    cl
+}
+
+/// Catches: the tracking monitor's comparison flipped or made inclusive,
+/// its run not counted in a row, or its allowance not being
+/// round(flow_error_time/Ts) steps (README/variables: "false while the flow
+/// error exceeds monitor.flow_error for longer than monitor.flow_error_time").
+/// Defaults: 0.1 mL/ms for 50 ms, i.e. 50 steps of 1 ms.
+#[test]
+fn tracking_monitor_flags_a_flow_error_lasting_longer_than_its_time() {
+    let p = params();
+    let (lim, n) = (p.monitor.flow_error, (p.monitor.flow_error_time / p.sim.ts).round() as usize);
+    assert_eq!(n, 50);
+    // an error of exactly the threshold never counts
+    let mut cl = stuck_loop(&p, vec![lim; 200]);
+    for k in 0..200 {
+        let s = cl.step(0.0);
+        assert_eq!(s.flow, 0.0);
+        assert!(s.tracking_ok, "step {k}: error at the threshold");
+    }
+    // 2× the threshold for 80 steps, then 10 good steps (the run restarts)
+    let mut flow = vec![2.0 * lim; 80];
+    flow.extend([0.0; 10]);
+    let mut cl = stuck_loop(&p, flow);
+    for cycle in 0..2 {
+        for k in 0..90 {
+            let s = cl.step(0.0);
+            let want = k >= 80 || k < n;
+            assert_eq!(s.tracking_ok, want, "cycle {cycle}, step {k}: {s:?}");
+            assert_eq!(cl.evaluate(0.0).tracking_ok, k + 1 >= 80 || k + 1 < n, "evaluate after step {k}");
+        }
+    }
+}
+
+/// Catches: the duty that realises the virtual terms of (5) for hardware
+/// without them (`FeedForward::realising_virtual_terms`) not being
+/// u = F_virtual(h_meas)/K = (−F_vt − k_vt·(h − h_vt))/K, e.g. a sign or
+/// term lost, gravity or pressure mixed in, or the terms left off when the
+/// rig's own flag is false.
+#[test]
+fn realising_feed_forward_is_the_virtual_force_over_k() {
+    let nominal = PlantParams::default();
+    let kf = nominal.force_constant * nominal.supply_voltage / nominal.coil_resistance;
+    for enabled in [true, false] {
+        let rig = RigParams { gravity: 9.81, virtual_enabled: enabled, ..RigParams::default() };
+        let ff = FeedForward::realising_virtual_terms(&nominal, &rig);
+        for (h, p_bel) in [(0.005, 0.0), (0.02, 900.0), (0.031, -300.0)] {
+            let s = Sensors { h_m: h, p_bel_pa: p_bel, p_aw_pa: 7.0, flow_m3ps: 1e-3 };
+            let want = (-rig.virtual_force - rig.virtual_spring * (h - rig.virtual_rest)) / kf;
+            assert!((ff.duty(&s) - want).abs() < 1e-12 * want.abs().max(1.0), "{enabled} {h}: {} vs {want}", ff.duty(&s));
+        }
+    }
+}
