@@ -374,3 +374,33 @@ fn realising_feed_forward_is_the_virtual_force_over_k() {
         }
     }
 }
+
+/// Catches: a retune of a library patient (here: Rohrer K2 > 0) that does
+/// not apply changed mechanics (the `!=` test of `retune_patient` inverted),
+/// and a retune that would need the other kind of lung model accepted.
+#[test]
+fn retune_patient_applies_new_mechanics_to_a_library_patient() {
+    use testlung::patient::table::config_of;
+    let mut p = params();
+    p.control.kind = ControllerKind::Ideal;
+    p.patient.k2 = 1e8;
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    for _ in 0..100 {
+        cl.step(500.0);
+    }
+    let mut p2 = p.clone();
+    p2.lung.compliance *= 2.0;
+    p2.lung.resistance *= 1.5;
+    let want = config_of(&p2).unwrap().expect("a library patient").mechanics;
+    assert_ne!(&want, &config_of(&p).unwrap().unwrap().mechanics);
+    cl.retune_patient(&p2).unwrap();
+    let FlowReference::Patient(pr) = cl.control().reference() else { panic!("library patient expected") };
+    assert_eq!(pr.patient.lungs().mechanics(), &want);
+    // the paper's lung (K2 = 0) is the other kind of model: refused, unchanged
+    let mut paper = p2.clone();
+    paper.patient.k2 = 0.0;
+    let e = cl.retune_patient(&paper).unwrap_err().to_string();
+    assert!(e.contains("cannot change during a run"), "{e}");
+    let FlowReference::Patient(pr) = cl.control().reference() else { panic!() };
+    assert_eq!(pr.patient.lungs().mechanics(), &want);
+}
