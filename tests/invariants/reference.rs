@@ -168,3 +168,35 @@ fn centred_set_point_of_a_symmetric_excursion_is_mid_range() {
     assert!(h0 >= 0.002 && h <= 0.031);
     assert_eq!(centred_set_point(&[], ts, a, 0.002, 0.031), (mid, mid));
 }
+
+/// Catches: a library patient's refused step not latched where the caller
+/// reads it (`FlowReference::fault`), or reported with a flow other than 0
+/// (module doc of `PatientReference`: the state is kept, the flow is zero,
+/// the first message is latched). A sigmoid lung (Venegas: volume bounded
+/// by a + b) driven by 1 MPa cannot take the step; the paper's lung has no
+/// faults.
+#[test]
+fn a_refused_patient_step_is_latched_as_a_fault_with_zero_flow() {
+    use testlung::closed_loop::build_reference;
+    use testlung::params::{ComplianceModel, Params};
+    let mut p = Params::default();
+    p.patient.compliance_model = ComplianceModel::Sigmoid;
+    let mut r = build_reference(&p).unwrap();
+    assert!(matches!(r, FlowReference::Patient(_)));
+    assert_eq!(r.fault(), None);
+    let mut first = None;
+    for k in 0..200 {
+        let out = r.step(1e6);
+        if let Some(f) = r.fault() {
+            assert_eq!(out.flow, 0.0, "step {k}");
+            first = Some(f.to_string());
+            break;
+        }
+    }
+    let first = first.expect("the sigmoid lung refuses 1 MPa");
+    r.step(2e6);
+    assert_eq!(r.fault(), Some(first.as_str()), "the first message stays");
+    let mut lung = FlowReference::Lung(Lung::new(LungParams::default(), EffortParams::default(), 1e-3, 0.0).unwrap());
+    lung.step(1e6);
+    assert_eq!(lung.fault(), None);
+}
