@@ -327,3 +327,46 @@ fn muscle_pressure_is_left_continuous_at_the_jumps() {
     }
     assert_eq!(p_mus(&EffortParams { enabled: false, ..e }, 0.5), 0.0);
 }
+
+/// Catches: the paper lung's effort events off the documented grid rule
+/// (`LungOutput`: phase 1 on (0, T_i], 2 on (T_i, T_i + T_e] of the breath
+/// time t = (k mod N)·Ts, else 0; an onset at the step where the phase turns
+/// 0 → 1, counted including that step; time since the last onset), and its
+/// per-compartment and alveolar outputs (one compartment: volume_c = [V, 0],
+/// flow_c = [V̇, 0], p_alv = V/C + p_mus). No effort (off or p̂ = 0): phase
+/// 0 throughout, no onsets.
+#[test]
+fn effort_events_and_alveolar_pressure_follow_the_grid_rule() {
+    let ts = 1e-3;
+    let lp = LungParams::default();
+    let e = EffortParams::default(); // 15 /min, T_i = 1.3 s, T_e = 1.5 s: N = 4000
+    let mut l = Lung::new(lp, e, ts, 300.0).unwrap();
+    let (mut onsets, mut last) = (0u64, None::<u64>);
+    for k in 0..12_500u64 {
+        let o = l.output(300.0);
+        let s = l.step(300.0);
+        assert_eq!(o, s, "step {k}: output and step agree");
+        let t = (k % 4000) as f64 * ts;
+        let phase = if t > 0.0 && t <= 1.3 { 1 } else if t > 1.3 && t <= 2.8 { 2 } else { 0 };
+        assert_eq!(s.phase, phase, "step {k}");
+        if k % 4000 == 1 {
+            onsets += 1;
+            last = Some(k);
+        }
+        assert_eq!(s.onset_count, onsets, "step {k}");
+        let since = last.map_or(0.0, |k0| (k - k0) as f64 * ts);
+        assert!((s.time_since_onset - since).abs() < 1e-12, "step {k}: {} vs {since}", s.time_since_onset);
+        assert_eq!((s.volume_c, s.flow_c), ([s.volume, 0.0], [s.flow, 0.0]), "step {k}");
+        let p_alv = s.volume / lp.compliance + s.p_mus;
+        assert!((s.p_alv[0] - p_alv).abs() < 1e-9 * p_alv.abs().max(1.0) && s.p_alv[1] == 0.0, "step {k}: {:?} vs {p_alv}", s.p_alv);
+        assert!(s.flow.is_finite());
+    }
+    assert_eq!(onsets, 4);
+    for quiet in [EffortParams { enabled: false, ..e }, EffortParams { amplitude: 0.0, ..e }] {
+        let mut l = Lung::new(lp, quiet, ts, 300.0).unwrap();
+        for k in 0..4500 {
+            let s = l.step(300.0);
+            assert_eq!((s.phase, s.onset_count, s.time_since_onset), (0, 0, 0.0), "step {k}");
+        }
+    }
+}
