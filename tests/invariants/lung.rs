@@ -370,3 +370,17 @@ fn effort_events_and_alveolar_pressure_follow_the_grid_rule() {
         }
     }
 }
+
+/// Catches: the T_i + T_e bound's message naming another value than the
+/// sum it bounds (2 s + 2.5 s = 4.5 s against 1/f_mus = 4 s at 15 /min).
+#[test]
+fn the_breath_length_error_names_the_sum_and_the_period() {
+    let e = EffortParams { enabled: true, amplitude: 1000.0, rate: 0.25, t_insp: 2.0, t_exp: 2.5 };
+    let err = validate_effort(&e, 1e-3).unwrap_err();
+    assert_eq!((err.name, err.value, err.unit), ("effort.t_insp + effort.t_exp", 4.5, "s"));
+    let msg = err.to_string();
+    assert!(msg.contains("= 4.5 s") && msg.contains("1/f_mus = 4 s") && msg.contains("15 /min"), "{msg}");
+    // a negative rate is named in 1/min: −0.5 Hz = −30 /min
+    let err = validate_effort(&EffortParams { rate: -0.5, ..e }, 1e-3).unwrap_err();
+    assert_eq!((err.name, err.value, err.unit), ("effort.rate", -30.0, "1/min"));
+}
