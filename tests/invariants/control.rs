@@ -462,3 +462,31 @@ fn feedback_with_feedthrough_on_both_sides_matches_the_transfer_functions() {
     let two_out = StateSpace::new(m(-1.0), m(1.0), DMatrix::from_element(2, 1, 1.0), DMatrix::from_element(2, 1, 0.0)).unwrap();
     assert!(g.feedback(&two_out, true).is_err(), "H with 2 outputs for G's 1 input");
 }
+
+/// Catches: a stable/unstable split that sizes the unstable part other than
+/// n − n_s (doc: G = G_s + G_u, G_s holds the poles with Re λ < −δ and D,
+/// G_u the rest). A third-order system with one stable and two unstable
+/// poles (−1, 1, 2, coupled): orders 1 and 2, the poles where they belong,
+/// and G_s(jω) + G_u(jω) = G(jω) at several frequencies.
+#[test]
+fn stable_unstable_split_with_two_unstable_poles() {
+    use testlung::control::reduction::stable_unstable_split;
+    let a = DMatrix::from_row_slice(3, 3, &[-1.0, 0.5, 0.2, 0.0, 1.0, 0.3, 0.0, 0.0, 2.0]);
+    let b = DMatrix::from_row_slice(3, 1, &[1.0, 0.7, -0.4]);
+    let c = DMatrix::from_row_slice(1, 3, &[0.3, -1.1, 0.9]);
+    let d = DMatrix::from_element(1, 1, 0.25);
+    let g = StateSpace::new(a, b, c, d).unwrap();
+    let (gs, gu) = stable_unstable_split(&g).unwrap();
+    assert_eq!((gs.order(), gu.order()), (1, 2));
+    assert!(gs.poles().unwrap().iter().all(|p| (p.re + 1.0).abs() < 1e-9), "{:?}", gs.poles());
+    let mut pu: Vec<f64> = gu.poles().unwrap().iter().map(|p| p.re).collect();
+    pu.sort_by(|x, y| x.total_cmp(y));
+    assert!((pu[0] - 1.0).abs() < 1e-9 && (pu[1] - 2.0).abs() < 1e-9, "{pu:?}");
+    assert_eq!(gs.d[(0, 0)], 0.25);
+    assert_eq!(gu.d[(0, 0)], 0.0);
+    for w in [0.0, 0.3, 1.0, 7.0] {
+        let sum = gs.freq_resp(w).unwrap() + gu.freq_resp(w).unwrap();
+        let e = (sum - g.freq_resp(w).unwrap())[(0, 0)].norm();
+        assert!(e < 1e-9, "ω = {w}: {e}");
+    }
+}
