@@ -270,3 +270,137 @@ fn run_constant_reports_progress_every_10000_steps_and_at_the_end() {
     assert!(trace.windows(2).all(|w| w[1].t > w[0].t));
     assert_eq!(cl.step_index(), 25_000);
 }
+
+/// Catches: `set_feedforward` not replacing the feed-forward. With gravity
+/// on, zero tracking error and a fresh PI controller (output 0), the duty
+/// demand is the feed-forward alone: m·g/K_f with the default, exactly 0
+/// after `set_feedforward(FeedForward::zero())`.
+#[test]
+fn set_feedforward_replaces_the_feed_forward() {
+    let mut p = params();
+    p.rig.gravity = 9.81;
+    let pi = AnyController::Pi(PiController::new(100.0, 50.0, 1e-3));
+    let mut cs = ControlStep::new(&p, replay(vec![2e-3; 10]), pi).unwrap();
+    let meas = Sensors { flow_m3ps: 2e-3, h_m: cs.h_ref_now(), ..Sensors::default() };
+    let kf = p.plant.force_constant * p.plant.supply_voltage / p.plant.coil_resistance;
+    let c = cs.evaluate(&meas);
+    assert_eq!(c.e, [0.0, 0.0]);
+    assert!((c.u_demand - p.plant.mass * 9.81 / kf).abs() < 1e-12, "{c:?}");
+    cs.set_feedforward(FeedForward::zero());
+    assert_eq!(cs.evaluate(&meas).u_demand, 0.0);
+}
+
+/// Catches: `on_stop` not flagging a plate resting on either end stop (or
+/// flagging one in between). No feedback, no feed-forward, no gravity: a
+/// bellow pressure of ±5 kPa (positive pressure pushes h up) drives the
+/// plate onto the upper stop (h = stroke) or the lower one (h = 0).
+#[test]
+fn on_stop_flags_both_end_stops_and_nothing_in_between() {
+    let p = params();
+    for (p_aw, h_end) in [(5000.0, p.rig.stroke), (-5000.0, 0.0)] {
+        let pi = AnyController::Pi(PiController::new(0.0, 0.0, 1e-3));
+        let mut cl = ClosedLoop::new(&p, replay(vec![0.0; 10]), pi).unwrap();
+        cl.control_mut().set_feedforward(FeedForward::zero());
+        let first = cl.step(p_aw);
+        assert!(first.h > 0.0 && first.h < p.rig.stroke && !first.on_stop, "{first:?}");
+        let mut last = first;
+        for _ in 0..5000 {
+            last = cl.step(p_aw);
+        }
+        assert_eq!(last.h, h_end, "{p_aw} Pa");
+        assert!(last.on_stop, "{p_aw} Pa: {last:?}");
+    }
+}
+
+/// A loop whose plate cannot move (static friction far above every force,
+/// no feedback, no feed-forward): the true flow is exactly 0, so the flow
+/// error is the replayed reference itself.
+fn stuck_loop(p: &Params, flow: Vec<f64>) -> ClosedLoop {
+    let mut p = p.clone();
+    p.rig.friction = 1000.0;
+    let pi = AnyController::Pi(PiController::new(0.0, 0.0, 1e-3));
+    let mut cl = ClosedLoop::new(&p, replay(flow), pi).unwrap();
+    cl.control_mut().set_feedforward(FeedForward::zero());
+    cl
+}
+
+/// Catches: the tracking monitor's comparison flipped or made inclusive,
+/// its run not counted in a row, or its allowance not being
+/// round(flow_error_time/Ts) steps (README/variables: "false while the flow
+/// error exceeds monitor.flow_error for longer than monitor.flow_error_time").
+/// Defaults: 0.1 mL/ms for 50 ms, i.e. 50 steps of 1 ms.
+#[test]
+fn tracking_monitor_flags_a_flow_error_lasting_longer_than_its_time() {
+    let p = params();
+    let (lim, n) = (p.monitor.flow_error, (p.monitor.flow_error_time / p.sim.ts).round() as usize);
+    assert_eq!(n, 50);
+    // an error of exactly the threshold never counts
+    let mut cl = stuck_loop(&p, vec![lim; 200]);
+    for k in 0..200 {
+        let s = cl.step(0.0);
+        assert_eq!(s.flow, 0.0);
+        assert!(s.tracking_ok, "step {k}: error at the threshold");
+    }
+    // 2× the threshold for 80 steps, then 10 good steps (the run restarts)
+    let mut flow = vec![2.0 * lim; 80];
+    flow.extend([0.0; 10]);
+    let mut cl = stuck_loop(&p, flow);
+    for cycle in 0..2 {
+        for k in 0..90 {
+            let s = cl.step(0.0);
+            let want = k >= 80 || k < n;
+            assert_eq!(s.tracking_ok, want, "cycle {cycle}, step {k}: {s:?}");
+            assert_eq!(cl.evaluate(0.0).tracking_ok, k + 1 >= 80 || k + 1 < n, "evaluate after step {k}");
+        }
+    }
+}
+
+/// Catches: the duty that realises the virtual terms of (5) for hardware
+/// without them (`FeedForward::realising_virtual_terms`) not being
+/// u = F_virtual(h_meas)/K = (−F_vt − k_vt·(h − h_vt))/K, e.g. a sign or
+/// term lost, gravity or pressure mixed in, or the terms left off when the
+/// rig's own flag is false.
+#[test]
+fn realising_feed_forward_is_the_virtual_force_over_k() {
+    let nominal = PlantParams::default();
+    let kf = nominal.force_constant * nominal.supply_voltage / nominal.coil_resistance;
+    for enabled in [true, false] {
+        let rig = RigParams { gravity: 9.81, virtual_enabled: enabled, ..RigParams::default() };
+        let ff = FeedForward::realising_virtual_terms(&nominal, &rig);
+        for (h, p_bel) in [(0.005, 0.0), (0.02, 900.0), (0.031, -300.0)] {
+            let s = Sensors { h_m: h, p_bel_pa: p_bel, p_aw_pa: 7.0, flow_m3ps: 1e-3 };
+            let want = (-rig.virtual_force - rig.virtual_spring * (h - rig.virtual_rest)) / kf;
+            assert!((ff.duty(&s) - want).abs() < 1e-12 * want.abs().max(1.0), "{enabled} {h}: {} vs {want}", ff.duty(&s));
+        }
+    }
+}
+
+/// Catches: a retune of a library patient (here: Rohrer K2 > 0) that does
+/// not apply changed mechanics (the `!=` test of `retune_patient` inverted),
+/// and a retune that would need the other kind of lung model accepted.
+#[test]
+fn retune_patient_applies_new_mechanics_to_a_library_patient() {
+    use testlung::patient::table::config_of;
+    let mut p = params();
+    p.control.kind = ControllerKind::Ideal;
+    p.patient.k2 = 1e8;
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    for _ in 0..100 {
+        cl.step(500.0);
+    }
+    let mut p2 = p.clone();
+    p2.lung.compliance *= 2.0;
+    p2.lung.resistance *= 1.5;
+    let want = config_of(&p2).unwrap().expect("a library patient").mechanics;
+    assert_ne!(&want, &config_of(&p).unwrap().unwrap().mechanics);
+    cl.retune_patient(&p2).unwrap();
+    let FlowReference::Patient(pr) = cl.control().reference() else { panic!("library patient expected") };
+    assert_eq!(pr.patient.lungs().mechanics(), &want);
+    // the paper's lung (K2 = 0) is the other kind of model: refused, unchanged
+    let mut paper = p2.clone();
+    paper.patient.k2 = 0.0;
+    let e = cl.retune_patient(&paper).unwrap_err().to_string();
+    assert!(e.contains("cannot change during a run"), "{e}");
+    let FlowReference::Patient(pr) = cl.control().reference() else { panic!() };
+    assert_eq!(pr.patient.lungs().mechanics(), &want);
+}
