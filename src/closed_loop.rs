@@ -653,13 +653,32 @@ impl ClosedLoop {
     /// the end.
     pub fn run_constant(&mut self, p_aw: f64, n: u64, progress: &mut dyn FnMut(u64, u64)) -> Vec<Sample> {
         let mut trace = Vec::with_capacity(n as usize);
+        let done: Result<(), std::convert::Infallible> = self.run_each(p_aw, n, progress, |s| {
+            trace.push(s);
+            Ok(())
+        });
+        let Ok(()) = done;
+        trace
+    }
+
+    /// Run `n` steps at the constant airway pressure `p_aw` (Pa), handing
+    /// each sample to `each` as it comes (constant memory); stops at the
+    /// first error of `each`. `progress(done, n)` is called every 10 000
+    /// steps and at the end.
+    pub fn run_each<E>(
+        &mut self,
+        p_aw: f64,
+        n: u64,
+        progress: &mut dyn FnMut(u64, u64),
+        mut each: impl FnMut(Sample) -> Result<(), E>,
+    ) -> Result<(), E> {
         for k in 0..n {
-            trace.push(self.step(p_aw));
+            each(self.step(p_aw))?;
             if k % 10_000 == 0 {
                 progress(k, n);
             }
         }
         progress(n, n);
-        trace
+        Ok(())
     }
 }

@@ -84,6 +84,133 @@ pub struct RunResult {
     pub events: Vec<(f64, String)>,
 }
 
+/// A finished run whose samples went to sinks as they came
+/// ([`stream_loop`]): everything of a [`RunResult`] but the trace.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub params: Params,
+    pub metrics: Metrics,
+    /// Scenario events as they fired: (time s, what was set).
+    pub events: Vec<(f64, String)>,
+}
+
+/// What a report needs of a run, kept in memory ([`RunResult`]) or streamed ([`RunSummary`]).
+pub trait RunRecord {
+    fn params(&self) -> &Params;
+    fn metrics(&self) -> &Metrics;
+    fn events(&self) -> &[(f64, String)];
+}
+
+impl RunRecord for RunResult {
+    fn params(&self) -> &Params {
+        &self.params
+    }
+    fn metrics(&self) -> &Metrics {
+        &self.metrics
+    }
+    fn events(&self) -> &[(f64, String)] {
+        &self.events
+    }
+}
+
+impl RunRecord for RunSummary {
+    fn params(&self) -> &Params {
+        &self.params
+    }
+    fn metrics(&self) -> &Metrics {
+        &self.metrics
+    }
+    fn events(&self) -> &[(f64, String)] {
+        &self.events
+    }
+}
+
+/// Why a streamed run stopped: the loop could not be built, or a sink failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError<E: std::error::Error + 'static> {
+    #[error(transparent)]
+    Loop(#[from] ClosedLoopError),
+    #[error(transparent)]
+    Sink(E),
+}
+
+/// Run the given loop for `params.sim.duration` at the constant airway
+/// pressure `params.sim.p_aw`, handing every sample to `sink` as it comes,
+/// with the breath it completed (if any), and scoring it online
+/// ([`metrics::Accumulator`]): memory does not grow with the run, and the
+/// metrics equal [`run_loop`]'s bit for bit. Breaths delimited by the
+/// reference's zero crossings need the reference's peak over the whole run
+/// first: then a copy of the loop runs ahead once (twice the time, same
+/// memory). Breaths go to the sink, not into [`Metrics::breaths`].
+pub fn stream_loop<E: std::error::Error + 'static>(
+    params: &Params,
+    mut cl: ClosedLoop,
+    progress: &mut dyn FnMut(u64, u64),
+    sink: &mut dyn FnMut(&Sample, Option<&metrics::BreathMetrics>) -> Result<(), E>,
+) -> Result<RunSummary, StreamError<E>> {
+    let n = (params.sim.duration / params.sim.ts).round() as u64;
+    let setup = metrics_setup(params);
+    let (peak, total, offset) = match setup.breaths {
+        Breaths::ZeroCrossings => {
+            let mut peak = 0.0f64;
+            let ahead: Result<(), std::convert::Infallible> = cl.clone().run_each(params.sim.p_aw, n, &mut |k, _| progress(k, 2 * n), |s| {
+                peak = peak.max(s.flow_ref.abs());
+                Ok(())
+            });
+            let Ok(()) = ahead;
+            (peak, 2 * n, n)
+        }
+        Breaths::Period(_) => (0.0, n, 0),
+    };
+    let mut acc = metrics::Accumulator::new(&setup, peak, false);
+    cl.run_each(params.sim.p_aw, n, &mut |k, _| progress(offset + k, total), |s| {
+        let b = acc.push(&s);
+        sink(&s, b.as_ref())
+    })
+    .map_err(StreamError::Sink)?;
+    let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    Ok(RunSummary { params: params.clone(), metrics: acc.finish(), events })
+}
+
+/// trace.csv written as a run goes ([`trace_header`], then a [`trace_row`]
+/// for every `every`-th sample, from the first), through a reused line
+/// buffer: constant memory. `every` = 0 writes the header only.
+pub struct TraceWriter<W: std::io::Write> {
+    out: W,
+    every: u64,
+    k: u64,
+    rows: u64,
+    line: String,
+}
+
+impl<W: std::io::Write> TraceWriter<W> {
+    /// Write the header to `out`.
+    pub fn new(mut out: W, every: u64) -> std::io::Result<Self> {
+        out.write_all(trace_header().as_bytes())?;
+        Ok(Self { out, every, k: 0, rows: 0, line: String::with_capacity(1024) })
+    }
+    /// The next sample.
+    #[inline]
+    pub fn push(&mut self, s: &Sample) -> std::io::Result<()> {
+        if self.every > 0 && self.k % self.every == 0 {
+            self.line.clear();
+            trace_row(&mut self.line, s);
+            self.out.write_all(self.line.as_bytes())?;
+            self.rows += 1;
+        }
+        self.k += 1;
+        Ok(())
+    }
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+    /// The writer, for a commit.
+    pub fn into_inner(self) -> W {
+        self.out
+    }
+}
+
 /// How breaths and the compliance reference follow from the parameters:
 /// the lung model's period, or zero crossings of a replayed reference.
 pub fn metrics_setup(params: &Params) -> MetricsSetup {
@@ -215,9 +342,9 @@ pub enum TraceError {
 }
 
 /// The report: settings, the metric table next to the paper's numbers.
-pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) -> String {
-    let m = &r.metrics;
-    let p = &r.params;
+pub fn report_markdown(exp: Experiment, r: &dyn RunRecord, controller_note: &str) -> String {
+    let m = r.metrics();
+    let p = r.params();
     let mut s = String::new();
     let title = match exp {
         Experiment::LungModel => "Lung-model experiment (paper section III-B, Fig. 9 and 10)",
@@ -260,7 +387,7 @@ pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) ->
             p.reference.replay_scale
         );
     }
-    s += &format!("\n{} complete breaths scored.\n\n| metric | this run | paper |\n|---|---|---|\n", m.breaths.len());
+    s += &format!("\n{} complete breaths scored.\n\n| metric | this run | paper |\n|---|---|---|\n", m.breath_count);
     let paper_rmse = match exp {
         Experiment::LungModel => format!("{}", paper::LUNG_FLOW_RMSE_LPS),
         Experiment::Replay => format!("{}", paper::REPLAY_FLOW_RMSE_LPS),
@@ -306,9 +433,9 @@ pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) ->
     let g = &m.rig;
     row(&mut s, "end stop: episodes, time (s)", format!("{}, {:.3}", g.stop_episodes, g.stop_time), "–");
     row(&mut s, "tracking lost: episodes, time (s)", format!("{}, {:.3}", g.tracking_lost_episodes, g.tracking_lost_time), "–");
-    if !r.events.is_empty() {
+    if !r.events().is_empty() {
         s += "\n## Scenario events\n\n| t (s) | set |\n|---|---|\n";
-        for (t, what) in &r.events {
+        for (t, what) in r.events() {
             s += &format!("| {} | {what} |\n", units::fmt_edge(*t));
         }
     }

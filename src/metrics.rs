@@ -48,7 +48,11 @@ pub struct Metrics {
     pub samples: usize,
     pub flow_rmse: f64,
     pub flow_max_error: f64,
+    /// The scored breaths, in order (empty when a streamed run sent them to
+    /// a sink instead: [`Accumulator::new`]'s `keep`).
     pub breaths: Vec<BreathMetrics>,
+    /// How many breaths were scored (kept or not).
+    pub breath_count: usize,
     /// Mean of the per-breath compliance estimates, m³/Pa.
     pub compliance_mean: Option<f64>,
     /// (mean estimate − C)/C, fraction.
@@ -70,6 +74,11 @@ pub struct Metrics {
     pub saturation_time: f64,
     /// When the rig could not follow: end stop, saturation, tracking lost.
     pub rig: RigEvents,
+    /// Samples whose flow error was not finite (a NaN/∞ measured or
+    /// reference flow: a sensor fault or a diverged run), and the time of
+    /// the first, s. Any such sample makes the RMSE NaN.
+    pub nonfinite_samples: u64,
+    pub first_nonfinite: Option<f64>,
 }
 
 /// Episodes (rising edges) and total time of each "cannot follow" flag of
@@ -90,16 +99,22 @@ impl RigEvents {
         let mut r = RigEvents::default();
         let mut prev = (false, false, false);
         for s in trace {
-            let now = (s.on_stop, s.saturated, !s.tracking_ok);
-            r.stop_episodes += (now.0 && !prev.0) as u64;
-            r.saturation_episodes += (now.1 && !prev.1) as u64;
-            r.tracking_lost_episodes += (now.2 && !prev.2) as u64;
-            r.stop_time += now.0 as u8 as f64 * ts;
-            r.saturation_time += now.1 as u8 as f64 * ts;
-            r.tracking_lost_time += now.2 as u8 as f64 * ts;
-            prev = now;
+            r.add(&mut prev, s, ts);
         }
         r
+    }
+    /// Count the flags of the next sample `s`; `prev` holds the previous
+    /// sample's flags (all false before the first).
+    #[inline]
+    pub fn add(&mut self, prev: &mut (bool, bool, bool), s: &Sample, ts: f64) {
+        let now = (s.on_stop, s.saturated, !s.tracking_ok);
+        self.stop_episodes += (now.0 && !prev.0) as u64;
+        self.saturation_episodes += (now.1 && !prev.1) as u64;
+        self.tracking_lost_episodes += (now.2 && !prev.2) as u64;
+        self.stop_time += now.0 as u8 as f64 * ts;
+        self.saturation_time += now.1 as u8 as f64 * ts;
+        self.tracking_lost_time += now.2 as u8 as f64 * ts;
+        *prev = now;
     }
     /// Whether the rig followed the reference throughout.
     pub fn clean(&self) -> bool {
@@ -157,100 +172,332 @@ pub fn zero_crossing_starts(q: &[f64], frac: f64) -> Vec<usize> {
     starts
 }
 
-/// Compute the metrics of `trace`.
+/// The hysteresis of [`Breaths::ZeroCrossings`], a fraction of the
+/// reference flow's peak |q| over the run.
+pub const ZERO_CROSSING_HYSTERESIS: f64 = 0.05;
+
+/// max |q| of the reference flow over `trace` (m³/s): what
+/// [`Breaths::ZeroCrossings`] scales its hysteresis by.
+pub fn reference_peak<'a>(trace: impl IntoIterator<Item = &'a Sample>) -> f64 {
+    trace.into_iter().fold(0.0f64, |m, s| m.max(s.flow_ref.abs()))
+}
+
+/// Compute the metrics of `trace` (every breath kept in [`Metrics::breaths`]).
 pub fn compute(trace: &[Sample], setup: &MetricsSetup) -> Metrics {
-    let ts = setup.ts;
-    let n = trace.len();
-    let (mut se, mut emax) = (0.0, 0.0f64);
-    let (mut hmin, mut hmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut outside, mut sat) = (0usize, 0usize);
+    let mut acc = Accumulator::new(setup, reference_peak(trace), true);
     for s in trace {
-        let e = s.meas.flow_m3ps - s.flow_ref;
-        se += e * e;
-        emax = emax.max(e.abs());
-        let h = s.meas.h_m;
-        hmin = hmin.min(h);
-        hmax = hmax.max(h);
-        if !(setup.h_lo..=setup.h_hi).contains(&h) {
-            outside += 1;
-        }
-        if s.saturated {
-            sat += 1;
-        }
+        acc.push(s);
     }
-    let starts: Vec<usize> = match setup.breaths {
-        Breaths::Period(p) if p > 0 => (0..).map(|i| i * p as usize).take_while(|&i| i <= n).collect(),
-        Breaths::Period(_) => Vec::new(),
-        Breaths::ZeroCrossings => {
-            let q: Vec<f64> = trace.iter().map(|s| s.flow_ref).collect();
-            zero_crossing_starts(&q, 0.05)
-        }
+    acc.finish()
+}
+
+/// The running sums of one breath, fed in time order (the sums and the
+/// order of [`BreathMetrics`]' definitions, so a breath scored online equals
+/// one scored from its slice bit for bit).
+#[derive(Debug, Clone, Copy)]
+struct BreathSums {
+    n: usize,
+    t_first: f64,
+    t_last: f64,
+    se: f64,
+    emax: f64,
+    vin: f64,
+    vin_ref: f64,
+    /// Largest measured/reference flow so far and its index in the breath
+    /// (the first of equal maxima).
+    max_m: f64,
+    imax_m: usize,
+    max_r: f64,
+    imax_r: usize,
+    min_m: f64,
+    min_r: f64,
+}
+
+impl BreathSums {
+    const EMPTY: Self = Self {
+        n: 0,
+        t_first: 0.0,
+        t_last: 0.0,
+        se: 0.0,
+        emax: 0.0,
+        vin: 0.0,
+        vin_ref: 0.0,
+        max_m: 0.0,
+        imax_m: 0,
+        max_r: 0.0,
+        imax_r: 0,
+        min_m: f64::INFINITY,
+        min_r: f64::INFINITY,
     };
-    let breaths: Vec<BreathMetrics> =
-        starts.windows(2).map(|w| breath(&trace[w[0]..w[1]], ts, setup.effort.map(|e| e.0))).collect();
-    let mean = |f: &dyn Fn(&BreathMetrics) -> Option<f64>| {
-        let v: Vec<f64> = breaths.iter().filter_map(f).collect();
-        if v.is_empty() {
-            None
+
+    #[inline]
+    fn push(&mut self, s: &Sample, ts: f64) {
+        let (m, r) = (s.meas.flow_m3ps, s.flow_ref);
+        let e = m - r;
+        self.se += e * e;
+        self.emax = self.emax.max(e.abs());
+        self.vin += m.max(0.0) * ts;
+        self.vin_ref += r.max(0.0) * ts;
+        if self.n == 0 {
+            (self.t_first, self.max_m, self.max_r) = (s.t, m, r);
         } else {
-            Some(v.iter().sum::<f64>() / v.len() as f64)
+            if m > self.max_m {
+                (self.max_m, self.imax_m) = (m, self.n);
+            }
+            if r > self.max_r {
+                (self.max_r, self.imax_r) = (r, self.n);
+            }
         }
-    };
-    let compliance_mean = mean(&|b| b.compliance);
-    let compliance_ref = setup.effort.map(|e| e.1);
-    Metrics {
-        duration: n as f64 * ts,
-        samples: n,
-        flow_rmse: if n > 0 { (se / n as f64).sqrt() } else { 0.0 },
-        flow_max_error: emax,
-        compliance_rel_error: compliance_mean.zip(compliance_ref).map(|(m, c)| (m - c) / c),
-        compliance_mean,
-        compliance_ref,
-        peak_delay_mean: mean(&|b| Some(b.peak_delay)),
-        overshoot_mean: mean(&|b| Some(b.overshoot)),
-        overshoot_rel_mean: mean(&|b| Some(b.overshoot_rel)),
-        breaths,
-        h_min: hmin,
-        h_max: hmax,
-        time_outside: outside as f64 * ts,
-        h_lo: setup.h_lo,
-        h_hi: setup.h_hi,
-        saturation_time: sat as f64 * ts,
-        rig: RigEvents::of(trace, ts),
+        self.min_m = self.min_m.min(m);
+        self.min_r = self.min_r.min(r);
+        self.t_last = s.t;
+        self.n += 1;
+    }
+
+    fn score(&self, ts: f64, p_hat: Option<f64>) -> BreathMetrics {
+        let overshoot = self.min_m.abs() - self.min_r.abs();
+        BreathMetrics {
+            t_start: self.t_first,
+            t_end: if self.n > 0 { self.t_last + ts } else { 0.0 },
+            rmse: (self.se / self.n.max(1) as f64).sqrt(),
+            max_error: self.emax,
+            volume_in: self.vin,
+            volume_in_ref: self.vin_ref,
+            compliance: p_hat.filter(|p| *p > 0.0).map(|p| self.vin / p),
+            peak_delay: (self.imax_m as f64 - self.imax_r as f64) * ts,
+            overshoot,
+            overshoot_rel: if self.min_r < 0.0 { overshoot / self.min_r.abs() } else { 0.0 },
+        }
     }
 }
 
-fn breath(b: &[Sample], ts: f64, p_hat: Option<f64>) -> BreathMetrics {
-    let (mut se, mut emax, mut vin, mut vin_ref) = (0.0, 0.0f64, 0.0, 0.0);
-    let (mut imax_m, mut imax_r, mut min_m, mut min_r) = (0usize, 0usize, f64::INFINITY, f64::INFINITY);
-    for (i, s) in b.iter().enumerate() {
-        let (m, r) = (s.meas.flow_m3ps, s.flow_ref);
-        let e = m - r;
-        se += e * e;
-        emax = emax.max(e.abs());
-        vin += m.max(0.0) * ts;
-        vin_ref += r.max(0.0) * ts;
-        if m > b[imax_m].meas.flow_m3ps {
-            imax_m = i;
+/// The breath boundaries of [`Breaths::ZeroCrossings`] found online: the
+/// state of [`zero_crossing_starts`] plus, because a breath starts after the
+/// *last* sample ≤ 0 before the rise (known only once the rise comes), the
+/// open breath as it stood at that sample (`at_nonpos`) and the sums since
+/// (`since_nonpos`, the next breath's beginning). O(1) memory.
+#[derive(Debug, Clone, Copy)]
+struct Crossings {
+    thr: f64,
+    armed: bool,
+    seen_nonpos: bool,
+    at_nonpos: Option<BreathSums>,
+    since_nonpos: BreathSums,
+}
+
+/// The metrics of a run computed online, one sample at a time, in constant
+/// memory: [`compute`] feeds a whole trace, a streamed run
+/// (`experiment::stream_loop`) its samples as they come. Breaths are
+/// returned by [`push`](Self::push) as they complete (and kept in
+/// [`Metrics::breaths`] only if asked).
+#[derive(Debug, Clone)]
+pub struct Accumulator {
+    setup: MetricsSetup,
+    n: usize,
+    se: f64,
+    emax: f64,
+    hmin: f64,
+    hmax: f64,
+    outside: usize,
+    sat: usize,
+    rig: RigEvents,
+    prev_flags: (bool, bool, bool),
+    nonfinite: u64,
+    first_nonfinite: Option<f64>,
+    /// The open breath (None before the first start).
+    open: Option<BreathSums>,
+    crossings: Option<Crossings>,
+    keep: bool,
+    breaths: Vec<BreathMetrics>,
+    count: usize,
+    /// Running sums (from −0.0, as `Iterator::sum`) and counts of the means.
+    compliance_sum: f64,
+    compliance_n: usize,
+    delay_sum: f64,
+    overshoot_sum: f64,
+    overshoot_rel_sum: f64,
+}
+
+impl Accumulator {
+    /// A run scored with `setup`; `reference_peak` is max |flow_ref| over
+    /// the whole run ([`reference_peak`]), which [`Breaths::ZeroCrossings`]
+    /// needs before the first sample (ignored for [`Breaths::Period`]);
+    /// `keep`: collect the breaths in [`Metrics::breaths`].
+    pub fn new(setup: &MetricsSetup, reference_peak: f64, keep: bool) -> Self {
+        let (open, crossings) = match setup.breaths {
+            Breaths::Period(p) if p > 0 => (Some(BreathSums::EMPTY), None),
+            Breaths::Period(_) => (None, None),
+            // no signal, no breath (as zero_crossing_starts)
+            Breaths::ZeroCrossings if reference_peak == 0.0 => (None, None),
+            Breaths::ZeroCrossings => (
+                None,
+                Some(Crossings {
+                    thr: ZERO_CROSSING_HYSTERESIS * reference_peak,
+                    armed: false,
+                    seen_nonpos: false,
+                    at_nonpos: None,
+                    since_nonpos: BreathSums::EMPTY,
+                }),
+            ),
+        };
+        Self {
+            setup: *setup,
+            n: 0,
+            se: 0.0,
+            emax: 0.0,
+            hmin: f64::INFINITY,
+            hmax: f64::NEG_INFINITY,
+            outside: 0,
+            sat: 0,
+            rig: RigEvents::default(),
+            prev_flags: (false, false, false),
+            nonfinite: 0,
+            first_nonfinite: None,
+            open,
+            crossings,
+            keep,
+            breaths: Vec::new(),
+            count: 0,
+            compliance_sum: -0.0,
+            compliance_n: 0,
+            delay_sum: -0.0,
+            overshoot_sum: -0.0,
+            overshoot_rel_sum: -0.0,
         }
-        if r > b[imax_r].flow_ref {
-            imax_r = i;
-        }
-        min_m = min_m.min(m);
-        min_r = min_r.min(r);
     }
-    let overshoot = min_m.abs() - min_r.abs();
-    BreathMetrics {
-        t_start: b.first().map(|s| s.t).unwrap_or(0.0),
-        t_end: b.last().map(|s| s.t + ts).unwrap_or(0.0),
-        rmse: (se / b.len().max(1) as f64).sqrt(),
-        max_error: emax,
-        volume_in: vin,
-        volume_in_ref: vin_ref,
-        compliance: p_hat.filter(|p| *p > 0.0).map(|p| vin / p),
-        peak_delay: (imax_m as f64 - imax_r as f64) * ts,
-        overshoot,
-        overshoot_rel: if min_r < 0.0 { overshoot / min_r.abs() } else { 0.0 },
+
+    /// Add the next sample; returns the breath it completed, if any.
+    #[inline]
+    pub fn push(&mut self, s: &Sample) -> Option<BreathMetrics> {
+        let ts = self.setup.ts;
+        let e = s.meas.flow_m3ps - s.flow_ref;
+        self.se += e * e;
+        self.emax = self.emax.max(e.abs());
+        if !e.is_finite() {
+            self.nonfinite += 1;
+            self.first_nonfinite.get_or_insert(s.t);
+        }
+        let h = s.meas.h_m;
+        self.hmin = self.hmin.min(h);
+        self.hmax = self.hmax.max(h);
+        if !(self.setup.h_lo..=self.setup.h_hi).contains(&h) {
+            self.outside += 1;
+        }
+        if s.saturated {
+            self.sat += 1;
+        }
+        self.rig.add(&mut self.prev_flags, s, ts);
+        self.n += 1;
+        let done = match (&mut self.crossings, self.setup.breaths) {
+            (None, Breaths::Period(p)) => match &mut self.open {
+                Some(b) => {
+                    b.push(s, ts);
+                    (b.n as u64 == p).then(|| std::mem::replace(b, BreathSums::EMPTY))
+                }
+                None => None,
+            },
+            (Some(z), _) => {
+                let x = s.flow_ref;
+                if let Some(b) = &mut self.open {
+                    b.push(s, ts);
+                }
+                let mut done = None;
+                if x <= 0.0 {
+                    z.at_nonpos = self.open;
+                    z.since_nonpos = BreathSums::EMPTY;
+                    z.seen_nonpos = true;
+                } else {
+                    z.since_nonpos.push(s, ts);
+                }
+                if x < -z.thr {
+                    z.armed = true;
+                }
+                if z.armed && x > z.thr {
+                    if z.seen_nonpos {
+                        done = z.at_nonpos.take();
+                        self.open = Some(std::mem::replace(&mut z.since_nonpos, BreathSums::EMPTY));
+                    }
+                    z.armed = false;
+                }
+                done
+            }
+            (None, Breaths::ZeroCrossings) => None,
+        };
+        done.map(|b| self.score(&b))
+    }
+
+    fn score(&mut self, b: &BreathSums) -> BreathMetrics {
+        let m = b.score(self.setup.ts, self.setup.effort.map(|e| e.0));
+        if let Some(c) = m.compliance {
+            self.compliance_sum += c;
+            self.compliance_n += 1;
+        }
+        self.delay_sum += m.peak_delay;
+        self.overshoot_sum += m.overshoot;
+        self.overshoot_rel_sum += m.overshoot_rel;
+        self.count += 1;
+        if self.keep {
+            self.breaths.push(m);
+        }
+        m
+    }
+
+    /// Samples pushed so far.
+    pub fn samples(&self) -> usize {
+        self.n
+    }
+
+    /// The metrics of the samples pushed (the open breath is not scored).
+    pub fn finish(self) -> Metrics {
+        let ts = self.setup.ts;
+        let n = self.n;
+        let mean = |sum: f64, k: usize| (k > 0).then(|| sum / k as f64);
+        let compliance_mean = mean(self.compliance_sum, self.compliance_n);
+        let compliance_ref = self.setup.effort.map(|e| e.1);
+        Metrics {
+            duration: n as f64 * ts,
+            samples: n,
+            flow_rmse: if n > 0 { (self.se / n as f64).sqrt() } else { 0.0 },
+            flow_max_error: self.emax,
+            compliance_rel_error: compliance_mean.zip(compliance_ref).map(|(m, c)| (m - c) / c),
+            compliance_mean,
+            compliance_ref,
+            peak_delay_mean: mean(self.delay_sum, self.count),
+            overshoot_mean: mean(self.overshoot_sum, self.count),
+            overshoot_rel_mean: mean(self.overshoot_rel_sum, self.count),
+            breaths: self.breaths,
+            breath_count: self.count,
+            h_min: self.hmin,
+            h_max: self.hmax,
+            time_outside: self.outside as f64 * ts,
+            h_lo: self.setup.h_lo,
+            h_hi: self.setup.h_hi,
+            saturation_time: self.sat as f64 * ts,
+            rig: self.rig,
+            nonfinite_samples: self.nonfinite,
+            first_nonfinite: self.first_nonfinite,
+        }
+    }
+}
+
+impl BreathMetrics {
+    /// One entry of metrics.json's `per_breath`, clinical units.
+    pub fn to_json(&self) -> serde_json::Value {
+        let b = self;
+        let lps = units::to_lps;
+        let c = |x: f64| units::L_PER_HPA.from_si(x);
+        serde_json::json!({
+            "t_start_s": b.t_start,
+            "t_end_s": b.t_end,
+            "flow_rmse_lps": lps(b.rmse),
+            "flow_max_error_lps": lps(b.max_error),
+            "volume_in_l": units::to_litre(b.volume_in),
+            "volume_in_ref_l": units::to_litre(b.volume_in_ref),
+            "compliance_l_per_hpa": b.compliance.map(c),
+            "peak_delay_s": b.peak_delay,
+            "exp_overshoot_lps": lps(b.overshoot),
+            "exp_overshoot_pct": 100.0 * b.overshoot_rel,
+        })
     }
 }
 
@@ -266,7 +513,7 @@ impl Metrics {
             "samples": self.samples,
             "flow_rmse_lps": lps(self.flow_rmse),
             "flow_max_error_lps": lps(self.flow_max_error),
-            "breaths_scored": self.breaths.len(),
+            "breaths_scored": self.breath_count,
             "compliance_mean_l_per_hpa": opt(self.compliance_mean, c),
             "compliance_ref_l_per_hpa": opt(self.compliance_ref, c),
             "compliance_rel_error_pct": self.compliance_rel_error.map(|x| 100.0 * x),
@@ -284,18 +531,7 @@ impl Metrics {
             "rig_saturation_time_s": self.rig.saturation_time,
             "rig_tracking_lost_episodes": self.rig.tracking_lost_episodes,
             "rig_tracking_lost_time_s": self.rig.tracking_lost_time,
-            "per_breath": self.breaths.iter().map(|b| json!({
-                "t_start_s": b.t_start,
-                "t_end_s": b.t_end,
-                "flow_rmse_lps": lps(b.rmse),
-                "flow_max_error_lps": lps(b.max_error),
-                "volume_in_l": units::to_litre(b.volume_in),
-                "volume_in_ref_l": units::to_litre(b.volume_in_ref),
-                "compliance_l_per_hpa": b.compliance.map(c),
-                "peak_delay_s": b.peak_delay,
-                "exp_overshoot_lps": lps(b.overshoot),
-                "exp_overshoot_pct": 100.0 * b.overshoot_rel,
-            })).collect::<Vec<_>>(),
+            "per_breath": self.breaths.iter().map(BreathMetrics::to_json).collect::<Vec<_>>(),
         })
     }
 }

@@ -616,11 +616,19 @@ pub struct SimParams {
     /// Initial plate height, m; 0 (the lower end stop, never a sensible
     /// start) means "at the first set-point h*(0)".
     pub h_start: f64,
+    /// Every how many steps a row goes to trace.csv (1 = all, 0 = no
+    /// trace.csv). The metrics and plots use every step regardless.
+    #[serde(default = "one")]
+    pub trace_every: u64,
+}
+
+fn one() -> u64 {
+    1
 }
 
 impl Default for SimParams {
     fn default() -> Self {
-        Self { ts: 1e-3, duration: 300.0, p_aw: 500.0, h_start: 0.0 }
+        Self { ts: 1e-3, duration: 300.0, p_aw: 500.0, h_start: 0.0, trace_every: 1 }
     }
 }
 

@@ -561,6 +561,13 @@ pub static VARIABLES: &[Variable] = &[
         scope: Scope::ConfigOnly, access: Access::Real { get: |p| p.sim.p_aw, set: |p, v| p.sim.p_aw = v },
     },
     real!("sim.h_start", 603, Fixed, Some(units::MM), 0.0, 200.0, "Initial plate height (0 = at the first set-point h*)", sim.h_start),
+    Variable {
+        name: "sim.trace_every", vr: 604, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 1e9,
+        description: "Write every N-th step to trace.csv (1 = every step; 0 = no trace.csv); metrics and plots always use every step",
+        scope: Scope::ConfigOnly,
+        access: Access::Integer { get: |p| p.sim.trace_every as i64, set: |p, v| p.sim.trace_every = v as u64 },
+    },
 ];
 
 /// The table as Markdown (docs/variables.md, proven current by a test):

@@ -26,6 +26,8 @@ pub mod identify;
 pub mod patients;
 pub mod plot;
 pub mod run;
+pub mod run_outputs;
+pub mod run_plots;
 pub mod simulate;
 pub mod synthesize;
 

@@ -10,12 +10,14 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use testlung::closed_loop::{AnyController, ClosedLoop, Sample};
 use testlung::config;
-use testlung::experiment::{self, Experiment, RunResult};
+use testlung::experiment::{self, Experiment, RunResult, RunSummary, StreamError};
+use testlung::metrics::{self, BreathMetrics, Metrics};
 use testlung::files::write_atomic;
 use testlung::params::{ControllerKind, Params};
 use testlung::units;
 
-use crate::plot::{self, Panel, Series};
+use crate::run_outputs::{self, RunOutputs};
+use crate::run_plots::RunPlots;
 
 /// Options shared by `simulate` and the experiments.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -117,58 +119,139 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
     Ok(given)
 }
 
-/// Run with a progress bar that appears when the run lasts more than a second.
-pub fn run_with_progress(p: &Params, controller_file: Option<&Path>) -> Result<RunResult> {
-    let start = Instant::now();
-    let mut bar: Option<ProgressBar> = None;
-    let mut progress = |done: u64, total: u64| {
-        if bar.is_none() && start.elapsed() > Duration::from_secs(1) {
+/// A progress bar that appears when the run lasts more than a second.
+struct Progress {
+    start: Instant,
+    bar: Option<ProgressBar>,
+}
+
+impl Progress {
+    fn new() -> Self {
+        Self { start: Instant::now(), bar: None }
+    }
+    fn update(&mut self, done: u64, total: u64) {
+        if self.bar.is_none() && self.start.elapsed() > Duration::from_secs(1) {
             let b = ProgressBar::new(total);
             b.set_style(
                 ProgressStyle::with_template("{spinner} simulating [{bar:40}] {percent}% ({eta} left)")
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
-            bar = Some(b);
+            self.bar = Some(b);
         }
-        if let Some(b) = &bar {
+        if let Some(b) = &self.bar {
+            b.set_length(total);
             b.set_position(done);
         }
-    };
-    let result = match controller_file {
-        None => experiment::run(p, &mut progress)?,
+    }
+    fn finish(self) {
+        if let Some(b) = self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// The loop of the run: the controller of `controller_file`, or the one `p` selects.
+fn build_loop(p: &Params, controller_file: Option<&Path>) -> Result<ClosedLoop> {
+    Ok(match controller_file {
+        None => ClosedLoop::from_params(p)?,
         Some(f) => {
             let text = std::fs::read_to_string(f).with_context(|| format!("cannot read controller file {}", f.display()))?;
             let k = testlung::control::synthesis::load_controller_toml(&text)
                 .with_context(|| format!("controller file {}", f.display()))?;
             let reference = testlung::closed_loop::build_reference(p)?;
-            experiment::run_loop(p, ClosedLoop::new(p, reference, AnyController::Hinf(k))?, &mut progress)?
+            ClosedLoop::new(p, reference, AnyController::Hinf(k))?
         }
-    };
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    })
+}
+
+/// Run with a progress bar, keeping the trace in memory (short runs; the
+/// command line streams instead: [`run_streamed`]).
+pub fn run_with_progress(p: &Params, controller_file: Option<&Path>) -> Result<RunResult> {
+    let cl = build_loop(p, controller_file)?;
+    let mut progress = Progress::new();
+    let result = experiment::run_loop(p, cl, &mut |d, t| progress.update(d, t))?;
+    progress.finish();
     Ok(result)
 }
 
-/// Print the headline metrics.
-pub fn print_metrics(r: &RunResult) {
-    let m = &r.metrics;
-    out!("flow RMSE            {:.4} L/s   (max |error| {:.4} L/s)", units::to_lps(m.flow_rmse), units::to_lps(m.flow_max_error));
+/// What a streamed run wrote and how fast.
+#[derive(Debug, Clone)]
+pub struct Streamed {
+    pub summary: RunSummary,
+    pub files: Vec<PathBuf>,
+    /// Rows written to trace.csv, and the run's wall time (s).
+    pub trace_rows: u64,
+    pub seconds: f64,
+}
+
+/// Run with a progress bar, streaming every sample into the outputs in
+/// `out` (trace.csv, metrics.json, plots: [`RunOutputs`]) in constant
+/// memory. A trace that cannot fit on the disk is refused before the run.
+pub fn run_streamed(p: &Params, controller_file: Option<&Path>, out: &Path) -> Result<Streamed> {
+    let cl = build_loop(p, controller_file)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory {}", out.display()))?;
+    run_outputs::check_trace_fits(out, p, &cl)?;
+    let n = (p.sim.duration / p.sim.ts).round() as u64;
+    let mut outputs = RunOutputs::create(out, p, 0.0, n)?;
+    let mut progress = Progress::new();
+    let t = Instant::now();
+    let summary = experiment::stream_loop(p, cl, &mut |d, t| progress.update(d, t), &mut |s, b| outputs.push(s, b))
+        .map_err(|e| match e {
+            StreamError::Loop(e) => anyhow::Error::new(e),
+            StreamError::Sink(e) => anyhow::Error::new(e).context(format!("writing the outputs in {}", out.display())),
+        })?;
+    progress.finish();
+    let trace_rows = outputs.trace_rows();
+    let files = outputs.finish(&summary)?;
+    Ok(Streamed { summary, files, trace_rows, seconds: t.elapsed().as_secs_f64() })
+}
+
+/// Print the headline metrics ([`metrics_text`]).
+pub fn print_metrics(m: &Metrics) {
+    outp!("{}", metrics_text(m));
+}
+
+/// The headline metrics, one per line. A run with non-finite flow samples
+/// (a sensor fault, a diverged run) has no RMSE: that is said instead.
+pub fn metrics_text(m: &Metrics) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    match m.first_nonfinite {
+        Some(t) => {
+            let _ = writeln!(
+                s,
+                "flow RMSE            undefined: {} of {} samples have a non-finite flow error (NaN or ∞, first at t = {} s: a sensor fault or a diverged run)",
+                m.nonfinite_samples,
+                m.samples,
+                units::fmt_edge(t)
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "flow RMSE            {:.4} L/s   (max |error| {:.4} L/s)",
+                units::to_lps(m.flow_rmse),
+                units::to_lps(m.flow_max_error)
+            );
+        }
+    }
     if let (Some(c), Some(e)) = (m.compliance_mean, m.compliance_rel_error) {
-        out!(
+        let _ = writeln!(
+            s,
             "compliance estimate  {:.5} L/hPa (relative error {:+.2} %, {} breaths)",
             units::L_PER_HPA.from_si(c),
             100.0 * e,
-            m.breaths.len()
+            m.breath_count
         );
     }
     if let Some(d) = m.peak_delay_mean {
-        out!("insp. peak delay     {d:.4} s");
+        let _ = writeln!(s, "insp. peak delay     {d:.4} s");
     }
     if let (Some(o), Some(orel)) = (m.overshoot_mean, m.overshoot_rel_mean) {
-        out!("exp. overshoot       {:.1} % ({:.4} L/s)", 100.0 * orel, units::to_lps(o));
+        let _ = writeln!(s, "exp. overshoot       {:.1} % ({:.4} L/s)", 100.0 * orel, units::to_lps(o));
     }
-    out!(
+    let _ = writeln!(
+        s,
         "height               {:.2} … {:.2} mm, {:.3} s outside {}…{} mm",
         units::to_mm(m.h_min),
         units::to_mm(m.h_max),
@@ -176,106 +259,51 @@ pub fn print_metrics(r: &RunResult) {
         units::to_mm(m.h_lo),
         units::to_mm(m.h_hi)
     );
-    out!("PWM saturation       {:.3} s", m.saturation_time);
+    let _ = writeln!(s, "PWM saturation       {:.3} s", m.saturation_time);
     let g = &m.rig;
     if g.clean() {
-        out!("rig                  followed the reference throughout (no end stop, no saturation, tracking ok)");
+        let _ = writeln!(s, "rig                  followed the reference throughout (no end stop, no saturation, tracking ok)");
     } else {
-        out!(
+        let _ = writeln!(
+            s,
             "rig CANNOT FOLLOW    end stop {} times ({:.3} s), duty saturated {} times ({:.3} s), tracking lost {} times ({:.3} s)",
             g.stop_episodes, g.stop_time, g.saturation_episodes, g.saturation_time, g.tracking_lost_episodes, g.tracking_lost_time
         );
     }
+    s
 }
 
-/// Write trace.csv, metrics.json and the plots into `out`.
+/// Write trace.csv, metrics.json and the plots into `out` from a run kept
+/// in memory (the same writers as a streamed run, fed from the trace).
 pub fn write_outputs(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory {}", out.display()))?;
-    let mut written = Vec::new();
-    let trace = out.join("trace.csv");
-    write_atomic(&trace, experiment::trace_csv(&r.trace).as_bytes()).with_context(|| format!("writing {}", trace.display()))?;
-    written.push(trace);
-    let metrics = out.join("metrics.json");
-    let json = serde_json::to_string_pretty(&r.metrics.to_json())?;
-    write_atomic(&metrics, json.as_bytes()).with_context(|| format!("writing {}", metrics.display()))?;
-    written.push(metrics);
-    written.extend(plot_run(out, r)?);
-    Ok(written)
+    let t0 = r.trace.first().map(|s| s.t).unwrap_or(0.0);
+    let mut o = RunOutputs::create(out, &r.params, t0, r.trace.len() as u64)?;
+    feed(r, &mut |s, b| o.push(s, b)).with_context(|| format!("writing the outputs in {}", out.display()))?;
+    let summary = RunSummary { params: r.params.clone(), metrics: r.metrics.clone(), events: r.events.clone() };
+    o.finish(&summary)
 }
 
-/// Fig. 9 (flow and height over the run; Fig. 11 for a replay) and Fig. 10 (one breath: flow and PWM).
+/// Hand the trace of `r` to `sink` with the breaths as they complete.
+fn feed(r: &RunResult, sink: &mut dyn FnMut(&Sample, Option<&BreathMetrics>) -> std::io::Result<()>) -> std::io::Result<()> {
+    let setup = experiment::metrics_setup(&r.params);
+    let mut acc = metrics::Accumulator::new(&setup, metrics::reference_peak(&r.trace), false);
+    for s in &r.trace {
+        let b = acc.push(s);
+        sink(s, b.as_ref())?;
+    }
+    Ok(())
+}
+
+/// Fig. 9 (flow and height; Fig. 11 for a replay), the overview and Fig. 10
+/// (one breath: flow and PWM) of a run kept in memory ([`RunPlots`]).
 pub fn plot_run(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
-    let tr = &r.trace;
-    let series = |label: &str, color, dashed, f: &dyn Fn(&Sample) -> f64, part: &[Sample]| Series {
-        label: label.into(),
-        color,
-        dashed,
-        points: part.iter().map(|s| (s.t, f(s))).collect(),
-    };
-    let flow_panel = |part: &[Sample]| Panel {
-        y_label: "flow (L/s)".into(),
-        series: vec![
-            series("measured", plot::MEASURED, false, &|s| units::to_lps(s.meas.flow_m3ps), part),
-            series("reference", plot::REFERENCE, true, &|s| units::to_lps(s.flow_ref), part),
-        ],
-    };
-    let mut files = Vec::new();
-    let height_panel = |part: &[Sample]| Panel {
-        y_label: "plate height (mm)".into(),
-        series: vec![
-            series("measured h", plot::MEASURED, false, &|s| units::to_mm(s.meas.h_m), part),
-            series("reference h*", plot::REFERENCE, true, &|s| units::to_mm(s.h_ref), part),
-        ],
-    };
-    // Fig. 9 shows a time window: 60 s around the first set-point change
-    // (or the first 60 s); the whole run goes to overview.{svg,png}.
-    let change = tr.windows(2).position(|w| w[1].h_ref != w[0].h_ref).map(|i| tr[i + 1].t);
-    let t_end = tr.last().map(|s| s.t).unwrap_or(0.0);
-    let (w0, w1) = match change {
-        Some(tc) => ((tc - 20.0).max(0.0), (tc + 40.0).min(t_end)),
-        None => (0.0, 60.0f64.min(t_end)),
-    };
-    let window: Vec<Sample> = tr.iter().filter(|s| s.t >= w0 && s.t <= w1).copied().collect();
-    // the lung-model runs are Fig. 9, a replayed recording is Fig. 11
-    let fig = match r.params.reference.source {
-        testlung::params::FlowSource::Replay => "Fig. 11",
-        testlung::params::FlowSource::LungModel => "Fig. 9",
-    };
-    files.extend(plot::stacked(
-        &out.join("flow_height"),
-        &format!("Flow and plate height, {w0:.0} … {w1:.0} s (cf. paper {fig})"),
-        "time (s)",
-        &[flow_panel(&window), height_panel(&window)],
-        (1400, 800),
-    )?);
-    files.extend(plot::stacked(
-        &out.join("overview"),
-        "Whole run: flow and plate height",
-        "time (s)",
-        &[flow_panel(tr), height_panel(tr)],
-        (1400, 800),
-    )?);
-    // One breath from the middle of the run (or the middle 4 s without breaths).
-    let (a, b) = match r.metrics.breaths.get(r.metrics.breaths.len() / 2) {
-        Some(br) => (br.t_start, br.t_end),
-        None => {
-            let mid = tr.len() as f64 * r.params.sim.ts / 2.0;
-            (mid - 2.0, mid + 2.0)
-        }
-    };
-    let part: Vec<Sample> = tr.iter().filter(|s| s.t >= a && s.t < b).copied().collect();
-    let fig10 = [
-        flow_panel(&part),
-        Panel { y_label: "PWM (%)".into(), series: vec![series("u", plot::OTHER, false, &|s| units::to_percent(s.u), &part)] },
-    ];
-    files.extend(plot::stacked(
-        &out.join("breath"),
-        &format!("Single breath {a:.1} … {b:.1} s (cf. paper Fig. 10)"),
-        "time (s)",
-        &fig10,
-        (1000, 700),
-    )?);
-    Ok(files)
+    let t0 = r.trace.first().map(|s| s.t).unwrap_or(0.0);
+    let mut plots = RunPlots::new(&r.params, t0, r.trace.len() as u64, r.params.sim.ts);
+    feed(r, &mut |s, b| {
+        plots.push(s, b);
+        Ok(())
+    })?;
+    plots.draw(out)
 }
 
 fn controller_note(p: &Params, file: Option<&Path>) -> String {
@@ -290,6 +318,22 @@ fn controller_note(p: &Params, file: Option<&Path>) -> String {
     }
 }
 
+/// The files written, and the trace's rate.
+fn print_written(run: &Streamed) {
+    for f in &run.files {
+        out!("wrote {}", f.display());
+    }
+    if run.trace_rows > 0 {
+        out!(
+            "trace: {} rows (every {} step(s)) in {:.1} s, {:.0} rows/s",
+            run.trace_rows,
+            run.summary.params.sim.trace_every,
+            run.seconds,
+            run.trace_rows as f64 / run.seconds.max(1e-9)
+        );
+    }
+}
+
 /// `testlung simulate`.
 pub fn simulate(a: &CommonArgs) -> Result<()> {
     let mut p = Params::default();
@@ -297,15 +341,14 @@ pub fn simulate(a: &CommonArgs) -> Result<()> {
     if p.reference.source == testlung::params::FlowSource::Replay && !p.reference.replay_file.is_empty() {
         fit_replay_window(&mut p)?;
     }
-    let r = run_with_progress(&p, a.controller_file.as_deref())?;
-    out!("simulate: {} s, {}", p.sim.duration, controller_note(&p, a.controller_file.as_deref()));
-    print_metrics(&r);
+    let run = run_streamed(&p, a.controller_file.as_deref(), &a.out)?;
+    let r = &run.summary;
+    out!("simulate: {} s, {}", units::fmt_edge(p.sim.duration), controller_note(&p, a.controller_file.as_deref()));
+    print_metrics(&r.metrics);
     for (t, what) in &r.events {
         out!("scenario at {} s: {what}", units::fmt_edge(*t));
     }
-    for f in write_outputs(&a.out, &r)? {
-        out!("wrote {}", f.display());
-    }
+    print_written(&run);
     Ok(())
 }
 
@@ -397,16 +440,13 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
             p.sim.h_start = h0;
         }
     }
-    let r = run_with_progress(&p, a.controller_file.as_deref())?;
+    let mut run = run_streamed(&p, a.controller_file.as_deref(), &a.out)?;
     let note = controller_note(&p, a.controller_file.as_deref());
-    let report = experiment::report_markdown(exp, &r, &note);
+    let report = experiment::report_markdown(exp, &run.summary, &note);
     out!("{report}");
-    let mut files = write_outputs(&a.out, &r)?;
     let rp = a.out.join("report.md");
     write_atomic(&rp, report.as_bytes()).with_context(|| format!("writing {}", rp.display()))?;
-    files.push(rp);
-    for f in files {
-        out!("wrote {}", f.display());
-    }
+    run.files.push(rp);
+    print_written(&run);
     Ok(())
 }

@@ -355,7 +355,7 @@ fn sync_dir(path: &Path) {
 }
 
 /// Free bytes for an unprivileged writer in directory `dir` (statvfs).
-fn free_bytes(dir: &Path) -> Option<u64> {
+pub(crate) fn free_bytes(dir: &Path) -> Option<u64> {
     use std::os::unix::ffi::OsStrExt;
     let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
     let mut st = std::mem::MaybeUninit::<libc::statvfs>::zeroed();

@@ -677,7 +677,7 @@ fn after_run_metrics(log: &Path, params: &Params, skip: usize) -> Result<()> {
     }
     let metrics = testlung::metrics::compute(&trace, &testlung::experiment::metrics_setup(params));
     let result = testlung::experiment::RunResult { params: params.clone(), trace, metrics, events: Vec::new() };
-    crate::simulate::print_metrics(&result);
+    crate::simulate::print_metrics(&result.metrics);
     let mut dir = log.with_extension("").into_os_string();
     dir.push("_report");
     let dir = PathBuf::from(dir);
