@@ -609,6 +609,82 @@ mod tests {
         assert_eq!(m.h_min, 0.001);
     }
 
+    /// The online breaths ([`Accumulator`]) against the batch definitions:
+    /// the windows between [`zero_crossing_starts`], each scored from its
+    /// slice as the module doc defines (written out here independently).
+    /// The reference lingers below the hysteresis before it rises (so a
+    /// breath starts before the sample that reveals it), chatters near
+    /// zero, and has runs of exact zeros.
+    #[test]
+    fn online_zero_crossing_breaths_equal_the_batch_definition() {
+        let ts = 1e-3;
+        let mut q = Vec::new();
+        let mut k = 0u64;
+        let mut rnd = || {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (k >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for b in 0..12 {
+            let n = 300 + (rnd() * 400.0) as usize;
+            q.extend((0..20).map(|i| if i % 3 == 0 { 0.0 } else { 0.01 * rnd() })); // below the hysteresis
+            q.extend((0..n).map(|i| (2.0 * std::f64::consts::PI * i as f64 / n as f64).sin() * (0.5 + rnd())));
+            if b == 5 {
+                q.extend([0.0; 30]); // exact zeros
+            }
+        }
+        let tr: Vec<Sample> =
+            q.iter().enumerate().map(|(i, &r)| sample(i as f64 * ts, r, r * 1.05 + 1e-3 * (rnd() - 0.5), 0.01)).collect();
+        let setup = MetricsSetup { ts, breaths: Breaths::ZeroCrossings, effort: Some((1000.0, 1.5e-7)), h_lo: 0.002, h_hi: 0.031 };
+        let m = compute(&tr, &setup);
+        let starts = zero_crossing_starts(&q, ZERO_CROSSING_HYSTERESIS);
+        assert!(starts.len() >= 10, "{starts:?}");
+        assert_eq!(m.breaths.len(), starts.len() - 1);
+        assert_eq!(m.breath_count, m.breaths.len());
+        for (w, got) in starts.windows(2).zip(&m.breaths) {
+            let b = &tr[w[0]..w[1]];
+            let e: Vec<f64> = b.iter().map(|s| s.meas.flow_m3ps - s.flow_ref).collect();
+            let mut se = 0.0;
+            for x in &e {
+                se += x * x;
+            }
+            let argmax = |f: &dyn Fn(&Sample) -> f64| {
+                let mut j = 0;
+                for (i, s) in b.iter().enumerate() {
+                    if f(s) > f(&b[j]) {
+                        j = i;
+                    }
+                }
+                j
+            };
+            let min = |f: &dyn Fn(&Sample) -> f64| b.iter().map(f).fold(f64::INFINITY, f64::min);
+            let (min_m, min_r) = (min(&|s| s.meas.flow_m3ps), min(&|s| s.flow_ref));
+            let mut vin = 0.0;
+            for s in b {
+                vin += s.meas.flow_m3ps.max(0.0) * ts;
+            }
+            assert_eq!(got.t_start, b[0].t);
+            assert_eq!(got.t_end, b[b.len() - 1].t + ts);
+            assert_eq!(got.rmse, (se / b.len() as f64).sqrt());
+            assert_eq!(got.max_error, e.iter().fold(0.0f64, |a, x| a.max(x.abs())));
+            assert_eq!(got.volume_in, vin);
+            assert_eq!(got.compliance, Some(vin / 1000.0));
+            assert_eq!(got.peak_delay, (argmax(&|s| s.meas.flow_m3ps) as f64 - argmax(&|s| s.flow_ref) as f64) * ts);
+            assert_eq!(got.overshoot, min_m.abs() - min_r.abs());
+        }
+        let mean = |f: &dyn Fn(&BreathMetrics) -> f64| m.breaths.iter().map(f).sum::<f64>() / m.breaths.len() as f64;
+        assert_eq!(m.peak_delay_mean, Some(mean(&|b| b.peak_delay)));
+        assert_eq!(m.overshoot_mean, Some(mean(&|b| b.overshoot)));
+        assert_eq!(m.compliance_mean, Some(mean(&|b| b.compliance.unwrap())));
+        assert_eq!((m.nonfinite_samples, m.first_nonfinite), (0, None));
+        // fed one at a time without keeping them, the same metrics
+        let mut acc = Accumulator::new(&setup, reference_peak(&tr), false);
+        let streamed: Vec<BreathMetrics> = tr.iter().filter_map(|s| acc.push(s)).collect();
+        assert_eq!(streamed, m.breaths);
+        let done = acc.finish();
+        assert!(done.breaths.is_empty());
+        assert_eq!(Metrics { breaths: m.breaths.clone(), ..done }, m);
+    }
+
     #[test]
     fn zero_crossings_ignore_noise_near_zero() {
         let mut q = Vec::new();

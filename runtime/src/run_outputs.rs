@@ -184,7 +184,15 @@ pub fn check_trace_fits(out: &Path, params: &Params, cl: &ClosedLoop) -> Result<
     let n = (params.sim.duration / params.sim.ts).round() as u64;
     let (bytes, rows) = trace_estimate(params, cl, n);
     let Some(free) = crate::run::log::free_bytes(out) else { return Ok(()) };
-    check_fits(bytes, rows, free, params, &out.display().to_string())
+    // metrics.json's per-breath rows, held twice at the end (scratch file and
+    // metrics.json): ≈ 420 B per breath, breaths of the lung model's period
+    // (or one per 2 s)
+    let breath_s = match experiment::metrics_setup(params).breaths {
+        testlung::metrics::Breaths::Period(k) if k > 0 => k as f64 * params.sim.ts,
+        _ => 2.0,
+    };
+    let breath_bytes = (2.0 * 420.0 * params.sim.duration / breath_s) as u64;
+    check_fits(bytes, rows, free.saturating_sub(breath_bytes), params, &out.display().to_string())
 }
 
 /// [`check_trace_fits`] for a trace of `bytes` in `rows` rows and `free` bytes free.
