@@ -7,16 +7,18 @@
 //! trace.csv: breaths.csv, summary.json, breaths_window plot), and prints
 //! the per-breath table and the summary. Glue only.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use testlung::closed_loop::ClosedLoop;
-use testlung::experiment::{self, RunResult};
+use testlung::experiment::{self, RunSummary};
+use testlung::metrics::{self, Breaths};
 use testlung::files::write_atomic;
 use testlung::params::Params;
 use testlung::ventilator::{self, Event, Mode, VentParams, Ventilator};
 
 use crate::analyze::{self, AnalyzeArgs};
+use crate::run_outputs::{self, RunOutputs};
 use crate::simulate::{self, CommonArgs};
 
 /// `testlung simulate`'s options plus `--ventilator`.
@@ -74,27 +76,51 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
     Ok((p, v))
 }
 
-/// Run the coupled loop for `p.sim.duration`; returns the run and the
-/// ventilator's events (tick time, event).
-pub fn run_coupled(p: &Params, v: VentParams) -> Result<(RunResult, Vec<(f64, Event)>)> {
+/// Run the coupled loop for `p.sim.duration`, streaming the samples into
+/// the outputs in `out` (trace.csv, metrics.json, plots; constant memory,
+/// as `simulate`); returns the run, the ventilator's events (tick time,
+/// event) and the files written.
+pub fn run_coupled(p: &Params, v: VentParams, out: &Path) -> Result<(RunSummary, Vec<(f64, Event)>, Vec<PathBuf>)> {
     // the step check first: it is about the settings, not the patient
     if (p.sim.ts - v.ts).abs() > 1e-12 * p.sim.ts {
         return Err(ventilator::CoupleError::StepMismatch { vent: v.ts, lung: p.sim.ts }.into());
     }
+    if p.sim.trace_every != 1 {
+        bail!(
+            "sim.trace_every = {} is not allowed with --ventilator: the per-breath analysis reads every step of trace.csv (allowed: 1)",
+            p.sim.trace_every
+        );
+    }
     let mut cl = ClosedLoop::from_params(p)?;
     let mut vent = Ventilator::new(v)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory {}", out.display()))?;
+    run_outputs::check_trace_fits(out, p, &cl)?;
     let n = (p.sim.duration / p.sim.ts).round() as u64;
-    let mut trace = Vec::with_capacity(n as usize);
+    let setup = experiment::metrics_setup(p);
+    let peak = match setup.breaths {
+        // the zero crossings' hysteresis needs the whole run's peak: a copy runs ahead
+        Breaths::ZeroCrossings => {
+            let mut peak = 0.0f64;
+            ventilator::couple(&mut cl.clone(), &mut vent.clone(), n, |s| peak = peak.max(s.sample.flow_ref.abs()))?;
+            peak
+        }
+        Breaths::Period(_) => 0.0,
+    };
+    let mut acc = metrics::Accumulator::new(&setup, peak, false);
+    let mut outputs = RunOutputs::create(out, p, 0.0, n)?;
     let mut events = Vec::new();
-    ventilator::couple(&mut cl, &mut vent, n, |s| {
+    ventilator::try_couple(&mut cl, &mut vent, n, |s| {
         if let Some(e) = s.vent.event {
             events.push((s.sample.t, e));
         }
-        trace.push(s.sample);
-    })?;
-    let metrics = testlung::metrics::compute(&trace, &experiment::metrics_setup(p));
+        let b = acc.push(&s.sample);
+        outputs.push(&s.sample, b.as_ref())
+    })?
+    .with_context(|| format!("writing the outputs in {}", out.display()))?;
     let scenario = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
-    Ok((RunResult { params: p.clone(), trace, metrics, events: scenario }, events))
+    let summary = RunSummary { params: p.clone(), metrics: acc.finish(), events: scenario };
+    let files = outputs.finish(&summary)?;
+    Ok((summary, events, files))
 }
 
 /// `ventilator_events.csv`: one row per event.
@@ -159,7 +185,7 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
         bail!("--controller-file is not supported with --ventilator (use --controller hinf|pi|ideal)");
     }
     let (p, v) = settings(mode, a)?;
-    let (r, events) = run_coupled(&p, v)?;
+    let (_, events, mut files) = run_coupled(&p, v, &a.out)?;
     out!(
         "simulate --ventilator {}: {} s, trigger {}, PEEP {} hPa; the lung: R {} hPa.s/L, C {} L/hPa",
         v.mode.name(),
@@ -169,7 +195,6 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
         testlung::units::HPA_S_PER_L.fmt_si(p.lung.resistance),
         testlung::units::L_PER_HPA.fmt_si(p.lung.compliance)
     );
-    let mut files = simulate::write_outputs(&a.out, &r)?;
     let ev = a.out.join("ventilator_events.csv");
     write_atomic(&ev, events_csv(&events).as_bytes()).with_context(|| format!("writing {}", ev.display()))?;
     files.push(ev);

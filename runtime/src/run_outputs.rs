@@ -254,7 +254,7 @@ mod tests {
         assert!(e.contains("largest sim.duration that fits is 33300 s"), "{e}");
         // 3 TB / 10 GB = 300
         assert!(e.contains("sim.trace_every = 300 or more"), "{e}");
-        assert!(e.contains("about 3 TB") && e.contains("10 GB free"), "{e}");
+        assert!(e.contains("about 3 TB") && e.contains("10.067 GB free"), "{e}"); // 10 GB + the 64 MiB reserve
         assert!(check_fits(bytes, rows, bytes + RESERVE, &p, "out").is_ok());
         // with every 300th step it fits (300 times fewer rows)
         p.sim.trace_every = 300;

@@ -69,6 +69,22 @@ pub enum CoupleError {
 /// the pressure still held from the previous step, as the FMU shows it),
 /// the ventilator's tick k with q_k, then the lung's step with p_k.
 pub fn couple(cl: &mut ClosedLoop, vent: &mut Ventilator, n: u64, mut each: impl FnMut(&CoupledStep)) -> Result<(), CoupleError> {
+    let done: Result<(), std::convert::Infallible> = try_couple(cl, vent, n, |s| {
+        each(s);
+        Ok(())
+    })?;
+    let Ok(()) = done;
+    Ok(())
+}
+
+/// [`couple`] with a fallible `each`: the run stops at its first error,
+/// which is returned inside the `Ok` (the outer error is the coupling's).
+pub fn try_couple<E>(
+    cl: &mut ClosedLoop,
+    vent: &mut Ventilator,
+    n: u64,
+    mut each: impl FnMut(&CoupledStep) -> Result<(), E>,
+) -> Result<Result<(), E>, CoupleError> {
     if (cl.ts() - vent.ts()).abs() > 1e-12 * cl.ts() {
         return Err(CoupleError::StepMismatch { vent: vent.ts(), lung: cl.ts() });
     }
@@ -78,9 +94,11 @@ pub fn couple(cl: &mut ClosedLoop, vent: &mut Ventilator, n: u64, mut each: impl
         let out = vent.step(q)?;
         let sample = cl.step(out.p_aw);
         p_held = out.p_aw;
-        each(&CoupledStep { sample, vent: out });
+        if let Err(e) = each(&CoupledStep { sample, vent: out }) {
+            return Ok(Err(e));
+        }
     }
-    Ok(())
+    Ok(Ok(()))
 }
 
 /// A lung sample as the ventilation analysis reads it: the true airway
