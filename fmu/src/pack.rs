@@ -21,6 +21,8 @@ pub enum PackError {
     ResourceName(String),
     #[error("zip: {0}")]
     Finish(zip::result::ZipError),
+    #[error("generationDateAndTime `{0}` is not an xs:dateTime YYYY-MM-DDTHH:MM:SSZ")]
+    Date(String),
 }
 
 fn io(what: String) -> impl FnOnce(std::io::Error) -> PackError {
@@ -86,10 +88,59 @@ td,th{border:1px solid #ccc;padding:.2em .5em;text-align:left;vertical-align:top
     h
 }
 
+/// The FMU's `generationDateAndTime`, reproducible: `SOURCE_DATE_EPOCH`
+/// (seconds since 1970, the reproducible-builds convention) if set, else
+/// the commit time of the source tree's HEAD (`git log -1 --format=%ct`),
+/// else none (the attribute is left out). Never the wall clock, so packing
+/// the same commit twice gives the same modelDescription.xml.
+pub fn generation_date() -> Option<String> {
+    let epoch = match std::env::var("SOURCE_DATE_EPOCH") {
+        Ok(v) => v.trim().parse::<i64>().ok()?,
+        Err(_) => {
+            let o = std::process::Command::new("git")
+                .args(["-C", env!("CARGO_MANIFEST_DIR"), "log", "-1", "--format=%ct"])
+                .output()
+                .ok()?;
+            if !o.status.success() {
+                return None;
+            }
+            String::from_utf8_lossy(&o.stdout).trim().parse::<i64>().ok()?
+        }
+    };
+    utc_date_time(epoch)
+}
+
+/// Seconds since 1970-01-01T00:00:00Z as xs:dateTime in UTC (proleptic
+/// Gregorian calendar; H. Hinnant's days-to-civil algorithm); None before
+/// year 1 or after 9999.
+pub fn utc_date_time(epoch: i64) -> Option<String> {
+    let (days, secs) = (epoch.div_euclid(86_400), epoch.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + (m <= 2) as i64;
+    if !(1..=9999).contains(&y) {
+        return None;
+    }
+    Some(format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", secs / 3600, secs % 3600 / 60, secs % 60))
+}
+
 /// Write the `.fmu` of `M` at `out` with the shared library `so`; every
 /// regular file directly in `resources` (e.g. the repository's `data/`
-/// recordings) goes into the FMU's `resources/`.
+/// recordings) goes into the FMU's `resources/`. The packed
+/// modelDescription.xml carries [`generation_date`].
 pub fn write_fmu<M: Model>(so: &Path, out: &Path, resources: Option<&Path>) -> Result<(), PackError> {
+    write_fmu_dated::<M>(so, out, resources, generation_date().as_deref())
+}
+
+/// [`write_fmu`] with the given `generationDateAndTime` (xs:dateTime UTC;
+/// none: left out), which also dates the archive's entries.
+pub fn write_fmu_dated<M: Model>(so: &Path, out: &Path, resources: Option<&Path>, date: Option<&str>) -> Result<(), PackError> {
     let lib = std::fs::read(so).map_err(io(format!("cannot read the shared library {}", so.display())))?;
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).map_err(io(format!("cannot create {}", dir.display())))?;
@@ -97,9 +148,17 @@ pub fn write_fmu<M: Model>(so: &Path, out: &Path, resources: Option<&Path>) -> R
     let tmp = out.with_extension("fmu.part");
     let file = std::fs::File::create(&tmp).map_err(io(format!("cannot create {}", tmp.display())))?;
     let mut z = zip::ZipWriter::new(file);
-    let opt = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut opt = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut md = description::model_description::<M>();
+    if let Some(d) = date {
+        md = description::with_generation_date(&md, d).ok_or_else(|| PackError::Date(d.to_string()))?;
+        let n = |r: std::ops::Range<usize>| d[r].parse::<u16>().unwrap_or(0);
+        if let Ok(t) = zip::DateTime::from_date_and_time(n(0..4), n(5..7) as u8, n(8..10) as u8, n(11..13) as u8, n(14..16) as u8, n(17..19) as u8) {
+            opt = opt.last_modified_time(t);
+        }
+    }
     let mut entries: Vec<(String, Vec<u8>)> = vec![
-        ("modelDescription.xml".into(), description::model_description::<M>().into_bytes()),
+        ("modelDescription.xml".into(), md.into_bytes()),
         (format!("binaries/linux64/{}.so", M::IDENTIFIER), lib),
         ("documentation/index.html".into(), documentation_html::<M>().into_bytes()),
         ("resources/README.txt".into(), M::info().resources_readme.as_bytes().to_vec()),
@@ -121,4 +180,51 @@ pub fn write_fmu<M: Model>(so: &Path, out: &Path, resources: Option<&Path>) -> R
     z.finish().map_err(PackError::Finish)?;
     std::fs::rename(&tmp, out).map_err(io(format!("cannot move {} to {}", tmp.display(), out.display())))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::test_lung::TestLung;
+
+    /// Dates from `date -u -d @N +%Y-%m-%dT%H:%M:%SZ` (GNU coreutils).
+    #[test]
+    fn epoch_seconds_as_utc_date_time() {
+        for (e, d) in [
+            (0, "1970-01-01T00:00:00Z"),
+            (1_000_000_000, "2001-09-09T01:46:40Z"),
+            (951_782_400, "2000-02-29T00:00:00Z"),
+            (-1, "1969-12-31T23:59:59Z"),
+            (4_102_444_800, "2100-01-01T00:00:00Z"),
+            (253_402_300_799, "9999-12-31T23:59:59Z"),
+        ] {
+            assert_eq!(utc_date_time(e).as_deref(), Some(d), "{e}");
+        }
+        assert_eq!(utc_date_time(253_402_300_800), None);
+    }
+
+    /// The packed description is the checked-in one plus the date, after
+    /// generationTool; its GUID is the undated document's (the binary's);
+    /// the same date packs the same archive byte for byte.
+    #[test]
+    fn a_packed_description_is_dated_from_the_given_time_and_keeps_the_guid() {
+        let dir = tempfile::tempdir().unwrap();
+        let so = dir.path().join("x.so");
+        std::fs::write(&so, b"not a library").unwrap();
+        let date = "2001-09-09T01:46:40Z";
+        let (a, b) = (dir.path().join("a.fmu"), dir.path().join("b.fmu"));
+        write_fmu_dated::<TestLung>(&so, &a, None, Some(date)).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1100));
+        write_fmu_dated::<TestLung>(&so, &b, None, Some(date)).unwrap();
+        assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "not reproducible");
+        let mut z = zip::ZipArchive::new(std::fs::File::open(&a).unwrap()).unwrap();
+        let mut md = String::new();
+        std::io::Read::read_to_string(&mut z.by_name("modelDescription.xml").unwrap(), &mut md).unwrap();
+        let undated = description::model_description::<TestLung>();
+        assert_eq!(md.replace(&format!(" generationDateAndTime=\"{date}\""), ""), undated);
+        assert!(md.contains(&format!("(fmu/src/fmi2/description.rs)\" generationDateAndTime=\"{date}\"")), "{}", &md[..600]);
+        assert!(md.contains(description::guid::<TestLung>()));
+        assert!(write_fmu_dated::<TestLung>(&so, &a, None, Some("2001-09-09 01:46")).is_err());
+        assert_eq!(description::with_generation_date(&md, date), None, "dated once only");
+    }
 }

@@ -11,6 +11,14 @@
 //! the document rendered with a placeholder GUID. Any change of a name,
 //! value reference, type, unit, range, start value or flag gives a new GUID,
 //! and `fmi2Instantiate` refuses a GUID other than its own.
+//!
+//! `generationDateAndTime` is not part of this document (nor of the GUID):
+//! the checked-in `modelDescription/<Model>.xml` must stay current across
+//! commits, and the binary must compute its own GUID without knowing when
+//! it is packed. The packed FMU's copy gets the attribute at pack time
+//! ([`with_generation_date`], from the commit: `crate::pack`), after
+//! `generationTool`; the GUID stays the one of the undated document, so the
+//! packed description and the binary agree.
 
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
@@ -57,6 +65,35 @@ pub fn guid<M: Model>() -> &'static str {
 pub fn guid_hash<M: Model>() -> u64 {
     let g: String = guid::<M>().chars().filter(|c| c.is_ascii_hexdigit()).take(16).collect();
     u64::from_str_radix(&g, 16).unwrap_or(0)
+}
+
+/// `doc` (a document of [`model_description`]) with
+/// `generationDateAndTime="date"` after its `generationTool` attribute;
+/// `date` must be an xs:dateTime in UTC, `YYYY-MM-DDTHH:MM:SSZ`. None if
+/// `doc` has no generationTool attribute or `date` is malformed.
+pub fn with_generation_date(doc: &str, date: &str) -> Option<String> {
+    let b = date.as_bytes();
+    let digits = |r: std::ops::Range<usize>| r.clone().all(|i| b.get(i).is_some_and(u8::is_ascii_digit));
+    let shape = b.len() == 20
+        && digits(0..4)
+        && b[4] == b'-'
+        && digits(5..7)
+        && b[7] == b'-'
+        && digits(8..10)
+        && b[10] == b'T'
+        && digits(11..13)
+        && b[13] == b':'
+        && digits(14..16)
+        && b[16] == b':'
+        && digits(17..19)
+        && b[19] == b'Z';
+    if !shape || doc.contains("generationDateAndTime=") {
+        return None;
+    }
+    let at = doc.find(" generationTool=\"")?;
+    let end = at + 1 + doc[at + 1..].find('"')? + 1;
+    let end = end + doc[end..].find('"')? + 1;
+    Some(format!("{} generationDateAndTime=\"{date}\"{}", &doc[..end], &doc[end..]))
 }
 
 /// The complete modelDescription.xml of `M`.
