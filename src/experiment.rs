@@ -392,7 +392,12 @@ pub fn report_markdown(exp: Experiment, r: &dyn RunRecord, controller_note: &str
         Experiment::LungModel => format!("{}", paper::LUNG_FLOW_RMSE_LPS),
         Experiment::Replay => format!("{}", paper::REPLAY_FLOW_RMSE_LPS),
     };
-    row(&mut s, "flow RMSE (L/s)", format!("{:.4}", units::to_lps(m.flow_rmse)), &paper_rmse);
+    let rmse = match m.first_nonfinite {
+        // a NaN sensor reading or a diverged run: no RMSE, say what happened
+        Some(t) => format!("undefined: {} non-finite samples, the first at t = {} s", m.nonfinite_samples, units::fmt_edge(t)),
+        None => format!("{:.4}", units::to_lps(m.flow_rmse)),
+    };
+    row(&mut s, "flow RMSE (L/s)", rmse, &paper_rmse);
     row(&mut s, "flow max abs error (L/s)", format!("{:.4}", units::to_lps(m.flow_max_error)), "–");
     if exp == Experiment::LungModel {
         let c = |x: Option<f64>| x.map(|v| format!("{:.5}", units::L_PER_HPA.from_si(v))).unwrap_or("–".into());

@@ -513,6 +513,7 @@ impl Metrics {
             "samples": self.samples,
             "flow_rmse_lps": lps(self.flow_rmse),
             "flow_max_error_lps": lps(self.flow_max_error),
+            "nonfinite_flow_samples": self.nonfinite_samples,
             "breaths_scored": self.breath_count,
             "compliance_mean_l_per_hpa": opt(self.compliance_mean, c),
             "compliance_ref_l_per_hpa": opt(self.compliance_ref, c),

@@ -255,3 +255,47 @@ fn messages_show_values_without_round_trip_noise() {
     let o = testlung().args(["simulate", "--duration", "0.1", "--set", "lung.compliance=0.6"]).arg("--out").arg(dir.path().join("refused")).output().unwrap();
     assert_refused(&o, &["lung.compliance = 0.6 L/hPa", "allowed 0.0001 … 0.5 L/hPa"]);
 }
+
+// ── defect (issue 15): "98.99999999999999 Hz", "flow RMSE NaN L/s" ────────
+
+/// The loop rate is 1/Ts of Ts = 1/rate: printed as given, not with the
+/// round trip's noise (`--rate 107` printed "107.00000000000001 Hz").
+#[test]
+fn the_run_rate_is_printed_without_round_trip_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    for rate in ["107", "3001"] {
+        let o = testlung()
+            .args(["run", "--backend", "sim", "--duration", "0.05", "--no-plots", "--no-rt", "--rate", rate, "--log"])
+            .arg(dir.path().join(format!("r{rate}.csv")))
+            .output()
+            .unwrap();
+        let so = stdout(&o);
+        assert!(so.contains(&format!("sim backend, {rate} Hz,")), "{so}{}", stderr(&o));
+    }
+}
+
+/// A run whose flow error is not finite (a NaN sensor reading) has no RMSE:
+/// the metrics say what happened and when instead of "flow RMSE NaN L/s".
+#[test]
+fn a_nan_flow_says_what_happened_instead_of_an_rmse_of_nan() {
+    use testlung::metrics::{compute, Breaths, MetricsSetup};
+    let ts = 1e-3;
+    let trace: Vec<testlung::closed_loop::Sample> = (0..2000)
+        .map(|k| {
+            let mut s = testlung::closed_loop::Sample { t: k as f64 * ts, flow_ref: 1e-4, ..Default::default() };
+            s.meas.flow_m3ps = if (700..710).contains(&k) { f64::NAN } else { 1e-4 };
+            s.meas.h_m = 0.01;
+            s
+        })
+        .collect();
+    let setup = MetricsSetup { ts, breaths: Breaths::Period(1000), effort: None, h_lo: 0.002, h_hi: 0.031 };
+    let text = testlung_runtime::simulate::metrics_text(&compute(&trace, &setup));
+    for nan in ["NaN L/s", "NaN %", "NaN s", "NaN mm"] {
+        assert!(!text.contains(nan), "{text}");
+    }
+    assert!(text.contains("flow RMSE            undefined: 10 of 2000 samples have a non-finite flow error"), "{text}");
+    assert!(text.contains("first at t = 0.7 s"), "{text}");
+    // a clean run keeps its line
+    let clean: Vec<_> = trace.iter().map(|s| testlung::closed_loop::Sample { meas: testlung::plant::Sensors { flow_m3ps: 2e-4, ..s.meas }, ..*s }).collect();
+    assert!(testlung_runtime::simulate::metrics_text(&compute(&clean, &setup)).starts_with("flow RMSE            0.1000 L/s"));
+}

@@ -149,7 +149,7 @@ fn set(s: &mut testlung::plant::Sensors, c: Channel, v: f64) {
 /// Run the bridge until SIGINT/SIGTERM.
 pub fn bridge_sim(a: &BridgeSimArgs) -> Result<()> {
     if !(a.rate.is_finite() && a.rate >= 1.0 && a.rate <= super::MAX_RATE_HZ) {
-        bail!("--rate {} Hz is out of range: allowed 1 … {} Hz", a.rate, super::MAX_RATE_HZ);
+        bail!("--rate {} Hz is out of range: allowed 1 … {} Hz", testlung::units::fmt_edge(a.rate), super::MAX_RATE_HZ);
     }
     for (v, n) in [(a.drop, "drop"), (a.corrupt, "corrupt")] {
         if !(0.0..=1.0).contains(&v) {

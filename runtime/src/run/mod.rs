@@ -552,7 +552,13 @@ pub fn execute_paced(mut p: Prepared, log_path: &Path, stop: &StopFlag, want_rt:
 /// Print the report.
 pub fn print_report(r: &RunReport, backend: &str) {
     let t = &r.timing;
-    out!("testlung run: {backend} backend, {} Hz, {} cycles ({:.3} s)", r.rate_hz, r.cycles, r.cycles as f64 / r.rate_hz);
+    // the rate is 1/Ts of a Ts = 1/rate: printed by the one path for values at the edge (no round-trip noise)
+    out!(
+        "testlung run: {backend} backend, {} Hz, {} cycles ({:.3} s)",
+        testlung::units::fmt_edge(r.rate_hz),
+        r.cycles,
+        r.cycles as f64 / r.rate_hz
+    );
     out!("  stop: {} ({}); last command duty {} %, enable {}", r.reason.code(), r.reason_text, units::to_percent(r.last_command.duty), r.last_command.enable);
     if r.armed_after > 0 {
         out!("  arming: the plate started outside the working range and was ramped to h* in {:.3} s", r.armed_after as f64 / r.rate_hz);
@@ -596,7 +602,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         let mut timing_stem = stem.clone().into_os_string();
         timing_stem.push("_timing");
         let timing_stem = PathBuf::from(timing_stem);
-        let title = format!("testlung run — {backend_name}, {} Hz", report.rate_hz);
+        let title = format!("testlung run — {backend_name}, {} Hz", testlung::units::fmt_edge(report.rate_hz));
         match plot::timing_histograms(&timing_stem, &title, &report.timing_hist.wake, &report.timing_hist.compute) {
             Ok(()) => out!("  timing histogram: {}.svg, .png", timing_stem.display()),
             Err(e) => eprintln!("warning: timing histogram not written: {e:#}"),
