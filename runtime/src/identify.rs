@@ -575,17 +575,20 @@ fn decimate(x: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
 fn plot(out: &Path, stem: &str, title: &str, y_label: &str, t: &[f64], series: &[Series]) -> Result<()> {
     let svg = out.join(format!("{stem}.svg"));
     let png = out.join(format!("{stem}.png"));
-    {
-        let root = SVGBackend::new(&svg, (1000, 420)).into_drawing_area();
-        draw(&root, title, y_label, t, series).map_err(|e| anyhow!("plot {}: {e}", svg.display()))?;
-        root.present().map_err(|e| anyhow!("plot {}: {e}", svg.display()))?;
-    }
-    {
-        let root = BitMapBackend::new(&png, (1000, 420)).into_drawing_area();
-        draw(&root, title, y_label, t, series).map_err(|e| anyhow!("plot {}: {e}", png.display()))?;
-        root.present().map_err(|e| anyhow!("plot {}: {e}", png.display()))?;
-    }
-    Ok(())
+    // rendered in memory, written atomically
+    crate::plot::write_figure_to(
+        &svg,
+        &png,
+        (1000, 420),
+        |root| {
+            draw(&root, title, y_label, t, series).map_err(|e| anyhow!("plot {}: {e}", svg.display()))?;
+            root.present().map_err(|e| anyhow!("plot {}: {e}", svg.display()))
+        },
+        |root| {
+            draw(&root, title, y_label, t, series).map_err(|e| anyhow!("plot {}: {e}", png.display()))?;
+            root.present().map_err(|e| anyhow!("plot {}: {e}", png.display()))
+        },
+    )
 }
 
 fn draw<DB: DrawingBackend>(

@@ -202,17 +202,28 @@ pub fn write_figure(
     draw_svg: impl FnOnce(DrawingArea<SVGBackend, Shift>) -> Result<()>,
     draw_png: impl FnOnce(DrawingArea<BitMapBackend, Shift>) -> Result<()>,
 ) -> Result<[PathBuf; 2]> {
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
+    let (svg, png) = (stem.with_extension("svg"), stem.with_extension("png"));
+    write_figure_to(&svg, &png, size, draw_svg, draw_png)?;
+    Ok([svg, png])
+}
+
+/// [`write_figure`] to the given paths.
+pub fn write_figure_to(
+    svg: &Path,
+    png: &Path,
+    size: (u32, u32),
+    draw_svg: impl FnOnce(DrawingArea<SVGBackend, Shift>) -> Result<()>,
+    draw_png: impl FnOnce(DrawingArea<BitMapBackend, Shift>) -> Result<()>,
+) -> Result<()> {
     register_font()?; // text layout needs the font for SVG too
     let mut text = String::new();
     draw_svg(SVGBackend::with_string(&mut text, size).into_drawing_area()).with_context(|| format!("drawing {}", svg.display()))?;
-    testlung::files::write_atomic(&svg, text.as_bytes()).with_context(|| format!("writing {}", svg.display()))?;
+    testlung::files::write_atomic(svg, text.as_bytes()).with_context(|| format!("writing {}", svg.display()))?;
     let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
     draw_png(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).with_context(|| format!("drawing {}", png.display()))?;
     let bytes = encode_png(&rgb, size).with_context(|| format!("encoding {}", png.display()))?;
-    testlung::files::write_atomic(&png, &bytes).with_context(|| format!("writing {}", png.display()))?;
-    Ok([svg, png])
+    testlung::files::write_atomic(png, &bytes).with_context(|| format!("writing {}", png.display()))?;
+    Ok(())
 }
 
 /// An 8-bit RGB image as PNG bytes.

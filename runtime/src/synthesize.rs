@@ -332,10 +332,8 @@ where
 /// (paper Fig. 6), with the reduced controller, as SVG and PNG.
 pub fn write_bode(s: &Synthesis, svg: &Path, png: &Path) -> Result<()> {
     let data = bode_data(&s.plant, &s.design.shaped_plant, &s.reduced)?;
-    crate::plot::register_font()?;
-    draw_bode(SVGBackend::new(svg, (1000, 800)).into_drawing_area(), &data).with_context(|| format!("writing {}", svg.display()))?;
-    draw_bode(BitMapBackend::new(png, (1000, 800)).into_drawing_area(), &data).with_context(|| format!("writing {}", png.display()))?;
-    Ok(())
+    // rendered in memory, written atomically
+    crate::plot::write_figure_to(svg, png, (1000, 800), |a| draw_bode(a, &data), |a| draw_bode(a, &data))
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 
 use super::histogram::Histogram;
@@ -84,11 +84,7 @@ pub fn timing_histograms(stem: &Path, title: &str, wake: &Histogram, compute: &H
     let series: [(&str, &Histogram); 2] = [("wake-up latency", wake), ("compute time", compute)];
     // Text is laid out with ab_glyph for both backends: the font is needed for SVG too.
     register_font()?;
-    let svg = stem.with_extension("svg");
-    draw(SVGBackend::new(&svg, (900, 700)).into_drawing_area(), title, &series)
-        .with_context(|| format!("writing {}", svg.display()))?;
-    let png = stem.with_extension("png");
-    draw(BitMapBackend::new(&png, (900, 700)).into_drawing_area(), title, &series)
-        .with_context(|| format!("writing {}", png.display()))?;
+    // rendered in memory, written atomically
+    crate::plot::write_figure(stem, (900, 700), |a| draw(a, title, &series), |a| draw(a, title, &series))?;
     Ok(())
 }
