@@ -11,8 +11,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use testlung::closed_loop::ClosedLoop;
-use testlung::experiment::{self, RunSummary};
-use testlung::metrics::{self, Breaths};
+use testlung::experiment::RunSummary;
 use testlung::files::write_atomic;
 use testlung::params::Params;
 use testlung::ventilator::{self, Event, VentParams, Ventilator};
@@ -86,34 +85,23 @@ pub fn run_coupled(p: &Params, v: VentParams, out: &Path) -> Result<(RunSummary,
             p.sim.trace_every
         );
     }
-    let mut cl = ClosedLoop::from_params(p)?;
-    let mut vent = Ventilator::new(v)?;
+    let cl = ClosedLoop::from_params(p)?;
+    Ventilator::new(v)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory {}", out.display()))?;
     run_outputs::check_trace_fits(out, p, &cl)?;
     let n = (p.sim.duration / p.sim.ts).round() as u64;
-    let setup = experiment::metrics_setup(p);
-    let peak = match setup.breaths {
-        // the zero crossings' hysteresis needs the whole run's peak: a copy runs ahead
-        Breaths::ZeroCrossings => {
-            let mut peak = 0.0f64;
-            ventilator::couple(&mut cl.clone(), &mut vent.clone(), n, |s| peak = peak.max(s.sample.flow_ref.abs()))?;
-            peak
-        }
-        Breaths::Period(_) => 0.0,
-    };
-    let mut acc = metrics::Accumulator::new(&setup, peak, false);
     let mut outputs = RunOutputs::create(out, p, 0.0, n)?;
     let mut events = Vec::new();
-    ventilator::try_couple(&mut cl, &mut vent, n, |s| {
+    let summary = ventilator::stream_coupled(p, v, &mut |s, b| {
         if let Some(e) = s.vent.event {
             events.push((s.sample.t, e));
         }
-        let b = acc.push(&s.sample);
-        outputs.push(&s.sample, b.as_ref())
-    })?
-    .with_context(|| format!("writing the outputs in {}", out.display()))?;
-    let scenario = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
-    let summary = RunSummary { params: p.clone(), metrics: acc.finish(), events: scenario };
+        outputs.push(&s.sample, b)
+    })
+    .map_err(|e| match e {
+        ventilator::StreamCoupledError::Sink(e) => anyhow::Error::from(e).context(format!("writing the outputs in {}", out.display())),
+        other => other.into(),
+    })?;
     let files = outputs.finish(&summary)?;
     Ok((summary, events, files))
 }

@@ -24,17 +24,18 @@
 //! are the core's, each exactly what `testlung simulate --set …` does with
 //! the same keys (tested in `runtime/tests/sweep.rs`).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use testlung::experiment;
-use testlung::files::write_atomic;
+use testlung::closed_loop::ClosedLoop;
+use testlung::experiment::{self, TraceWriter};
+use testlung::files::{write_atomic, AtomicFile};
 use testlung::params::Params;
 use testlung::units;
-use testlung::ventilation::{self, SegmentOn, Thresholds};
+use testlung::ventilation::{self, Analyzer, SegmentOn, Thresholds};
 use testlung::ventilator::VentParams;
 
 use crate::couple;
@@ -216,28 +217,54 @@ pub struct RunSummary {
     pub asynchrony_index: Option<f64>,
     /// Ventilated runs: double triggers, ineffective efforts, premature and delayed cycles.
     pub asynchrony_counts: Option<[u64; 4]>,
-    /// The run's trace as CSV (with `--traces`).
-    pub trace_csv: Option<String>,
 }
 
-/// Run one checked plan.
-pub fn execute(plan: &Plan, keep_trace: bool) -> Result<RunSummary> {
-    let (r, vent) = match plan {
-        Plan::Lung(p) => (experiment::run(p, &mut |_, _| {})?, None),
+/// Run one checked plan, streaming (memory does not grow with the run);
+/// with `trace` its trace.csv is written there as the run goes.
+pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
+    let mut writer = match trace {
+        Some(path) => {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            }
+            let f = AtomicFile::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+            let every = match plan {
+                Plan::Lung(p) | Plan::Ventilated(p, _) => p.sim.trace_every,
+            };
+            Some(TraceWriter::new(f, every).with_context(|| format!("writing {}", path.display()))?)
+        }
+        None => None,
+    };
+    let (run, vent) = match plan {
+        Plan::Lung(p) => {
+            let cl = ClosedLoop::from_params(p)?;
+            let r = experiment::stream_loop(p, cl, &mut |_, _| {}, &mut |s, _| writer.as_mut().map_or(Ok(()), |w| w.push(s)))
+                .map_err(|e| anyhow!("{e}"))?;
+            (r, None)
+        }
         Plan::Ventilated(p, v) => {
-            let (r, _events) = couple::run_coupled(p, *v)?;
             // as `simulate --ventilator` analyses its trace.csv: with the test lung's volume column
-            let samples: Vec<_> = r
-                .trace
-                .iter()
-                .map(|s| ventilation::VentSample { volume: Some(s.volume), ..testlung::ventilator::analysis_sample(s) })
-                .collect();
             let th = Thresholds { segment_on: SegmentOn::Pressure, ..Thresholds::default() };
-            let a = ventilation::analyze(&samples, &th).map_err(|e| anyhow!("breath analysis: {e}"))?;
-            (r, Some(a.summary))
+            let mut an = Analyzer::new(th).map_err(|e| anyhow!("breath analysis: {e}"))?;
+            let mut failed: Option<String> = None;
+            let r = testlung::ventilator::stream_coupled(p, *v, &mut |s, _| {
+                let vs = ventilation::VentSample { volume: Some(s.sample.volume), ..testlung::ventilator::analysis_sample(&s.sample) };
+                if let Err(e) = an.push(&vs, &mut |_| {}) {
+                    failed.get_or_insert_with(|| e.to_string());
+                }
+                writer.as_mut().map_or(Ok(()), |w| w.push(&s.sample))
+            })
+            .map_err(|e| anyhow!("{e}"))?;
+            if let Some(e) = failed {
+                bail!("breath analysis: {e}");
+            }
+            (r, Some(an.finish(&mut |_| {})))
         }
     };
-    let m = &r.metrics;
+    if let (Some(w), Some(path)) = (writer, trace) {
+        w.into_inner().commit().with_context(|| format!("writing {}", path.display()))?;
+    }
+    let m = &run.metrics;
     // the compliance estimate and the peak delay are the paper's metrics of
     // a constant airway pressure (docs/design.md); under a ventilator they
     // do not mean what their names say, so they are left out
@@ -256,7 +283,6 @@ pub fn execute(plan: &Plan, keep_trace: bool) -> Result<RunSummary> {
         trigger_delay: vent.as_ref().and_then(|s| s.trigger_delay_pressure_mean),
         asynchrony_index: vent.as_ref().and_then(|s| s.asynchrony_index),
         asynchrony_counts: vent.as_ref().map(|s| [s.double_triggers, s.ineffective_efforts, s.premature_cycles, s.delayed_cycles]),
-        trace_csv: keep_trace.then(|| experiment::trace_csv(&r.trace)),
     })
 }
 
@@ -381,8 +407,10 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let results: Vec<Result<RunSummary, String>> = pool.install(|| {
         plans
             .par_iter()
-            .map(|p| {
-                let r = execute(p, a.traces).map_err(|e| crate::error_line(&e));
+            .enumerate()
+            .map(|(i, p)| {
+                let trace = a.traces.then(|| a.out.join(format!("run_{:04}", i)).join("trace.csv"));
+                let r = execute(p, trace.as_deref()).map_err(|e| crate::error_line(&e));
                 bar.inc(1);
                 r
             })
@@ -391,16 +419,6 @@ pub fn run(a: &SweepArgs) -> Result<()> {
     let wall = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let mut written = Vec::new();
-    if a.traces {
-        for (i, r) in results.iter().enumerate() {
-            if let Ok(RunSummary { trace_csv: Some(t), .. }) = r {
-                let dir = a.out.join(format!("run_{i:04}"));
-                std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-                let f = dir.join("trace.csv");
-                write_atomic(&f, t.as_bytes()).with_context(|| format!("writing {}", f.display()))?;
-            }
-        }
-    }
     for (file, body) in [("summary.csv", summary_csv(&grid, &results)), ("summary.md", summary_md(&grid, &results))] {
         let f = a.out.join(file);
         write_atomic(&f, body.as_bytes()).with_context(|| format!("writing {}", f.display()))?;

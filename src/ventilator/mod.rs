@@ -101,6 +101,51 @@ pub fn try_couple<E>(
     Ok(Ok(()))
 }
 
+/// Why a streamed coupled run stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamCoupledError<E: std::error::Error + 'static> {
+    #[error(transparent)]
+    Loop(#[from] crate::closed_loop::ClosedLoopError),
+    #[error(transparent)]
+    Couple(#[from] CoupleError),
+    #[error(transparent)]
+    Sink(E),
+}
+
+/// The coupled run of `params.sim.duration` ([`try_couple`]) scored online
+/// like [`crate::experiment::stream_loop`] scores a run at constant
+/// pressure ([`crate::metrics::Accumulator`]; breaths delimited by the
+/// reference's zero crossings need its peak first, from a copy of the loop
+/// run ahead): every step goes to `sink` with the breath it completed.
+/// Memory does not grow with the run.
+pub fn stream_coupled<E: std::error::Error + 'static>(
+    params: &crate::params::Params,
+    vent: VentParams,
+    sink: &mut dyn FnMut(&CoupledStep, Option<&crate::metrics::BreathMetrics>) -> Result<(), E>,
+) -> Result<crate::experiment::RunSummary, StreamCoupledError<E>> {
+    use crate::metrics::{Accumulator, Breaths};
+    let mut cl = ClosedLoop::from_params(params)?;
+    let mut v = Ventilator::new(vent).map_err(CoupleError::from)?;
+    let n = (params.sim.duration / params.sim.ts).round() as u64;
+    let setup = crate::experiment::metrics_setup(params);
+    let peak = match setup.breaths {
+        Breaths::ZeroCrossings => {
+            let mut peak = 0.0f64;
+            couple(&mut cl.clone(), &mut v.clone(), n, |s| peak = peak.max(s.sample.flow_ref.abs()))?;
+            peak
+        }
+        Breaths::Period(_) => 0.0,
+    };
+    let mut acc = Accumulator::new(&setup, peak, false);
+    try_couple(&mut cl, &mut v, n, |s| {
+        let b = acc.push(&s.sample);
+        sink(s, b.as_ref())
+    })?
+    .map_err(StreamCoupledError::Sink)?;
+    let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    Ok(crate::experiment::RunSummary { params: params.clone(), metrics: acc.finish(), events })
+}
+
 /// A lung sample as the ventilation analysis reads it: the true airway
 /// pressure, the *measured* flow (what a ventilator sees) and p_mus.
 pub fn analysis_sample(s: &Sample) -> crate::ventilation::VentSample {
