@@ -490,3 +490,60 @@ fn stable_unstable_split_with_two_unstable_poles() {
         assert!(e < 1e-9, "ω = {w}: {e}");
     }
 }
+
+/// Catches: the varied parameter applied other than as a factor on the
+/// nominal value (e.g. d/f for d·f), which the default loop cannot show:
+/// there every damping edge is the search limit. With a transport delay of
+/// 10 samples the sampled loop has interior edges in m (lower), d (lower,
+/// ≈ 0.58) and k (upper, ≈ 91): at each, the loop with that parameter
+/// multiplied by the factor is stable just inside and unstable just outside.
+#[test]
+fn sampled_stability_edges_with_a_long_delay_are_stability_changes() {
+    let plant = PlantParams::default();
+    let s = synthesize(&plant, &ControlParams::default(), 1e-3).unwrap();
+    let delay = 10;
+    let mut interior = Vec::new();
+    for which in [Varied::Mass, Varied::Damping, Varied::Stiffness] {
+        let vary = |f: f64| {
+            let mut p = plant;
+            match which {
+                Varied::Mass => p.mass *= f,
+                Varied::Damping => p.damping *= f,
+                Varied::Stiffness => p.stiffness *= f,
+            }
+            p
+        };
+        let st = |f: f64| closed_loop_discrete(&plant_ss(&vary(f)), &s.discrete, delay).unwrap().is_stable().unwrap();
+        let (lo, hi) = stability_range_sampled(&plant, &s.discrete, delay, which).unwrap().expect("stable at 10 samples");
+        assert!(lo < 1.0 && hi > 1.0 && st(1.0), "{which:?}: {lo} … {hi}");
+        for (edge, inward) in [(lo, 1.0 + 1e-4), (hi, 1.0 - 1e-4)] {
+            if edge <= 1e-3 * (1.0 + 1e-9) || edge >= 1e3 * (1.0 - 1e-9) {
+                assert!(st(edge), "{which:?}: stable up to the search limit {edge}");
+                continue;
+            }
+            assert!(st(edge * inward) && !st(edge / inward), "{which:?} edge {edge}");
+            interior.push(which);
+        }
+    }
+    assert_eq!(interior, [Varied::Mass, Varied::Damping, Varied::Stiffness]);
+}
+
+/// Catches: a discrete stability test that is not strict (doc: "all poles
+/// strictly inside the unit circle"): a sampled integrator (pole z = 1
+/// exactly) and an oscillator on the unit circle are not stable; poles at
+/// 0.999 are.
+#[test]
+fn discrete_stability_is_strictly_inside_the_unit_circle() {
+    let one = |x: f64| DMatrix::from_element(1, 1, x);
+    let integrator = StateSpace::new(one(0.0), one(1.0), one(1.0), one(0.0)).unwrap().c2d_zoh(1e-3).unwrap();
+    assert_eq!(integrator.a[(0, 0)], 1.0);
+    assert!(!integrator.is_stable().unwrap());
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    let mut rot = integrator.clone();
+    rot.a = DMatrix::from_row_slice(2, 2, &[c, -s, s, c]);
+    rot.b = DMatrix::from_row_slice(2, 1, &[1.0, 0.0]);
+    rot.c = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+    assert!(!rot.is_stable().unwrap(), "|z| = {}", rot.poles().unwrap()[0].norm());
+    rot.a *= 0.999;
+    assert!(rot.is_stable().unwrap());
+}
