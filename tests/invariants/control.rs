@@ -547,3 +547,23 @@ fn discrete_stability_is_strictly_inside_the_unit_circle() {
     rot.a *= 0.999;
     assert!(rot.is_stable().unwrap());
 }
+
+/// Catches: a Nyquist check of the pre-warped Tustin map at another
+/// frequency than ω_p·Ts/2 = π/2 (doc: refused above Nyquist; the responses
+/// agree exactly at ω_p). At ω_p = 0.9·π/Ts the map is accepted and exact
+/// there; at π/Ts and above it is refused.
+#[test]
+fn prewarped_tustin_is_exact_at_omega_p_up_to_nyquist() {
+    let g = first_order(0.01, 2.0);
+    let ts = 1e-3;
+    let nyquist = std::f64::consts::PI / ts;
+    for f in [0.3, 0.6, 0.9] {
+        let wp = f * nyquist;
+        let gd = g.c2d_tustin(ts, Some(wp)).unwrap_or_else(|e| panic!("ω_p = {f}·Nyquist: {e}"));
+        let e = (gd.freq_resp(wp).unwrap() - g.freq_resp(wp).unwrap())[(0, 0)].norm();
+        assert!(e < 1e-9, "ω_p = {f}·Nyquist: {e}");
+    }
+    for f in [1.0, 1.2] {
+        assert!(g.c2d_tustin(ts, Some(f * nyquist)).is_err(), "ω_p = {f}·Nyquist accepted");
+    }
+}
