@@ -205,6 +205,10 @@ impl<W: std::io::Write> TraceWriter<W> {
     pub fn rows(&self) -> u64 {
         self.rows
     }
+    /// The writer.
+    pub fn get_ref(&self) -> &W {
+        &self.out
+    }
     /// The writer, for a commit.
     pub fn into_inner(self) -> W {
         self.out

@@ -41,6 +41,10 @@ impl AtomicFile {
     pub fn path(&self) -> &Path {
         &self.path
     }
+    /// The temporary file being written.
+    pub fn temporary_path(&self) -> &Path {
+        &self.tmp
+    }
 
     /// Flush, fsync and rename over the final path.
     pub fn commit(mut self) -> std::io::Result<()> {

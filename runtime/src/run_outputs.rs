@@ -67,6 +67,13 @@ impl RunOutputs {
         Ok(())
     }
 
+    /// The temporary files being written (removed on an interrupt).
+    pub fn temporary_paths(&self) -> Vec<PathBuf> {
+        let mut v = vec![self.breaths.path.clone()];
+        v.extend(self.trace.as_ref().map(|t| t.get_ref().temporary_path().to_path_buf()));
+        v
+    }
+
     /// Rows written to trace.csv so far.
     pub fn trace_rows(&self) -> u64 {
         self.trace.as_ref().map(|t| t.rows()).unwrap_or(0)

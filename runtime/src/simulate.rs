@@ -195,11 +195,32 @@ pub fn run_streamed(p: &Params, controller_file: Option<&Path>, out: &Path) -> R
     let mut outputs = RunOutputs::create(out, p, 0.0, n)?;
     let mut progress = Progress::new();
     let t = Instant::now();
-    let summary = experiment::stream_loop(p, cl, &mut |d, t| progress.update(d, t), &mut |s, b| outputs.push(s, b))
+    // Ctrl-C or SIGTERM during a long run: remove the temporary files (a
+    // partial trace can be GBs) and stop with a message; nothing is renamed
+    let interrupted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let ids: Vec<_> = [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM]
+        .into_iter()
+        .filter_map(|sig| signal_hook::flag::register(sig, interrupted.clone()).ok())
+        .collect();
+    let temporary = outputs.temporary_paths();
+    let mut on_progress = |d, total| {
+        if interrupted.load(std::sync::atomic::Ordering::Relaxed) {
+            for f in &temporary {
+                let _ = std::fs::remove_file(f);
+            }
+            eprintln!("error: interrupted after {d} of {total} steps; nothing written to {} (temporary files removed)", out.display());
+            std::process::exit(130);
+        }
+        progress.update(d, total)
+    };
+    let summary = experiment::stream_loop(p, cl, &mut on_progress, &mut |s, b| outputs.push(s, b))
         .map_err(|e| match e {
             StreamError::Loop(e) => anyhow::Error::new(e),
             StreamError::Sink(e) => anyhow::Error::new(e).context(format!("writing the outputs in {}", out.display())),
         })?;
+    for id in ids {
+        signal_hook::low_level::unregister(id);
+    }
     progress.finish();
     let trace_rows = outputs.trace_rows();
     let files = outputs.finish(&summary)?;

@@ -161,3 +161,31 @@ fn trace_every_is_a_key_with_a_range() {
     let o = testlung().arg("config").output().unwrap();
     assert!(String::from_utf8_lossy(&o.stdout).contains("trace_every"));
 }
+
+/// Ctrl-C (SIGINT) during a long streamed run: exit 130 with a message, and
+/// no temporary file (a partial trace can be GBs) or output left behind.
+#[test]
+fn an_interrupted_run_removes_its_temporary_files() {
+    let d = tempfile::tempdir().unwrap();
+    let mut child = testlung()
+        .args(["simulate", "--duration", "10000", "--out"])
+        .arg(d.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let tmp = d.path().join(format!(".trace.csv.tmp{}", child.id()));
+    while std::fs::metadata(&tmp).map(|m| m.len()).unwrap_or(0) < 1 << 20 {
+        assert!(t0.elapsed().as_secs() < 60, "the run did not start writing");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // SAFETY: a plain kill(2) of our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted after") && err.contains("temporary files removed"), "{err}");
+    let names: Vec<String> = std::fs::read_dir(d.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.is_empty(), "{names:?}");
+}
