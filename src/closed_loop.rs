@@ -31,6 +31,7 @@ use crate::reference::Replay;
 use crate::units;
 use crate::plant::{saturate_duty, RigError, Sensors, VirtualTerms};
 use crate::sim_rig::SimulatedRig;
+use crate::ventilation::{BreathMonitor, BreathOutputs, ThresholdError, Thresholds, VentSample};
 use crate::reference::{FlowReference, HeightSchedule, PatientReference};
 use crate::patient::{Continuity, Patient};
 
@@ -159,6 +160,11 @@ pub struct Sample {
     /// False while the flow error has exceeded `monitor.flow_error` for
     /// longer than `monitor.flow_error_time` ([`ClosedLoop`]).
     pub tracking_ok: bool,
+    /// The on-line analysis' outputs of the last final breath, as of the
+    /// samples before this one ([`crate::ventilation::online`]; 0 where no
+    /// loop analyses, e.g. a `testlung run` log).
+    #[serde(default)]
+    pub breath: BreathOutputs,
 }
 
 impl Sample {
@@ -185,6 +191,7 @@ impl Sample {
             saturated: c.saturated,
             on_stop: false,
             tracking_ok: true,
+            breath: BreathOutputs::default(),
         }
     }
 }
@@ -194,6 +201,8 @@ impl Sample {
 pub enum ClosedLoopError {
     #[error(transparent)]
     Rig(#[from] RigError),
+    #[error("breath analysis: {0}")]
+    Thresholds(#[from] ThresholdError),
     #[error(transparent)]
     Reference(#[from] crate::reference::ReferenceError),
     #[error("the controller's step {controller} s differs from the loop's step {loop_ts} s")]
@@ -508,12 +517,18 @@ pub struct ClosedLoop {
     track_steps: u64,
     #[serde(default)]
     track_bad: u64,
+    /// The on-line breath analysis of the loop's own samples.
+    monitor: BreathMonitor,
+    /// Whether the reference is a patient model (p_mus and p_alv are
+    /// analysed) or a replay (no patient side).
+    patient: bool,
 }
 
 impl ClosedLoop {
     /// Assemble a loop. The plate starts at rest at `sim.h_start`, or at the
     /// first set-point h*(0) when that is 0.
     pub fn new(params: &Params, reference: FlowReference, controller: AnyController) -> Result<Self, ClosedLoopError> {
+        let patient = !matches!(reference, FlowReference::Replay(_));
         let ctrl = ControlStep::new(params, reference, controller)?;
         let h0 = start_height(params, ctrl.h_ref_now());
         let rig = SimulatedRig::new(params.rig, params.sim.ts, h0)?;
@@ -527,6 +542,9 @@ impl ClosedLoop {
             track_limit: m.flow_error,
             track_steps: (m.flow_error_time / params.sim.ts).round() as u64,
             track_bad: 0,
+            monitor: BreathMonitor::new(Thresholds { segment_on: m.breath_segment, ..Thresholds::default() })
+?,
+            patient,
         })
     }
 
@@ -609,7 +627,23 @@ impl ClosedLoop {
         let mut s = Sample::assemble(p_aw, meas, c, c.u, h, flow, self.area);
         s.on_stop = h <= 0.0 || h >= self.stroke;
         s.tracking_ok = self.track_run(&s) <= self.track_steps;
+        s.breath = self.monitor.outputs();
         s
+    }
+
+    /// What the on-line analysis reads of a sample: the true airway
+    /// pressure, the measured flow, the plate volume A·h and, with a patient
+    /// model, p_mus and the alveolar pressure of compartment 1 (the trace
+    /// columns `p_aw`, `flow`, `volume`, `p_mus`, `p_alv_1`).
+    #[inline]
+    pub fn analysed(&self, s: &Sample) -> VentSample {
+        let pat = |x: f64| if self.patient { Some(x) } else { None };
+        VentSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: Some(s.volume), p_mus: pat(s.lung.p_mus), p_alv: pat(s.lung.p_alv[0]) }
+    }
+
+    /// The on-line breath analysis (its outputs are in every sample).
+    pub fn breath_monitor(&self) -> &BreathMonitor {
+        &self.monitor
     }
 
     /// Steps in a row, this one included, with the true flow off the
@@ -638,6 +672,8 @@ impl ClosedLoop {
         let c = self.ctrl.step(&meas);
         let s = self.sample(p_aw, meas, &c);
         self.track_bad = self.track_run(&s);
+        let v = self.analysed(&s);
+        self.monitor.push(&v);
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;
             // No mechanics; the sensor errors still advance.

@@ -596,11 +596,16 @@ pub struct MonitorParams {
     pub flow_error: f64,
     /// How long the error must last to count, s. Default 50 ms.
     pub flow_error_time: f64,
+    /// Breath segmentation of the on-line analysis (docs/ventilation.md):
+    /// flow (default; spontaneous breathing at constant pressure too) or
+    /// pressure (the ventilator's cycles).
+    #[serde(default)]
+    pub breath_segment: crate::ventilation::SegmentOn,
 }
 
 impl Default for MonitorParams {
     fn default() -> Self {
-        Self { flow_error: 0.1e-3, flow_error_time: 0.05 }
+        Self { flow_error: 0.1e-3, flow_error_time: 0.05, breath_segment: crate::ventilation::SegmentOn::Flow }
     }
 }
 

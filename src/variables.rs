@@ -14,6 +14,7 @@
 use crate::closed_loop::Sample;
 use crate::params::{ControllerKind, FlowSource, Params, ReductionMethod, UnknownName};
 use crate::units::{self, fmt_edge, Unit};
+use crate::ventilation::{edge, SegmentOn};
 
 /// Error setting an entry of the table; every message names the entry.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -298,6 +299,15 @@ macro_rules! output_int {
         }
     };
 }
+macro_rules! output_discrete {
+    ($name:literal, $vr:literal, $unit:expr, $desc:literal, $($field:tt)+) => {
+        Variable {
+            name: $name, vr: $vr, causality: Causality::Output, variability: Variability::Discrete,
+            unit: Some($unit), min: f64::NEG_INFINITY, max: f64::INFINITY, description: $desc, scope: Scope::All,
+            access: Access::Output { get: |s| s.$($field)+, set: |s, v| s.$($field)+ = v },
+        }
+    };
+}
 macro_rules! output {
     ($name:literal, $vr:literal, $unit:expr, $desc:literal, $($field:tt)+) => {
         Variable {
@@ -349,6 +359,18 @@ pub static VARIABLES: &[Variable] = &[
     output!("time_since_onset", 23, units::SECOND, "Time since the last effort onset (0 before the first)", lung.time_since_onset),
     output_bool!("rig_on_stop", 24, "The plate rests on an end stop: the rig cannot deliver the patient's flow", on_stop),
     output_bool!("tracking_ok", 25, "False while the flow error exceeds monitor.flow_error for longer than monitor.flow_error_time", tracking_ok),
+    // ── per-breath outputs of the on-line analysis (docs/ventilation.md § On-line outputs) ──
+    output_int!("breath_count", 26, "Breaths the on-line analysis has made final (a breath is final at the next breath's start, a triggered one also once its effort's p_mus nadir is confirmed); the breath_* outputs below are that breath's and change only when this count does", breath.count),
+    output_discrete!("breath_vt_insp", 27, edge::ML, "Last final breath: inspired volume V(end of inspiration) − V(start), from the plate volume", breath.vt_insp),
+    output_discrete!("breath_vt_exp", 28, edge::ML, "Last final breath: expired volume V(end of inspiration) − V(next start)", breath.vt_exp),
+    output_discrete!("breath_pip", 29, units::HPA, "Last final breath: peak airway pressure over the inspiration", breath.pip),
+    output_discrete!("breath_peep", 30, units::HPA, "Last final breath: end-expiratory airway pressure before it (before the trigger dip of its effort)", breath.peep),
+    output_discrete!("breath_t_i", 31, units::SECOND, "Last final breath: inspiratory time T_i", breath.t_i),
+    output_discrete!("breath_trigger_delay", 32, units::SECOND, "Last final breath: effort onset → airway pressure above its pre-effort value + monitor threshold 0.5 hPa; 0 when not computable (untriggered or double-triggered breath)", breath.trigger_delay),
+    output_discrete!("breath_cycling_delay", 33, units::SECOND, "Last final breath: end of inspiration − end of the effort's neural inspiration (p_mus nadir), negative = premature; 0 when not computable (untriggered breath)", breath.cycling_delay),
+    output_int!("breath_asynchrony", 34, "Last final breath: asynchrony bit set, 0 synchronous; 1 double trigger, 2 auto-trigger, 4 premature cycling, 8 delayed cycling, 16 reverse trigger (docs/ventilation.md § Asynchrony)", breath.code),
+    output_discrete!("breath_asynchrony_index", 35, units::PERCENT, "Running asynchrony index over the final breaths: 100·(asynchronous breaths + their ineffective efforts)/(breaths + their ineffective efforts)", breath.asynchrony_index),
+    output_bool!("breath_triggered", 36, "Last final breath: an effort was in progress at its start (patient-triggered)", breath.triggered),
     // ── patient preset ────────────────────────────────────────────────────
     Variable {
         name: "patient", vr: 90, causality: Causality::Parameter, variability: Variability::Fixed,
@@ -422,6 +444,20 @@ pub static VARIABLES: &[Variable] = &[
     // ── rig monitor (fixed) ───────────────────────────────────────────────
     real!("monitor.flow_error", 700, Fixed, Some(units::L_PER_S), 0.001, 10.0, "Flow error |V̇* − V̇| above which the rig is not tracking", monitor.flow_error),
     real!("monitor.flow_error_time", 701, Fixed, Some(units::SECOND), 0.001, 10.0, "How long the flow error must last before tracking_ok turns false", monitor.flow_error_time),
+    Variable {
+        name: "monitor.breath_segment", vr: 702, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "Breath segmentation of the on-line analysis (breath_* outputs): flow (inspiratory flow; spontaneous breathing too) or pressure (the ventilator's pressure cycles); docs/ventilation.md",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| p.monitor.breath_segment.name().to_string(),
+            set: |p, v| {
+                p.monitor.breath_segment = SegmentOn::parse(v)
+                    .ok_or_else(|| UnknownName { what: "breath segmentation", value: v.to_string(), allowed: vec!["flow", "pressure"] })?;
+                Ok(())
+            },
+        },
+    },
     // ── nominal design model (fixed) ──────────────────────────────────────
     real!("plant.mass", 200, Fixed, Some(units::KG), 0.01, 100.0, "Design model: moving mass m", plant.mass),
     real!("plant.damping", 201, Fixed, Some(units::N_S_PER_M), 0.0, 1e4, "Design model: damping d", plant.damping),

@@ -287,3 +287,44 @@ fn a_breath_with_two_flags_is_one_asynchronous_cycle() {
     assert_eq!(flagged, 9);
     close(s.asynchrony_index.unwrap(), 100.0 * (1.0 + 9.0) / (9.0 + 1.0), 1e-12, "index ≤ 100 %");
 }
+
+/// The on-line monitor (the FMU's `breath_*` outputs) on the asynchrony
+/// scenario: known answers per breath, taken when the breath count changes.
+#[test]
+fn online_outputs_have_the_known_answers() {
+    use testlung::ventilation::BreathMonitor;
+    let mut m = BreathMonitor::new(Thresholds::default()).unwrap();
+    let mut seen = Vec::new();
+    for s in asynchrony_scenario().samples() {
+        let n = m.outputs().count;
+        m.push(&s);
+        if m.outputs().count != n {
+            assert_eq!(m.outputs().count, n + 1, "one breath at a time");
+            seen.push((s.t, m.outputs()));
+        }
+    }
+    assert_eq!(seen.len(), 9, "breath i is closed by the start at 36.1 s; the last one is incomplete");
+    let ti = [1.0, 1.0, 0.4, 0.65, 0.35, 1.0, 1.1, 1.0, 1.0];
+    let code = [0, 0, 4, 0, 1, 2, 8, 16, 0];
+    // running index (asynchronous breaths + ineffective efforts)/(breaths + ineffective efforts);
+    // the ineffective effort e is counted on d2 (the 5th breath)
+    let index = [0.0, 0.0, 1.0 / 3.0, 0.25, 3.0 / 6.0, 4.0 / 7.0, 5.0 / 8.0, 6.0 / 9.0, 6.0 / 10.0];
+    for (k, (t, o)) in seen.iter().enumerate() {
+        close(o.t_i, ti[k], 1e-9, "T_i");
+        close(o.pip, PINSP, 1e-9, "PIP");
+        close(o.peep, PEEP, 1e-9, "PEEP");
+        // 0.5 L/s over T_i, trapezoid: within one sample's volume
+        close(o.vt_insp, 0.5e-3 * ti[k], 0.5e-6, "Vt_insp");
+        assert_eq!(o.code, code[k], "breath {k} at {t}");
+        close(o.asynchrony_index, index[k], 1e-12, "running index");
+    }
+    let (a, c, d2, f, g) = (seen[0].1, seen[2].1, seen[4].1, seen[5].1, seen[6].1);
+    assert!(a.triggered && !f.triggered && d2.triggered);
+    close(a.trigger_delay, 1.1 - 1.001, 1e-9, "trigger delay");
+    close(a.cycling_delay, 0.1, 1e-9, "cycling delay");
+    close(c.cycling_delay, -0.5, 1e-9, "premature");
+    close(g.cycling_delay, 0.6, 1e-9, "delayed");
+    assert_eq!((d2.trigger_delay, f.trigger_delay, f.cycling_delay), (0.0, 0.0, 0.0), "not computable: 0");
+    // a breath becomes final at the next start (2nd breath: at 9.1 s, c's start)
+    close(seen[1].0, 9.1, 1e-9, "b is final when c starts");
+}

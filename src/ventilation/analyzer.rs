@@ -11,7 +11,7 @@
 //! trapezoid rule over the actual time stamps, and the interval
 //! [t_{k−1}, t_k] belongs to the phase of sample k−1.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::thresholds::{SegmentOn, ThresholdError, Thresholds};
 
@@ -33,7 +33,7 @@ pub struct VentSample {
 }
 
 /// Asynchrony flags of one breath (a bit set; docs/ventilation.md § Asynchrony).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Asynchrony(pub u8);
 
 impl Asynchrony {
@@ -61,7 +61,7 @@ impl Asynchrony {
 
 /// One complete breath, SI units. Patient-side fields are `None` without p_mus
 /// (or when not applicable, e.g. the trigger delay of an untriggered breath).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Breath {
     /// 0-based number of the breath.
     pub index: u64,
@@ -121,7 +121,7 @@ pub struct Breath {
 }
 
 /// Totals of a run. Means are over the complete breaths (`None` if none).
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Summary {
     pub samples: u64,
     pub duration: f64,
@@ -195,7 +195,7 @@ pub fn analyze(samples: &[VentSample], th: &Thresholds) -> Result<Analysis, Anal
     Ok(Analysis { breaths, summary })
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Phase {
     /// Before the first flow ≤ 0: a breath must not start mid-inspiration.
     Unarmed,
@@ -203,7 +203,7 @@ enum Phase {
     Exp,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum EffortState {
     Rest,
     Active,
@@ -212,7 +212,7 @@ enum EffortState {
 }
 
 /// The current effort's scalar state.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Effort {
     id: u64,
     onset: f64,
@@ -233,7 +233,7 @@ struct Effort {
 }
 
 /// The open breath's accumulators.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 struct Open {
     b: Breath,
     v_start: f64,
@@ -248,7 +248,7 @@ struct Open {
 }
 
 /// A completed breath waiting for its effort's neural end.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 struct Pending {
     b: Breath,
     effort_id: Option<u64>,
@@ -257,7 +257,7 @@ struct Pending {
 const QUEUE: usize = 16;
 
 /// Running sums behind the summary means.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 struct Mean {
     sum: f64,
     n: u64,
@@ -277,7 +277,7 @@ impl Mean {
 /// The streaming analyzer. Feed samples with [`Analyzer::push`]; each
 /// completed breath is handed to the callback once its metrics are final;
 /// [`Analyzer::finish`] flushes and returns the summary.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Analyzer {
     th: Thresholds,
     n: u64,
@@ -348,7 +348,8 @@ impl Analyzer {
             t_last_insp_end: f64::NEG_INFINITY,
             p_ref: 0.0,
             exp_p_max: f64::NEG_INFINITY,
-            exp_p_last: f64::NAN,
+            // (set when the analyzer arms, before any breath can start)
+            exp_p_last: 0.0,
             open: None,
             next_index: 0,
             effort_state: EffortState::Rest,
@@ -617,7 +618,7 @@ impl Analyzer {
             pip: s.p_aw,
             flow_insp_peak: s.flow,
             flow_exp_peak: 0.0,
-            peep: if self.exp_p_last.is_nan() { self.p_prev } else { self.exp_p_last },
+            peep: self.exp_p_last,
             ..Breath::default()
         };
         self.next_index += 1;

@@ -19,8 +19,10 @@
 
 mod analyzer;
 pub mod edge;
+pub mod online;
 mod thresholds;
 pub mod trace;
 
 pub use analyzer::{analyze, Analysis, AnalysisError, Analyzer, Asynchrony, Breath, Summary, VentSample};
+pub use online::{BreathMonitor, BreathOutputs};
 pub use thresholds::{SegmentOn, ThresholdError, Thresholds};

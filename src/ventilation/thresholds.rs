@@ -17,6 +17,14 @@ pub enum SegmentOn {
 }
 
 impl SegmentOn {
+    /// The name `parse` reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Flow => "flow",
+            Self::Pressure => "pressure",
+        }
+    }
+
     /// Parse `flow` or `pressure`.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
