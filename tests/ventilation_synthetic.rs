@@ -328,3 +328,28 @@ fn online_outputs_have_the_known_answers() {
     // a breath becomes final at the next start (2nd breath: at 9.1 s, c's start)
     close(seen[1].0, 9.1, 1e-9, "b is final when c starts");
 }
+
+/// A double-triggered breath that starts after its effort's nadir and ends
+/// after the next effort's onset is emitted when it ends, with its cycling
+/// delay (it waited in the queue until the end of the trace before, without one).
+#[test]
+fn a_breath_after_the_nadir_is_not_held_back() {
+    let sc = Scenario {
+        breaths: vec![vb(1.1, 1.3), vb(1.8, 2.0), vb(3.1, 4.1), vb(7.1, 8.1), vb(11.1, 11.5)],
+        efforts: vec![Effort::new(1.0, 0.5, 1.5), Effort::new(3.0, 1.0, 1.0), Effort::new(7.0, 1.0, 1.0)],
+        t_end: 12.0,
+        dt: 1e-3,
+    };
+    let mut a = Analyzer::new(Thresholds::default()).unwrap();
+    let mut at = Vec::new();
+    for s in sc.samples() {
+        a.push(&s, &mut |b| at.push((s.t, b))).unwrap();
+    }
+    let summary = a.finish(&mut |_| panic!("every breath was final before the end"));
+    assert_eq!(at.len(), 4);
+    assert_eq!(summary.unresolved_cycling, 0);
+    let (t, b) = at[1];
+    close(t, 3.1, 1e-9, "emitted at the next start");
+    close(b.cycling_delay.unwrap(), 2.0 - 1.5, 1e-9, "cycling delay");
+    assert!(b.asynchrony.has(Asynchrony::DOUBLE_TRIGGER) && b.asynchrony.has(Asynchrony::DELAYED_CYCLE));
+}

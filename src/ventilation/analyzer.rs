@@ -629,6 +629,10 @@ impl Analyzer {
             b.peep_intrinsic = Some(palv - self.p_prev);
         }
         let mut effort_id = None;
+        // A breath that starts after its effort's nadir was confirmed keeps
+        // the effort as it is now: a later onset replaces `self.effort`
+        // before this breath closes.
+        let mut snapshot = None;
         if self.has_p_mus {
             let active = self.effort_state == EffortState::Active;
             match (&mut self.effort, active) {
@@ -644,6 +648,7 @@ impl Analyzer {
                     b.triggered = Some(true);
                     b.effort_onset = Some(e.onset);
                     effort_id = Some(e.id);
+                    snapshot = e.nadir_confirmed.then_some(*e);
                 }
                 _ => {
                     b.triggered = Some(false);
@@ -656,7 +661,7 @@ impl Analyzer {
             }
         }
         self.phase = Phase::Insp;
-        self.open = Some(Open { b, v_start: self.v, effort_id, snapshot: None, ..Open::default() });
+        self.open = Some(Open { b, v_start: self.v, effort_id, snapshot, ..Open::default() });
     }
 
     fn close_breath(&mut self, o: Open, t_end: f64, out: &mut impl FnMut(Breath)) {

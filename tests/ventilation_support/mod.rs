@@ -159,7 +159,7 @@ impl Scenario {
     }
 }
 
-fn vb(start: f64, end: f64) -> VentBreath {
+pub fn vb(start: f64, end: f64) -> VentBreath {
     VentBreath { start, end, exp_flow_time: 0.08 }
 }
 

@@ -657,6 +657,57 @@ mod tests {
         }
     }
 
+    /// The per-breath outputs: at every communication point (step = Ts) they
+    /// are the core loop's, bit for bit, and the breaths they report are the
+    /// batch analysis of the loop's own samples (a square-wave airway
+    /// pressure, 20/min, on the default patient breathing at 15/min: triggered,
+    /// untriggered and asynchronous breaths).
+    #[test]
+    fn breath_outputs_are_the_analysis_of_the_own_trace() {
+        use testlung::ventilation::{analyze, Thresholds};
+        let mut i = running();
+        let p = Params::default();
+        let mut lp = ClosedLoop::from_params(&p).unwrap();
+        let names = [
+            "breath_vt_insp", "breath_vt_exp", "breath_pip", "breath_peep", "breath_t_i",
+            "breath_trigger_delay", "breath_cycling_delay", "breath_asynchrony_index",
+        ];
+        let reals: Vec<u32> = names.iter().map(|n| vr(n)).collect();
+        let ints = [vr("breath_count"), vr("breath_asynchrony")];
+        let (mut out, mut iout, mut bout) = (vec![0.0; reals.len()], [0i32; 2], [false]);
+        let (mut samples, mut reported) = (Vec::new(), Vec::new());
+        let p_of = |k: u64| if k % 3000 < 1000 { 15.0 } else { 5.0 };
+        for k in 0..30_000u64 {
+            assert_eq!(i.set::<f64>(&[vr("p_aw")], &[p_of(k)]), Status::Ok);
+            assert_eq!(i.get::<f64>(&reals, &mut out), Status::Ok);
+            assert_eq!(i.get::<i32>(&ints, &mut iout), Status::Ok);
+            assert_eq!(i.get::<bool>(&[vr("breath_triggered")], &mut bout), Status::Ok);
+            let s = lp.step(units::HPA.to_si(p_of(k)));
+            for (n, x) in names.iter().zip(&out) {
+                assert_eq!(*x, core::by_name(n).unwrap().output_real(&s).unwrap(), "{n}, k = {k}");
+            }
+            assert_eq!((iout[0] as u64, iout[1] as u8, bout[0]), (s.breath.count, s.breath.code, s.breath.triggered));
+            if reported.last().map_or(s.breath.count > 0, |b: &testlung::ventilation::BreathOutputs| b.count != s.breath.count) {
+                reported.push(s.breath);
+            }
+            samples.push(lp.analysed(&s));
+            // (a warning: the rig reaches its end stop on this patient at 15 hPa)
+            assert!(matches!(i.do_step(k as f64 * 1e-3, 1e-3), Status::Ok | Status::Warning));
+        }
+        assert!(!lp.breath_monitor().stopped());
+        let batch = analyze(&samples, &Thresholds::default()).unwrap();
+        assert!(reported.len() >= 8, "{} breaths", reported.len());
+        assert_eq!(batch.summary.unresolved_cycling, 0);
+        assert!(reported.iter().any(|b| b.code != 0) && reported.iter().any(|b| b.triggered));
+        for (j, (o, b)) in reported.iter().zip(&batch.breaths).enumerate() {
+            assert_eq!(o.count, j as u64 + 1);
+            assert_eq!((o.vt_insp, o.vt_exp, o.pip, o.peep, o.t_i), (b.vt_insp, b.vt_exp, b.pip, b.peep, b.t_i), "breath {j}");
+            assert_eq!(o.trigger_delay, b.trigger_delay_pressure.unwrap_or(0.0));
+            assert_eq!(o.cycling_delay, b.cycling_delay.unwrap_or(0.0));
+            assert_eq!((o.code, Some(o.triggered)), (b.asynchrony.0, b.triggered));
+        }
+    }
+
     #[test]
     fn off_grid_steps_keep_time_and_tick_count() {
         let mut i = running();
