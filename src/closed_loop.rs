@@ -168,6 +168,24 @@ pub struct Sample {
 }
 
 impl Sample {
+    /// What the breath analysis reads of this sample: the true airway
+    /// pressure, the measured flow, the plate volume A·h and, with a patient
+    /// model (`patient`; not for a replay), p_mus and the alveolar pressure
+    /// of compartment 1: the trace columns `p_aw`, `flow`, `volume`,
+    /// `p_mus`, `p_alv_1` that `testlung analyze` reads by default.
+    #[inline]
+    pub fn analysed(&self, patient: bool) -> VentSample {
+        let pat = |x: f64| if patient { Some(x) } else { None };
+        VentSample {
+            t: self.t,
+            p_aw: self.p_aw,
+            flow: self.meas.flow_m3ps,
+            volume: Some(self.volume),
+            p_mus: pat(self.lung.p_mus),
+            p_alv: pat(self.lung.p_alv[0]),
+        }
+    }
+
     /// The one `Command → Sample` path (the simulation and the runtime's
     /// log): the true airway pressure `p_aw` (Pa) and the sensors `meas` of
     /// step k, the controller's command `c`, the duty `u` actually written
@@ -631,14 +649,10 @@ impl ClosedLoop {
         s
     }
 
-    /// What the on-line analysis reads of a sample: the true airway
-    /// pressure, the measured flow, the plate volume A·h and, with a patient
-    /// model, p_mus and the alveolar pressure of compartment 1 (the trace
-    /// columns `p_aw`, `flow`, `volume`, `p_mus`, `p_alv_1`).
+    /// What the on-line analysis reads of a sample ([`Sample::analysed`]).
     #[inline]
     pub fn analysed(&self, s: &Sample) -> VentSample {
-        let pat = |x: f64| if self.patient { Some(x) } else { None };
-        VentSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: Some(s.volume), p_mus: pat(s.lung.p_mus), p_alv: pat(s.lung.p_alv[0]) }
+        s.analysed(self.patient)
     }
 
     /// The on-line breath analysis (its outputs are in every sample).

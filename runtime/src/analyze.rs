@@ -1,19 +1,20 @@
 //! `testlung analyze --trace FILE`: the ventilation analysis of any recorded
 //! trace (the project's `trace.csv`, an fmpy result CSV, an external export).
-//! Streams the file through the core's [`testlung::ventilation`] analyzer;
-//! writes `breaths.csv` (one row per breath, units in the header) and
-//! `summary.json`, and prints the summary table. Glue only.
+//! Streams the file through the core's [`testlung::ventilation`] analyzer
+//! ([`crate::breaths::Recorder`]); writes `breaths.csv` (one row per breath,
+//! units in the header), `summary.json` and the plots, and prints the
+//! summary table. Glue only.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context, Result};
-use testlung::files::write_atomic;
 use testlung::units::{self, Unit};
 use testlung::ventilation::edge::{self, FLOW_UNITS, PRESSURE_UNITS};
 use testlung::ventilation::trace::{ColumnMap, TraceOptions, TraceReader};
-use testlung::ventilation::{Analyzer, SegmentOn, Summary, Thresholds};
+use testlung::ventilation::{SegmentOn, Summary, Thresholds};
+
+use crate::breaths::Recorder;
 
 /// Options of `testlung analyze`.
 #[derive(clap::Args, Debug, Clone)]
@@ -44,62 +45,6 @@ pub struct AnalyzeArgs {
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
-}
-
-/// The samples and breaths of the plotted window (clinical units).
-#[derive(Default)]
-struct Window {
-    t_end: f64,
-    t: Vec<f64>,
-    p_aw: Vec<f64>,
-    flow: Vec<f64>,
-    volume: Vec<f64>,
-    p_mus: Vec<f64>,
-    /// (t_start, t_insp_end, effort onset) of the breaths inside the window.
-    breaths: Vec<(f64, f64, Option<f64>)>,
-}
-
-impl Window {
-    fn plot(&self, out: &Path) -> Result<Vec<PathBuf>> {
-        use crate::plot::{self, Panel, Series};
-        if self.t.len() < 2 {
-            return Ok(Vec::new());
-        }
-        let series = |label: &str, color, ys: &[f64]| Series {
-            label: label.into(),
-            color,
-            dashed: false,
-            points: self.t.iter().copied().zip(ys.iter().copied()).collect(),
-        };
-        // Markers: 1 during the ventilator's inspiration; 0.5 from effort onset to the breath start.
-        let (mut insp, mut trig) = (Vec::new(), Vec::new());
-        for &t in &self.t {
-            let i = self.breaths.iter().any(|&(s, e, _)| t >= s && t < e);
-            let g = self.breaths.iter().any(|&(s, _, o)| o.is_some_and(|o| t >= o && t < s));
-            insp.push(if i { 1.0 } else { 0.0 });
-            trig.push(if g { 0.5 } else { 0.0 });
-        }
-        let mut panels = vec![
-            Panel { y_label: "p_aw (hPa)".into(), series: vec![series("p_aw", plot::MEASURED, &self.p_aw)] },
-            Panel { y_label: "flow (L/s)".into(), series: vec![series("flow", plot::MEASURED, &self.flow)] },
-            Panel { y_label: "volume (L)".into(), series: vec![series("volume", plot::MEASURED, &self.volume)] },
-        ];
-        if !self.p_mus.is_empty() {
-            panels.push(Panel { y_label: "p_mus (hPa)".into(), series: vec![series("p_mus", plot::REFERENCE, &self.p_mus)] });
-        }
-        panels.push(Panel {
-            y_label: "markers".into(),
-            series: vec![series("inspiration", plot::MEASURED, &insp), series("effort onset → trigger", plot::REFERENCE, &trig)],
-        });
-        let files = plot::stacked(
-            &out.join("breaths_window"),
-            &format!("Breaths, first {:.0} s", self.t_end - self.t[0]),
-            "t (s)",
-            &panels,
-            (1400, 1100),
-        )?;
-        Ok(files.to_vec())
-    }
 }
 
 /// A settable threshold: key, unit at the edge, field accessor.
@@ -164,81 +109,25 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
     let file = File::open(&a.trace).with_context(|| format!("cannot open trace {}", a.trace.display()))?;
     let mut reader = TraceReader::new(file, &opts)
         .with_context(|| format!("trace {}", a.trace.display()))?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create output directory {}", a.out.display()))?;
-    let breaths_path = a.out.join("breaths.csv");
-    let tmp = a.out.join(".breaths.csv.partial");
-    let mut w = BufWriter::new(File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?);
-    writeln!(w, "{}", edge::header())?;
     if !(a.plot_seconds >= 0.0 && a.plot_seconds.is_finite() && a.plot_seconds <= 3600.0) {
         bail!("--plot-seconds {} is out of range: allowed 0 ≤ S ≤ 3600", a.plot_seconds);
     }
-    let mut an = Analyzer::new(th)?;
-    let mut io_err: Option<std::io::Error> = None;
-    let mut win = Window::default();
-    let t_first: std::cell::Cell<Option<f64>> = std::cell::Cell::new(None);
-    let mut win_breaths = Vec::new();
-    let mut write_row = |b: testlung::ventilation::Breath| {
-        if a.plot_seconds > 0.0 && t_first.get().is_some_and(|t0| b.t_start < t0 + a.plot_seconds) {
-            win_breaths.push((b.t_start, b.t_insp_end, if b.asynchrony.has(testlung::ventilation::Asynchrony::DOUBLE_TRIGGER) { None } else { b.effort_onset }));
-        }
-        if io_err.is_none() {
-            if let Err(e) = writeln!(w, "{}", edge::row(&b)) {
-                io_err = Some(e);
+    let mut rec = Recorder::new(&a.out, th, a.plot_seconds)?;
+    loop {
+        let s = match reader.next().with_context(|| format!("trace {}", a.trace.display())) {
+            Ok(Some(s)) => s,
+            Ok(None) => break,
+            Err(e) => {
+                rec.abort();
+                return Err(e);
             }
+        };
+        if let Err(e) = rec.push(&s) {
+            rec.abort();
+            bail!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1);
         }
-    };
-    let result: Result<Summary> = (|| {
-        while let Some(s) = reader.next().with_context(|| format!("trace {}", a.trace.display()))? {
-            let t0 = t_first.get().unwrap_or(s.t);
-            t_first.set(Some(t0));
-            if a.plot_seconds > 0.0 && s.t <= t0 + a.plot_seconds {
-                win.t_end = s.t;
-                win.t.push(s.t);
-                win.p_aw.push(units::to_hpa(s.p_aw));
-                win.flow.push(units::to_lps(s.flow));
-                win.volume.push(s.volume.map(units::to_litre).unwrap_or(f64::NAN));
-                if let Some(p) = s.p_mus {
-                    win.p_mus.push(units::to_hpa(p));
-                }
-            }
-            an.push(&s, &mut write_row).map_err(|e| anyhow!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1))?;
-        }
-        Ok(an.finish(&mut write_row))
-    })();
-    let summary = match result {
-        Ok(s) => s,
-        Err(e) => {
-            drop(w);
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
-        }
-    };
-    if let Some(e) = io_err {
-        bail!("writing {}: {e}", tmp.display());
     }
-    w.into_inner().map_err(|e| anyhow!("writing {}: {}", tmp.display(), e.error()))?.sync_all().ok();
-    std::fs::rename(&tmp, &breaths_path).with_context(|| format!("writing {}", breaths_path.display()))?;
-    let json = serde_json::to_string_pretty(&edge::summary_json(&summary))?;
-    write_summary(&a.out.join("summary.json"), &json)?;
-    if a.plot_seconds > 0.0 {
-        win.breaths = win_breaths;
-        // Volume integrated for the plot when the trace has none.
-        if win.volume.iter().all(|v| v.is_nan()) {
-            let mut v = 0.0;
-            for i in 0..win.t.len() {
-                if i > 0 {
-                    v += 0.5 * (win.flow[i] + win.flow[i - 1]) * (win.t[i] - win.t[i - 1]);
-                }
-                win.volume[i] = v;
-            }
-        }
-        win.plot(&a.out)?;
-    }
-    Ok(summary)
-}
-
-fn write_summary(path: &Path, json: &str) -> Result<()> {
-    write_atomic(path, json.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    Ok(rec.finish()?.summary)
 }
 
 /// The printed summary table (clinical units; `n/a` where not computable).

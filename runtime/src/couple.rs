@@ -2,12 +2,10 @@
 //! the in-process closed loop of the core's reference ventilator and the
 //! test lung ([`testlung::ventilator::couple`]), for fast studies. Writes the
 //! usual outputs of `simulate` (trace.csv, metrics.json, plots), the
-//! ventilator's events (`ventilator_events.csv`) and the ventilation
-//! analysis of the trace (`testlung analyze --segment pressure` on
-//! trace.csv: breaths.csv, summary.json, breaths_window plot), and prints
-//! the per-breath table and the summary. Glue only.
-
-use std::path::Path;
+//! ventilator's events (`ventilator_events.csv`) and the breath analysis
+//! of [`crate::breaths`] with pressure segmentation (`monitor.breath_segment`;
+//! breaths.csv, summary.json, the breath plots), and prints the per-breath
+//! table and the summary. Glue only.
 
 use anyhow::{bail, Context, Result};
 use testlung::closed_loop::ClosedLoop;
@@ -16,7 +14,7 @@ use testlung::files::write_atomic;
 use testlung::params::Params;
 use testlung::ventilator::{self, Event, Mode, VentParams, Ventilator};
 
-use crate::analyze::{self, AnalyzeArgs};
+use crate::analyze;
 use crate::simulate::{self, CommonArgs};
 
 /// `testlung simulate`'s options plus `--ventilator`.
@@ -61,6 +59,10 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
     v.validate()?;
     if !given.has("sim.p_aw") {
         p.sim.p_aw = v.peep;
+    }
+    if !given.has("monitor.breath_segment") {
+        // the ventilator's cycles (double triggering is a ventilator cycle)
+        p.monitor.breath_segment = testlung::ventilation::SegmentOn::Pressure;
     }
     if !given.has("reference.p_aw_max") {
         // the volume check before the run uses the pressure this ventilator will apply
@@ -111,48 +113,6 @@ pub fn events_csv(events: &[(f64, Event)]) -> String {
     s
 }
 
-/// A compact per-breath table from `breaths.csv` (selected columns, clinical units).
-pub fn breath_table(breaths_csv: &Path, max_rows: usize) -> Result<String> {
-    let text = std::fs::read_to_string(breaths_csv).with_context(|| format!("reading {}", breaths_csv.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').map(|h| h.split(" [").next().unwrap_or(h)).collect();
-    let cols = [
-        ("index", "#", 0),
-        ("t_start", "t_start/s", 3),
-        ("triggered", "trig", 0),
-        ("t_i", "T_i/s", 3),
-        ("vt_insp", "Vt_in/mL", 1),
-        ("vt_exp", "Vt_ex/mL", 1),
-        ("pip", "PIP/hPa", 2),
-        ("peep", "PEEP/hPa", 2),
-        ("trigger_delay_pressure", "trig_delay/ms", 1),
-        ("cycling_delay", "cyc_delay/ms", 1),
-        ("asynchrony", "asynchrony", 0),
-    ];
-    let idx: Vec<Option<usize>> = cols.iter().map(|(c, _, _)| header.iter().position(|h| h == c)).collect();
-    let mut t = String::new();
-    t += &cols.iter().map(|(_, h, _)| format!("{h:>13}")).collect::<Vec<_>>().join(" ");
-    t.push('\n');
-    for line in lines.take(max_rows) {
-        let cells: Vec<&str> = line.split(',').collect();
-        let row: Vec<String> = cols
-            .iter()
-            .zip(&idx)
-            .map(|((name, _, prec), i)| {
-                let cell = i.and_then(|i| cells.get(i)).copied().unwrap_or("");
-                let ms = name.contains("delay");
-                match cell.parse::<f64>() {
-                    Ok(x) if *name != "asynchrony" => format!("{:>13.*}", *prec, if ms { 1e3 * x } else { x }),
-                    _ => format!("{:>13}", if cell.is_empty() { "-" } else { cell }),
-                }
-            })
-            .collect();
-        t += &row.join(" ");
-        t.push('\n');
-    }
-    Ok(t)
-}
-
 /// `testlung simulate --ventilator MODE`.
 pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     if a.controller_file.is_some() {
@@ -173,24 +133,12 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     let ev = a.out.join("ventilator_events.csv");
     write_atomic(&ev, events_csv(&events).as_bytes()).with_context(|| format!("writing {}", ev.display()))?;
     files.push(ev);
-    let an = AnalyzeArgs {
-        trace: a.out.join("trace.csv"),
-        columns: None,
-        flow_unit: None,
-        pressure_unit: None,
-        segment: "pressure".into(),
-        threshold: Vec::new(),
-        plot_seconds: 30.0,
-        out: a.out.clone(),
-    };
-    let summary = analyze::analyze_file(&an)?;
     let n_trig = events.iter().filter(|(_, e)| *e == Event::BreathStart { triggered: true }).count();
     let n_mand = events.iter().filter(|(_, e)| *e == Event::BreathStart { triggered: false }).count();
     out!("ventilator: {} breaths ({n_trig} triggered, {n_mand} mandatory)", n_trig + n_mand);
-    outp!("{}", breath_table(&a.out.join("breaths.csv"), 20)?);
+    outp!("{}", crate::breaths::table(&a.out.join("breaths.csv"), 20)?);
+    let summary = crate::breaths::summary_of(&r)?;
     outp!("{}", analyze::table(&summary));
-    files.push(a.out.join("breaths.csv"));
-    files.push(a.out.join("summary.json"));
     for f in files {
         out!("wrote {}", f.display());
     }

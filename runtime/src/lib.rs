@@ -21,6 +21,8 @@ macro_rules! outp {
 }
 
 pub mod analyze;
+pub mod breath_plot;
+pub mod breaths;
 pub mod couple;
 pub mod identify;
 pub mod patients;

@@ -1,7 +1,8 @@
 //! `testlung simulate` and `testlung experiment lung-model|replay`: run the
 //! core's closed loop on the virtual rig, print the metrics, write
-//! `trace.csv`, `metrics.json`, plots (Fig. 9 and 10 style) and, for the
-//! experiments, `report.md` next to the paper's numbers.
+//! `trace.csv`, `metrics.json`, plots (Fig. 9 and 10 style), the breath
+//! analysis ([`crate::breaths`]) and, for the experiments, `report.md` next
+//! to the paper's numbers.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -200,6 +201,7 @@ pub fn write_outputs(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
     write_atomic(&metrics, json.as_bytes()).with_context(|| format!("writing {}", metrics.display()))?;
     written.push(metrics);
     written.extend(plot_run(out, r)?);
+    written.extend(crate::breaths::write_result(out, r)?);
     Ok(written)
 }
 
@@ -403,6 +405,7 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     out!("{report}");
     let mut files = write_outputs(&a.out, &r)?;
     let rp = a.out.join("report.md");
+    let report = report + &crate::breaths::report_section(&a.out, 30)?;
     write_atomic(&rp, report.as_bytes()).with_context(|| format!("writing {}", rp.display()))?;
     files.push(rp);
     for f in files {

@@ -350,3 +350,56 @@ def test_fmu_pressure_support_double_triggering(tmp_path):
         n_trig, s = results[name]
         assert n_trig == s["efforts"], (name, n_trig)
         assert s["asynchrony"]["double_triggers"] == 0, (name, s)
+
+
+def test_fmu_breath_outputs_are_the_breaths_of_analyze(tmp_path):
+    """TestLung.fmu's on-line per-breath outputs (breath_*; docs/ventilation.md
+    § On-line outputs) against `testlung analyze` on the trace of the same run
+    (its inputs and outputs at every 1 ms communication point), and that trace
+    against the numpy reference above. The running asynchrony index is
+    recomputed here from the breaths.csv rows."""
+    lung = Slave("lung").init(monitor__breath_segment="pressure")
+    vent = PressureSupport(peep=5.0, support=4.0, trigger_flow=0.1, cycle_fraction=0.25, min_insp=0.0,
+                           refractory=0.3)
+    reals = ["breath_vt_insp", "breath_vt_exp", "breath_pip", "breath_peep", "breath_t_i",
+             "breath_trigger_delay", "breath_cycling_delay", "breath_asynchrony_index"]
+    rvr = [lung.vr[n] for n in reals]
+    ivr = [lung.vr["breath_count"], lung.vr["breath_asynchrony"]]
+    bvr = [lung.vr["breath_triggered"]]
+    dt, rows, seen = 1e-3, [], []
+    for k in range(30_000):
+        t = k * dt
+        pa = vent.pressure(t)
+        lung.set(p_aw=pa)
+        f, vol, pmus, palv = lung.get("flow", "volume", "p_mus", "p_alv_1")
+        vent.update(t, f)
+        rows.append((t, pa, f, vol, pmus, palv))
+        count, code = lung.fmu.getInteger(ivr)
+        if count > len(seen):
+            assert count == len(seen) + 1, (t, count)
+            seen.append((t, code, bool(lung.fmu.getBoolean(bvr)[0]), *lung.fmu.getReal(rvr)))
+        lung.step(dt)
+    lung.close()
+    path = tmp_path / "fmu.csv"
+    write_csv(path, ["time", "p_aw", "flow", "volume", "p_mus", "p_alv_1"], list(zip(*rows)))
+    recs, summary = run_analyze(path, tmp_path / "an", "--segment", "pressure")
+    t, pa, q, vol, pm, _ = np.array(rows).T
+    compare(recs, summary, reference(t, pa, q, pm=pm, v=vol, rule="pressure"), with_patient=True)
+    # every breath final before the run's end is reported (analyze also flushes the ones still pending at the end)
+    assert 10 <= len(seen) <= len(recs) <= len(seen) + 2, (len(seen), len(recs))
+    assert any(s[1] != 0 for s in seen) and any(s[2] for s in seen), "the run has asynchrony and triggered breaths"
+    n_async = n_ineff = 0
+    for j, (s, r) in enumerate(zip(seen, recs)):
+        _, code, trig, vti, vte, pip, peep, ti, td, cd, ai = s
+        assert vti == pytest.approx(num(r["vt_insp"]), rel=1e-9), (j, s, r)
+        assert vte == pytest.approx(num(r["vt_exp"]), rel=1e-9, abs=1e-9)
+        assert pip == pytest.approx(num(r["pip"]), rel=1e-12)
+        assert peep == pytest.approx(num(r["peep"]), rel=1e-12)
+        assert ti == pytest.approx(num(r["t_i"]), abs=1e-12)
+        assert td == pytest.approx(num(r["trigger_delay_pressure"]) or 0.0, abs=1e-12)
+        assert cd == pytest.approx(num(r["cycling_delay"]) or 0.0, abs=1e-12)
+        assert code == int(num(r["asynchrony_code"])) and trig == (num(r["triggered"]) == 1.0)
+        # the running index after breath j, from the rows
+        n_async += code != 0
+        n_ineff += int(num(r["ineffective_efforts"]))
+        assert ai == pytest.approx(100.0 * (n_async + n_ineff) / (j + 1 + n_ineff), abs=1e-9)

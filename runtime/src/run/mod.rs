@@ -667,7 +667,8 @@ pub fn identification_fit(log: &Path, params: &Params, skip: usize) -> Result<te
 /// Metrics and `simulate`'s plots over a finished run log, from the end of
 /// the arming phase (`skip` rows) on: printed, and written to
 /// `<log stem>_report/` (metrics.json, flow_height, overview, breath as SVG
-/// and PNG).
+/// and PNG; breaths.csv, summary.json and the breath plots of
+/// [`crate::breaths`]).
 fn after_run_metrics(log: &Path, params: &Params, skip: usize) -> Result<()> {
     let text = std::fs::read_to_string(log).with_context(|| format!("reading the log {}", log.display()))?;
     let mut trace = testlung::experiment::parse_trace_csv(&text).map_err(|e| anyhow::anyhow!("log {}: {e}", log.display()))?;
@@ -685,6 +686,7 @@ fn after_run_metrics(log: &Path, params: &Params, skip: usize) -> Result<()> {
     let json = serde_json::to_string_pretty(&result.metrics.to_json())?;
     testlung::files::write_atomic(&dir.join("metrics.json"), json.as_bytes())?;
     crate::simulate::plot_run(&dir, &result)?;
-    out!("  metrics and plots: {}/", dir.display());
+    crate::breaths::write_result(&dir, &result)?;
+    out!("  metrics, plots and breaths.csv: {}/", dir.display());
     Ok(())
 }
