@@ -53,6 +53,33 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
+    // The on-line analysis inside the closed loop (the FMU's breath_*
+    // outputs): the default loop's step with the analysis on and off, side
+    // by side, alternating, and the analyzer alone on the loop's own stream.
+    let p = testlung::params::Params::default();
+    let mut g = c.benchmark_group("online");
+    let mut on = testlung::closed_loop::ClosedLoop::from_params(&p).unwrap();
+    let mut off = on.clone();
+    off.set_breath_analysis(false);
+    let stream: Vec<VentSample> = {
+        let mut lp = on.clone();
+        (0..60_000).map(|_| { let s = lp.step(500.0); lp.analysed(&s) }).collect()
+    };
+    for round in 0..2 {
+        g.bench_function(format!("closed_loop_step_analysis_on/{round}"), |b| b.iter(|| black_box(on.step(black_box(500.0)).breath.count)));
+        g.bench_function(format!("closed_loop_step_analysis_off/{round}"), |b| b.iter(|| black_box(off.step(black_box(500.0)).breath.count)));
+    }
+    g.throughput(Throughput::Elements(stream.len() as u64));
+    g.bench_function("breath_monitor_push_on_the_loop_stream", |b| {
+        b.iter(|| {
+            let mut m = testlung::ventilation::BreathMonitor::new(Thresholds::default()).unwrap();
+            for s in &stream {
+                m.push(black_box(s));
+            }
+            m.outputs().count
+        })
+    });
+    g.finish();
     // The machine may be shared: also report throughput per second of this
     // thread's own CPU time (/proc/thread-self/schedstat, ns on CPU).
     for (name, tr) in [("analyzer_flow_only", &plain), ("analyzer_with_p_mus", &patient)] {

@@ -540,6 +540,9 @@ pub struct ClosedLoop {
     /// Whether the reference is a patient model (p_mus and p_alv are
     /// analysed) or a replay (no patient side).
     patient: bool,
+    /// The on-line analysis is switched off ([`ClosedLoop::set_breath_analysis`]).
+    #[serde(default)]
+    breath_off: bool,
 }
 
 impl ClosedLoop {
@@ -563,6 +566,7 @@ impl ClosedLoop {
             monitor: BreathMonitor::new(Thresholds { segment_on: m.breath_segment, ..Thresholds::default() })
 ?,
             patient,
+            breath_off: false,
         })
     }
 
@@ -660,6 +664,13 @@ impl ClosedLoop {
         &self.monitor
     }
 
+    /// Switch the on-line breath analysis on (the default) or off (its
+    /// outputs then stay where they are; the cost it adds per step is the
+    /// difference, `cargo bench --bench ventilation`).
+    pub fn set_breath_analysis(&mut self, on: bool) {
+        self.breath_off = !on;
+    }
+
     /// Steps in a row, this one included, with the true flow off the
     /// reference by more than the monitor's threshold.
     #[inline]
@@ -686,8 +697,10 @@ impl ClosedLoop {
         let c = self.ctrl.step(&meas);
         let s = self.sample(p_aw, meas, &c);
         self.track_bad = self.track_run(&s);
-        let v = self.analysed(&s);
-        self.monitor.push(&v);
+        if !self.breath_off {
+            let v = self.analysed(&s);
+            self.monitor.push(&v);
+        }
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;
             // No mechanics; the sensor errors still advance.

@@ -10,7 +10,7 @@
 //! Units: an explicit option (flow/pressure) wins, else the header's
 //! `[unit]`, else L/s, hPa, L; time is in s.
 
-use std::io::Read;
+use std::io::{BufRead, BufReader, Read};
 
 use crate::units::{self, Unit};
 
@@ -75,12 +75,18 @@ pub enum TraceError {
     Empty,
 }
 
-/// The streaming reader.
+/// The streaming reader. Rows are split at commas byte by byte (a row
+/// with a quote character goes through a quote-aware split); only the
+/// mapped columns are parsed.
 pub struct TraceReader<R: Read> {
-    rdr: csv::Reader<R>,
-    rec: csv::ByteRecord,
+    rdr: BufReader<R>,
+    line: Vec<u8>,
+    /// 1-based number of the line in `line`.
+    line_no: u64,
     /// Column index and SI factor per role (None: absent).
     cols: [Option<(usize, f64)>; 6],
+    /// Per column index up to the last mapped one: the role it plays.
+    role_of: Vec<Option<usize>>,
     names: [String; 6],
     t_prev: f64,
     rows: u64,
@@ -94,17 +100,48 @@ fn split_header(cell: &str) -> (&str, Option<&str>) {
     }
 }
 
+/// Split one CSV line (no line break) into its cells, honouring double
+/// quotes (`"a,b"` is one cell, `""` inside quotes is a quote).
+fn split_quoted(line: &[u8]) -> Vec<Vec<u8>> {
+    let mut cells = vec![Vec::new()];
+    let mut quoted = false;
+    let mut i = 0;
+    while i < line.len() {
+        let b = line[i];
+        let cur = cells.len() - 1;
+        match (b, quoted) {
+            (b'"', true) if line.get(i + 1) == Some(&b'"') => {
+                cells[cur].push(b'"');
+                i += 1;
+            }
+            (b'"', _) => quoted = !quoted,
+            (b',', false) => cells.push(Vec::new()),
+            _ => cells[cur].push(b),
+        }
+        i += 1;
+    }
+    cells
+}
+
+/// Strip the line break (`\n` or `\r\n`).
+fn chomp(line: &[u8]) -> &[u8] {
+    let line = line.strip_suffix(b"\n").unwrap_or(line);
+    line.strip_suffix(b"\r").unwrap_or(line)
+}
+
 impl<R: Read> TraceReader<R> {
     /// Read the header and resolve the columns and their units.
     pub fn new(input: R, opts: &TraceOptions) -> Result<Self, TraceError> {
-        let mut rdr =
-            csv::ReaderBuilder::new().has_headers(false).flexible(true).buffer_capacity(1 << 20).from_reader(input);
-        let mut head = csv::StringRecord::new();
-        match rdr.read_record(&mut head) {
-            Ok(true) => {}
-            Ok(false) => return Err(TraceError::Empty),
-            Err(e) => return Err(TraceError::Csv { line: 1, message: e.to_string() }),
+        let mut rdr = BufReader::with_capacity(1 << 20, input);
+        let mut line = Vec::with_capacity(256);
+        let n = rdr.read_until(b'\n', &mut line).map_err(|e| TraceError::Csv { line: 1, message: e.to_string() })?;
+        if n == 0 {
+            return Err(TraceError::Empty);
         }
+        let head: Vec<String> = split_quoted(chomp(&line))
+            .into_iter()
+            .map(|c| String::from_utf8(c).map_err(|e| TraceError::Csv { line: 1, message: format!("the header is not UTF-8: {e}") }))
+            .collect::<Result<_, _>>()?;
         let cells: Vec<(String, Option<String>)> =
             head.iter().map(|c| split_header(c)).map(|(n, u)| (n.to_string(), u.map(str::to_string))).collect();
         let available = cells.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ");
@@ -158,7 +195,14 @@ impl<R: Read> TraceReader<R> {
             cols[i] = Some((idx, unit.factor));
             names[i] = name.clone();
         }
-        Ok(Self { rdr, rec: csv::ByteRecord::new(), cols, names, t_prev: f64::NEG_INFINITY, rows: 0 })
+        let last = cols.iter().flatten().map(|c| c.0).max().unwrap_or(0);
+        let mut role_of = vec![None; last + 1];
+        for (role, c) in cols.iter().enumerate() {
+            if let Some((idx, _)) = c {
+                role_of[*idx] = Some(role);
+            }
+        }
+        Ok(Self { rdr, line, line_no: 1, cols, role_of, names, t_prev: f64::NEG_INFINITY, rows: 0 })
     }
 
     /// Whether a role's column is present (by [`ROLES`] index).
@@ -175,34 +219,68 @@ impl<R: Read> TraceReader<R> {
     #[allow(clippy::should_implement_trait)]
     pub fn next(&mut self) -> Result<Option<VentSample>, TraceError> {
         loop {
-            let ok = self.rdr.read_byte_record(&mut self.rec).map_err(|e| TraceError::Csv {
-                line: e.position().map(|p| p.line()).unwrap_or(0),
-                message: e.to_string(),
-            })?;
-            if !ok {
+            self.line.clear();
+            let n = self
+                .rdr
+                .read_until(b'\n', &mut self.line)
+                .map_err(|e| TraceError::Csv { line: self.line_no + 1, message: e.to_string() })?;
+            if n == 0 {
                 return Ok(None);
             }
-            if self.rec.len() == 1 && self.rec[0].iter().all(u8::is_ascii_whitespace) {
-                continue;
+            self.line_no += 1;
+            if !self.line.iter().all(u8::is_ascii_whitespace) {
+                break;
             }
-            break;
         }
-        let line = self.rec.position().map(|p| p.line()).unwrap_or(0);
+        let line_no = self.line_no;
         let mut v = [0.0f64; 6];
-        for (i, c) in self.cols.iter().enumerate() {
-            if let Some((idx, factor)) = *c {
-                let cell = self.rec.get(idx).unwrap_or(b"");
-                let x = parse_f64(cell).ok_or_else(|| TraceError::NonNumeric {
-                    line,
-                    column: self.names[i].clone(),
-                    cell: String::from_utf8_lossy(cell).into_owned(),
-                })?;
-                v[i] = x * factor;
+        let mut seen = 0usize;
+        let mut bad: Option<(usize, Vec<u8>)> = None;
+        let row = chomp(&self.line);
+        let (cols, role_of) = (&self.cols, &self.role_of);
+        // false: stop (an error, or past the last mapped column)
+        let mut take = |idx: usize, cell: &[u8]| -> bool {
+            if let Some(Some(role)) = role_of.get(idx) {
+                match parse_f64(cell) {
+                    Some(x) => v[*role] = x * cols[*role].map_or(1.0, |c| c.1),
+                    None => {
+                        bad = Some((*role, cell.to_vec()));
+                        return false;
+                    }
+                }
+                seen += 1;
             }
+            idx + 1 < role_of.len()
+        };
+        if row.contains(&b'"') {
+            for (idx, cell) in split_quoted(row).iter().enumerate() {
+                if !take(idx, cell) {
+                    break;
+                }
+            }
+        } else {
+            for (idx, cell) in row.split(|&b| b == b',').enumerate() {
+                if !take(idx, cell) {
+                    break;
+                }
+            }
+        }
+        if bad.is_none() && seen < cols.iter().flatten().count() {
+            // a short row: the first mapped column it lacks
+            let present = row.split(|&b| b == b',').count();
+            let role = (0..6).find(|&r| cols[r].is_some_and(|c| c.0 >= present)).unwrap_or(0);
+            bad = Some((role, Vec::new()));
+        }
+        if let Some((role, cell)) = bad {
+            return Err(TraceError::NonNumeric {
+                line: line_no,
+                column: self.names[role].clone(),
+                cell: String::from_utf8_lossy(&cell).into_owned(),
+            });
         }
         // (values are finite here, so `<=` is the negation of `>`)
         if v[0] <= self.t_prev {
-            return Err(TraceError::NonMonotonic { line, column: self.names[0].clone(), t: v[0], prev: self.t_prev });
+            return Err(TraceError::NonMonotonic { line: line_no, column: self.names[0].clone(), t: v[0], prev: self.t_prev });
         }
         self.t_prev = v[0];
         self.rows += 1;
