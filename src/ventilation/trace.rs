@@ -290,10 +290,101 @@ impl<R: Read> TraceReader<R> {
 }
 
 /// Parse a finite decimal number from a cell (surrounding blanks allowed).
+/// Plain decimals (`-12.345`, at most 19 digits, at most 22 after the
+/// point) take [`simple_decimal`]; anything else (exponents, long
+/// mantissas) goes to the standard library's parser. Both round correctly,
+/// so the result is the same.
+#[inline]
 fn parse_f64(cell: &[u8]) -> Option<f64> {
+    if let Some(x) = simple_decimal(cell) {
+        return Some(x);
+    }
     let s = std::str::from_utf8(cell).ok()?;
     let blank = |b: Option<&u8>| b.is_some_and(u8::is_ascii_whitespace);
     let s = if blank(cell.first()) || blank(cell.last()) { s.trim() } else { s };
     let x: f64 = s.parse().ok()?;
     x.is_finite().then_some(x)
+}
+
+/// Powers of ten exactly representable in f64.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// `[-+]digits[.digits]` with an integer mantissa m < 2^53 and at most 22
+/// decimals d: m / 10^d, one correctly rounded IEEE division of two exact
+/// values, i.e. the correctly rounded decimal (Clinger's fast path). `None`
+/// for any other form.
+#[inline]
+fn simple_decimal(cell: &[u8]) -> Option<f64> {
+    let (neg, digits) = match cell.first()? {
+        b'-' => (true, &cell[1..]),
+        b'+' => (false, &cell[1..]),
+        _ => (false, cell),
+    };
+    let mut m: u64 = 0;
+    let (mut n, mut frac, mut point) = (0u32, 0usize, false);
+    for &b in digits {
+        match b {
+            b'0'..=b'9' => {
+                if n >= 19 {
+                    return None;
+                }
+                m = m * 10 + (b - b'0') as u64;
+                // leading zeros do not count towards the 19 digits
+                n += (m != 0) as u32;
+                frac += point as usize;
+            }
+            b'.' if !point => point = true,
+            _ => return None,
+        }
+    }
+    let intlen = digits.len() - point as usize;
+    if intlen == 0 || frac > 22 || m >= 1 << 53 {
+        return None;
+    }
+    let x = m as f64 / POW10[frac];
+    Some(if neg { -x } else { x })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fast path gives the standard library's value bit for bit, and
+    /// declines what it cannot do exactly.
+    #[test]
+    fn simple_decimals_round_like_the_standard_parser() {
+        let mut r: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            r ^= r << 13;
+            r ^= r >> 7;
+            r ^= r << 17;
+            r
+        };
+        let mut fast = 0;
+        for _ in 0..200_000 {
+            let int = next() % 10u64.pow((next() % 8) as u32 + 1);
+            let dec = (next() % 12) as usize;
+            let fr = next() % 10u64.pow(dec as u32);
+            let sign = if next() % 2 == 0 { "-" } else { "" };
+            let s = if dec == 0 { format!("{sign}{int}") } else { format!("{sign}{int}.{fr:0dec$}") };
+            let want: f64 = s.parse().unwrap();
+            if let Some(x) = simple_decimal(s.as_bytes()) {
+                fast += 1;
+                assert_eq!(x.to_bits(), want.to_bits(), "{s}");
+            }
+            assert_eq!(parse_f64(s.as_bytes()).map(f64::to_bits), Some(want.to_bits()), "{s}");
+        }
+        assert!(fast > 150_000, "{fast}");
+        for s in ["", "-", ".", "1e3", "1.2.3", "0x10", "nan", "inf", " 1", "1 ", "12345678901234567890", "9007199254740993"] {
+            assert_eq!(simple_decimal(s.as_bytes()), None, "{s}");
+        }
+        assert_eq!(parse_f64(b" 1.5 "), Some(1.5));
+        assert_eq!(parse_f64(b"1e3"), Some(1000.0));
+        assert_eq!(parse_f64(b"inf"), None);
+        assert_eq!(simple_decimal(b"-0.000"), Some(-0.0));
+        assert_eq!(simple_decimal(b"5."), Some(5.0));
+    }
 }
