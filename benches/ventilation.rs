@@ -80,6 +80,29 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.finish();
+    // The closed-loop step with the analysis on and off in this thread's CPU
+    // time, alternating blocks of 500 000 steps (the machine may be shared).
+    if cpu_ns().is_some() {
+        let mut on = testlung::closed_loop::ClosedLoop::from_params(&p).unwrap();
+        let mut off = on.clone();
+        off.set_breath_analysis(false);
+        let n = 500_000u64;
+        let mut block = |lp: &mut testlung::closed_loop::ClosedLoop| {
+            let c0 = cpu_ns().unwrap_or(0);
+            for _ in 0..n {
+                black_box(lp.step(black_box(500.0)).breath.count);
+            }
+            (cpu_ns().unwrap_or(0) - c0) as f64 / n as f64
+        };
+        let mut d = Vec::new();
+        for round in 0..4 {
+            let (a, b) = (block(&mut on), block(&mut off));
+            d.push(a - b);
+            println!("online/closed_loop_step CPU round {round}: analysis on {a:.1} ns, off {b:.1} ns, added {:.1} ns", a - b);
+        }
+        d.sort_by(f64::total_cmp);
+        println!("online/closed_loop_step CPU: added per step min {:.1} / median {:.1} / max {:.1} ns", d[0], d[d.len() / 2], d[d.len() - 1]);
+    }
     // The machine may be shared: also report throughput per second of this
     // thread's own CPU time (/proc/thread-self/schedstat, ns on CPU).
     for (name, tr) in [("analyzer_flow_only", &plain), ("analyzer_with_p_mus", &patient)] {
