@@ -222,3 +222,63 @@ fn a_partial_log_is_read_and_said_to_be_partial() {
         assert_eq!(stdout.contains("PARTIAL log"), name.ends_with(".partial"), "{name}: {stdout}");
     }
 }
+
+/// `experiment lung-model` writes the breath analysis of its own samples:
+/// breaths.csv equals `testlung analyze` of its trace.csv (to the rounding of
+/// the trace's decimal columns), the trace's `breath_*` columns (the on-line
+/// analysis) step to each breath's values when it becomes final, and
+/// report.md ends with the per-breath section.
+#[test]
+fn runs_write_the_breaths_of_their_own_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("exp");
+    let o = Command::new(bin())
+        .args(["experiment", "lung-model", "--duration", "20", "--out", sim.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["breaths.csv", "summary.json", "breaths_window.svg", "breaths_bars.png"] {
+        assert!(sim.join(f).exists(), "{f}");
+    }
+    let report = std::fs::read_to_string(sim.join("report.md")).unwrap();
+    assert!(report.contains("## Breaths") && report.contains("| # | t_start/s |"), "{report}");
+    let an = analyze_patient(&dir, &sim.join("trace.csv"));
+    let ((h1, own), (_, again)) = (read_breaths(&sim), read_breaths(&an));
+    assert!(own.len() >= 4, "{} breaths in 20 s at 15/min", own.len());
+    assert_eq!(own.len(), again.len());
+    for (a, b) in own.iter().zip(&again) {
+        for (x, y) in a.iter().zip(b) {
+            match (x, y) {
+                (Some(x), Some(y)) => assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{x} vs {y}"),
+                _ => assert_eq!(x.is_some(), y.is_some()),
+            }
+        }
+    }
+    // the on-line columns of trace.csv
+    let text = std::fs::read_to_string(sim.join("trace.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let (cc, cv, ct) = (col(&head, "breath_count"), col(&head, "breath_vt_insp"), col(&head, "breath_t_i"));
+    let (vt, ti) = (col(&h1, "vt_insp"), col(&h1, "t_i"));
+    let mut last = 0usize;
+    for l in lines {
+        let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let n = c[cc] as usize;
+        if n != last {
+            assert_eq!(n, last + 1);
+            let row = &own[n - 1];
+            assert!((c[cv] - row[vt].unwrap()).abs() <= 1e-9 * c[cv].abs(), "breath {n}: {} vs {:?}", c[cv], row[vt]);
+            assert!((c[ct] - row[ti].unwrap()).abs() <= 1e-9, "breath {n}");
+            last = n;
+        }
+    }
+    assert!(last + 2 >= own.len() && last > 0, "{last} of {}", own.len());
+}
+
+fn analyze_patient(dir: &tempfile::TempDir, trace: &Path) -> PathBuf {
+    let out = dir.path().join("an");
+    let (code, stdout, stderr) = run(&["--trace", trace.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(stdout.contains("patient side: yes"), "{stdout}");
+    out
+}
