@@ -364,6 +364,14 @@ Rounding to the nearest tick makes the FMU immune to a master's accumulated roun
 have none (they are the rig's state), so coupling with a ventilator forms no algebraic loop.</li>\n",
         DIRECT_FEEDTHROUGH.iter().map(|n| format!("<code>{n}</code>")).collect::<Vec<_>>().join(", ")
     );
+    h += "<li><b>Per-breath outputs.</b> <code>breath_count</code>, <code>breath_vt_insp</code>, <code>breath_vt_exp</code>, \
+<code>breath_pip</code>, <code>breath_peep</code>, <code>breath_t_i</code>, <code>breath_trigger_delay</code>, \
+<code>breath_cycling_delay</code>, <code>breath_asynchrony</code> (bit set: 1 double trigger, 2 auto-trigger, 4 premature \
+cycling, 8 delayed cycling, 16 reverse trigger), <code>breath_asynchrony_index</code> and <code>breath_triggered</code> are the \
+on-line breath analysis of the FMU's own p_aw, flow, volume and p_mus (segmentation <code>monitor.breath_segment</code>): the \
+values of the last breath made final, updated when the next breath starts (a triggered breath also waits for its effort's \
+p_mus nadir); 0 where not computable. They equal that breath's row of <code>testlung analyze</code> on the same trace \
+(docs/ventilation.md).</li>\n";
     h += "<li><b>Parameters.</b> <em>Fixed</em> parameters (design model, rig, controller, reference, Ts) are set before \
 <code>fmi2ExitInitializationMode</code>, where the closed loop is rebuilt and the H∞ controller re-synthesized. \
 <em>Tunable</em> parameters (lung mechanics and effort) may change during the run; the next control step uses them. \
