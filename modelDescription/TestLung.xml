@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{70d27290-34ac-0205-4956-7c8abe5b245e}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{d93019eb-1197-60e4-4ac5-0530705ace1d}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
@@ -181,7 +181,7 @@
     <ScalarVariable name="breath_t_i" valueReference="31" description="Last final breath: inspiratory time T_i" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
-    <ScalarVariable name="breath_trigger_delay" valueReference="32" description="Last final breath: effort onset → airway pressure above its pre-effort value + monitor threshold 0.5 hPa; 0 when not computable (untriggered or double-triggered breath)" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="breath_trigger_delay" valueReference="32" description="Last final breath: effort onset → the first sample with p_aw above its pre-effort value + 0.5 hPa; 0 when not computable (untriggered or double-triggered breath)" causality="output" variability="discrete" initial="calculated">
       <Real unit="s"/>
     </ScalarVariable>
     <ScalarVariable name="breath_cycling_delay" valueReference="33" description="Last final breath: end of inspiration − end of the effort&apos;s neural inspiration (p_mus nadir), negative = premature; 0 when not computable (untriggered breath)" causality="output" variability="discrete" initial="calculated">

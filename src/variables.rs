@@ -366,7 +366,7 @@ pub static VARIABLES: &[Variable] = &[
     output_discrete!("breath_pip", 29, units::HPA, "Last final breath: peak airway pressure over the inspiration", breath.pip),
     output_discrete!("breath_peep", 30, units::HPA, "Last final breath: end-expiratory airway pressure before it (before the trigger dip of its effort)", breath.peep),
     output_discrete!("breath_t_i", 31, units::SECOND, "Last final breath: inspiratory time T_i", breath.t_i),
-    output_discrete!("breath_trigger_delay", 32, units::SECOND, "Last final breath: effort onset → airway pressure above its pre-effort value + monitor threshold 0.5 hPa; 0 when not computable (untriggered or double-triggered breath)", breath.trigger_delay),
+    output_discrete!("breath_trigger_delay", 32, units::SECOND, "Last final breath: effort onset → the first sample with p_aw above its pre-effort value + 0.5 hPa; 0 when not computable (untriggered or double-triggered breath)", breath.trigger_delay),
     output_discrete!("breath_cycling_delay", 33, units::SECOND, "Last final breath: end of inspiration − end of the effort's neural inspiration (p_mus nadir), negative = premature; 0 when not computable (untriggered breath)", breath.cycling_delay),
     output_int!("breath_asynchrony", 34, "Last final breath: asynchrony bit set, 0 synchronous; 1 double trigger, 2 auto-trigger, 4 premature cycling, 8 delayed cycling, 16 reverse trigger (docs/ventilation.md § Asynchrony)", breath.code),
     output_discrete!("breath_asynchrony_index", 35, units::PERCENT, "Running asynchrony index over the final breaths: 100·(asynchronous breaths + their ineffective efforts)/(breaths + their ineffective efforts)", breath.asynchrony_index),
