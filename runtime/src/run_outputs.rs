@@ -3,7 +3,9 @@
 //! `trace.csv` (buffered, to a temporary file that is synced and renamed at
 //! the end; every `sim.trace_every`-th step), the per-breath rows of
 //! `metrics.json` (to a scratch file, spliced in at the end) and the plots'
-//! accumulators ([`crate::run_plots`]). Before the run, the trace's size is
+//! accumulators ([`crate::run_plots`]) and the breath analysis
+//! ([`crate::breaths::Recorder`]: breaths.csv, summary.json and the breath
+//! plots, what `testlung analyze` writes for the same trace). Before the run, the trace's size is
 //! checked against the free disk space, and a trace that cannot fit is
 //! refused with the largest `sim.duration` and the smallest
 //! `sim.trace_every` that fit.
@@ -20,6 +22,9 @@ use testlung::metrics::BreathMetrics;
 use testlung::params::Params;
 use testlung::units;
 
+use testlung::ventilation::Summary;
+
+use crate::breaths::{self, Recorder};
 use crate::run_plots::RunPlots;
 
 /// Room kept free beside the trace for metrics.json and the plots, bytes.
@@ -31,6 +36,15 @@ pub struct RunOutputs {
     trace: Option<TraceWriter<AtomicFile>>,
     breaths: ScratchBreaths,
     plots: RunPlots,
+    recorder: Recorder,
+    patient: bool,
+}
+
+/// What [`RunOutputs::finish`] wrote.
+pub struct Written {
+    pub files: Vec<PathBuf>,
+    /// The summary of the breath analysis (summary.json).
+    pub breaths: Summary,
 }
 
 impl RunOutputs {
@@ -51,6 +65,8 @@ impl RunOutputs {
             trace,
             breaths: ScratchBreaths::create(&out.join("metrics.json"))?,
             plots: RunPlots::new(params, t0, n, params.sim.ts),
+            recorder: Recorder::new(out, breaths::run_thresholds(params), breaths::WINDOW_SECONDS)?,
+            patient: breaths::has_patient(params),
         })
     }
 
@@ -64,12 +80,14 @@ impl RunOutputs {
             self.breaths.push(b)?;
         }
         self.plots.push(s, b);
-        Ok(())
+        self.recorder
+            .push(&s.analysed(self.patient))
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, format!("breath analysis of the run: {e}")))
     }
 
     /// The temporary files being written (removed on an interrupt).
     pub fn temporary_paths(&self) -> Vec<PathBuf> {
-        let mut v = vec![self.breaths.path.clone()];
+        let mut v = vec![self.breaths.path.clone(), self.recorder.temporary_path().to_path_buf()];
         v.extend(self.trace.as_ref().map(|t| t.get_ref().temporary_path().to_path_buf()));
         v
     }
@@ -79,9 +97,15 @@ impl RunOutputs {
         self.trace.as_ref().map(|t| t.rows()).unwrap_or(0)
     }
 
-    /// Commit trace.csv, write metrics.json (with the per-breath rows) and
-    /// the plots; returns the files written.
-    pub fn finish(self, summary: &RunSummary) -> Result<Vec<PathBuf>> {
+    /// Drop the partial files after an error (the scratch file of
+    /// metrics.json and the partial trace remove themselves).
+    pub fn abort(self) {
+        self.recorder.abort();
+    }
+
+    /// Commit trace.csv, write metrics.json (with the per-breath rows), the
+    /// plots and the breath analysis; returns the files written.
+    pub fn finish(self, summary: &RunSummary) -> Result<Written> {
         let mut files = Vec::new();
         if let Some(t) = self.trace {
             let f = t.into_inner();
@@ -93,7 +117,9 @@ impl RunOutputs {
         self.breaths.write_metrics(&metrics, summary).with_context(|| format!("writing {}", metrics.display()))?;
         files.push(metrics);
         files.extend(self.plots.draw(&self.out)?);
-        Ok(files)
+        let rec = self.recorder.finish()?;
+        files.extend(rec.files);
+        Ok(Written { files, breaths: rec.summary })
     }
 }
 

@@ -1,7 +1,8 @@
 //! `testlung simulate` and `testlung experiment lung-model|replay`: run the
 //! core's closed loop on the virtual rig, print the metrics, write
-//! `trace.csv`, `metrics.json`, plots (Fig. 9 and 10 style) and, for the
-//! experiments, `report.md` next to the paper's numbers.
+//! `trace.csv`, `metrics.json`, plots (Fig. 9 and 10 style), the breath
+//! analysis ([`crate::breaths`]) and, for the experiments, `report.md` next
+//! to the paper's numbers.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -223,7 +224,7 @@ pub fn run_streamed(p: &Params, controller_file: Option<&Path>, out: &Path) -> R
     }
     progress.finish();
     let trace_rows = outputs.trace_rows();
-    let files = outputs.finish(&summary)?;
+    let files = outputs.finish(&summary)?.files;
     Ok(Streamed { summary, files, trace_rows, seconds: t.elapsed().as_secs_f64() })
 }
 
@@ -301,7 +302,7 @@ pub fn write_outputs(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
     let mut o = RunOutputs::create(out, &r.params, t0, r.trace.len() as u64)?;
     feed(r, &mut |s, b| o.push(s, b)).with_context(|| format!("writing the outputs in {}", out.display()))?;
     let summary = RunSummary { params: r.params.clone(), metrics: r.metrics.clone(), events: r.events.clone() };
-    o.finish(&summary)
+    Ok(o.finish(&summary)?.files)
 }
 
 /// Hand the trace of `r` to `sink` with the breaths as they complete.
@@ -466,6 +467,7 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     let report = experiment::report_markdown(exp, &run.summary, &note);
     out!("{report}");
     let rp = a.out.join("report.md");
+    let report = report + &crate::breaths::report_section(&a.out, 30)?;
     write_atomic(&rp, report.as_bytes()).with_context(|| format!("writing {}", rp.display()))?;
     run.files.push(rp);
     print_written(&run);

@@ -167,7 +167,7 @@ fn trace_every_is_a_key_with_a_range() {
 #[test]
 fn an_interrupted_run_removes_its_temporary_files() {
     let d = tempfile::tempdir().unwrap();
-    let mut child = testlung()
+    let child = testlung()
         .args(["simulate", "--duration", "10000", "--out"])
         .arg(d.path())
         .stdout(std::process::Stdio::null())
