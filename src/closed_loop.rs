@@ -18,10 +18,17 @@
 //! the first bracket when the rig's virtual force and spring are enabled,
 //! the second when `control.pressure_feedforward` is on. Gravity uses the
 //! rig's `gravity` (0 on the ideal rig).
+//!
+//! **Reference feed-forward** (`hinf-2dof` only): the duty of the nominal
+//! plant's inverse for the previewed reference flow, with friction
+//! compensation ([`ReferenceFeedForward`], docs/control-2dof.md); with it
+//! the pressure term above is always on. It reads no plate measurement, so
+//! the feedback loop is the paper's.
 
 use serde::{Deserialize, Serialize};
 
 use crate::control::discrete::DiscreteController;
+use crate::control::feedforward::ReferenceFeedForward;
 use crate::control::pi::PiController;
 use crate::control::Controller;
 use crate::lung::LungOutput;
@@ -247,7 +254,7 @@ pub fn build_reference(params: &Params) -> Result<FlowReference, ClosedLoopError
 pub fn build_controller(params: &Params) -> Result<AnyController, ClosedLoopError> {
     let ts = params.sim.ts;
     Ok(match params.control.kind {
-        ControllerKind::Hinf => {
+        ControllerKind::Hinf | ControllerKind::Hinf2dof => {
             AnyController::Hinf(crate::control::synthesis::synthesize(&params.plant, &params.control, ts)?.discrete)
         }
         ControllerKind::Pi => AnyController::Pi(PiController::new(params.control.pi_kp, params.control.pi_ki, ts)),
@@ -275,6 +282,9 @@ pub struct ControlStep {
     /// A scenario being played ([`crate::scenario`]), if any.
     #[serde(default)]
     scenario: Option<Box<crate::scenario::Player>>,
+    /// The reference feed-forward of `hinf-2dof` ([`ReferenceFeedForward`]).
+    #[serde(default)]
+    ref_ff: Option<ReferenceFeedForward>,
 }
 
 /// What the controller side computed for one step.
@@ -310,17 +320,20 @@ impl ControlStep {
         }
         let rp = &params.rig;
         let schedule = HeightSchedule::new(&params.reference.h_schedule, ts, rp.h_min_safe(), rp.h_max_safe())?;
+        let two_dof = params.control.kind == ControllerKind::Hinf2dof;
+        let ref_ff = two_dof.then(|| ReferenceFeedForward::new(&params.plant, &params.control, ts, schedule.at(0)));
         Ok(Self {
             ts,
             k: 0,
             reference,
             schedule,
             controller,
-            ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward),
+            ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward || two_dof),
             duty_limit: rp.duty_limit,
             h_lo: rp.h_min_safe(),
             h_hi: rp.h_max_safe(),
             scenario: None,
+            ref_ff,
         })
     }
 
@@ -385,6 +398,16 @@ impl ControlStep {
         Ok(())
     }
 
+    /// Replace the reference feed-forward (None: the paper's one-degree-of-
+    /// freedom loop).
+    pub fn set_reference_feedforward(&mut self, ff: Option<ReferenceFeedForward>) {
+        self.ref_ff = ff;
+    }
+    /// The reference feed-forward, if any.
+    pub fn reference_feedforward(&self) -> Option<&ReferenceFeedForward> {
+        self.ref_ff.as_ref()
+    }
+
     /// Replace the feed-forward (e.g. [`FeedForward::zero`] for the
     /// identification protocol on a rig that applies the virtual terms itself).
     pub fn set_feedforward(&mut self, ff: FeedForward) {
@@ -423,27 +446,48 @@ impl ControlStep {
     /// feedback on `e = r − y` plus the feed-forward, saturated by
     /// [`saturate_duty`]; nothing in ideal mode.
     #[inline]
-    fn command_for(&self, meas: &Sensors, h_ref: f64, r: LungOutput) -> Command {
+    fn command_for(&self, meas: &Sensors, h_ref: f64, r: LungOutput, u_ref: f64) -> Command {
         let e = [h_ref - meas.h_m, r.flow - meas.flow_m3ps];
         let (u_demand, u, saturated) = if self.is_ideal() {
             (0.0, 0.0, false)
         } else {
-            let d = self.controller.output(e) + self.ff.duty(meas);
+            let d = self.controller.output(e) + self.ff.duty(meas) + u_ref;
             let (u, sat) = saturate_duty(d, self.duty_limit);
             (d, u, sat)
         };
         Command { t: self.k as f64 * self.ts, flow_ref: r.flow, lung: r, h_ref, e, u_demand, u, saturated }
     }
 
+    /// The previewed flows of the reference feed-forward for the measured
+    /// airway pressure `p_aw` (Pa), taken before the reference advances.
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput) -> Command {
-        self.command_for(meas, self.schedule.at(self.k), r)
+    fn preview(&self, p_aw: f64) -> Option<(f64, f64)> {
+        match &self.ref_ff {
+            Some(f) => self.reference.preview(p_aw, f.lead()),
+            None => None,
+        }
+    }
+
+    /// The command for the reference output `r` and the preview `pv`
+    /// (see [`ControlStep::preview`]); returns it with the feed-forward's
+    /// flows, for [`ReferenceFeedForward::advance`].
+    #[inline]
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>) -> (Command, (f64, f64)) {
+        let h_ref = self.schedule.at(self.k);
+        match &self.ref_ff {
+            None => (self.command_for(meas, h_ref, r, 0.0), (0.0, 0.0)),
+            Some(f) => {
+                let q = f.flows(pv, r.flow);
+                (self.command_for(meas, h_ref, r, f.duty(q, h_ref)), q)
+            }
+        }
     }
 
     /// The command for the measurements `meas`, without advancing (pure).
     /// In ideal mode the flow error is computed against `meas` as given.
     pub fn evaluate(&self, meas: &Sensors) -> Command {
-        self.command(meas, self.reference.output(meas.p_aw_pa))
+        let pv = self.preview(meas.p_aw_pa);
+        self.command(meas, self.reference.output(meas.p_aw_pa), pv).0
     }
 
     /// Compute the command for `meas` and advance the reference and the
@@ -453,9 +497,13 @@ impl ControlStep {
         if self.scenario.is_some() {
             self.play(meas.p_aw_pa);
         }
+        let pv = self.preview(meas.p_aw_pa);
         let r = self.reference.step(meas.p_aw_pa);
-        let c = self.command(meas, r);
+        let (c, q) = self.command(meas, r, pv);
         self.controller.update(c.e);
+        if let Some(f) = &mut self.ref_ff {
+            f.advance(q, c.h_ref, r.flow);
+        }
         self.k += 1;
         c
     }
@@ -466,7 +514,7 @@ impl ControlStep {
     /// Used by the runtime's arming phase, which ramps the plate into its
     /// working range before the run proper starts.
     pub fn step_manual(&mut self, meas: &Sensors, h_ref: f64, flow_ref: f64) -> Command {
-        let c = self.command_for(meas, h_ref, LungOutput { flow: flow_ref, ..LungOutput::default() });
+        let c = self.command_for(meas, h_ref, LungOutput { flow: flow_ref, ..LungOutput::default() }, 0.0);
         self.controller.update(c.e);
         c
     }

@@ -46,6 +46,8 @@ pub enum Experiment {
 /// levels keep a breath's ≈12 mm excursion inside 2…31 mm).
 pub fn lung_model_params() -> Params {
     let mut p = Params::default();
+    // the paper's method is the headline of the paper's experiments, whatever the default
+    p.control.kind = crate::params::ControllerKind::Hinf;
     p.sim.duration = 300.0;
     p.reference.h_schedule = vec![(0.0, units::mm(16.6)), (100.0, units::mm(12.0)), (200.0, units::mm(16.6))];
     p
@@ -55,6 +57,7 @@ pub fn lung_model_params() -> Params {
 /// or L/min with `lpm`), scaled by 1/3 as in the paper.
 pub fn replay_params(file: &str, lpm: bool) -> Params {
     let mut p = Params::default();
+    p.control.kind = crate::params::ControllerKind::Hinf;
     p.reference.source = FlowSource::Replay;
     p.reference.replay_file = file.to_string();
     p.reference.replay_lpm = lpm;
@@ -118,9 +121,20 @@ pub fn run(params: &Params, progress: &mut dyn FnMut(u64, u64)) -> Result<RunRes
 pub fn run_loop(params: &Params, mut cl: ClosedLoop, progress: &mut dyn FnMut(u64, u64)) -> Result<RunResult, ClosedLoopError> {
     let n = (params.sim.duration / params.sim.ts).round() as u64;
     let trace = cl.run_constant(params.sim.p_aw, n, progress);
-    let metrics = metrics::compute(&trace, &metrics_setup(params));
+    let mut metrics = metrics::compute(&trace, &metrics_setup(params));
+    if params.scenario.is_empty() {
+        metrics.set_true_flow(&trace, &noise_free_reference(params, &trace)?);
+    }
     let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
     Ok(RunResult { params: params.clone(), trace, metrics, events })
+}
+
+/// The reference flows (m³/s) of `trace` recomputed without sensor noise:
+/// a fresh reference of `params` driven by the *true* airway pressure of
+/// each sample (a replay is noise-free as it is).
+pub fn noise_free_reference(params: &Params, trace: &[Sample]) -> Result<Vec<f64>, ClosedLoopError> {
+    let mut r = crate::closed_loop::build_reference(&crate::sizing::check_and_place(params)?)?;
+    Ok(trace.iter().map(|s| r.step(s.p_aw).flow).collect())
 }
 
 /// The trace as CSV: `t`, the input `p_aw` and every output of the
@@ -267,6 +281,9 @@ pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) ->
     };
     row(&mut s, "flow RMSE (L/s)", format!("{:.4}", units::to_lps(m.flow_rmse)), &paper_rmse);
     row(&mut s, "flow max abs error (L/s)", format!("{:.4}", units::to_lps(m.flow_max_error)), "–");
+    if let Some(t) = m.flow_true_rmse {
+        row(&mut s, "true plate flow vs noise-free reference, RMSE (L/s)", format!("{:.4}", units::to_lps(t)), "–");
+    }
     if exp == Experiment::LungModel {
         let c = |x: Option<f64>| x.map(|v| format!("{:.5}", units::L_PER_HPA.from_si(v))).unwrap_or("–".into());
         row(&mut s, "mean compliance estimate (L/hPa)", c(m.compliance_mean), &format!("{}", paper::LUNG_COMPLIANCE_L_PER_HPA));
@@ -314,6 +331,56 @@ pub fn report_markdown(exp: Experiment, r: &RunResult, controller_note: &str) ->
     }
     s += "\nThe paper's numbers come from the physical rig; ours from the virtual rig described above. \
           Compliance error here is (estimate − C)/C (negative = the test lung moves less volume than the lung model).\n";
+    s
+}
+
+/// The paper's method and the two-degree-of-freedom controller side by side
+/// (same rig, same noise seed), next to the paper's numbers: a Markdown
+/// section for the report.
+pub fn comparison_markdown(exp: Experiment, paper_run: &RunResult, two_dof: &RunResult) -> String {
+    let (a, b) = (&paper_run.metrics, &two_dof.metrics);
+    let mut s = String::from(
+        "\n## The paper's method and the two-degree-of-freedom controller\n\n\
+         Same rig, same noise seed; `hinf` is the paper's H∞ loop shaping (the headline above), `hinf-2dof` adds the \
+         reference feed-forward through the nominal plant's inverse with friction compensation (docs/control-2dof.md).\n\n\
+         | metric | hinf (paper's method) | hinf-2dof | paper |\n|---|---|---|---|\n",
+    );
+    let lps = |x: f64| format!("{:.4}", units::to_lps(x));
+    let opt = |x: Option<f64>, f: &dyn Fn(f64) -> String| x.map_or("–".to_string(), f);
+    let paper_rmse = match exp {
+        Experiment::LungModel => paper::LUNG_FLOW_RMSE_LPS,
+        Experiment::Replay => paper::REPLAY_FLOW_RMSE_LPS,
+    };
+    s += &format!("| flow RMSE, measured vs reference (L/s) | {} | {} | {paper_rmse} |\n", lps(a.flow_rmse), lps(b.flow_rmse));
+    s += &format!(
+        "| flow RMSE, true plate flow vs noise-free reference (L/s) | {} | {} | – |\n",
+        opt(a.flow_true_rmse, &lps),
+        opt(b.flow_true_rmse, &lps)
+    );
+    s += &format!("| flow max abs error (L/s) | {} | {} | – |\n", lps(a.flow_max_error), lps(b.flow_max_error));
+    if exp == Experiment::LungModel {
+        let pct = |x: f64| format!("{:.2}", 100.0 * x);
+        let sec = |x: f64| format!("{x:.4}");
+        s += &format!(
+            "| compliance relative error (%) | {} | {} | {} (magnitude) |\n",
+            opt(a.compliance_rel_error, &pct),
+            opt(b.compliance_rel_error, &pct),
+            paper::LUNG_COMPLIANCE_ERROR_PCT
+        );
+        s += &format!(
+            "| inspiratory peak delay (s) | {} | {} | {} |\n",
+            opt(a.peak_delay_mean, &sec),
+            opt(b.peak_delay_mean, &sec),
+            paper::LUNG_PEAK_DELAY_S
+        );
+        s += &format!(
+            "| expiratory overshoot (%) | {} | {} | ≈{} |\n",
+            opt(a.overshoot_rel_mean, &|x| format!("{:.1}", 100.0 * x)),
+            opt(b.overshoot_rel_mean, &|x| format!("{:.1}", 100.0 * x)),
+            paper::LUNG_OVERSHOOT_PCT
+        );
+    }
+    s += &format!("| PWM saturation time (s) | {:.3} | {:.3} | – |\n", a.saturation_time, b.saturation_time);
     s
 }
 

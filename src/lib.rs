@@ -22,6 +22,7 @@ pub mod params;
 pub mod patient;
 pub mod plant;
 pub mod reference;
+pub mod robustness;
 pub mod scenario;
 pub mod sim_rig;
 pub mod sizing;

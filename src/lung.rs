@@ -355,6 +355,29 @@ impl Lung {
         self.out(dv, p_mus)
     }
 
+    /// The reference flows (step means, m³/s) of steps k+`lead` and
+    /// k+`lead`+1 with `p_aw` (Pa) held from now on: the lung's exact step
+    /// iterated from its state without advancing it (pure; `lead` + 2 steps
+    /// of two multiplications each). For the feed-forward's preview
+    /// ([`crate::control::feedforward`]).
+    #[inline]
+    pub fn preview(&self, p_aw: f64, lead: u32) -> (f64, f64) {
+        let n = self.profile.period_steps();
+        let (mut v, mut j) = (self.volume - self.v0, self.phase);
+        let mut q = (0.0, 0.0);
+        for i in 0..=lead + 1 {
+            let dv = self.phi_m1 * v + self.beta * p_aw - self.profile.at_phase(j)[1];
+            if i == lead {
+                q.0 = dv / self.ts;
+            } else if i == lead + 1 {
+                q.1 = dv / self.ts;
+            }
+            v += dv;
+            j = if j + 1 == n { 0 } else { j + 1 };
+        }
+        q
+    }
+
     /// [`Lung::output`] and then advance one step with the same `p_aw`.
     #[inline]
     pub fn step(&mut self, p_aw: f64) -> LungOutput {

@@ -48,6 +48,13 @@ pub struct Metrics {
     pub samples: usize,
     pub flow_rmse: f64,
     pub flow_max_error: f64,
+    /// RMSE and max |error| of the *true* plate flow against the
+    /// *noise-free* reference (the reference recomputed from the true airway
+    /// pressure, [`Metrics::set_true_flow`]), m³/s: the tracking error
+    /// without the sensor-noise floor of `flow_rmse`. None when not known
+    /// (a scenario, or a trace read back from a file).
+    pub flow_true_rmse: Option<f64>,
+    pub flow_true_max_error: Option<f64>,
     pub breaths: Vec<BreathMetrics>,
     /// Mean of the per-breath compliance estimates, m³/Pa.
     pub compliance_mean: Option<f64>,
@@ -203,6 +210,8 @@ pub fn compute(trace: &[Sample], setup: &MetricsSetup) -> Metrics {
         samples: n,
         flow_rmse: if n > 0 { (se / n as f64).sqrt() } else { 0.0 },
         flow_max_error: emax,
+        flow_true_rmse: None,
+        flow_true_max_error: None,
         compliance_rel_error: compliance_mean.zip(compliance_ref).map(|(m, c)| (m - c) / c),
         compliance_mean,
         compliance_ref,
@@ -255,6 +264,21 @@ fn breath(b: &[Sample], ts: f64, p_hat: Option<f64>) -> BreathMetrics {
 }
 
 impl Metrics {
+    /// Score the true plate flow of `trace` (`Sample::flow`) against the
+    /// noise-free reference flows `clean` (m³/s, one per sample; the
+    /// shorter length counts): sets `flow_true_rmse` and `flow_true_max_error`.
+    pub fn set_true_flow(&mut self, trace: &[Sample], clean: &[f64]) {
+        let n = trace.len().min(clean.len());
+        let (mut se, mut emax) = (0.0, 0.0f64);
+        for (s, q) in trace.iter().zip(clean) {
+            let e = s.flow - q;
+            se += e * e;
+            emax = emax.max(e.abs());
+        }
+        self.flow_true_rmse = (n > 0).then(|| (se / n as f64).sqrt());
+        self.flow_true_max_error = (n > 0).then_some(emax);
+    }
+
     /// The metrics in clinical units with unit-suffixed keys (metrics.json).
     pub fn to_json(&self) -> serde_json::Value {
         use serde_json::json;
@@ -266,6 +290,8 @@ impl Metrics {
             "samples": self.samples,
             "flow_rmse_lps": lps(self.flow_rmse),
             "flow_max_error_lps": lps(self.flow_max_error),
+            "flow_true_rmse_lps": opt(self.flow_true_rmse, lps),
+            "flow_true_max_error_lps": opt(self.flow_true_max_error, lps),
             "breaths_scored": self.breaths.len(),
             "compliance_mean_l_per_hpa": opt(self.compliance_mean, c),
             "compliance_ref_l_per_hpa": opt(self.compliance_ref, c),

@@ -240,6 +240,11 @@ pub(crate) use choice_names;
 pub enum ControllerKind {
     /// The paper's McFarlane–Glover H∞ loop-shaping controller (default).
     Hinf,
+    /// The same feedback plus the reference feed-forward through the nominal
+    /// plant's inverse with friction compensation (two degrees of freedom,
+    /// [`crate::control::feedforward`], docs/control-2dof.md).
+    #[serde(rename = "hinf-2dof")]
+    Hinf2dof,
     /// The paper's discarded baseline: PI on the flow error only.
     Pi,
     /// No mechatronics: the measured flow equals the reference.
@@ -250,8 +255,16 @@ choice_names!(ControllerKind, "controller");
 
 impl ControllerKind {
     /// All kinds with their names, for parsing and help texts.
-    pub const ALL: [(ControllerKind, &'static str); 3] =
-        [(ControllerKind::Hinf, "hinf"), (ControllerKind::Pi, "pi"), (ControllerKind::Ideal, "ideal")];
+    pub const ALL: [(ControllerKind, &'static str); 4] = [
+        (ControllerKind::Hinf, "hinf"),
+        (ControllerKind::Hinf2dof, "hinf-2dof"),
+        (ControllerKind::Pi, "pi"),
+        (ControllerKind::Ideal, "ideal"),
+    ];
+    /// Whether the kind's feedback is the synthesized H∞ controller.
+    pub fn is_hinf(self) -> bool {
+        matches!(self, ControllerKind::Hinf | ControllerKind::Hinf2dof)
+    }
 }
 
 /// How the reduced controller is obtained from the full-order one. Its
@@ -303,8 +316,33 @@ pub struct ControlParams {
     /// PI baseline: integral gain on the flow error, duty per m³.
     pub pi_ki: f64,
     /// Feed-forward of the measured bellow pressure force p_bel·A (off by
-    /// default: the paper leaves the pressure to the feedback loop).
+    /// default: the paper leaves the pressure to the feedback loop;
+    /// `hinf-2dof` always applies it).
     pub pressure_feedforward: bool,
+    /// `hinf-2dof`: preview L of the reference feed-forward, steps (the
+    /// actuator delay it compensates). Default 1, the rig's default delay.
+    #[serde(default = "default_ff_lead")]
+    pub ff_lead: u32,
+    /// `hinf-2dof`: Coulomb friction estimate F̂_c compensated, N. Default
+    /// 2 N, what `testlung experiment identification` with the friction fit
+    /// recovers on the default rig (2.00 N); `identify --fit friction` writes
+    /// it to params.toml.
+    #[serde(default = "default_friction_comp")]
+    pub friction_comp: f64,
+    /// `hinf-2dof`: reference flow below which the friction compensation
+    /// fades out linearly (the band around v = 0), m³/s. Default 0.02 L/s.
+    #[serde(default = "default_friction_band")]
+    pub friction_band: f64,
+}
+
+fn default_ff_lead() -> u32 {
+    1
+}
+fn default_friction_comp() -> f64 {
+    2.0
+}
+fn default_friction_band() -> f64 {
+    0.02e-3
 }
 
 impl Default for ControlParams {
@@ -324,6 +362,9 @@ impl Default for ControlParams {
             pi_kp: 0.3 / 1e-3,
             pi_ki: 3.0 / 1e-3,
             pressure_feedforward: false,
+            ff_lead: default_ff_lead(),
+            friction_comp: default_friction_comp(),
+            friction_band: default_friction_band(),
         }
     }
 }

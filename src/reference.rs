@@ -527,6 +527,19 @@ impl FlowReference {
             }
         }
     }
+    /// The reference flows (m³/s) of steps k+`lead` and k+`lead`+1 as far
+    /// as the reference can tell them now, `p_aw` (Pa) held from now on:
+    /// exact for the paper's lung ([`Lung::preview`]) and for a replay
+    /// (look-ahead on the recording); `None` for a library patient, whose
+    /// state the caller extrapolates instead. Pure.
+    #[inline]
+    pub fn preview(&self, p_aw: f64, lead: u32) -> Option<(f64, f64)> {
+        match self {
+            FlowReference::Lung(l) => Some(l.preview(p_aw, lead)),
+            FlowReference::Patient(_) => None,
+            FlowReference::Replay(r) => Some((r.at(r.k + lead as u64), r.at(r.k + lead as u64 + 1))),
+        }
+    }
     /// Breath period in steps, when the reference has a fixed one (the
     /// paper's lung; a library patient's may vary from breath to breath).
     pub fn period_steps(&self) -> Option<u64> {

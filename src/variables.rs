@@ -477,7 +477,7 @@ pub static VARIABLES: &[Variable] = &[
     // ── controller design (fixed) ─────────────────────────────────────────
     Variable {
         name: "control.kind", vr: 400, causality: Causality::Parameter, variability: Variability::Fixed,
-        unit: None, min: 0.0, max: 0.0, description: "Controller: hinf (H∞ loop shaping), pi (flow PI baseline) or ideal",
+        unit: None, min: 0.0, max: 0.0, description: "Controller: hinf (the paper's H∞ loop shaping), hinf-2dof (the same + reference feed-forward and friction compensation), pi (flow PI baseline) or ideal",
         scope: Scope::All,
         access: Access::String { get: |p| p.control.kind.name().to_string(), set: |p, v| { p.control.kind = ControllerKind::parse(v)?; Ok(()) } },
     },
@@ -510,6 +510,10 @@ pub static VARIABLES: &[Variable] = &[
     real!("control.pi_kp", 411, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e4, "PI baseline: proportional gain on the flow error", control.pi_kp),
     real!("control.pi_ki", 412, Fixed, Some(units::PERCENT_PER_L), 0.0, 1e6, "PI baseline: integral gain on the flow error", control.pi_ki),
     boolean!("control.pressure_feedforward", 413, Fixed, "Feed-forward of the measured bellow pressure force p_bel·A", control.pressure_feedforward),
+    // two-degree-of-freedom control (hinf-2dof, docs/control-2dof.md): vr 800–819
+    integer!("control.ff_lead", 800, Fixed, 0.0, 100.0, "hinf-2dof: preview of the reference feed-forward, steps (the actuator delay it compensates)", control.ff_lead),
+    real!("control.friction_comp", 801, Fixed, Some(units::NEWTON), 0.0, 50.0, "hinf-2dof: Coulomb friction F_c compensated in the reference velocity's direction (identify --fit friction)", control.friction_comp),
+    real!("control.friction_band", 802, Fixed, Some(units::L_PER_S), 1e-4, 1.0, "hinf-2dof: reference flow below which the friction compensation fades out linearly (band around v = 0)", control.friction_band),
     // ── reference ─────────────────────────────────────────────────────────
     Variable {
         name: "reference.source", vr: 500, causality: Causality::Parameter, variability: Variability::Fixed,

@@ -295,6 +295,9 @@ pub fn params_toml(id: &Identification, src: &str) -> String {
         let _ = writeln!(s, "damping = {}", p.damping);
         let _ = writeln!(s, "stiffness = {}", p.stiffness);
         let _ = writeln!(s, "friction = {}    # N", p.friction.max(0.0));
+        let _ = writeln!(s, "\n# The friction the two-degree-of-freedom controller (hinf-2dof) compensates.");
+        let _ = writeln!(s, "[control]");
+        let _ = writeln!(s, "friction_comp = {}    # N", p.friction.max(0.0));
     }
     if id.fit.free.offset {
         let _ = writeln!(s, "\n# Fitted offset force {} N (no configuration key; informational).", p.offset);
@@ -530,7 +533,7 @@ fn report_md(
     let _ = writeln!(
         s,
         "- `params.toml` sets `[plant] mass, damping, stiffness`{} in the units of the configuration (kg, N·s/m, N/m).\n",
-        if f.free.friction { " and the virtual rig `[rig]` to the identified hardware including `friction` (N)" } else { "" }
+        if f.free.friction { " and the virtual rig `[rig]` to the identified hardware including `friction` (N), and `[control] friction_comp` (N) for `hinf-2dof`" } else { "" }
     );
     let _ = writeln!(s, "Figures: `fig4_pressure.svg/png`, `fit_training.svg/png`, `fig8_validation.svg/png`.");
     let _ = params; // the config used is recorded by the caller's command line

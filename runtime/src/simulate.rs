@@ -154,6 +154,9 @@ pub fn run_with_progress(p: &Params, controller_file: Option<&Path>) -> Result<R
 pub fn print_metrics(r: &RunResult) {
     let m = &r.metrics;
     out!("flow RMSE            {:.4} L/s   (max |error| {:.4} L/s)", units::to_lps(m.flow_rmse), units::to_lps(m.flow_max_error));
+    if let (Some(t), Some(tm)) = (m.flow_true_rmse, m.flow_true_max_error) {
+        out!("true flow RMSE       {:.4} L/s   (true plate flow vs noise-free reference, max |error| {:.4} L/s)", units::to_lps(t), units::to_lps(tm));
+    }
     if let (Some(c), Some(e)) = (m.compliance_mean, m.compliance_rel_error) {
         out!(
             "compliance estimate  {:.5} L/hPa (relative error {:+.2} %, {} breaths)",
@@ -285,6 +288,10 @@ fn controller_note(p: &Params, file: Option<&Path>) -> String {
             "H∞ loop shaping synthesized at start (γ factor {}, reduced to order {}, Tustin at Ts)",
             p.control.gamma_factor, p.control.order
         ),
+        (None, ControllerKind::Hinf2dof) => format!(
+            "H∞ loop shaping (γ factor {}, order {}) + reference feed-forward through the nominal inverse, preview {} step(s), friction compensation {} N (hinf-2dof)",
+            p.control.gamma_factor, p.control.order, p.control.ff_lead, p.control.friction_comp
+        ),
         (None, ControllerKind::Pi) => "PI flow baseline".into(),
         (None, ControllerKind::Ideal) => "ideal (flow = reference)".into(),
     }
@@ -399,7 +406,12 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     }
     let r = run_with_progress(&p, a.controller_file.as_deref())?;
     let note = controller_note(&p, a.controller_file.as_deref());
-    let report = experiment::report_markdown(exp, &r, &note);
+    let mut report = experiment::report_markdown(exp, &r, &note);
+    if p.control.kind == ControllerKind::Hinf && a.controller_file.is_none() {
+        // the improved controller on the same rig and noise seed, side by side (issue 12)
+        let q = testlung::params::Params { control: testlung::params::ControlParams { kind: ControllerKind::Hinf2dof, ..p.control }, ..p.clone() };
+        report += &experiment::comparison_markdown(exp, &r, &run_with_progress(&q, None)?);
+    }
     out!("{report}");
     let mut files = write_outputs(&a.out, &r)?;
     let rp = a.out.join("report.md");

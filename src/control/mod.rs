@@ -11,9 +11,11 @@
 //! Modules: [`lti`] state-space systems, [`riccati`] ARE/Lyapunov solvers,
 //! [`loopshaping`] McFarlane–Glover H∞ design, [`reduction`] balanced
 //! reduction, [`discrete`] the sampled controller run in the loop, [`pi`] the
-//! paper's PI baseline.
+//! paper's PI baseline, [`feedforward`] the reference feed-forward of the
+//! two-degree-of-freedom controller.
 
 pub mod discrete;
+pub mod feedforward;
 pub mod loopshaping;
 pub mod lti;
 pub mod pi;

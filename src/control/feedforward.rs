@@ -1,0 +1,152 @@
+//! The reference feed-forward of the two-degree-of-freedom controller
+//! `hinf-2dof` (docs/control-2dof.md): the duty that makes the *nominal*
+//! plate follow the reference flow, added to the unchanged H∞ feedback.
+//!
+//! With the nominal plate `m ḧ + d ḣ + k h = F` sampled exactly
+//! ([`MsdZoh`], the plant's one discretization: `x⁺ = Φ x + Γ F`,
+//! `x = (h, ḣ)`), the force held over one step that takes the plate from
+//! the velocity `v = V̇*(j)/A` at t_j to `v⁺ = V̇*(j+1)/A` at t_{j+1} is the
+//! exact inverse of the velocity row,
+//!
+//! `F_j = (v⁺ − Φ₂₁ ĥ_j − Φ₂₂ v) / Γ₂`  (≈ `m (v⁺ − v)/Ts + d v + k ĥ`, i.e.
+//! `m V̈*/A + d V̇*/A + k h` to first order in Ts),
+//!
+//! where ĥ is the nominal model's height, advanced with the same force
+//! (`ĥ⁺ = Φ₁₁ ĥ + Φ₁₂ v + Γ₁ F`) and shifted by every step of the height
+//! set-point h*. A command computed at step k reaches the coil `L` steps
+//! later (the actuator's transport delay; `L` = `control.ff_lead`), so it
+//! is computed for j = k + L from the reference's preview V̇*(k+L),
+//! V̇*(k+L+1) ([`crate::reference::FlowReference::preview`]; a library
+//! patient, which has no preview, is extrapolated linearly from its last
+//! two flows).
+//!
+//! Coulomb friction (rig: −F_c·sign ḣ) is compensated with the estimate
+//! F̂_c (`control.friction_comp`, the identification's `--fit friction`
+//! result) in the direction of the *reference* velocity over the step,
+//! `v̄ = (v + v⁺)/2`, with a linear band around v̄ = 0:
+//! `F_fric = F̂_c · clamp(v̄ / v_ε, −1, 1)`, `v_ε = control.friction_band / A`.
+//! So the compensation fades out where the reference rests or reverses,
+//! instead of chattering on the sign of a noisy measured velocity.
+//!
+//! The duty is `(F_j + F_fric) / K` with the nominal `K = K_vc V_vc/R_vc`
+//! ([`PlantParams::force_per_duty`]). Gravity, the virtual terms of (5) and
+//! the bellow pressure are the measured-signal feed-forward of
+//! [`crate::closed_loop::FeedForward`]; nothing here reads a measurement of
+//! the plate, so the feedback loop (and its stability) is the paper's.
+
+use serde::{Deserialize, Serialize};
+
+use crate::discretize::MsdZoh;
+use crate::params::{ControlParams, PlantParams};
+
+/// The reference feed-forward of the module doc, with its nominal-model state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReferenceFeedForward {
+    zoh: MsdZoh,
+    /// Bellow area A, m².
+    area: f64,
+    /// 1/K, duty per N.
+    duty_per_force: f64,
+    /// Preview L, steps.
+    lead: u32,
+    /// F̂_c, N.
+    friction: f64,
+    /// 1/v_ε, s/m.
+    inv_band: f64,
+    /// ĥ at the step the next command is for, m.
+    h_model: f64,
+    /// The set-point ĥ was last shifted to, m.
+    h_set: f64,
+    /// The reference flow of the previous step, m³/s (patient extrapolation).
+    q_prev: f64,
+}
+
+impl ReferenceFeedForward {
+    /// For the nominal plant `nominal`, the settings of `control`, step `ts`
+    /// (s), starting with the model plate at rest at the set-point `h0` (m).
+    pub fn new(nominal: &PlantParams, control: &ControlParams, ts: f64, h0: f64) -> Self {
+        Self {
+            zoh: MsdZoh::new(nominal.mass, nominal.damping, nominal.stiffness, ts),
+            area: nominal.area,
+            duty_per_force: 1.0 / nominal.force_per_duty(),
+            lead: control.ff_lead,
+            friction: control.friction_comp,
+            inv_band: nominal.area / control.friction_band,
+            h_model: h0,
+            h_set: h0,
+            q_prev: 0.0,
+        }
+    }
+
+    /// The preview L, steps.
+    pub fn lead(&self) -> u32 {
+        self.lead
+    }
+
+    /// The flows V̇*(k+L), V̇*(k+L+1) (m³/s): the reference's own preview, or
+    /// (None) the linear extrapolation from the current flow `q_now`.
+    #[inline]
+    pub fn flows(&self, preview: Option<(f64, f64)>, q_now: f64) -> (f64, f64) {
+        preview.unwrap_or_else(|| {
+            let dq = q_now - self.q_prev;
+            let q0 = q_now + self.lead as f64 * dq;
+            (q0, q0 + dq)
+        })
+    }
+
+    /// Force of the inverse (N, friction included) and the model height it
+    /// leads to, for the flows `q` and the set-point `h_set` (m). Pure.
+    #[inline]
+    fn force(&self, q: (f64, f64), h_set: f64) -> (f64, f64) {
+        let (phi, gamma) = (&self.zoh.phi, &self.zoh.gamma);
+        let h = self.h_model + (h_set - self.h_set);
+        let (v, vn) = (q.0 / self.area, q.1 / self.area);
+        let f = (vn - phi[1][0] * h - phi[1][1] * v) / gamma[1];
+        let fric = self.friction * (0.5 * (v + vn) * self.inv_band).clamp(-1.0, 1.0);
+        (f + fric, phi[0][0] * h + phi[0][1] * v + gamma[0] * f)
+    }
+
+    /// The feed-forward duty (1 = 100 %) for the flows `q` (from
+    /// [`ReferenceFeedForward::flows`]) and the set-point `h_set` (m). Pure.
+    #[inline]
+    pub fn duty(&self, q: (f64, f64), h_set: f64) -> f64 {
+        self.force(q, h_set).0 * self.duty_per_force
+    }
+
+    /// Advance to the next step after using the flows `q` with the
+    /// set-point `h_set`; `q_now` is this step's reference flow.
+    #[inline]
+    pub fn advance(&mut self, q: (f64, f64), h_set: f64, q_now: f64) {
+        self.h_model = self.force(q, h_set).1;
+        self.h_set = h_set;
+        self.q_prev = q_now;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The inverse's force against the continuous form m·v̇ + d·v + k·h for a
+    /// slow ramp (first order in Ts), and the friction band.
+    #[test]
+    fn force_is_the_plants_inverse_to_first_order_and_friction_fades_in_the_band() {
+        let p = PlantParams::default();
+        let c = ControlParams { friction_comp: 0.0, ..ControlParams::default() };
+        let ts = 1e-4;
+        let ff = ReferenceFeedForward::new(&p, &c, ts, 0.01);
+        let (v, a) = (0.02, 0.5); // m/s, m/s²
+        let q = (v * p.area, (v + a * ts) * p.area);
+        let want = p.mass * a + p.damping * v + p.stiffness * 0.01;
+        let (f, _) = ff.force(q, 0.01);
+        assert!((f - want).abs() < 2e-3 * want, "{f} vs {want}");
+        let c = ControlParams { friction_comp: 3.0, friction_band: 1e-5, ..ControlParams::default() };
+        let ff2 = ReferenceFeedForward::new(&p, &c, ts, 0.01);
+        let (f2, _) = ff2.force(q, 0.01);
+        assert!((f2 - f - 3.0).abs() < 1e-9, "full F_c beyond the band");
+        let vb = 0.25e-5 / p.area; // a quarter of the band
+        let (f3, _) = ff2.force((vb * p.area, vb * p.area), 0.01);
+        let (f0, _) = ff.force((vb * p.area, vb * p.area), 0.01);
+        assert!((f3 - f0 - 0.75).abs() < 1e-9, "a quarter of the band: F_c/4: {}", f3 - f0);
+    }
+}

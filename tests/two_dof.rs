@@ -1,0 +1,219 @@
+//! The two-degree-of-freedom controller `hinf-2dof` (docs/control-2dof.md):
+//! the feed-forward alone inverts the nominal plant, the feedback loop is the
+//! paper's, and the paper's controller keeps its numbers.
+
+use testlung::closed_loop::{AnyController, ClosedLoop, ControlStep};
+use testlung::control::pi::PiController;
+use testlung::experiment::{self, run};
+use testlung::lung::Lung;
+use testlung::params::{ControllerKind, Params, RigParams};
+use testlung::plant::Sensors;
+use testlung::reference::{FlowReference, Replay};
+use testlung::units;
+
+/// The ideal nominal rig with `delay` steps of actuator delay and the
+/// 2-DOF keys matched to it (preview = delay, no friction to compensate).
+fn ideal_2dof(delay: u32) -> Params {
+    let mut p = experiment::lung_model_params();
+    p.rig = RigParams { delay_steps: delay, ..RigParams::ideal() };
+    p.control.kind = ControllerKind::Hinf2dof;
+    p.control.ff_lead = delay;
+    p.control.friction_comp = 0.0;
+    p.reference.h_schedule = vec![(0.0, units::mm(16.6))];
+    p
+}
+
+/// No feedback at all: a PI with zero gains (the duty is the feed-forward's).
+fn no_feedback(p: &Params) -> AnyController {
+    AnyController::Pi(PiController::new(0.0, 0.0, p.sim.ts))
+}
+
+/// Run the feed-forward alone for `n` steps at the true airway pressure
+/// `p_aw` and return max |A·ḣ(t_k) − V̇*(k)| over the run and the peak |V̇*|.
+fn ff_alone(p: &Params, reference: FlowReference, p_aw: f64, n: usize) -> (f64, f64) {
+    let mut cl = ClosedLoop::new(p, reference, no_feedback(p)).unwrap();
+    assert!(cl.control().reference_feedforward().is_some(), "hinf-2dof builds the reference feed-forward");
+    let (mut worst, mut peak) = (0.0f64, 0.0f64);
+    for _ in 0..n {
+        let s = cl.step(p_aw);
+        worst = worst.max((s.flow - s.flow_ref).abs());
+        peak = peak.max(s.flow_ref.abs());
+    }
+    (worst, peak)
+}
+
+/// A smooth periodic flow (two harmonics, zero mean), m³/s per step, after
+/// 10 steps at rest (a preview of L steps needs the reference L steps ahead
+/// of the start: the first L commands are the delay line's zeros).
+fn smooth_flow(n: usize, ts: f64) -> Vec<f64> {
+    let w = 2.0 * std::f64::consts::PI * 0.25;
+    (0..n)
+        .map(|k| {
+            let t = k.saturating_sub(10) as f64 * ts;
+            0.1e-3 * (w * t).sin() + 0.03e-3 * (3.0 * w * t).sin()
+        })
+        .collect()
+}
+
+/// The lung model's reference flows (noise-free, at `p_aw`) from the pause
+/// of its first breath on (where the lung is at rest, so a plate at rest is
+/// a consistent start), `n` steps.
+fn lung_flows_from_rest(p: &Params, p_aw: f64, n: usize) -> Vec<f64> {
+    let mut lung = Lung::new(p.lung, p.effort, p.sim.ts, p_aw).unwrap();
+    let skip = ((p.effort.t_insp + p.effort.t_exp + 1.0) / p.sim.ts) as usize; // 1 s into the pause
+    let q: Vec<f64> = (0..skip + n).map(|_| lung.step(p_aw).flow).collect();
+    assert!(q[skip].abs() < 1e-15, "the lung rests in its pause (to rounding): {}", q[skip]);
+    q[skip..].to_vec()
+}
+
+/// The feed-forward alone, on the ideal nominal rig, makes the plate's
+/// flow equal the reference at every sample to rounding (≤ 1e-9 of the
+/// peak): the exact inverse of the sampled plate. A smooth two-harmonic
+/// flow and the lung model's own reference (with the corners of (15)–(17)
+/// at each onset), replayed at the airway pressure that holds the plate at
+/// rest at h*(0) (the bellow pressure is fed forward too); without delay,
+/// and with 3 steps of delay and a preview of 3 (the delay compensated
+/// exactly). A preview one step short misses by ≈ the flow change per
+/// step (checked: > 1e-3 of the peak).
+#[test]
+fn feedforward_alone_tracks_the_reference_to_integration_accuracy() {
+    let n = 20_000;
+    for delay in [0u32, 3] {
+        let p = ideal_2dof(delay);
+        let ts = p.sim.ts;
+        // k·h*(0) = p·A: the plate rests at 16.6 mm with zero duty, so the first
+        // `delay` (zero) commands in the delay line are right
+        let p_hold = p.rig.plant.stiffness * units::mm(16.6) / p.rig.plant.area;
+        for (name, q) in [("smooth", smooth_flow(n, ts)), ("lung", lung_flows_from_rest(&p, p_hold, n))] {
+            let replay = FlowReference::Replay(Replay::new(q, ts, false, 1.0, (2.0, 31.0), 1.0).unwrap());
+            let (worst, peak) = ff_alone(&p, replay, p_hold, n);
+            assert!(peak > 0.05e-3, "{name}: a real flow ({peak})");
+            assert!(worst <= 1e-9 * peak, "{name}, delay {delay}: max |flow − ref| {worst} of peak {peak}");
+        }
+    }
+    let mut p = ideal_2dof(3);
+    p.control.ff_lead = 2;
+    let p_hold = p.rig.plant.stiffness * units::mm(16.6) / p.rig.plant.area;
+    let q = lung_flows_from_rest(&p, p_hold, n);
+    let replay = FlowReference::Replay(Replay::new(q, p.sim.ts, false, 1.0, (2.0, 31.0), 1.0).unwrap());
+    let (worst, peak) = ff_alone(&p, replay, p_hold, n);
+    assert!(worst > 1e-3 * peak, "a mismatched preview must show: {worst} of {peak}");
+}
+
+/// The lung's preview is its own future: with the pressure held, the flows
+/// previewed L and L+1 steps ahead are the flows the lung then reports.
+#[test]
+fn lung_preview_is_the_lungs_future() {
+    let p = experiment::lung_model_params();
+    let p_aw = units::hpa(5.0);
+    let mut lung = Lung::new(p.lung, p.effort, p.sim.ts, p_aw).unwrap();
+    for _ in 0..1234 {
+        lung.step(p_aw);
+    }
+    for lead in [0u32, 1, 3] {
+        let (q0, q1) = lung.preview(p_aw, lead);
+        let mut ahead = lung.clone();
+        let future: Vec<f64> = (0..=lead + 1).map(|_| ahead.step(p_aw).flow).collect();
+        let (f0, f1) = (future[lead as usize], future[lead as usize + 1]);
+        assert!((q0 - f0).abs() <= 1e-15 * f0.abs() && (q1 - f1).abs() <= 1e-15 * f1.abs(), "lead {lead}: {q0} {q1} vs {f0} {f1}");
+    }
+}
+
+/// The 2-DOF duty minus the paper's duty does not depend on the plate's
+/// measurements (h, flow): the feed-forward reads only the reference, the
+/// set-point and the airway/bellow pressure, so the feedback loop — and
+/// its sampled-loop spectral radius — is the paper's, whatever the rig.
+#[test]
+fn the_feedback_loop_is_the_papers() {
+    let base = experiment::lung_model_params();
+    let mut two = base.clone();
+    two.control.kind = ControllerKind::Hinf2dof;
+    let build = |p: &Params| {
+        let r = testlung::closed_loop::build_reference(p).unwrap();
+        ControlStep::new(p, r, testlung::closed_loop::build_controller(p).unwrap()).unwrap()
+    };
+    // two measurement sequences of the plate with the same pressures
+    let meas = |k: usize, seq: u64| {
+        let x = ((k as u64 * 2654435761 + seq * 97) % 1000) as f64 / 1000.0 - 0.5;
+        Sensors { p_aw_pa: 500.0, p_bel_pa: 500.0, h_m: 0.0166 + 0.004 * x, flow_m3ps: 0.4e-3 * x * (seq as f64 + 1.0) }
+    };
+    let mut diffs: Vec<Vec<f64>> = Vec::new();
+    for seq in [0u64, 1] {
+        let (mut a, mut b) = (build(&base), build(&two));
+        diffs.push((0..6000).map(|k| b.step(&meas(k, seq)).u_demand - a.step(&meas(k, seq)).u_demand).collect());
+    }
+    let ff_size = diffs[0].iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    assert!(ff_size > 0.01, "the feed-forward acts ({ff_size})");
+    for (k, (x, y)) in diffs[0].iter().zip(&diffs[1]).enumerate() {
+        assert!((x - y).abs() <= 1e-12, "step {k}: the 2-DOF difference depends on the measurements: {x} vs {y}");
+    }
+}
+
+/// The sampled loop (design controller, perturbed rig, actuator delay) is
+/// stable over the robustness grid: m, d, k each ×0.8, ×1, ×1.2 (all 27
+/// combinations) and 0, 1, 3 steps of delay. By the test above this is the
+/// loop of `hinf` and of `hinf-2dof` alike.
+#[test]
+fn sampled_loop_is_stable_over_the_robustness_grid() {
+    let rows = testlung::robustness::stability_grid(&Params::default()).unwrap();
+    assert_eq!(rows.len(), 27 * 3);
+    for r in &rows {
+        assert!(r.rho < 1.0, "m×{} d×{} k×{} delay {}: spectral radius {}", r.scale[0], r.scale[1], r.scale[2], r.delay, r.rho);
+    }
+    // the check can fail: a far lighter rig with 3 steps of delay is unstable
+    let mut p = Params::default();
+    p.rig.plant.mass *= 0.02;
+    let rho = testlung::robustness::spectral_radius(&p, 3).unwrap();
+    assert!(rho >= 1.0, "m×0.02, delay 3: ρ = {rho}");
+}
+
+/// The paper's controller reproduces today's numbers unchanged (the values
+/// `scripts/main.sh` printed before the 2-DOF controller existed: flow RMSE
+/// 0.0302 L/s, compliance −4.29 %, peak delay 0.0134 s), and `hinf-2dof`
+/// meets the targets on the same rig and noise seed.
+#[test]
+fn paper_numbers_unchanged_and_2dof_meets_the_targets() {
+    let p = experiment::lung_model_params();
+    assert_eq!(p.control.kind, ControllerKind::Hinf, "the paper's experiment keeps the paper's controller");
+    let m = run(&p, &mut |_, _| {}).unwrap().metrics;
+    assert_eq!(format!("{:.4}", units::to_lps(m.flow_rmse)), "0.0302");
+    assert_eq!(format!("{:.2}", 100.0 * m.compliance_rel_error.unwrap()), "-4.29");
+    assert_eq!(format!("{:.4}", m.peak_delay_mean.unwrap()), "0.0134");
+    let mut q = p.clone();
+    q.control.kind = ControllerKind::Hinf2dof;
+    let m2 = run(&q, &mut |_, _| {}).unwrap().metrics;
+    let true_rmse = m2.flow_true_rmse.unwrap();
+    eprintln!(
+        "hinf-2dof: RMSE {} L/s, true {} L/s, compliance {} %, delay {} s",
+        units::to_lps(m2.flow_rmse),
+        units::to_lps(true_rmse),
+        100.0 * m2.compliance_rel_error.unwrap(),
+        m2.peak_delay_mean.unwrap()
+    );
+    assert!(units::to_lps(m2.flow_rmse) <= 0.016);
+    assert!(units::to_lps(true_rmse) <= 0.008);
+    assert!(m2.compliance_rel_error.unwrap().abs() <= 0.015);
+    assert!(m2.peak_delay_mean.unwrap().abs() <= 0.003);
+    // the sensor-noise floor is visible: the paper's true-flow error is below its measured one
+    assert!(m.flow_true_rmse.unwrap() < m.flow_rmse);
+}
+
+/// The noise-free reference of the metric is the reference driven by the
+/// true airway pressure: on a noise-free rig it equals the run's reference.
+#[test]
+fn noise_free_reference_equals_the_reference_without_noise() {
+    let mut p = experiment::lung_model_params();
+    p.sim.duration = 10.0;
+    p.rig.noise_p = 0.0;
+    let r = run(&p, &mut |_, _| {}).unwrap();
+    let clean = experiment::noise_free_reference(&p, &r.trace).unwrap();
+    for (s, q) in r.trace.iter().zip(&clean) {
+        assert_eq!(s.flow_ref, *q);
+    }
+    p.rig.noise_p = 1.0;
+    let r = run(&p, &mut |_, _| {}).unwrap();
+    let clean = experiment::noise_free_reference(&p, &r.trace).unwrap();
+    let differ = r.trace.iter().zip(&clean).filter(|(s, q)| s.flow_ref != **q).count();
+    assert!(differ > r.trace.len() / 2, "pressure noise makes the run's reference noisy");
+}
+
