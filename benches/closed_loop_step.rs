@@ -1,6 +1,8 @@
 //! One closed-loop step: lung model + the synthesized 3-state discrete H∞
 //! controller + the virtual rig with every effect on (gravity, virtual force
 //! and spring, friction, sensor noise on four channels, delay).
+//! `closed_loop_step_2dof`: the same with `hinf-2dof` (reference feed-forward),
+//! between two runs of the paper's step for a side-by-side comparison.
 //! Run: `cargo bench --bench closed_loop_step`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -21,6 +23,17 @@ fn bench(c: &mut Criterion) {
     };
     assert_eq!(cl.control().controller().kind(), testlung::params::ControllerKind::Hinf);
     c.bench_function("closed_loop_step", |b| b.iter(|| black_box(cl.step(black_box(500.0)))));
+    // the same step with the two-degree-of-freedom controller (issue 12:
+    // ≤ 10 ns more than the line above, side by side in one run)
+    let mut p2 = p.clone();
+    p2.control.kind = testlung::params::ControllerKind::Hinf2dof;
+    let mut cl2 = match ClosedLoop::from_params(&p2) {
+        Ok(cl) => cl,
+        Err(e) => panic!("cannot build the 2-DOF loop: {e}"),
+    };
+    assert!(cl2.control().reference_feedforward().is_some());
+    c.bench_function("closed_loop_step_2dof", |b| b.iter(|| black_box(cl2.step(black_box(500.0)))));
+    c.bench_function("closed_loop_step_again", |b| b.iter(|| black_box(cl.step(black_box(500.0)))));
     c.bench_function("experiment_300s_compute", |b| {
         b.iter(|| {
             let mut cl = ClosedLoop::from_params(&p).ok();

@@ -459,7 +459,9 @@ impl ControlStep {
     }
 
     /// The previewed flows of the reference feed-forward for the measured
-    /// airway pressure `p_aw` (Pa), taken before the reference advances.
+    /// airway pressure `p_aw` (Pa), from the reference as it stands (for
+    /// [`ControlStep::evaluate`]; [`ControlStep::step`] previews after the
+    /// reference's step, [`FlowReference::preview_after_step`]).
     #[inline]
     fn preview(&self, p_aw: f64) -> Option<(f64, f64)> {
         match &self.ref_ff {
@@ -470,15 +472,15 @@ impl ControlStep {
 
     /// The command for the reference output `r` and the preview `pv`
     /// (see [`ControlStep::preview`]); returns it with the feed-forward's
-    /// flows, for [`ReferenceFeedForward::advance`].
+    /// next model height, for [`ReferenceFeedForward::advance`].
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>) -> (Command, (f64, f64)) {
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
-            None => (self.command_for(meas, h_ref, r, 0.0), (0.0, 0.0)),
+            None => (self.command_for(meas, h_ref, r, 0.0), 0.0),
             Some(f) => {
-                let q = f.flows(pv, r.flow);
-                (self.command_for(meas, h_ref, r, f.duty(q, h_ref)), q)
+                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref);
+                (self.command_for(meas, h_ref, r, u), h_next)
             }
         }
     }
@@ -497,12 +499,15 @@ impl ControlStep {
         if self.scenario.is_some() {
             self.play(meas.p_aw_pa);
         }
-        let pv = self.preview(meas.p_aw_pa);
         let r = self.reference.step(meas.p_aw_pa);
-        let (c, q) = self.command(meas, r, pv);
+        let pv = match &self.ref_ff {
+            Some(f) => self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow),
+            None => None,
+        };
+        let (c, h_next) = self.command(meas, r, pv);
         self.controller.update(c.e);
         if let Some(f) = &mut self.ref_ff {
-            f.advance(q, c.h_ref, r.flow);
+            f.advance(h_next, c.h_ref, r.flow);
         }
         self.k += 1;
         c

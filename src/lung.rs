@@ -364,18 +364,15 @@ impl Lung {
     pub fn preview(&self, p_aw: f64, lead: u32) -> (f64, f64) {
         let n = self.profile.period_steps();
         let (mut v, mut j) = (self.volume - self.v0, self.phase);
-        let mut q = (0.0, 0.0);
-        for i in 0..=lead + 1 {
-            let dv = self.phi_m1 * v + self.beta * p_aw - self.profile.at_phase(j)[1];
-            if i == lead {
-                q.0 = dv / self.ts;
-            } else if i == lead + 1 {
-                q.1 = dv / self.ts;
-            }
+        let drive = self.beta * p_aw;
+        let mut dv = 0.0;
+        for _ in 0..=lead {
+            dv = self.phi_m1 * v + drive - self.profile.at_phase(j)[1];
             v += dv;
             j = if j + 1 == n { 0 } else { j + 1 };
         }
-        q
+        let dv1 = self.phi_m1 * v + drive - self.profile.at_phase(j)[1];
+        (dv / self.ts, dv1 / self.ts)
     }
 
     /// [`Lung::output`] and then advance one step with the same `p_aw`.

@@ -540,6 +540,17 @@ impl FlowReference {
             FlowReference::Replay(r) => Some((r.at(r.k + lead as u64), r.at(r.k + lead as u64 + 1))),
         }
     }
+    /// [`FlowReference::preview`] right after [`FlowReference::step`] has
+    /// returned the flow `q_now` of step k (the reference now stands at
+    /// k+1): the flows of k+`lead` and k+`lead`+1, one evaluation fewer.
+    #[inline]
+    pub fn preview_after_step(&self, p_aw: f64, lead: u32, q_now: f64) -> Option<(f64, f64)> {
+        if lead == 0 {
+            self.preview(p_aw, 0).map(|(q1, _)| (q_now, q1))
+        } else {
+            self.preview(p_aw, lead - 1)
+        }
+    }
     /// Breath period in steps, when the reference has a fixed one (the
     /// paper's lung; a library patient's may vary from breath to breath).
     pub fn period_steps(&self) -> Option<u64> {

@@ -217,3 +217,49 @@ fn noise_free_reference_equals_the_reference_without_noise() {
     assert!(differ > r.trace.len() / 2, "pressure noise makes the run's reference noisy");
 }
 
+
+/// The robustness table (README; `scripts/robustness.sh` prints it for
+/// 300 s runs), here with 40 s runs: every cell's sampled loop is stable,
+/// and the 2-DOF controller tracks better than the paper's in every cell but
+/// one — on the frictionless rig its 2 N compensation is 2 N too much (an
+/// estimate error; matched to the rig, F̂_c = 0, it is better there too).
+#[test]
+fn robustness_table_is_stable_and_2dof_is_better_where_its_model_holds() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/data/synthetic_stimulation.csv");
+    let rows = testlung::robustness::table(40.0, file).unwrap();
+    assert_eq!(rows.len(), 13);
+    for r in &rows {
+        assert!(r.rho < 1.0, "{}: ρ = {}", r.cell, r.rho);
+        eprintln!("{}: hinf {:.4} / 2dof {:.4} L/s", r.cell, r.hinf.rmse_lps, r.two_dof.rmse_lps);
+        if r.cell != "friction 0 N" {
+            assert!(r.two_dof.rmse_lps < r.hinf.rmse_lps, "{}: 2dof {} vs hinf {}", r.cell, r.two_dof.rmse_lps, r.hinf.rmse_lps);
+            assert!(r.two_dof.true_rmse_lps < r.hinf.true_rmse_lps, "{}: true-flow RMSE", r.cell);
+        }
+    }
+    let mut p = experiment::lung_model_params();
+    p.sim.duration = 40.0;
+    p.rig.friction = 0.0;
+    let hinf = run(&p, &mut |_, _| {}).unwrap().metrics.flow_rmse;
+    p.control.kind = ControllerKind::Hinf2dof;
+    p.control.friction_comp = 0.0;
+    let matched = run(&p, &mut |_, _| {}).unwrap().metrics.flow_rmse;
+    assert!(matched < hinf, "frictionless rig, F̂_c = 0: 2dof {matched} vs hinf {hinf}");
+}
+
+/// `evaluate` (the FMU's outputs between steps) and `step` compute the same
+/// 2-DOF command: the preview from the reference as it stands equals the
+/// preview after its step.
+#[test]
+fn evaluate_and_step_agree() {
+    for lead in [0u32, 1, 3] {
+        let mut p = experiment::lung_model_params();
+        p.control.kind = ControllerKind::Hinf2dof;
+        p.control.ff_lead = lead;
+        let mut cl = ClosedLoop::from_params(&p).unwrap();
+        for _ in 0..5000 {
+            let e = cl.evaluate(500.0);
+            let s = cl.step(500.0);
+            assert_eq!(e.u_demand, s.u_demand, "lead {lead}");
+        }
+    }
+}

@@ -43,8 +43,10 @@ use crate::params::{ControlParams, PlantParams};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReferenceFeedForward {
     zoh: MsdZoh,
-    /// Bellow area A, m².
-    area: f64,
+    /// 1/Γ₂, N·s/m.
+    inv_gamma_v: f64,
+    /// 1/A, 1/m².
+    inv_area: f64,
     /// 1/K, duty per N.
     duty_per_force: f64,
     /// Preview L, steps.
@@ -65,9 +67,11 @@ impl ReferenceFeedForward {
     /// For the nominal plant `nominal`, the settings of `control`, step `ts`
     /// (s), starting with the model plate at rest at the set-point `h0` (m).
     pub fn new(nominal: &PlantParams, control: &ControlParams, ts: f64, h0: f64) -> Self {
+        let zoh = MsdZoh::new(nominal.mass, nominal.damping, nominal.stiffness, ts);
         Self {
-            zoh: MsdZoh::new(nominal.mass, nominal.damping, nominal.stiffness, ts),
-            area: nominal.area,
+            inv_gamma_v: 1.0 / zoh.gamma[1],
+            zoh,
+            inv_area: 1.0 / nominal.area,
             duty_per_force: 1.0 / nominal.force_per_duty(),
             lead: control.ff_lead,
             friction: control.friction_comp,
@@ -100,24 +104,26 @@ impl ReferenceFeedForward {
     fn force(&self, q: (f64, f64), h_set: f64) -> (f64, f64) {
         let (phi, gamma) = (&self.zoh.phi, &self.zoh.gamma);
         let h = self.h_model + (h_set - self.h_set);
-        let (v, vn) = (q.0 / self.area, q.1 / self.area);
-        let f = (vn - phi[1][0] * h - phi[1][1] * v) / gamma[1];
-        let fric = self.friction * (0.5 * (v + vn) * self.inv_band).clamp(-1.0, 1.0);
+        let (v, vn) = (q.0 * self.inv_area, q.1 * self.inv_area);
+        let f = (vn - phi[1][0] * h - phi[1][1] * v) * self.inv_gamma_v;
+        let fric = self.friction * (0.5 * (v + vn) * self.inv_band).max(-1.0).min(1.0);
         (f + fric, phi[0][0] * h + phi[0][1] * v + gamma[0] * f)
     }
 
     /// The feed-forward duty (1 = 100 %) for the flows `q` (from
-    /// [`ReferenceFeedForward::flows`]) and the set-point `h_set` (m). Pure.
+    /// [`ReferenceFeedForward::flows`]) and the set-point `h_set` (m), and
+    /// the model height ĥ it leads to (m, for [`ReferenceFeedForward::advance`]). Pure.
     #[inline]
-    pub fn duty(&self, q: (f64, f64), h_set: f64) -> f64 {
-        self.force(q, h_set).0 * self.duty_per_force
+    pub fn duty(&self, q: (f64, f64), h_set: f64) -> (f64, f64) {
+        let (f, h_next) = self.force(q, h_set);
+        (f * self.duty_per_force, h_next)
     }
 
-    /// Advance to the next step after using the flows `q` with the
-    /// set-point `h_set`; `q_now` is this step's reference flow.
+    /// Advance to the next step: `h_next` from [`ReferenceFeedForward::duty`]
+    /// for the set-point `h_set`; `q_now` is this step's reference flow.
     #[inline]
-    pub fn advance(&mut self, q: (f64, f64), h_set: f64, q_now: f64) {
-        self.h_model = self.force(q, h_set).1;
+    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64) {
+        self.h_model = h_next;
         self.h_set = h_set;
         self.q_prev = q_now;
     }
