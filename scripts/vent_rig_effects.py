@@ -19,7 +19,12 @@ Configurations: `ideal` (control.kind = ideal, no mechatronics), `ideal rig`
 plus one effect each (gravity, 2 N friction, one step of actuator delay,
 sensor noise + flow offset), and the `default rig` (all of them).
 
-    python3 scripts/vent_rig_effects.py [--duration 60] [--bin target/release/testlung] > table.md
+    python3 scripts/vent_rig_effects.py [--duration 60] [--bin target/release/testlung] [--controller hinf-2dof] \
+        [--modes psv,pcv] > table.md
+
+`--controller KIND` closes the loop with that controller in every configuration but the first (default `hinf`,
+the paper's; `hinf-2dof` with its default keys, which match the default rig: 1 step preview, 2 N friction
+compensation, docs/control-2dof.md).
 """
 
 import argparse
@@ -118,14 +123,18 @@ def main():
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--bin", default=str(ROOT / "target" / "release" / "testlung"))
     ap.add_argument("--patient", choices=sorted(PATIENTS), default="default")
+    ap.add_argument("--controller", default="hinf")
+    ap.add_argument("--modes", default=",".join(MODES))
     a = ap.parse_args()
-    print(f"Patient `{a.patient}`, {a.duration:g} s per run (`scripts/vent_rig_effects.py --patient {a.patient} --duration {a.duration:g}`).\n")
+    print(f"Patient `{a.patient}`, {a.duration:g} s per run, controller `{a.controller}` "
+          f"(`scripts/vent_rig_effects.py --patient {a.patient} --duration {a.duration:g} --controller {a.controller}`).\n")
     print("| mode | rig | breaths (double) | trigger delay ms | added by the rig ms | ΔVt mean mL | mean abs ΔVt mL | ΔVt % | flow RMSE L/s | h mm |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for mode in MODES:
+    for mode in a.modes.split(","):
         base = None
         for name, extra in CONFIGS:
-            r = run(a.bin, mode, extra + PATIENTS[a.patient], a.duration)
+            ctrl = [] if "--controller" in extra else ["--controller", a.controller]
+            r = run(a.bin, mode, extra + ctrl + PATIENTS[a.patient], a.duration)
             if base is None:
                 base = r
             added = None if r["delay"] is None or base["delay"] is None else 1e3 * (r["delay"] - base["delay"])

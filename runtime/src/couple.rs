@@ -156,7 +156,7 @@ pub fn breath_table(breaths_csv: &Path, max_rows: usize) -> Result<String> {
 /// `testlung simulate --ventilator MODE`.
 pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     if a.controller_file.is_some() {
-        bail!("--controller-file is not supported with --ventilator (use --controller hinf|pi|ideal)");
+        bail!("--controller-file is not supported with --ventilator (use --controller hinf|hinf-2dof|pi|ideal)");
     }
     let (p, v) = settings(mode, a)?;
     let (r, events) = run_coupled(&p, v)?;
