@@ -333,6 +333,11 @@ pub struct ControlParams {
     /// fades out linearly (the band around v = 0), m³/s. Default 0.02 L/s.
     #[serde(default = "default_friction_band")]
     pub friction_band: f64,
+    /// `hinf-2dof`: lead τ_f of the friction compensation's direction, s:
+    /// the compensation follows `v̄ + τ_f·v̇*` (the reference velocity τ_f
+    /// ahead), so it is complete when the reference leaves rest. Default 0.
+    #[serde(default)]
+    pub friction_lead: f64,
 }
 
 fn default_ff_lead() -> u32 {
@@ -365,6 +370,7 @@ impl Default for ControlParams {
             ff_lead: default_ff_lead(),
             friction_comp: default_friction_comp(),
             friction_band: default_friction_band(),
+            friction_lead: 0.0,
         }
     }
 }

@@ -514,6 +514,7 @@ pub static VARIABLES: &[Variable] = &[
     integer!("control.ff_lead", 800, Fixed, 0.0, 100.0, "hinf-2dof: preview of the reference feed-forward, steps (the actuator delay it compensates)", control.ff_lead),
     real!("control.friction_comp", 801, Fixed, Some(units::NEWTON), 0.0, 50.0, "hinf-2dof: Coulomb friction F_c compensated in the reference velocity's direction (identify --fit friction)", control.friction_comp),
     real!("control.friction_band", 802, Fixed, Some(units::L_PER_S), 1e-4, 1.0, "hinf-2dof: reference flow below which the friction compensation fades out linearly (band around v = 0)", control.friction_band),
+    real!("control.friction_lead", 803, Fixed, Some(units::SECOND), 0.0, 1.0, "hinf-2dof: lead of the friction compensation's direction (the reference velocity this far ahead)", control.friction_lead),
     // ── reference ─────────────────────────────────────────────────────────
     Variable {
         name: "reference.source", vr: 500, causality: Causality::Parameter, variability: Variability::Fixed,

@@ -23,8 +23,10 @@
 //! Coulomb friction (rig: −F_c·sign ḣ) is compensated with the estimate
 //! F̂_c (`control.friction_comp`, the identification's `--fit friction`
 //! result) in the direction of the *reference* velocity over the step,
-//! `v̄ = (v + v⁺)/2`, with a linear band around v̄ = 0:
-//! `F_fric = F̂_c · clamp(v̄ / v_ε, −1, 1)`, `v_ε = control.friction_band / A`.
+//! `v̄ = (v + v⁺)/2` led by τ_f = `control.friction_lead` (default 0),
+//! with a linear band around 0:
+//! `F_fric = F̂_c · clamp((v̄ + τ_f (v⁺ − v)/Ts) / v_ε, −1, 1)`,
+//! `v_ε = control.friction_band / A`.
 //! So the compensation fades out where the reference rests or reverses,
 //! instead of chattering on the sign of a noisy measured velocity.
 //!
@@ -55,6 +57,8 @@ pub struct ReferenceFeedForward {
     friction: f64,
     /// 1/v_ε, s/m.
     inv_band: f64,
+    /// τ_f/Ts, the friction direction's lead in steps.
+    lead_steps: f64,
     /// ĥ at the step the next command is for, m.
     h_model: f64,
     /// The set-point ĥ was last shifted to, m.
@@ -75,7 +79,10 @@ impl ReferenceFeedForward {
             duty_per_force: 1.0 / nominal.force_per_duty(),
             lead: control.ff_lead,
             friction: control.friction_comp,
-            inv_band: nominal.area / control.friction_band,
+            // a zero band (not reachable through the configuration, whose range
+            // starts at 1e-4 L/s) is the sign function, not a NaN at v = 0
+            inv_band: nominal.area / control.friction_band.max(f64::MIN_POSITIVE),
+            lead_steps: control.friction_lead / ts,
             h_model: h0,
             h_set: h0,
             q_prev: 0.0,
@@ -106,7 +113,8 @@ impl ReferenceFeedForward {
         let h = self.h_model + (h_set - self.h_set);
         let (v, vn) = (q.0 * self.inv_area, q.1 * self.inv_area);
         let f = (vn - phi[1][0] * h - phi[1][1] * v) * self.inv_gamma_v;
-        let fric = self.friction * (0.5 * (v + vn) * self.inv_band).max(-1.0).min(1.0);
+        let v_dir = 0.5 * (v + vn) + self.lead_steps * (vn - v);
+        let fric = self.friction * (v_dir * self.inv_band).max(-1.0).min(1.0);
         (f + fric, phi[0][0] * h + phi[0][1] * v + gamma[0] * f)
     }
 
@@ -154,5 +162,13 @@ mod tests {
         let (f3, _) = ff2.force((vb * p.area, vb * p.area), 0.01);
         let (f0, _) = ff.force((vb * p.area, vb * p.area), 0.01);
         assert!((f3 - f0 - 0.75).abs() < 1e-9, "a quarter of the band: F_c/4: {}", f3 - f0);
+        // with a lead of 0.5 ms (5 steps) the direction is v̄ + 5·(v⁺ − v): a
+        // velocity rising by a tenth of the band per step gets half of F_c more
+        let c = ControlParams { friction_comp: 3.0, friction_band: 1e-5, friction_lead: 5e-4, ..ControlParams::default() };
+        let ff3 = ReferenceFeedForward::new(&p, &c, ts, 0.01);
+        let (qa, qb) = (0.25e-5, 0.35e-5);
+        let (f4, _) = ff3.force((qa, qb), 0.01);
+        let (f5, _) = ff.force((qa, qb), 0.01);
+        assert!((f4 - f5 - 3.0 * (0.30 + 0.5)).abs() < 1e-9, "led direction: {}", f4 - f5);
     }
 }
