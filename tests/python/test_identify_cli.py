@@ -63,6 +63,8 @@ def test_identify_on_the_recording_and_friction_flag(experiment, tmp_path):
     assert names == ["mass", "damping", "stiffness", "friction"]
     params = tomllib.loads((tmp_path / "b" / "params.toml").read_text())
     assert params["rig"]["friction"] > 0
+    # the identified F_c feeds the 2-DOF controller's friction compensation (issue 12)
+    assert params["control"]["friction_comp"] == params["rig"]["friction"]
 
 
 def write(tmp_path, name, text):
