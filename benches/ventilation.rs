@@ -87,7 +87,7 @@ fn bench(c: &mut Criterion) {
         let mut off = on.clone();
         off.set_breath_analysis(false);
         let n = 500_000u64;
-        let mut block = |lp: &mut testlung::closed_loop::ClosedLoop| {
+        let block = |lp: &mut testlung::closed_loop::ClosedLoop| {
             let c0 = cpu_ns().unwrap_or(0);
             for _ in 0..n {
                 black_box(lp.step(black_box(500.0)).breath.count);

@@ -48,6 +48,13 @@ pub struct Metrics {
     pub samples: usize,
     pub flow_rmse: f64,
     pub flow_max_error: f64,
+    /// RMSE and max |error| of the *true* plate flow against the
+    /// *noise-free* reference (the reference recomputed from the true airway
+    /// pressure, [`TrueFlow`]), m³/s: the tracking error
+    /// without the sensor-noise floor of `flow_rmse`. None when not known
+    /// (a scenario, or a trace read back from a file).
+    pub flow_true_rmse: Option<f64>,
+    pub flow_true_max_error: Option<f64>,
     /// The scored breaths, in order (empty when a streamed run sent them to
     /// a sink instead: [`Accumulator::new`]'s `keep`).
     pub breaths: Vec<BreathMetrics>,
@@ -459,6 +466,8 @@ impl Accumulator {
             samples: n,
             flow_rmse: if n > 0 { (self.se / n as f64).sqrt() } else { 0.0 },
             flow_max_error: self.emax,
+            flow_true_rmse: None,
+            flow_true_max_error: None,
             compliance_rel_error: compliance_mean.zip(compliance_ref).map(|(m, c)| (m - c) / c),
             compliance_mean,
             compliance_ref,
@@ -477,6 +486,34 @@ impl Accumulator {
             nonfinite_samples: self.nonfinite,
             first_nonfinite: self.first_nonfinite,
         }
+    }
+}
+
+/// The RMSE and max |error| of the true plate flow (`Sample::flow`) against
+/// the noise-free reference flow, accumulated sample by sample (m³/s; the
+/// reference itself comes from [`crate::experiment::NoiseFree`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TrueFlow {
+    se: f64,
+    emax: f64,
+    n: usize,
+}
+
+impl TrueFlow {
+    /// One sample: the true plate flow and the noise-free reference, m³/s.
+    #[inline]
+    pub fn push(&mut self, flow: f64, clean: f64) {
+        let e = flow - clean;
+        self.se += e * e;
+        self.emax = self.emax.max(e.abs());
+        self.n += 1;
+    }
+
+    /// Set `flow_true_rmse` = √(Σe²/n) and `flow_true_max_error` = max |e|
+    /// of `m` (None without samples).
+    pub fn apply(&self, m: &mut Metrics) {
+        m.flow_true_rmse = (self.n > 0).then(|| (self.se / self.n as f64).sqrt());
+        m.flow_true_max_error = (self.n > 0).then_some(self.emax);
     }
 }
 
@@ -514,6 +551,8 @@ impl Metrics {
             "flow_rmse_lps": lps(self.flow_rmse),
             "flow_max_error_lps": lps(self.flow_max_error),
             "nonfinite_flow_samples": self.nonfinite_samples,
+            "flow_true_rmse_lps": opt(self.flow_true_rmse, lps),
+            "flow_true_max_error_lps": opt(self.flow_true_max_error, lps),
             "breaths_scored": self.breath_count,
             "compliance_mean_l_per_hpa": opt(self.compliance_mean, c),
             "compliance_ref_l_per_hpa": opt(self.compliance_ref, c),

@@ -26,7 +26,7 @@ pub struct CommonArgs {
     /// TOML configuration (keys as in `testlung config`); applied over the run's defaults.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
-    /// Controller: hinf (default, synthesized), pi (the paper's baseline), ideal (flow = reference).
+    /// Controller: hinf (default, the paper's, synthesized), hinf-2dof (the same + reference feed-forward and friction compensation), pi (the paper's baseline), ideal (flow = reference).
     #[arg(long, value_name = "KIND")]
     pub controller: Option<String>,
     /// A controller written by `testlung synthesize` (overrides --controller).
@@ -175,6 +175,20 @@ pub fn run_with_progress(p: &Params, controller_file: Option<&Path>) -> Result<R
     Ok(result)
 }
 
+/// A run with a progress bar scored as it goes, writing nothing (the
+/// side-by-side run of the experiments).
+pub fn run_summary(p: &Params) -> Result<RunSummary> {
+    let cl = build_loop(p, None)?;
+    let mut progress = Progress::new();
+    let summary = experiment::stream_loop(p, cl, &mut |d, t| progress.update(d, t), &mut |_, _| Ok::<(), std::convert::Infallible>(()))
+        .map_err(|e| match e {
+            StreamError::Loop(e) => anyhow::Error::new(e),
+            StreamError::Sink(e) => match e {},
+        })?;
+    progress.finish();
+    Ok(summary)
+}
+
 /// What a streamed run wrote and how fast.
 #[derive(Debug, Clone)]
 pub struct Streamed {
@@ -257,6 +271,14 @@ pub fn metrics_text(m: &Metrics) -> String {
             );
         }
     }
+    if let (Some(t), Some(tm)) = (m.flow_true_rmse, m.flow_true_max_error) {
+        let _ = writeln!(
+            s,
+            "true flow RMSE       {:.4} L/s   (true plate flow vs noise-free reference, max |error| {:.4} L/s)",
+            units::to_lps(t),
+            units::to_lps(tm)
+        );
+    }
     if let (Some(c), Some(e)) = (m.compliance_mean, m.compliance_rel_error) {
         let _ = writeln!(
             s,
@@ -334,6 +356,10 @@ fn controller_note(p: &Params, file: Option<&Path>) -> String {
         (None, ControllerKind::Hinf) => format!(
             "H∞ loop shaping synthesized at start (γ factor {}, reduced to order {}, Tustin at Ts)",
             p.control.gamma_factor, p.control.order
+        ),
+        (None, ControllerKind::Hinf2dof) => format!(
+            "H∞ loop shaping (γ factor {}, order {}) + reference feed-forward through the nominal inverse, preview {} step(s), friction compensation {} N (hinf-2dof)",
+            p.control.gamma_factor, p.control.order, p.control.ff_lead, p.control.friction_comp
         ),
         (None, ControllerKind::Pi) => "PI flow baseline".into(),
         (None, ControllerKind::Ideal) => "ideal (flow = reference)".into(),
@@ -464,7 +490,12 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     }
     let mut run = run_streamed(&p, a.controller_file.as_deref(), &a.out)?;
     let note = controller_note(&p, a.controller_file.as_deref());
-    let report = experiment::report_markdown(exp, &run.summary, &note);
+    let mut report = experiment::report_markdown(exp, &run.summary, &note);
+    if p.control.kind == ControllerKind::Hinf && a.controller_file.is_none() {
+        // the improved controller on the same rig and noise seed, side by side (issue 12); streamed, nothing kept
+        let q = testlung::params::Params { control: testlung::params::ControlParams { kind: ControllerKind::Hinf2dof, ..p.control }, ..p.clone() };
+        report += &experiment::comparison_markdown(exp, &run.summary, &run_summary(&q)?);
+    }
     out!("{report}");
     let rp = a.out.join("report.md");
     let report = report + &crate::breaths::report_section(&a.out, 30)?;

@@ -25,8 +25,14 @@ fn streamed_equals_in_memory(p: &Params) -> testlung::metrics::Metrics {
     let streamed = simulate::run_streamed(p, None, dir.path()).unwrap();
     let kept = simulate::run_with_progress(p, None).unwrap();
     // the in-memory path as it was: the whole trace formatted at once, metrics from the slice
-    let again = testlung::metrics::compute(&kept.trace, &experiment::metrics_setup(p));
+    let mut again = testlung::metrics::compute(&kept.trace, &experiment::metrics_setup(p));
+    // plus the true flow against the noise-free reference (no scenario here)
+    let mut clean = experiment::NoiseFree::new(p).unwrap().expect("no scenario: a noise-free reference");
+    kept.trace.iter().for_each(|s| clean.push(s));
+    clean.apply(&mut again);
+    assert!(again.flow_true_rmse.is_some());
     assert_eq!(again, kept.metrics);
+    assert_eq!(streamed.summary.metrics.flow_true_rmse, kept.metrics.flow_true_rmse);
     let mut every = kept.clone();
     every.trace = kept.trace.iter().step_by(p.sim.trace_every.max(1) as usize).copied().collect();
     assert!(read(&dir.path().join("trace.csv")) == experiment::trace_csv(&every.trace), "trace.csv differs");

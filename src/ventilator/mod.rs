@@ -116,7 +116,9 @@ pub enum StreamCoupledError<E: std::error::Error + 'static> {
 /// like [`crate::experiment::stream_loop`] scores a run at constant
 /// pressure ([`crate::metrics::Accumulator`]; breaths delimited by the
 /// reference's zero crossings need its peak first, from a copy of the loop
-/// run ahead): every step goes to `sink` with the breath it completed.
+/// run ahead) and the true flow against the noise-free reference
+/// ([`crate::experiment::NoiseFree`]): every step goes to `sink` with the
+/// breath it completed.
 /// Memory does not grow with the run.
 pub fn stream_coupled<E: std::error::Error + 'static>(
     params: &crate::params::Params,
@@ -137,13 +139,21 @@ pub fn stream_coupled<E: std::error::Error + 'static>(
         Breaths::Period(_) => 0.0,
     };
     let mut acc = Accumulator::new(&setup, peak, false);
+    let mut clean = crate::experiment::NoiseFree::new(params)?;
     try_couple(&mut cl, &mut v, n, |s| {
         let b = acc.push(&s.sample);
+        if let Some(c) = &mut clean {
+            c.push(&s.sample);
+        }
         sink(s, b.as_ref())
     })?
     .map_err(StreamCoupledError::Sink)?;
     let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
-    Ok(crate::experiment::RunSummary { params: params.clone(), metrics: acc.finish(), events })
+    let mut metrics = acc.finish();
+    if let Some(c) = &clean {
+        c.apply(&mut metrics);
+    }
+    Ok(crate::experiment::RunSummary { params: params.clone(), metrics, events })
 }
 
 /// A lung sample as the ventilation analysis reads it: the true airway
