@@ -273,8 +273,13 @@ pub fn run_loop(params: &Params, mut cl: ClosedLoop, progress: &mut dyn FnMut(u6
 /// a fresh reference of `params` driven by the *true* airway pressure of
 /// each sample (a replay is noise-free as it is).
 pub fn noise_free_reference(params: &Params, trace: &[Sample]) -> Result<Vec<f64>, ClosedLoopError> {
-    let mut r = crate::closed_loop::build_reference(&crate::sizing::check_and_place(params)?)?;
+    let mut r = clean_reference(params)?;
     Ok(trace.iter().map(|s| r.step(s.p_aw).flow).collect())
+}
+
+/// A fresh reference of `params`, placed as the run places it.
+fn clean_reference(params: &Params) -> Result<crate::reference::FlowReference, ClosedLoopError> {
+    Ok(crate::closed_loop::build_reference(&crate::sizing::check_and_place(params)?)?)
 }
 
 /// The true-flow score of a run as it goes ([`metrics::TrueFlow`]): the
@@ -292,8 +297,7 @@ impl NoiseFree {
         if !params.scenario.is_empty() {
             return Ok(None);
         }
-        let reference = crate::closed_loop::build_reference(&crate::sizing::check_and_place(params)?)?;
-        Ok(Some(Self { reference, acc: metrics::TrueFlow::default() }))
+        Ok(Some(Self { reference: clean_reference(params)?, acc: metrics::TrueFlow::default() }))
     }
     /// The next sample of the run.
     #[inline]
