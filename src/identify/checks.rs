@@ -275,4 +275,19 @@ mod tests {
         let flat = vec![16.6; 100];
         assert_eq!(hampel_outlier(&flat), None);
     }
+
+    /// The filter needs one full window, 2·HAMPEL_HALF_WIDTH + 1 samples: at
+    /// exactly that length a spike is found; one sample shorter nothing is
+    /// checked (a window that short has no neighbourhood to judge by).
+    #[test]
+    fn hampel_checks_from_one_full_window_on() {
+        let w = 2 * HAMPEL_HALF_WIDTH + 1;
+        let series = |n: usize| -> Vec<f64> {
+            let mut x: Vec<f64> = (0..n).map(|i| 10.0 + 0.01 * ((i * 7919) % 13) as f64).collect();
+            x[n / 2] = 40.0;
+            x
+        };
+        assert_eq!(hampel_outlier(&series(w)).map(|o| o.0), Some(w / 2));
+        assert_eq!(hampel_outlier(&series(w - 1)), None);
+    }
 }
