@@ -531,7 +531,7 @@ fn sampled_stability_edges_with_a_long_delay_are_stability_changes() {
 /// Catches: a discrete stability test that is not strict (doc: "all poles
 /// strictly inside the unit circle"): a sampled integrator (pole z = 1
 /// exactly) and an oscillator on the unit circle are not stable; poles at
-/// 0.999 are.
+/// 0.999 are; a pole at the margin 1 − 1e-12 is not, 1 − 2e-12 is.
 #[test]
 fn discrete_stability_is_strictly_inside_the_unit_circle() {
     let one = |x: f64| DMatrix::from_element(1, 1, x);
@@ -546,6 +546,14 @@ fn discrete_stability_is_strictly_inside_the_unit_circle() {
     assert!(!rot.is_stable().unwrap(), "|z| = {}", rot.poles().unwrap()[0].norm());
     rot.a *= 0.999;
     assert!(rot.is_stable().unwrap());
+    // the margin of the doc comment: |z| must be below 1 − 1e-12, so a pole
+    // exactly there is not stable and one 1e-12 further in is
+    let mut edge = integrator.clone();
+    edge.a = one(1.0 - 1e-12);
+    assert_eq!(edge.poles().unwrap()[0].norm(), 1.0 - 1e-12);
+    assert!(!edge.is_stable().unwrap());
+    edge.a = one(1.0 - 2e-12);
+    assert!(edge.is_stable().unwrap());
 }
 
 /// Catches: a Nyquist check of the pre-warped Tustin map at another
