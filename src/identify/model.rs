@@ -609,4 +609,17 @@ mod tests {
         // and the stops were exercised (0 hPa: below the lower stop; 22 hPa: ≈ 32 mm)
         assert!(h_rig.iter().any(|&h| h == 0.0));
     }
+
+    /// `--pressure-hold` spellings: each name reads back to its hold, and
+    /// anything else (other case, empty, the other tool's words) is refused.
+    #[test]
+    fn hold_names_read_back_and_nothing_else_parses() {
+        for h in [Hold::Zoh, Hold::Foh] {
+            assert_eq!(Hold::parse(h.name()), Some(h));
+        }
+        assert_eq!(Hold::parse("foh"), Some(Hold::Foh));
+        for bad in ["", "FOH", "linear", "zoh ", "first-order"] {
+            assert_eq!(Hold::parse(bad), None, "{bad:?}");
+        }
+    }
 }
