@@ -314,6 +314,28 @@ mod tests {
         assert_eq!(d.controller.order(), 0);
     }
 
+    /// A plant with feedthrough, G = 0.5 + 1/(s+1), unit weights: the
+    /// generalized AREs of the normalized coprime factors (Skogestad &
+    /// Postlethwaite 2005, Multivariable Feedback Control, §9.4.1) with
+    /// S = R = 1 + d² = 1.25 and A_r = a − b S⁻¹ d c = −1.4 read
+    /// 2·A_r·X − X²/S + 1/R = 0, i.e. X² + 3.5 X − 1 = 0, and Z = X by
+    /// symmetry: X = (√16.25 − 3.5)/2 and γ_min = √(1 + X Z).
+    #[test]
+    fn gamma_with_feedthrough_closed_form() {
+        let g = StateSpace::new(
+            DMatrix::from_element(1, 1, -1.0),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::from_element(1, 1, 0.5),
+        )
+        .unwrap();
+        let one = StateSpace::gain(DMatrix::identity(1, 1));
+        let d = design(&g, &one, &one, 1.0).unwrap();
+        let x = (16.25f64.sqrt() - 3.5) / 2.0;
+        let want = (1.0 + x * x).sqrt();
+        assert!((d.gamma_min - want).abs() < 1e-12, "{} vs {want}", d.gamma_min);
+    }
+
     /// The defining property: the central controller achieves
     /// ‖[I; K](I − G_s K)⁻¹ [I, G_s]‖∞ = γ (positive feedback form), here
     /// checked for the shaped test-lung plant with factor 1.1 and 1.
