@@ -407,22 +407,65 @@ pub(crate) fn start_time(t0: f64, h: f64) -> f64 {
 }
 
 /// p_mus over one step (Pa) as the integrators need it: the right limit at
-/// the start, the midpoint, the left limit at the end, the GL5 nodes; valid
-/// only for a step with no breakpoint of the wave strictly inside.
+/// the start, the midpoint, the left limit at the end, the GL5 nodes, and
+/// the Taylor coefficients in the step's scaled time τ = (t − t0)/h of the
+/// degree-4 polynomial through the GL5 nodes (`p ≈ Σ_k taylor[k]·τ^k`,
+/// [`gl5_taylor`]); valid only for a step with no breakpoint of the wave
+/// strictly inside.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepEffort {
     pub start: f64,
     pub mid: f64,
     pub end: f64,
     pub gl: [f64; 5],
+    pub taylor: [f64; 5],
 }
 
-/// One breath's unit wave tabulated per step (rows: report, start, mid,
-/// end, gl0…gl4; `None` where a breakpoint falls strictly inside the step).
+/// The matrix that maps the values at the GL5 nodes of a step to the
+/// coefficients in τ ∈ [0, 1] of the interpolating polynomial of degree 4
+/// (row k: coefficient of τ^k), from the Lagrange basis.
+fn gl5_taylor_matrix() -> &'static [[f64; 5]; 5] {
+    static M: std::sync::OnceLock<[[f64; 5]; 5]> = std::sync::OnceLock::new();
+    M.get_or_init(|| {
+        let tau: [f64; 5] = std::array::from_fn(|i| 0.5 + 0.5 * GL5[i].0);
+        let mut m = [[0.0; 5]; 5];
+        for i in 0..5 {
+            // ℓ_i(τ) = Π_{j≠i} (τ − τ_j)/(τ_i − τ_j), coefficients ascending
+            let mut c = [0.0; 5];
+            c[0] = 1.0;
+            let mut deg = 0;
+            for j in (0..5).filter(|&j| j != i) {
+                let inv = 1.0 / (tau[i] - tau[j]);
+                let mut next = [0.0; 5];
+                for k in 0..=deg {
+                    next[k + 1] += c[k] * inv;
+                    next[k] -= c[k] * tau[j] * inv;
+                }
+                c = next;
+                deg += 1;
+            }
+            for k in 0..5 {
+                m[k][i] = c[k];
+            }
+        }
+        m
+    })
+}
+
+/// Taylor coefficients in τ at the step start of the degree-4 polynomial
+/// through the values `gl` at the GL5 nodes of the step.
+pub fn gl5_taylor(gl: &[f64; 5]) -> [f64; 5] {
+    let m = gl5_taylor_matrix();
+    std::array::from_fn(|k| m[k][0] * gl[0] + m[k][1] * gl[1] + m[k][2] * gl[2] + m[k][3] * gl[3] + m[k][4] * gl[4])
+}
+
+/// One breath's unit wave tabulated per step (rows: start, mid, end,
+/// gl0…gl4, taylor0…taylor4; `None` where a breakpoint falls strictly inside
+/// the step; the reported value separately).
 #[derive(Debug, Clone, PartialEq)]
 struct Table {
     key: BreathWave,
-    rows: Vec<Option<[f64; 8]>>,
+    rows: Vec<Option<[f64; 13]>>,
     report: Vec<f64>,
 }
 
@@ -437,10 +480,12 @@ impl Table {
             report.push(w.p(t0));
             let inside = bps.iter().any(|&b| b > t0 && b < t0 + h);
             rows.push((!inside).then(|| {
-                let mut r = [w.p(start_time(t0, h)), w.p(t0 + 0.5 * h), w.p(t0 + h), 0.0, 0.0, 0.0, 0.0, 0.0];
+                let mut r = [w.p(start_time(t0, h)), w.p(t0 + 0.5 * h), w.p(t0 + h), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
                 for (i, (x, _)) in GL5.iter().enumerate() {
                     r[3 + i] = w.p(gl_time(t0, h, *x));
                 }
+                let tc = gl5_taylor(&[r[3], r[4], r[5], r[6], r[7]]);
+                r[8..13].copy_from_slice(&tc);
                 r
             }));
         }
@@ -604,7 +649,13 @@ impl Effort {
         }
         let r = (*t.rows.get(self.j as usize)?)?;
         let a = self.wave.amp;
-        Some(StepEffort { start: a * r[0], mid: a * r[1], end: a * r[2], gl: [a * r[3], a * r[4], a * r[5], a * r[6], a * r[7]] })
+        Some(StepEffort {
+            start: a * r[0],
+            mid: a * r[1],
+            end: a * r[2],
+            gl: [a * r[3], a * r[4], a * r[5], a * r[6], a * r[7]],
+            taylor: [a * r[8], a * r[9], a * r[10], a * r[11], a * r[12]],
+        })
     }
 
     /// The sample of the current step (pure).

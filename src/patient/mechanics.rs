@@ -30,7 +30,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::compliance::Compliance;
-use super::effort::{gl_time, start_time, BreathWave, StepEffort, GL5};
+use super::effort::{gl5_taylor, gl_time, start_time, BreathWave, StepEffort, GL5};
 use super::resistance::{Airway, Rohrer};
 use super::PatientError;
 use crate::units;
@@ -319,7 +319,25 @@ impl Exact {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 enum Scheme {
     Exact(Exact),
-    Rk4,
+    /// Taylor series of order [`TAYLOR_ORDER`], RK4 substeps where its
+    /// checks fail (module doc).
+    Nonlinear,
+}
+
+/// Order of the Taylor step of the nonlinear mechanics.
+const TAYLOR_ORDER: usize = 5;
+/// Largest accepted last Taylor term |Z_K| of any compartment's volume, m³
+/// (1e-10 L); above it the step is taken by RK4 substeps.
+pub const TAYLOR_TOL: f64 = 1e-13;
+
+/// Why a Taylor step was not taken (the step then goes through RK4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum NoTaylor {
+    /// The driving pressure of the airway may change sign in the step (the
+    /// Rohrer law switches branch: not analytic there).
+    SignChange,
+    /// The last term exceeds [`TAYLOR_TOL`].
+    Error,
 }
 
 /// Mechanics with its state: volumes V_i (m³) and volume origins V₀_i.
@@ -332,6 +350,12 @@ pub struct Lungs {
     v0: [f64; 2],
     last_substeps: usize,
     coef: Coef,
+    /// Nonlinear steps taken by RK4 (fallback, or forced) so far.
+    #[serde(default)]
+    rk4_steps: u64,
+    /// Integrate every nonlinear step by RK4 substeps (tests, benchmarks).
+    #[serde(default)]
+    force_rk4: bool,
 }
 
 /// Which quantity a mid-run mechanics change keeps continuous (besides the
@@ -357,7 +381,7 @@ impl Lungs {
             v[i] = c.compliance.volume(u0);
         }
         let coef = Coef::new(&mech, h);
-        let l = Self { mech, scheme, h, v, v0: [0.0; 2], last_substeps: 0, coef };
+        let l = Self { mech, scheme, h, v, v0: [0.0; 2], last_substeps: 0, coef, rk4_steps: 0, force_rk4: false };
         if !l.mech.is_linear() {
             l.substeps_for(l.recoil()?)?;
         }
@@ -367,7 +391,7 @@ impl Lungs {
         if mech.is_linear() {
             return Ok(Scheme::Exact(Exact::new(mech, h)));
         }
-        Ok(Scheme::Rk4)
+        Ok(Scheme::Nonlinear)
     }
     /// RK4 substeps for the current state: `⌈2·h·λ⌉` with λ the local rate
     /// bound at the current recoil pressures (so `h/m·λ ≤ 0.5`).
@@ -388,9 +412,20 @@ impl Lungs {
     pub fn mechanics(&self) -> &Mechanics {
         &self.mech
     }
-    /// RK4 substeps the last step used (0 for the exact scheme).
+    /// RK4 substeps the last step used (0 for the exact scheme and for a
+    /// Taylor step).
     pub fn substeps(&self) -> usize {
         self.last_substeps
+    }
+    /// Nonlinear steps integrated by RK4 so far (the Taylor step's fallback,
+    /// or every nonlinear step with [`Lungs::force_rk4`]).
+    pub fn rk4_steps(&self) -> u64 {
+        self.rk4_steps
+    }
+    /// Integrate every nonlinear step with the RK4 substeps instead of the
+    /// Taylor step (the reference scheme of the tests and benchmarks).
+    pub fn force_rk4(&mut self, on: bool) {
+        self.force_rk4 = on;
     }
     /// Volumes V_i (m³).
     pub fn volumes(&self) -> [f64; 2] {
@@ -467,6 +502,7 @@ impl Lungs {
     #[inline]
     pub fn apply(&mut self, dv: [f64; 2], ms: usize) {
         self.last_substeps = ms;
+        self.rk4_steps += (ms > 0) as u64;
         self.v[0] += dv[0];
         self.v[1] += dv[1];
     }
@@ -489,55 +525,201 @@ impl Lungs {
                     ]
                 }
             }
-            Scheme::Rk4 => {
-                let co = self.coef;
-                let all_linear_c = co.linear_c[0] && (co.n == 1 || co.linear_c[1]);
-                // with linear compliances the stiffness bound is constant (cached)
-                let ms = match (all_linear_c, co.fixed_substeps) {
-                    (true, m) if m > 0 => m,
-                    _ => self.substeps_for(self.recoil()?)?,
-                };
+            Scheme::Nonlinear => {
+                if !self.force_rk4 {
+                    if let Some(pm) = Self::effort_taylor(w, t0, h, fast) {
+                        if let Ok(dv) = self.taylor(p_aw, &pm)? {
+                            return Ok((dv, 0));
+                        }
+                    }
+                }
+                let table = fast.map(|f| (f.start, f.mid, f.end));
+                let (dv, ms) = self.rk4(p_aw, w, t0, table)?;
                 used = ms;
-                let dt = h / ms as f64;
-                let mut v = self.v;
-                let table = if ms == 1 { fast } else { None };
-                let v0 = self.v0;
-                for s in 0..ms {
-                    let ta = t0 + s as f64 * dt;
-                    // p_mus at the stage times: tabulated (one substep) or direct;
-                    // at a breakpoint on the substep start, its right limit
-                    let (pa, pm, pe) = match table {
-                        Some(se) => (se.start, se.mid, se.end),
-                        None => (w.p(start_time(ta, dt)), w.p(ta + 0.5 * dt), w.p(ta + dt)),
-                    };
-                    let add = |v: [f64; 2], k: [f64; 2], c: f64| [v[0] + c * k[0], v[1] + c * k[1]];
-                    let (k1, k2, k3, k4);
-                    if all_linear_c {
-                        // no domain to leave: no error path in the hot loop
-                        let f = |v: [f64; 2], pmus: f64| co.flows(p_aw - pmus, [(v[0] - v0[0]) * co.inv_c[0], (v[1] - v0[1]) * co.inv_c[1]]);
-                        k1 = f(v, pa);
-                        k2 = f(add(v, k1, 0.5 * dt), pm);
-                        k3 = f(add(v, k2, 0.5 * dt), pm);
-                        k4 = f(add(v, k3, dt), pe);
-                    } else {
-                        let f = |v: [f64; 2], pmus: f64| -> Result<[f64; 2], PatientError> { Ok(co.flows(p_aw - pmus, self.recoil_at(v)?)) };
-                        k1 = f(v, pa)?;
-                        k2 = f(add(v, k1, 0.5 * dt), pm)?;
-                        k3 = f(add(v, k2, 0.5 * dt), pm)?;
-                        k4 = f(add(v, k3, dt), pe)?;
-                    }
-                    for i in 0..2 {
-                        v[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                    }
-                }
-                if !all_linear_c {
-                    // the end state must lie in the compliance domain
-                    self.recoil_at(v)?;
-                }
-                [v[0] - self.v[0], v[1] - self.v[1]]
+                dv
             }
         };
         Ok((dv, used))
+    }
+
+    /// p_mus over the step as Taylor coefficients in τ ([`StepEffort::taylor`]):
+    /// from the table, zero without effort, from the wave at the GL5 nodes
+    /// when no breakpoint is inside the step, else `None`.
+    #[inline]
+    fn effort_taylor(w: &BreathWave, t0: f64, h: f64, fast: Option<&StepEffort>) -> Option<[f64; 5]> {
+        if let Some(f) = fast {
+            return Some(f.taylor);
+        }
+        if w.amp == 0.0 && w.cough.is_none() {
+            return Some([0.0; 5]);
+        }
+        if w.breakpoints().iter().any(|&b| b > t0 && b < t0 + h) {
+            return None;
+        }
+        let gl: [f64; 5] = std::array::from_fn(|i| w.p(gl_time(t0, h, GL5[i].0)));
+        Some(gl5_taylor(&gl))
+    }
+
+    /// The Taylor step of order K = [`TAYLOR_ORDER`] in the scaled time
+    /// τ = (t − t0)/h: the coefficients Z_k of the volumes, E_k of the
+    /// recoils, S_k of the airway's driving pressure and Q_k of the airway
+    /// flow follow order by order from the equations of [`Mechanics`]
+    /// (module doc). `Ok(Err(_))` when a check fails (then RK4 is used);
+    /// `Err` when the state is outside a sigmoid's range.
+    #[inline]
+    fn taylor(&self, p_aw: f64, pm: &[f64; 5]) -> Result<Result<[f64; 2], NoTaylor>, PatientError> {
+        const K: usize = TAYLOR_ORDER;
+        let co = &self.coef;
+        let h = self.h;
+        let n2 = co.n == 2;
+        // volume (relative to the origin) and recoil coefficients per compartment
+        let mut z = [[0.0; K + 1]; 2];
+        let mut e = [[0.0; K]; 2];
+        z[0][0] = self.v[0] - self.v0[0];
+        z[1][0] = self.v[1] - self.v0[1];
+        let e0 = self.recoil_at(self.v)?;
+        e[0][0] = e0[0];
+        e[1][0] = e0[1];
+        // sigmoid: ln y and ln(1 − y) coefficients, y = (x − a)/b
+        let mut ly = [[0.0; K]; 2];
+        let mut lm = [[0.0; K]; 2];
+        let mut sig = [(0.0, 0.0, 0.0); 2]; // (1/b, 1/y0, 1/(1 − y0)), d
+        let mut sig_d = [0.0; 2];
+        let lin = [co.linear_c[0], co.linear_c[1] || !n2];
+        for i in 0..co.n {
+            if let Compliance::Sigmoid { a, b, d, .. } = self.mech.compartments[i].compliance {
+                let y0 = (z[i][0] - a) / b;
+                sig[i] = (1.0 / b, 1.0 / y0, 1.0 / (1.0 - y0));
+                sig_d[i] = d;
+            }
+        }
+        let mut q = [0.0; K];
+        let mut s = [0.0; K];
+        // order 0: the closed-form Rohrer flow
+        let w0 = p_aw - pm[0];
+        s[0] = if n2 { w0 - co.series * (co.g[0] * e[0][0] + co.g[1] * e[1][0]) } else { w0 - e[0][0] };
+        let insp = s[0] >= 0.0;
+        let (r, rs) = if insp { (&co.insp, &co.insp_s) } else { (&co.exp, &co.exp_s) };
+        let k2s = if insp { rs.k2 } else { -rs.k2 };
+        let root = (rs.k1 * rs.k1 + 4.0 * rs.k2 * s[0].abs()).sqrt();
+        q[0] = 2.0 * s[0] / (rs.k1 + root);
+        let dinv = 1.0 / root;
+        let mut s_var = 0.0;
+        for k in 0..K {
+            if k > 0 {
+                // recoil coefficients of order k from the volumes'
+                for i in 0..co.n {
+                    e[i][k] = if lin[i] {
+                        z[i][k] * co.inv_c[i]
+                    } else {
+                        let (ib, iy, iy1) = sig[i];
+                        let yk = z[i][k] * ib;
+                        // (f ln f)' recursion: L_k = (f_k − (1/k) Σ_{j=1}^{k−1} j L_j f_{k−j}) / f_0
+                        let (mut cy, mut cm) = (0.0, 0.0);
+                        for j in 1..k {
+                            let yj = z[i][k - j] * ib;
+                            cy += j as f64 * ly[i][j] * yj;
+                            cm -= j as f64 * lm[i][j] * yj;
+                        }
+                        ly[i][k] = (yk - cy / k as f64) * iy;
+                        lm[i][k] = (-yk - cm / k as f64) * iy1;
+                        sig_d[i] * (ly[i][k] - lm[i][k])
+                    };
+                }
+                let wk = -pm[k];
+                s[k] = if n2 { wk - co.series * (co.g[0] * e[0][k] + co.g[1] * e[1][k]) } else { wk - e[0][k] };
+                s_var += s[k].abs();
+                // (K1s + 2 K2σ Q_0) Q_k = S_k − K2σ Σ_{j=1}^{k−1} Q_j Q_{k−j}, K1s + 2K2σQ_0 = root
+                let mut c = 0.0;
+                for j in 1..k {
+                    c += q[j] * q[k - j];
+                }
+                q[k] = dinv * (s[k] - k2s * c);
+            }
+            let hk = h / (k + 1) as f64;
+            if n2 {
+                // junction pressure, then the compartments' flows
+                let mut qq = 0.0;
+                for j in 0..=k {
+                    qq += q[j] * q[k - j];
+                }
+                let pj = if k == 0 { w0 } else { -pm[k] } - r.k1 * q[k] - k2s * qq;
+                z[0][k + 1] = hk * co.g[0] * (pj - e[0][k]);
+                z[1][k + 1] = hk * co.g[1] * (pj - e[1][k]);
+            } else {
+                z[0][k + 1] = hk * q[k];
+            }
+        }
+        // no branch switch inside the step: |S_0| > Σ_{k≥1} |S_k| ≥ max |S(τ) − S_0|
+        if !(s[0].abs() > s_var || (s[0] == 0.0 && s_var == 0.0)) {
+            return Ok(Err(NoTaylor::SignChange));
+        }
+        if !(z[0][K].abs() <= TAYLOR_TOL && z[1][K].abs() <= TAYLOR_TOL) {
+            return Ok(Err(NoTaylor::Error));
+        }
+        let mut dv = [0.0; 2];
+        for i in 0..2 {
+            for k in 1..=K {
+                dv[i] += z[i][k];
+            }
+        }
+        if !lin[0] || !lin[1] {
+            // the end state must lie in the compliance domain (else RK4 decides)
+            if self.recoil_at([self.v[0] + dv[0], self.v[1] + dv[1]]).is_err() {
+                return Ok(Err(NoTaylor::Error));
+            }
+        }
+        Ok(Ok(dv))
+    }
+
+    /// RK4 with `m` substeps; `table` the tabulated p_mus (start, mid, end)
+    /// of the step, used with one substep. Returns the increments and `m`.
+    fn rk4(&self, p_aw: f64, w: &BreathWave, t0: f64, table: Option<(f64, f64, f64)>) -> Result<([f64; 2], usize), PatientError> {
+        let h = self.h;
+        let co = self.coef;
+        let all_linear_c = co.linear_c[0] && (co.n == 1 || co.linear_c[1]);
+        // with linear compliances the stiffness bound is constant (cached)
+        let ms = match (all_linear_c, co.fixed_substeps) {
+            (true, m) if m > 0 => m,
+            _ => self.substeps_for(self.recoil()?)?,
+        };
+        let dt = h / ms as f64;
+        let mut v = self.v;
+        let table = if ms == 1 { table } else { None };
+        let v0 = self.v0;
+        for s in 0..ms {
+            let ta = t0 + s as f64 * dt;
+            // p_mus at the stage times: tabulated (one substep) or direct;
+            // at a breakpoint on the substep start, its right limit
+            let (pa, pm, pe) = match table {
+                Some(se) => se,
+                None => (w.p(start_time(ta, dt)), w.p(ta + 0.5 * dt), w.p(ta + dt)),
+            };
+            let add = |v: [f64; 2], k: [f64; 2], c: f64| [v[0] + c * k[0], v[1] + c * k[1]];
+            let (k1, k2, k3, k4);
+            if all_linear_c {
+                // no domain to leave: no error path in the hot loop
+                let f = |v: [f64; 2], pmus: f64| co.flows(p_aw - pmus, [(v[0] - v0[0]) * co.inv_c[0], (v[1] - v0[1]) * co.inv_c[1]]);
+                k1 = f(v, pa);
+                k2 = f(add(v, k1, 0.5 * dt), pm);
+                k3 = f(add(v, k2, 0.5 * dt), pm);
+                k4 = f(add(v, k3, dt), pe);
+            } else {
+                let f = |v: [f64; 2], pmus: f64| -> Result<[f64; 2], PatientError> { Ok(co.flows(p_aw - pmus, self.recoil_at(v)?)) };
+                k1 = f(v, pa)?;
+                k2 = f(add(v, k1, 0.5 * dt), pm)?;
+                k3 = f(add(v, k2, 0.5 * dt), pm)?;
+                k4 = f(add(v, k3, dt), pe)?;
+            }
+            for i in 0..2 {
+                v[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        if !all_linear_c {
+            // the end state must lie in the compliance domain
+            self.recoil_at(v)?;
+        }
+        Ok(([v[0] - self.v[0], v[1] - self.v[1]], ms))
     }
 
     /// Instantaneous flows (total, per compartment) at the current state for

@@ -1,0 +1,75 @@
+//! A fixed number of steps of one benchmark case, for instruction counts
+//! under callgrind (the shared machine's wall clock is too noisy):
+//!
+//! ```sh
+//! cargo build --release -p testlung --example step_count
+//! valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out \
+//!     target/release/examples/step_count CASE STEPS
+//! ```
+//!
+//! Instructions per step = (Ir(STEPS₂) − Ir(STEPS₁)) / (STEPS₂ − STEPS₁),
+//! which removes the set-up (synthesis, tables). CASE is one of
+//! `closed_loop_step` (the paper's lung), `closed_loop_step_rohrer_two_paper`
+//! (the `two_compartment` preset with Rohrer K2 4, adult rig, as the
+//! criterion bench `patient_step`), `patient_rohrer_two_paper` (the patient
+//! alone), or `preset:NAME` (a closed loop with that preset).
+
+use std::hint::black_box;
+
+use testlung::closed_loop::ClosedLoop;
+use testlung::params::Params;
+use testlung::patient::*;
+use testlung::units;
+
+fn closed_loop(overrides: &[String]) -> Result<ClosedLoop, String> {
+    let mut p = Params::default();
+    for s in overrides {
+        testlung::config::set_override(&mut p, s).map_err(|e| e.to_string())?;
+    }
+    ClosedLoop::from_params(&p).map_err(|e| e.to_string())
+}
+
+fn main() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().collect();
+    let (Some(case), Some(n)) = (args.get(1), args.get(2)) else {
+        return Err("usage: step_count CASE STEPS".into());
+    };
+    let n: u64 = n.parse().map_err(|e| format!("STEPS {n:?}: {e}"))?;
+    let mut acc = 0.0;
+    match case.as_str() {
+        "patient_rohrer_two_paper" => {
+            let cfg = PatientConfig {
+                mechanics: Mechanics {
+                    airway: Airway::symmetric(Rohrer::from_clinical(5.0, 10.0)),
+                    compartments: vec![
+                        Compartment { resistance: units::HPA_S_PER_L.to_si(2.0), compliance: Compliance::linear_l_per_hpa(0.03) },
+                        Compartment { resistance: units::HPA_S_PER_L.to_si(20.0), compliance: Compliance::linear_l_per_hpa(0.02) },
+                    ],
+                },
+                effort: EffortConfig::paper(),
+            };
+            let mut p = Patient::new(cfg, 1e-3, 500.0).map_err(|e| e.to_string())?;
+            for _ in 0..n {
+                acc += p.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0);
+            }
+        }
+        other => {
+            let ov: Vec<String> = match other {
+                "closed_loop_step" => vec![],
+                "closed_loop_step_rohrer_two_paper" => {
+                    ["rig.size=adult", "patient=two_compartment", "lung.k2=4", "reference.volume_check=false"].iter().map(|s| s.to_string()).collect()
+                }
+                _ => match other.strip_prefix("preset:") {
+                    Some(name) => vec![format!("rig.size={}", if name == "paper" { "paper" } else { "adult" }), format!("patient={name}")],
+                    None => return Err(format!("unknown case {other:?}")),
+                },
+            };
+            let mut cl = closed_loop(&ov)?;
+            for _ in 0..n {
+                acc += cl.step(black_box(500.0)).flow;
+            }
+        }
+    }
+    println!("{case}: {n} steps, sum of flows {acc:e}");
+    Ok(())
+}
