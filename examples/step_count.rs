@@ -52,6 +52,7 @@ fn main() -> Result<(), String> {
             for _ in 0..n {
                 acc += p.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0);
             }
+            println!("RK4 steps (Taylor fallback) {} of {n}", p.lungs().rk4_steps());
         }
         other => {
             let ov: Vec<String> = match other {

@@ -409,16 +409,39 @@ pub(crate) fn start_time(t0: f64, h: f64) -> f64 {
 /// p_mus over one step (Pa) as the integrators need it: the right limit at
 /// the start, the midpoint, the left limit at the end, the GL5 nodes, and
 /// the Taylor coefficients in the step's scaled time τ = (t − t0)/h of the
-/// degree-4 polynomial through the GL5 nodes (`p ≈ Σ_k taylor[k]·τ^k`,
+/// degree-4 polynomial through the GL5 nodes (`p ≈ Σ_k taylor_k·τ^k`,
 /// [`gl5_taylor`]); valid only for a step with no breakpoint of the wave
-/// strictly inside.
+/// strictly inside. A view of the breath's table row (unit wave) and the
+/// breath's amplitude: nothing is copied until a value is asked for.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepEffort {
-    pub start: f64,
-    pub mid: f64,
-    pub end: f64,
-    pub gl: [f64; 5],
-    pub taylor: [f64; 5],
+pub struct StepEffort<'a> {
+    amp: f64,
+    row: &'a [f64; 13],
+}
+
+impl StepEffort<'_> {
+    #[inline]
+    pub fn start(&self) -> f64 {
+        self.amp * self.row[0]
+    }
+    #[inline]
+    pub fn mid(&self) -> f64 {
+        self.amp * self.row[1]
+    }
+    #[inline]
+    pub fn end(&self) -> f64 {
+        self.amp * self.row[2]
+    }
+    /// p_mus at GL5 node `i`.
+    #[inline]
+    pub fn gl(&self, i: usize) -> f64 {
+        self.amp * self.row[3 + i]
+    }
+    /// Taylor coefficient `k` (0…4) in τ.
+    #[inline]
+    pub fn taylor(&self, k: usize) -> f64 {
+        self.amp * self.row[8 + k]
+    }
 }
 
 /// The matrix that maps the values at the GL5 nodes of a step to the
@@ -642,23 +665,17 @@ impl Effort {
     /// p_mus over the current step from the table, if it applies (a regular
     /// breath without cough, no breakpoint inside the step).
     #[inline]
-    pub fn step_effort(&self) -> Option<StepEffort> {
+    pub fn step_effort(&self) -> Option<StepEffort<'_>> {
         let t = self.table.as_ref()?;
         if !self.table_current || self.wave.cough.is_some() || self.wave.amp == 0.0 {
             return None;
         }
-        let r = (*t.rows.get(self.j as usize)?)?;
-        let a = self.wave.amp;
-        Some(StepEffort {
-            start: a * r[0],
-            mid: a * r[1],
-            end: a * r[2],
-            gl: [a * r[3], a * r[4], a * r[5], a * r[6], a * r[7]],
-            taylor: [a * r[8], a * r[9], a * r[10], a * r[11], a * r[12]],
-        })
+        let row = t.rows.get(self.j as usize)?.as_ref()?;
+        Some(StepEffort { amp: self.wave.amp, row })
     }
 
     /// The sample of the current step (pure).
+    #[inline]
     pub fn sample(&self) -> EffortSample {
         let t = self.j as f64 * self.ts;
         let phase = self.wave.phase(t);
@@ -685,6 +702,7 @@ impl Effort {
     }
 
     /// Record the sample of this step and move to the next step.
+    #[inline]
     pub fn advance(&mut self, s: &EffortSample) {
         self.prev_phase = s.phase;
         if s.onset {

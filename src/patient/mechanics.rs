@@ -272,8 +272,9 @@ impl Exact {
     fn muscle(&self, w: &BreathWave, t0: f64, h: f64, fast: Option<&StepEffort>) -> [f64; 2] {
         if let Some(se) = fast {
             let k = &self.kern;
-            let m0 = k[0][0] * se.gl[0] + k[1][0] * se.gl[1] + k[2][0] * se.gl[2] + k[3][0] * se.gl[3] + k[4][0] * se.gl[4];
-            let m1 = k[0][1] * se.gl[0] + k[1][1] * se.gl[1] + k[2][1] * se.gl[2] + k[3][1] * se.gl[3] + k[4][1] * se.gl[4];
+            let gl: [f64; 5] = std::array::from_fn(|i| se.gl(i));
+            let m0 = k[0][0] * gl[0] + k[1][0] * gl[1] + k[2][0] * gl[2] + k[3][0] * gl[3] + k[4][0] * gl[4];
+            let m1 = k[0][1] * gl[0] + k[1][1] * gl[1] + k[2][1] * gl[2] + k[3][1] * gl[3] + k[4][1] * gl[4];
             return [m0, m1];
         }
         if w.amp == 0.0 && w.cough.is_none() {
@@ -533,7 +534,7 @@ impl Lungs {
                         }
                     }
                 }
-                let table = fast.map(|f| (f.start, f.mid, f.end));
+                let table = fast.map(|f| (f.start(), f.mid(), f.end()));
                 let (dv, ms) = self.rk4(p_aw, w, t0, table)?;
                 used = ms;
                 dv
@@ -548,7 +549,7 @@ impl Lungs {
     #[inline]
     fn effort_taylor(w: &BreathWave, t0: f64, h: f64, fast: Option<&StepEffort>) -> Option<[f64; 5]> {
         if let Some(f) = fast {
-            return Some(f.taylor);
+            return Some(std::array::from_fn(|k| f.taylor(k)));
         }
         if w.amp == 0.0 && w.cough.is_none() {
             return Some([0.0; 5]);
@@ -568,6 +569,89 @@ impl Lungs {
     /// `Err` when the state is outside a sigmoid's range.
     #[inline]
     fn taylor(&self, p_aw: f64, pm: &[f64; 5]) -> Result<Result<[f64; 2], NoTaylor>, PatientError> {
+        let co = &self.coef;
+        if co.linear_c[0] && (co.n == 1 || co.linear_c[1]) {
+            return Ok(self.taylor_linear_c(p_aw, pm));
+        }
+        self.taylor_general(p_aw, pm)
+    }
+
+    /// [`Lungs::taylor`] with linear compliances (E_k = Z_k/C), unrolled.
+    #[inline]
+    fn taylor_linear_c(&self, p_aw: f64, pm: &[f64; 5]) -> Result<[f64; 2], NoTaylor> {
+        let co = &self.coef;
+        let h = self.h;
+        let za = self.v[0] - self.v0[0];
+        let zb = self.v[1] - self.v0[1];
+        let (ica, icb) = (co.inv_c[0], co.inv_c[1]);
+        // S_k = W_k − σ_a Z_a,k − σ_b Z_b,k (two: σ_i = series·g_i/C_i; one: 1/C)
+        let (sa, sb) = if co.n == 2 { (co.series * co.g[0] * ica, co.series * co.g[1] * icb) } else { (ica, 0.0) };
+        let w0 = p_aw - pm[0];
+        let s0 = w0 - sa * za - sb * zb;
+        let insp = s0 >= 0.0;
+        let (r, rs) = if insp { (&co.insp, &co.insp_s) } else { (&co.exp, &co.exp_s) };
+        let k2s = if insp { rs.k2 } else { -rs.k2 };
+        let root = (rs.k1 * rs.k1 + 4.0 * rs.k2 * s0.abs()).sqrt();
+        let q0 = 2.0 * s0 / (rs.k1 + root);
+        let d = 1.0 / root;
+        let (dv, s_var, z5) = if co.n == 1 {
+            // Z_{k+1} = h/(k+1)·Q_k
+            let z1 = h * q0;
+            let s1 = -pm[1] - sa * z1;
+            let q1 = d * s1;
+            let z2 = 0.5 * h * q1;
+            let s2 = -pm[2] - sa * z2;
+            let q2 = d * (s2 - k2s * q1 * q1);
+            let z3 = h / 3.0 * q2;
+            let s3 = -pm[3] - sa * z3;
+            let q3 = d * (s3 - k2s * 2.0 * q1 * q2);
+            let z4 = 0.25 * h * q3;
+            let s4 = -pm[4] - sa * z4;
+            let q4 = d * (s4 - k2s * (2.0 * q1 * q3 + q2 * q2));
+            let z5 = 0.2 * h * q4;
+            ([z1 + z2 + z3 + z4 + z5, 0.0], s1.abs() + s2.abs() + s3.abs() + s4.abs(), [z5, 0.0])
+        } else {
+            let (ga, gb) = (co.g[0], co.g[1]);
+            // junction pressure P_j,k = W_k − K1 Q_k − K2σ (Q²)_k; Z_i,k+1 = h/(k+1)·g_i(P_j,k − Z_i,k/C_i)
+            let pj0 = w0 - r.k1 * q0 - k2s * q0 * q0;
+            let (a1, b1) = (h * ga * (pj0 - ica * za), h * gb * (pj0 - icb * zb));
+            let s1 = -pm[1] - sa * a1 - sb * b1;
+            let q1 = d * s1;
+            let pj1 = -pm[1] - r.k1 * q1 - k2s * 2.0 * q0 * q1;
+            let hk = 0.5 * h;
+            let (a2, b2) = (hk * ga * (pj1 - ica * a1), hk * gb * (pj1 - icb * b1));
+            let s2 = -pm[2] - sa * a2 - sb * b2;
+            let c2 = q1 * q1;
+            let q2 = d * (s2 - k2s * c2);
+            let pj2 = -pm[2] - r.k1 * q2 - k2s * (2.0 * q0 * q2 + c2);
+            let hk = h / 3.0;
+            let (a3, b3) = (hk * ga * (pj2 - ica * a2), hk * gb * (pj2 - icb * b2));
+            let s3 = -pm[3] - sa * a3 - sb * b3;
+            let c3 = 2.0 * q1 * q2;
+            let q3 = d * (s3 - k2s * c3);
+            let pj3 = -pm[3] - r.k1 * q3 - k2s * (2.0 * q0 * q3 + c3);
+            let hk = 0.25 * h;
+            let (a4, b4) = (hk * ga * (pj3 - ica * a3), hk * gb * (pj3 - icb * b3));
+            let s4 = -pm[4] - sa * a4 - sb * b4;
+            let c4 = 2.0 * q1 * q3 + q2 * q2;
+            let q4 = d * (s4 - k2s * c4);
+            let pj4 = -pm[4] - r.k1 * q4 - k2s * (2.0 * q0 * q4 + c4);
+            let hk = 0.2 * h;
+            let (a5, b5) = (hk * ga * (pj4 - ica * a4), hk * gb * (pj4 - icb * b4));
+            ([a1 + a2 + a3 + a4 + a5, b1 + b2 + b3 + b4 + b5], s1.abs() + s2.abs() + s3.abs() + s4.abs(), [a5, b5])
+        };
+        if !(s0.abs() > s_var || (s0 == 0.0 && s_var == 0.0)) {
+            return Err(NoTaylor::SignChange);
+        }
+        if !(z5[0].abs() <= TAYLOR_TOL && z5[1].abs() <= TAYLOR_TOL) {
+            return Err(NoTaylor::Error);
+        }
+        Ok(dv)
+    }
+
+    /// [`Lungs::taylor`] for any compliances (the sigmoid's recoil series
+    /// from those of ln y and ln(1 − y)).
+    fn taylor_general(&self, p_aw: f64, pm: &[f64; 5]) -> Result<Result<[f64; 2], NoTaylor>, PatientError> {
         const K: usize = TAYLOR_ORDER;
         let co = &self.coef;
         let h = self.h;
