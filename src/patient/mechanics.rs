@@ -125,6 +125,11 @@ struct Coef {
     /// RK4 substeps when every compliance is linear (the bound is then
     /// state-independent); 0 otherwise.
     fixed_substeps: usize,
+    /// Taylor step, linear compliances: `S_k = W_k − sig[0] Z_0,k − sig[1] Z_1,k`
+    /// (two: `sig_i = series·g_i/C_i`; one: `1/C`), and `gh[i][k] = h·g_i/(k+1)`
+    /// (two compartments; one: `h/(k+1)`).
+    sig: [f64; 2],
+    gh: [[f64; TAYLOR_ORDER]; 2],
 }
 
 impl Coef {
@@ -143,7 +148,10 @@ impl Coef {
         }
         let all_lin = linear_c[0] && (m.n() == 1 || linear_c[1]);
         let fixed_substeps = if all_lin { (2.0 * h * m.rate_bound([0.0; 2])).ceil().max(1.0).min(MAX_SUBSTEPS as f64) as usize } else { 0 };
-        Self { n: m.n(), g, series, insp: m.airway.insp, exp: m.airway.exp, insp_s: add(m.airway.insp), exp_s: add(m.airway.exp), inv_c, linear_c, fixed_substeps }
+        let sig = if m.n() == 2 { [series * g[0] * inv_c[0], series * g[1] * inv_c[1]] } else { [inv_c[0], 0.0] };
+        let gi = if m.n() == 2 { g } else { [1.0, 0.0] };
+        let gh = std::array::from_fn(|i| std::array::from_fn(|k| h * gi[i] / (k + 1) as f64));
+        Self { n: m.n(), g, series, insp: m.airway.insp, exp: m.airway.exp, insp_s: add(m.airway.insp), exp_s: add(m.airway.exp), inv_c, linear_c, fixed_substeps, sig, gh }
     }
     /// Flows per compartment for the drive `u` and recoil pressures `pel`
     /// (the equations of [`Mechanics`], module doc).
@@ -580,12 +588,10 @@ impl Lungs {
     #[inline]
     fn taylor_linear_c(&self, p_aw: f64, pm: &[f64; 5]) -> Result<[f64; 2], NoTaylor> {
         let co = &self.coef;
-        let h = self.h;
         let za = self.v[0] - self.v0[0];
         let zb = self.v[1] - self.v0[1];
         let (ica, icb) = (co.inv_c[0], co.inv_c[1]);
-        // S_k = W_k − σ_a Z_a,k − σ_b Z_b,k (two: σ_i = series·g_i/C_i; one: 1/C)
-        let (sa, sb) = if co.n == 2 { (co.series * co.g[0] * ica, co.series * co.g[1] * icb) } else { (ica, 0.0) };
+        let [sa, sb] = co.sig;
         let w0 = p_aw - pm[0];
         let s0 = w0 - sa * za - sb * zb;
         let insp = s0 >= 0.0;
@@ -594,50 +600,48 @@ impl Lungs {
         let root = (rs.k1 * rs.k1 + 4.0 * rs.k2 * s0.abs()).sqrt();
         let q0 = 2.0 * s0 / (rs.k1 + root);
         let d = 1.0 / root;
+        let [ga, gb] = co.gh;
         let (dv, s_var, z5) = if co.n == 1 {
             // Z_{k+1} = h/(k+1)·Q_k
-            let z1 = h * q0;
+            let z1 = ga[0] * q0;
             let s1 = -pm[1] - sa * z1;
             let q1 = d * s1;
-            let z2 = 0.5 * h * q1;
+            let z2 = ga[1] * q1;
             let s2 = -pm[2] - sa * z2;
             let q2 = d * (s2 - k2s * q1 * q1);
-            let z3 = h / 3.0 * q2;
+            let z3 = ga[2] * q2;
             let s3 = -pm[3] - sa * z3;
             let q3 = d * (s3 - k2s * 2.0 * q1 * q2);
-            let z4 = 0.25 * h * q3;
+            let z4 = ga[3] * q3;
             let s4 = -pm[4] - sa * z4;
             let q4 = d * (s4 - k2s * (2.0 * q1 * q3 + q2 * q2));
-            let z5 = 0.2 * h * q4;
+            let z5 = ga[4] * q4;
             ([z1 + z2 + z3 + z4 + z5, 0.0], s1.abs() + s2.abs() + s3.abs() + s4.abs(), [z5, 0.0])
         } else {
-            let (ga, gb) = (co.g[0], co.g[1]);
-            // junction pressure P_j,k = W_k − K1 Q_k − K2σ (Q²)_k; Z_i,k+1 = h/(k+1)·g_i(P_j,k − Z_i,k/C_i)
-            let pj0 = w0 - r.k1 * q0 - k2s * q0 * q0;
-            let (a1, b1) = (h * ga * (pj0 - ica * za), h * gb * (pj0 - icb * zb));
+            // junction pressure P_j,k = W_k − K1 Q_k − K2σ (Q²)_k; Z_i,k+1 = h g_i/(k+1)·(P_j,k − Z_i,k/C_i)
+            let k1 = r.k1;
+            let pj0 = w0 - (k1 + k2s * q0) * q0;
+            let (a1, b1) = (ga[0] * (pj0 - ica * za), gb[0] * (pj0 - icb * zb));
             let s1 = -pm[1] - sa * a1 - sb * b1;
             let q1 = d * s1;
-            let pj1 = -pm[1] - r.k1 * q1 - k2s * 2.0 * q0 * q1;
-            let hk = 0.5 * h;
-            let (a2, b2) = (hk * ga * (pj1 - ica * a1), hk * gb * (pj1 - icb * b1));
+            let k1q = k1 + 2.0 * k2s * q0; // ∂P_drop/∂Q_k at order k ≥ 1
+            let pj1 = -pm[1] - k1q * q1;
+            let (a2, b2) = (ga[1] * (pj1 - ica * a1), gb[1] * (pj1 - icb * b1));
             let s2 = -pm[2] - sa * a2 - sb * b2;
-            let c2 = q1 * q1;
-            let q2 = d * (s2 - k2s * c2);
-            let pj2 = -pm[2] - r.k1 * q2 - k2s * (2.0 * q0 * q2 + c2);
-            let hk = h / 3.0;
-            let (a3, b3) = (hk * ga * (pj2 - ica * a2), hk * gb * (pj2 - icb * b2));
+            let c2 = k2s * q1 * q1;
+            let q2 = d * (s2 - c2);
+            let pj2 = -pm[2] - k1q * q2 - c2;
+            let (a3, b3) = (ga[2] * (pj2 - ica * a2), gb[2] * (pj2 - icb * b2));
             let s3 = -pm[3] - sa * a3 - sb * b3;
-            let c3 = 2.0 * q1 * q2;
-            let q3 = d * (s3 - k2s * c3);
-            let pj3 = -pm[3] - r.k1 * q3 - k2s * (2.0 * q0 * q3 + c3);
-            let hk = 0.25 * h;
-            let (a4, b4) = (hk * ga * (pj3 - ica * a3), hk * gb * (pj3 - icb * b3));
+            let c3 = k2s * 2.0 * q1 * q2;
+            let q3 = d * (s3 - c3);
+            let pj3 = -pm[3] - k1q * q3 - c3;
+            let (a4, b4) = (ga[3] * (pj3 - ica * a3), gb[3] * (pj3 - icb * b3));
             let s4 = -pm[4] - sa * a4 - sb * b4;
-            let c4 = 2.0 * q1 * q3 + q2 * q2;
-            let q4 = d * (s4 - k2s * c4);
-            let pj4 = -pm[4] - r.k1 * q4 - k2s * (2.0 * q0 * q4 + c4);
-            let hk = 0.2 * h;
-            let (a5, b5) = (hk * ga * (pj4 - ica * a4), hk * gb * (pj4 - icb * b4));
+            let c4 = k2s * (2.0 * q1 * q3 + q2 * q2);
+            let q4 = d * (s4 - c4);
+            let pj4 = -pm[4] - k1q * q4 - c4;
+            let (a5, b5) = (ga[4] * (pj4 - ica * a4), gb[4] * (pj4 - icb * b4));
             ([a1 + a2 + a3 + a4 + a5, b1 + b2 + b3 + b4 + b5], s1.abs() + s2.abs() + s3.abs() + s4.abs(), [a5, b5])
         };
         if !(s0.abs() > s_var || (s0 == 0.0 && s_var == 0.0)) {
