@@ -517,8 +517,15 @@ impl Lungs {
     }
 
     /// The volume increments of [`Lungs::step`] and the RK4 substeps used
-    /// (0 for the exact scheme), without changing the state.
+    /// (0 for the exact scheme and a Taylor step), without changing the state.
     pub fn increment(&self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>) -> Result<([f64; 2], usize), PatientError> {
+        let pel = self.recoil()?;
+        self.increment_at(p_aw, w, t0, fast, pel)
+    }
+
+    /// [`Lungs::increment`] given the recoils now, `pel` = [`Lungs::recoil`].
+    #[inline]
+    pub fn increment_at(&self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>, pel: [f64; 2]) -> Result<([f64; 2], usize), PatientError> {
         let h = self.h;
         let mut used = 0;
         let dv = match &self.scheme {
@@ -537,7 +544,7 @@ impl Lungs {
             Scheme::Nonlinear => {
                 if !self.force_rk4 {
                     if let Some(pm) = Self::effort_taylor(w, t0, h, fast) {
-                        if let Ok(dv) = self.taylor(p_aw, &pm)? {
+                        if let Ok(dv) = self.taylor(p_aw, &pm, pel) {
                             return Ok((dv, 0));
                         }
                     }
@@ -573,15 +580,15 @@ impl Lungs {
     /// τ = (t − t0)/h: the coefficients Z_k of the volumes, E_k of the
     /// recoils, S_k of the airway's driving pressure and Q_k of the airway
     /// flow follow order by order from the equations of [`Mechanics`]
-    /// (module doc). `Ok(Err(_))` when a check fails (then RK4 is used);
-    /// `Err` when the state is outside a sigmoid's range.
+    /// (module doc), from the recoils `pel` now. `Err` when a check fails
+    /// (then RK4 is used).
     #[inline]
-    fn taylor(&self, p_aw: f64, pm: &[f64; 5]) -> Result<Result<[f64; 2], NoTaylor>, PatientError> {
+    fn taylor(&self, p_aw: f64, pm: &[f64; 5], pel: [f64; 2]) -> Result<[f64; 2], NoTaylor> {
         let co = &self.coef;
         if co.linear_c[0] && (co.n == 1 || co.linear_c[1]) {
-            return Ok(self.taylor_linear_c(p_aw, pm));
+            return self.taylor_linear_c(p_aw, pm);
         }
-        self.taylor_general(p_aw, pm)
+        self.taylor_general(p_aw, pm, pel)
     }
 
     /// [`Lungs::taylor`] with linear compliances (E_k = Z_k/C), unrolled.
@@ -655,7 +662,7 @@ impl Lungs {
 
     /// [`Lungs::taylor`] for any compliances (the sigmoid's recoil series
     /// from those of ln y and ln(1 − y)).
-    fn taylor_general(&self, p_aw: f64, pm: &[f64; 5]) -> Result<Result<[f64; 2], NoTaylor>, PatientError> {
+    fn taylor_general(&self, p_aw: f64, pm: &[f64; 5], e0: [f64; 2]) -> Result<[f64; 2], NoTaylor> {
         const K: usize = TAYLOR_ORDER;
         let co = &self.coef;
         let h = self.h;
@@ -665,7 +672,6 @@ impl Lungs {
         let mut e = [[0.0; K]; 2];
         z[0][0] = self.v[0] - self.v0[0];
         z[1][0] = self.v[1] - self.v0[1];
-        let e0 = self.recoil_at(self.v)?;
         e[0][0] = e0[0];
         e[1][0] = e0[1];
         // sigmoid: ln y and ln(1 − y) coefficients, y = (x − a)/b
@@ -740,10 +746,10 @@ impl Lungs {
         }
         // no branch switch inside the step: |S_0| > Σ_{k≥1} |S_k| ≥ max |S(τ) − S_0|
         if !(s[0].abs() > s_var || (s[0] == 0.0 && s_var == 0.0)) {
-            return Ok(Err(NoTaylor::SignChange));
+            return Err(NoTaylor::SignChange);
         }
         if !(z[0][K].abs() <= TAYLOR_TOL && z[1][K].abs() <= TAYLOR_TOL) {
-            return Ok(Err(NoTaylor::Error));
+            return Err(NoTaylor::Error);
         }
         let mut dv = [0.0; 2];
         for i in 0..2 {
@@ -754,10 +760,10 @@ impl Lungs {
         if !lin[0] || !lin[1] {
             // the end state must lie in the compliance domain (else RK4 decides)
             if self.recoil_at([self.v[0] + dv[0], self.v[1] + dv[1]]).is_err() {
-                return Ok(Err(NoTaylor::Error));
+                return Err(NoTaylor::Error);
             }
         }
-        Ok(Ok(dv))
+        Ok(dv)
     }
 
     /// RK4 with `m` substeps; `table` the tabulated p_mus (start, mid, end)

@@ -155,7 +155,7 @@ impl Patient {
         let pel = self.lungs.recoil()?;
         let fast = self.effort.step_effort();
         let (w, t0) = self.effort.wave();
-        let (dv, ms) = self.lungs.increment(p_aw, w, t0, fast.as_ref())?;
+        let (dv, ms) = self.lungs.increment_at(p_aw, w, t0, fast.as_ref(), pel)?;
         let n2 = self.lungs.mechanics().n() == 2;
         Ok((PatientOutput {
             flow: (dv[0] + dv[1]) / self.ts,
