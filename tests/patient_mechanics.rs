@@ -333,3 +333,175 @@ fn a_sigmoid_driven_to_its_asymptote_is_an_error_not_nan() {
     assert!(v[0].is_finite() && v[0] < units::litre(0.5));
     assert!(p.step(hpa(5.0)).is_ok());
 }
+
+// ---- the Taylor step of the nonlinear mechanics (issue 10, performance) ----
+
+/// Run `cfg` at TS (the Taylor step, RK4 where its checks fail, or with
+/// `rk4` every step through RK4: the scheme before the Taylor step) and at
+/// TS/100 with every step forced through RK4 (100× finer), both under the
+/// same held airway pressure `paw(k)` per coarse step. Returns (max |ΔV| per
+/// compartment over all coarse steps, m³; max |Δ mean flow over the coarse
+/// step|, m³/s; the coarse run's RK4 steps; max |V|, m³).
+fn against_fine_rk4(cfg: &PatientConfig, steps: usize, rk4: bool, paw: impl Fn(usize) -> f64) -> (f64, f64, u64, f64) {
+    let mut coarse = Patient::new(cfg.clone(), TS, paw(0)).unwrap();
+    coarse.force_rk4(rk4);
+    let mut fine = Patient::new(cfg.clone(), TS / 100.0, paw(0)).unwrap();
+    fine.force_rk4(true);
+    let (mut dv, mut dq, mut vmax) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..steps {
+        let p = paw(k);
+        let q = coarse.step(p).unwrap().flow;
+        let v_before = fine.lungs().volumes();
+        for _ in 0..100 {
+            fine.step(p).unwrap();
+        }
+        let (vc, vf) = (coarse.lungs().volumes(), fine.lungs().volumes());
+        let qf = (vf[0] + vf[1] - v_before[0] - v_before[1]) / TS;
+        dq = dq.max((q - qf).abs());
+        dv = dv.max((vc[0] - vf[0]).abs()).max((vc[1] - vf[1]).abs());
+        vmax = vmax.max((vf[0] + vf[1]).abs());
+    }
+    (dv, dq, coarse.lungs().rk4_steps(), vmax)
+}
+
+/// PEEP 5 with 15 hPa for 1 s every 3 s, plus the pressure sensor's noise
+/// scale (0.01 hPa) as a deterministic ripple, so that p_aw changes every step.
+fn paw_rippled(k: usize) -> f64 {
+    p_aw(k) + hpa(0.01) * ((k as f64 * 0.7).sin())
+}
+
+fn rohrer_one(insp: (f64, f64), exp: (f64, f64), c: f64) -> Mechanics {
+    Mechanics {
+        airway: Airway { insp: Rohrer::from_clinical(insp.0, insp.1), exp: Rohrer::from_clinical(exp.0, exp.1) },
+        compartments: vec![Compartment { resistance: 0.0, compliance: Compliance::linear_l_per_hpa(c) }],
+    }
+}
+
+/// Tolerances against the fine reference: a volume error ≤ 1e-8 of the
+/// largest volume of the run (100× below the "relative volume error ≤ 1e-6
+/// per breath" of issue 10, itself far below what a ventilator's volume
+/// measurement resolves) and a mean-flow error per step ≤ 1e-6 L/s, 1/5000
+/// of the flow sensor's noise σ = 0.005 L/s. Measured: ≤ 2e-10 of the volume
+/// and ≤ 2.2e-7 L/s, the largest on the few steps that go through the
+/// refined RK4 (a flow reversal with inspiratory ≠ expiratory resistance, a
+/// jump of p_mus inside the step); the scheme it replaces (RK4 on every
+/// step, one substep per ms) misses the flow by up to 3e-5 L/s there, and
+/// the Taylor run must also do no worse than that one.
+const REL_V: f64 = 1e-8;
+const TOL_Q: f64 = 1e-9; // m³/s
+
+fn check_paw(name: &str, cfg: PatientConfig, steps: usize, paw: impl Fn(usize) -> f64 + Copy) -> u64 {
+    let (dv, dq, rk4, vmax) = against_fine_rk4(&cfg, steps, false, paw);
+    let (dv_r, dq_r, _, _) = against_fine_rk4(&cfg, steps, true, paw);
+    println!(
+        "{name}: Taylor max |ΔV| {:.3e} L (of {:.3} L), max |Δq| {:.3e} L/s, RK4 steps {rk4} of {steps}; all-RK4 {:.3e} L, {:.3e} L/s",
+        dv * 1e3,
+        vmax * 1e3,
+        dq * 1e3,
+        dv_r * 1e3,
+        dq_r * 1e3
+    );
+    assert!(dv <= REL_V * vmax, "{name}: volume error {dv:e} m³ of {vmax:e}");
+    assert!(dq <= TOL_Q, "{name}: flow error {dq:e} m³/s");
+    // and no worse than the scheme it replaces (to the fine run's own error)
+    assert!(dv <= 1.05 * dv_r + 1e-13 && dq <= 1.05 * dq_r + 1e-10, "{name}: Taylor {dv:e}/{dq:e} vs RK4 {dv_r:e}/{dq_r:e}");
+    rk4
+}
+
+fn check(name: &str, cfg: PatientConfig, steps: usize) -> u64 {
+    check_paw(name, cfg, steps, paw_rippled)
+}
+
+#[test]
+fn taylor_step_agrees_with_a_fine_rk4_reference() {
+    let paper = EffortConfig::paper();
+    let smooth = EffortConfig { shape: EffortShape::PaperContinuous, amplitude: hpa(8.0), ..EffortConfig::paper() };
+    // Rohrer, the same law both ways (steps with a flow reversal go through RK4)
+    check("rohrer symmetric", PatientConfig { mechanics: rohrer_one((5.0, 10.0), (5.0, 10.0), 0.05), effort: smooth }, 9000);
+    // inspiration ≠ expiration (the copd preset's airway)
+    check("rohrer insp ≠ exp", PatientConfig { mechanics: rohrer_one((8.0, 4.0), (14.0, 8.0), 0.06), effort: smooth }, 9000);
+    // two compartments with pendelluft behind a Rohrer airway, the paper's effort (jumps of p_mus on the grid)
+    let two = Mechanics {
+        airway: Airway::symmetric(Rohrer::from_clinical(5.0, 4.0)),
+        compartments: vec![
+            Compartment { resistance: units::HPA_S_PER_L.to_si(2.0), compliance: Compliance::linear_l_per_hpa(0.03) },
+            Compartment { resistance: units::HPA_S_PER_L.to_si(20.0), compliance: Compliance::linear_l_per_hpa(0.02) },
+        ],
+    };
+    check("two compartments + Rohrer + paper effort", PatientConfig { mechanics: two, effort: EffortConfig { amplitude: hpa(8.5), ..paper } }, 9000);
+    // a sigmoid compartment (ards_severe) and the sigmoid + linear two-compartment case
+    let sig = Compliance::sigmoid_clinical(-0.04, 1.2, 20.0, 6.0);
+    let sig_one = Mechanics { airway: Airway::linear(units::HPA_S_PER_L.to_si(15.0)), compartments: vec![Compartment { resistance: 0.0, compliance: sig }] };
+    check("sigmoid", PatientConfig { mechanics: sig_one, effort: smooth }, 9000);
+    let mixed = Mechanics {
+        airway: Airway { insp: Rohrer::from_clinical(4.0, 6.0), exp: Rohrer::from_clinical(6.0, 10.0) },
+        compartments: vec![
+            Compartment { resistance: units::HPA_S_PER_L.to_si(2.0), compliance: sig },
+            Compartment { resistance: units::HPA_S_PER_L.to_si(10.0), compliance: Compliance::linear_l_per_hpa(0.02) },
+        ],
+    };
+    check("sigmoid + linear, Rohrer insp ≠ exp", PatientConfig { mechanics: mixed, effort: smooth }, 9000);
+}
+
+#[test]
+fn taylor_step_near_the_sigmoid_asymptote_and_at_a_jump_of_p_mus() {
+    // a small sigmoid (b 0.5 L, upper asymptote 0.5 L) inflated to 25 hPa:
+    // the local compliance falls to 1/40 of its maximum, the Taylor terms
+    // grow and the error control hands steps to RK4
+    let sig = Compliance::sigmoid_clinical(0.0, 0.5, 10.0, 3.0);
+    let mech = Mechanics { airway: Airway::symmetric(Rohrer::from_clinical(2.0, 6.0)), compartments: vec![Compartment { resistance: 0.0, compliance: sig }] };
+    let cfg = PatientConfig { mechanics: mech, effort: EffortConfig::off() };
+    let rk4 = check_paw("sigmoid near the asymptote", cfg.clone(), 6000, |k| hpa(if (k / 1500) % 2 == 0 { 25.0 } else { 5.0 }));
+    let (_, _, _, vmax) = against_fine_rk4(&cfg, 1500, false, |_| hpa(25.0));
+    assert!(vmax > units::litre(0.49), "the run must reach the asymptote's neighbourhood: {vmax}");
+    assert!(rk4 > 0, "the error control must hand the stiff steps to RK4");
+    // the paper's wave with T_i off the grid: p_mus jumps inside a step (that
+    // step goes through RK4 substeps, as before)
+    let effort = EffortConfig { t_insp: 1.3005, amplitude: hpa(10.0), ..EffortConfig::paper() };
+    let rk4 = check("jump of p_mus inside a step", PatientConfig { mechanics: rohrer_one((5.0, 10.0), (7.0, 12.0), 0.05), effort }, 9000);
+    assert!(rk4 >= 2, "the steps with the jump inside must go through RK4: {rk4}");
+}
+
+#[test]
+fn taylor_step_takes_almost_every_step_of_the_nonlinear_presets() {
+    // the RK4 fallback is for flow reversals and jumps: a handful of steps
+    // per breath, not a regime (the cost of the step depends on it)
+    for name in ["copd", "ards_severe"] {
+        let cfg = Patient::preset(name).unwrap();
+        let mut p = Patient::new(cfg, TS, hpa(5.0)).unwrap();
+        let n = 60_000;
+        for k in 0..n {
+            p.step(paw_rippled(k)).unwrap();
+        }
+        let rk4 = p.lungs().rk4_steps();
+        println!("{name}: RK4 steps {rk4} of {n}");
+        assert!(rk4 as f64 <= 0.005 * n as f64, "{name}: {rk4} RK4 steps of {n}");
+    }
+}
+
+#[test]
+fn taylor_and_rk4_at_the_same_step_agree_where_the_taylor_step_is_taken() {
+    // the same model both ways at Ts; on the steps the Taylor step takes
+    // (no flow reversal, no jump inside) both schemes' own errors, O(h⁵) per
+    // step, bound the difference of the mean flows
+    let cfg = PatientConfig { mechanics: rohrer_one((5.0, 10.0), (7.0, 12.0), 0.05), effort: EffortConfig { shape: EffortShape::HalfSine, ..EffortConfig::paper() } };
+    let mut a = Patient::new(cfg.clone(), TS, hpa(5.0)).unwrap();
+    let mut b = Patient::new(cfg, TS, hpa(5.0)).unwrap();
+    b.force_rk4(true);
+    let (mut worst, mut compared) = (0.0f64, 0);
+    for k in 0..9000 {
+        // one step of each from the same state (b restarted from a's state)
+        let mut b1 = a.clone();
+        b1.force_rk4(true);
+        let (x, y) = (a.step(paw_rippled(k)).unwrap(), b1.step(paw_rippled(k)).unwrap());
+        b.step(paw_rippled(k)).unwrap();
+        if a.lungs().substeps() == 0 {
+            worst = worst.max((x.flow - y.flow).abs());
+            compared += 1;
+        }
+    }
+    println!("Taylor vs RK4 at Ts from the same state: max flow difference {:.3e} L/s over {compared} steps; RK4 steps {} vs {}", worst * 1e3, a.lungs().rk4_steps(), b.lungs().rk4_steps());
+    assert_eq!(b.lungs().rk4_steps(), 9000);
+    assert!(compared > 8900, "{compared}");
+    assert!(worst <= 1e-11, "{worst:e} m³/s");
+}

@@ -339,6 +339,11 @@ const TAYLOR_ORDER: usize = 5;
 /// (1e-10 L); above it the step is taken by RK4 substeps.
 pub const TAYLOR_TOL: f64 = 1e-13;
 
+/// Least RK4 substeps per piece of a step the Taylor step hands over (a
+/// flow reversal puts a kink of the flow law inside the step, where RK4's
+/// error is O(dt²) on the substep that holds it).
+const FALLBACK_SUBSTEPS: usize = 16;
+
 /// Why a Taylor step was not taken (the step then goes through RK4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum NoTaylor {
@@ -550,7 +555,7 @@ impl Lungs {
                     }
                 }
                 let table = fast.map(|f| (f.start(), f.mid(), f.end()));
-                let (dv, ms) = self.rk4(p_aw, w, t0, table)?;
+                let (dv, ms) = self.rk4(p_aw, w, t0, table, !self.force_rk4)?;
                 used = ms;
                 dv
             }
@@ -766,9 +771,13 @@ impl Lungs {
         Ok(dv)
     }
 
-    /// RK4 with `m` substeps; `table` the tabulated p_mus (start, mid, end)
-    /// of the step, used with one substep. Returns the increments and `m`.
-    fn rk4(&self, p_aw: f64, w: &BreathWave, t0: f64, table: Option<(f64, f64, f64)>) -> Result<([f64; 2], usize), PatientError> {
+    /// RK4 with `m` substeps (`m` from the stiffness bound, [`Lungs::substeps_for`]);
+    /// `table` the tabulated p_mus (start, mid, end) of the step, used with
+    /// one substep. The step is first cut at the breakpoints of p_mus inside
+    /// it (each piece takes `m` substeps), and with `refine` (the Taylor
+    /// step's fallback) every piece takes at least `FALLBACK_SUBSTEPS`.
+    /// Returns the increments and the substeps taken.
+    fn rk4(&self, p_aw: f64, w: &BreathWave, t0: f64, table: Option<(f64, f64, f64)>, refine: bool) -> Result<([f64; 2], usize), PatientError> {
         let h = self.h;
         let co = self.coef;
         let all_linear_c = co.linear_c[0] && (co.n == 1 || co.linear_c[1]);
@@ -777,43 +786,64 @@ impl Lungs {
             (true, m) if m > 0 => m,
             _ => self.substeps_for(self.recoil()?)?,
         };
-        let dt = h / ms as f64;
-        let mut v = self.v;
-        let table = if ms == 1 { table } else { None };
-        let v0 = self.v0;
-        for s in 0..ms {
-            let ta = t0 + s as f64 * dt;
-            // p_mus at the stage times: tabulated (one substep) or direct;
-            // at a breakpoint on the substep start, its right limit
-            let (pa, pm, pe) = match table {
-                Some(se) => se,
-                None => (w.p(start_time(ta, dt)), w.p(ta + 0.5 * dt), w.p(ta + dt)),
-            };
-            let add = |v: [f64; 2], k: [f64; 2], c: f64| [v[0] + c * k[0], v[1] + c * k[1]];
-            let (k1, k2, k3, k4);
-            if all_linear_c {
-                // no domain to leave: no error path in the hot loop
-                let f = |v: [f64; 2], pmus: f64| co.flows(p_aw - pmus, [(v[0] - v0[0]) * co.inv_c[0], (v[1] - v0[1]) * co.inv_c[1]]);
-                k1 = f(v, pa);
-                k2 = f(add(v, k1, 0.5 * dt), pm);
-                k3 = f(add(v, k2, 0.5 * dt), pm);
-                k4 = f(add(v, k3, dt), pe);
-            } else {
-                let f = |v: [f64; 2], pmus: f64| -> Result<[f64; 2], PatientError> { Ok(co.flows(p_aw - pmus, self.recoil_at(v)?)) };
-                k1 = f(v, pa)?;
-                k2 = f(add(v, k1, 0.5 * dt), pm)?;
-                k3 = f(add(v, k2, 0.5 * dt), pm)?;
-                k4 = f(add(v, k3, dt), pe)?;
+        // pieces [cuts[i], cuts[i+1]] of the step (s since t0)
+        let mut cuts = [0.0; 8];
+        let mut nc = 1;
+        for bp in w.breakpoints() {
+            if bp > t0 && bp < t0 + h {
+                cuts[nc] = bp - t0;
+                nc += 1;
             }
-            for i in 0..2 {
-                v[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        cuts[nc] = h;
+        cuts[..=nc].sort_by(|a, b| a.total_cmp(b));
+        let m_piece = if refine { ms.max(FALLBACK_SUBSTEPS) } else { ms };
+        let table = if ms == 1 && !refine && nc == 1 { table } else { None };
+        let mut v = self.v;
+        let v0 = self.v0;
+        let mut total = 0;
+        for piece in cuts[..=nc].windows(2) {
+            let (lo, hi) = (piece[0], piece[1]);
+            if hi <= lo {
+                continue;
+            }
+            let dt = (hi - lo) / m_piece as f64;
+            total += m_piece;
+            for s in 0..m_piece {
+                let ta = t0 + lo + s as f64 * dt;
+                let tb = if s + 1 == m_piece { t0 + hi } else { ta + dt };
+                // p_mus at the stage times: tabulated (one substep) or direct;
+                // the right limit at the substep's start, the left limit at its end
+                let (pa, pm, pe) = match table {
+                    Some(se) => se,
+                    None => (w.p(start_time(ta, dt)), w.p(0.5 * (ta + tb)), w.p(tb - dt * 1e-9)),
+                };
+                let add = |v: [f64; 2], k: [f64; 2], c: f64| [v[0] + c * k[0], v[1] + c * k[1]];
+                let (k1, k2, k3, k4);
+                if all_linear_c {
+                    // no domain to leave: no error path in the hot loop
+                    let f = |v: [f64; 2], pmus: f64| co.flows(p_aw - pmus, [(v[0] - v0[0]) * co.inv_c[0], (v[1] - v0[1]) * co.inv_c[1]]);
+                    k1 = f(v, pa);
+                    k2 = f(add(v, k1, 0.5 * dt), pm);
+                    k3 = f(add(v, k2, 0.5 * dt), pm);
+                    k4 = f(add(v, k3, dt), pe);
+                } else {
+                    let f = |v: [f64; 2], pmus: f64| -> Result<[f64; 2], PatientError> { Ok(co.flows(p_aw - pmus, self.recoil_at(v)?)) };
+                    k1 = f(v, pa)?;
+                    k2 = f(add(v, k1, 0.5 * dt), pm)?;
+                    k3 = f(add(v, k2, 0.5 * dt), pm)?;
+                    k4 = f(add(v, k3, dt), pe)?;
+                }
+                for i in 0..2 {
+                    v[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
             }
         }
         if !all_linear_c {
             // the end state must lie in the compliance domain
             self.recoil_at(v)?;
         }
-        Ok(([v[0] - self.v[0], v[1] - self.v[1]], ms))
+        Ok(([v[0] - self.v[0], v[1] - self.v[1]], total))
     }
 
     /// Instantaneous flows (total, per compartment) at the current state for

@@ -120,6 +120,11 @@ impl Patient {
     pub fn lungs(&self) -> &Lungs {
         &self.lungs
     }
+    /// Integrate every nonlinear step by RK4 substeps ([`Lungs::force_rk4`]):
+    /// the reference scheme of the accuracy tests and benchmarks.
+    pub fn force_rk4(&mut self, on: bool) {
+        self.lungs.force_rk4(on);
+    }
     pub fn effort(&self) -> &Effort {
         &self.effort
     }
