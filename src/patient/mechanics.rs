@@ -130,6 +130,8 @@ struct Coef {
     /// (two compartments; one: `h/(k+1)`).
     sig: [f64; 2],
     gh: [[f64; TAYLOR_ORDER]; 2],
+    /// Every compliance linear.
+    all_linear_c: bool,
 }
 
 impl Coef {
@@ -151,7 +153,7 @@ impl Coef {
         let sig = if m.n() == 2 { [series * g[0] * inv_c[0], series * g[1] * inv_c[1]] } else { [inv_c[0], 0.0] };
         let gi = if m.n() == 2 { g } else { [1.0, 0.0] };
         let gh = std::array::from_fn(|i| std::array::from_fn(|k| h * gi[i] / (k + 1) as f64));
-        Self { n: m.n(), g, series, insp: m.airway.insp, exp: m.airway.exp, insp_s: add(m.airway.insp), exp_s: add(m.airway.exp), inv_c, linear_c, fixed_substeps, sig, gh }
+        Self { n: m.n(), g, series, insp: m.airway.insp, exp: m.airway.exp, insp_s: add(m.airway.insp), exp_s: add(m.airway.exp), inv_c, linear_c, fixed_substeps, sig, gh, all_linear_c: all_lin }
     }
     /// Flows per compartment for the drive `u` and recoil pressures `pel`
     /// (the equations of [`Mechanics`], module doc).
@@ -454,7 +456,7 @@ impl Lungs {
     fn recoil_at(&self, v: [f64; 2]) -> Result<[f64; 2], PatientError> {
         let mut p = [0.0; 2];
         let co = &self.coef;
-        if co.linear_c[0] && (co.n == 1 || co.linear_c[1]) {
+        if co.all_linear_c {
             return Ok([(v[0] - self.v0[0]) * co.inv_c[0], (v[1] - self.v0[1]) * co.inv_c[1]]);
         }
         for (i, c) in self.mech.compartments.iter().enumerate() {
@@ -590,7 +592,7 @@ impl Lungs {
     #[inline]
     fn taylor(&self, p_aw: f64, pm: &[f64; 5], pel: [f64; 2]) -> Result<[f64; 2], NoTaylor> {
         let co = &self.coef;
-        if co.linear_c[0] && (co.n == 1 || co.linear_c[1]) {
+        if co.all_linear_c {
             return self.taylor_linear_c(p_aw, pm);
         }
         self.taylor_general(p_aw, pm, pel)
@@ -612,7 +614,7 @@ impl Lungs {
         let root = (rs.k1 * rs.k1 + 4.0 * rs.k2 * s0.abs()).sqrt();
         let q0 = 2.0 * s0 / (rs.k1 + root);
         let d = 1.0 / root;
-        let [ga, gb] = co.gh;
+        let [ga, gb] = &co.gh;
         let (dv, s_var, z5) = if co.n == 1 {
             // Z_{k+1} = h/(k+1)·Q_k
             let z1 = ga[0] * q0;
@@ -780,7 +782,7 @@ impl Lungs {
     fn rk4(&self, p_aw: f64, w: &BreathWave, t0: f64, table: Option<(f64, f64, f64)>, refine: bool) -> Result<([f64; 2], usize), PatientError> {
         let h = self.h;
         let co = self.coef;
-        let all_linear_c = co.linear_c[0] && (co.n == 1 || co.linear_c[1]);
+        let all_linear_c = co.all_linear_c;
         // with linear compliances the stiffness bound is constant (cached)
         let ms = match (all_linear_c, co.fixed_substeps) {
             (true, m) if m > 0 => m,
