@@ -60,6 +60,19 @@ impl Compliance {
             }
         }
     }
+    /// `x` (m³, relative to the origin) lies where the recoil is defined
+    /// (always for linear; inside (a, a+b) for the sigmoid), as
+    /// [`Compliance::try_pressure`] decides it, without the logarithm.
+    #[inline]
+    pub fn contains(&self, x: f64) -> bool {
+        match *self {
+            Self::Linear { .. } => true,
+            Self::Sigmoid { a, b, .. } => {
+                let y = (x - a) / b;
+                y > 0.0 && y < 1.0
+            }
+        }
+    }
     /// The error for a volume `x` outside the range.
     #[cold]
     pub fn outside(&self, x: f64, key: &str) -> PatientError {

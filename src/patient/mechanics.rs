@@ -706,7 +706,11 @@ impl Lungs {
         q[0] = 2.0 * s[0] / (rs.k1 + root);
         let dinv = 1.0 / root;
         let mut s_var = 0.0;
-        for k in 0..K {
+        // one order of the recursion; expanded for k = 0…K−1 (constant k:
+        // the inner sums unroll)
+        macro_rules! order {
+            ($k:expr) => {{
+                let k: usize = $k;
             if k > 0 {
                 // recoil coefficients of order k from the volumes'
                 for i in 0..co.n {
@@ -750,7 +754,14 @@ impl Lungs {
             } else {
                 z[0][k + 1] = hk * q[k];
             }
+                    }};
         }
+        order!(0);
+        order!(1);
+        order!(2);
+        order!(3);
+        order!(4);
+        const _: () = assert!(TAYLOR_ORDER == 5, "order! is expanded for k = 0…4");
         // no branch switch inside the step: |S_0| > Σ_{k≥1} |S_k| ≥ max |S(τ) − S_0|
         if !(s[0].abs() > s_var || (s[0] == 0.0 && s_var == 0.0)) {
             return Err(NoTaylor::SignChange);
@@ -764,9 +775,9 @@ impl Lungs {
                 dv[i] += z[i][k];
             }
         }
-        if !lin[0] || !lin[1] {
-            // the end state must lie in the compliance domain (else RK4 decides)
-            if self.recoil_at([self.v[0] + dv[0], self.v[1] + dv[1]]).is_err() {
+        // the end state must lie in the compliance domain (else RK4 decides)
+        for i in 0..co.n {
+            if !self.mech.compartments[i].compliance.contains(z[i][0] + dv[i]) {
                 return Err(NoTaylor::Error);
             }
         }
