@@ -4,9 +4,13 @@
 //! - `patient_paper`: the patient library's special case (same equations, GL5
 //!   of the effort evaluated per step);
 //! - `patient_rohrer_two_paper`: Rohrer airway (K1 5, K2 10) + two
-//!   compartments + the paper's effort (RK4 path);
+//!   compartments + the paper's effort (the Taylor step, RK4 at reversals);
+//! - `patient_rohrer_two_paper_rk4`: the same with every step through RK4
+//!   (the scheme before the Taylor step), for the side-by-side;
 //! - `closed_loop_step`: today's closed-loop step (lung + H∞ + rig), for scale.
-//! Run: `cargo bench --bench patient_step`.
+//! Run: `cargo bench -p testlung --bench patient_step`. Instruction counts
+//! per step (deterministic): `scripts/callgrind_steps.sh` with
+//! `examples/step_count.rs`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use testlung::closed_loop::ClosedLoop;
@@ -42,6 +46,11 @@ fn bench(c: &mut Criterion) {
         Ok(p) => p,
         Err(e) => panic!("{e}"),
     };
+    let mut two_rk4 = match Patient::new(rohrer_two(), ts, 500.0) {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    };
+    two_rk4.force_rk4(true);
     let mut cl = match ClosedLoop::from_params(&Params::default()) {
         Ok(cl) => cl,
         Err(e) => panic!("{e}"),
@@ -50,6 +59,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("lung_step", |b| b.iter(|| black_box(lung.step(black_box(500.0)))));
     g.bench_function("patient_paper", |b| b.iter(|| black_box(paper.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0))));
     g.bench_function("patient_rohrer_two_paper", |b| b.iter(|| black_box(two.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0))));
+    g.bench_function("patient_rohrer_two_paper_rk4", |b| b.iter(|| black_box(two_rk4.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0))));
     g.bench_function("closed_loop_step", |b| b.iter(|| black_box(cl.step(black_box(500.0)))));
     // the closed loop (H∞ + virtual rig) with a library patient in it: the
     // wired path, one step

@@ -12,7 +12,7 @@
 //! `closed_loop_step` (the paper's lung), `closed_loop_step_rohrer_two_paper`
 //! (the `two_compartment` preset with Rohrer K2 4, adult rig, as the
 //! criterion bench `patient_step`), `patient_rohrer_two_paper` (the patient
-//! alone), or `preset:NAME` (a closed loop with that preset).
+//! alone; `_rk4`: every step through RK4, the scheme before), or `preset:NAME` (a closed loop with that preset).
 
 use std::hint::black_box;
 
@@ -37,7 +37,7 @@ fn main() -> Result<(), String> {
     let n: u64 = n.parse().map_err(|e| format!("STEPS {n:?}: {e}"))?;
     let mut acc = 0.0;
     match case.as_str() {
-        "patient_rohrer_two_paper" => {
+        "patient_rohrer_two_paper" | "patient_rohrer_two_paper_rk4" => {
             let cfg = PatientConfig {
                 mechanics: Mechanics {
                     airway: Airway::symmetric(Rohrer::from_clinical(5.0, 10.0)),
@@ -49,6 +49,7 @@ fn main() -> Result<(), String> {
                 effort: EffortConfig::paper(),
             };
             let mut p = Patient::new(cfg, 1e-3, 500.0).map_err(|e| e.to_string())?;
+            p.force_rk4(case.ends_with("_rk4"));
             for _ in 0..n {
                 acc += p.step(black_box(500.0)).map(|o| o.flow).unwrap_or(0.0);
             }
