@@ -1,8 +1,8 @@
 //! Patient mechanics from the physics: the paper's lung as the special
 //! case, Rohrer's steady flow, two compartments (eigenvalues, equal
-//! compartments, pendelluft), the RK4 error against a fine run, the
-//! sigmoid's quasi-static P–V curve, a compliance step without a spike,
-//! and validation messages.
+//! compartments, pendelluft), the nonlinear scheme (Taylor step, RK4
+//! fallback) against a fine run, the sigmoid's quasi-static P–V curve, a
+//! compliance step without a spike, and validation messages.
 
 use testlung::lung::Lung;
 use testlung::params::{EffortParams, LungParams};
@@ -125,7 +125,7 @@ fn passive_time_constants_are_the_eigenvalues() {
 #[test]
 fn equal_compartments_are_one_compartment() {
     let effort = EffortConfig { amplitude: hpa(6.0), ..EffortConfig::paper() };
-    // linear (exact path) and Rohrer airway (RK4 path)
+    // linear (exact path) and Rohrer airway (Taylor path)
     for rohrer in [false, true] {
         let airway = if rohrer { Airway::symmetric(Rohrer::from_clinical(4.0, 6.0)) } else { Airway::linear(units::HPA_S_PER_L.to_si(4.0)) };
         let comp = |r: f64, c: f64| Compartment { resistance: units::HPA_S_PER_L.to_si(r), compliance: Compliance::linear_l_per_hpa(c) };
@@ -166,7 +166,7 @@ fn pendelluft_when_time_constants_differ() {
 }
 
 #[test]
-fn rk4_error_against_a_fine_reference() {
+fn nonlinear_error_against_a_fine_reference() {
     // Rohrer (insp ≠ exp) + two compartments, one of them sigmoid, smooth effort
     let mech = Mechanics {
         airway: Airway { insp: Rohrer::from_clinical(4.0, 6.0), exp: Rohrer::from_clinical(6.0, 10.0) },
@@ -180,6 +180,7 @@ fn rk4_error_against_a_fine_reference() {
     let mut coarse = Patient::new(cfg.clone(), TS, hpa(5.0)).unwrap();
     let fine_ts = TS / 100.0;
     let mut fine = Patient::new(cfg, fine_ts, hpa(5.0)).unwrap();
+    fine.force_rk4(true); // the reference: RK4 on every step, 100× finer
     let smooth = |k: usize| hpa(5.0 + 10.0 * (std::f64::consts::PI * k as f64 * fine_ts / 1.5).sin().powi(2));
     let (mut worst, mut vmax) = (0.0f64, 0.0f64);
     for k in 0..8000 {
@@ -193,29 +194,33 @@ fn rk4_error_against_a_fine_reference() {
         }
     }
     // both runs see the same held p_aw and the same effort: the difference is
-    // the integration error of the coarse run (RK4 at h/m vs 100× finer)
-    println!("RK4 substeps {}, worst volume difference {} mL of {} mL", coarse.lungs().substeps(), units::to_litre(worst) * 1e3, units::to_litre(vmax) * 1e3);
+    // the integration error of the coarse run (Taylor, RK4 where it hands over)
+    println!("RK4 steps {} of 8000, worst volume difference {} mL of {} mL", coarse.lungs().rk4_steps(), units::to_litre(worst) * 1e3, units::to_litre(vmax) * 1e3);
     assert!(worst < 1e-7 * vmax, "{} mL", units::to_litre(worst) * 1e3);
 }
 
 #[test]
-fn rk4_matches_exact_on_a_linear_model() {
-    // the same linear mechanics forced onto the RK4 path by a tiny K2
+fn nonlinear_scheme_matches_exact_on_a_linear_model() {
+    // the same linear mechanics forced onto the nonlinear path by a tiny K2:
+    // the Taylor step (order 5) and RK4 on every step against the exact ZOH
     let lin = two(5.0, [(2.0, 0.03), (20.0, 0.02)]);
     let mut nl = lin.clone();
     nl.airway = Airway::symmetric(Rohrer { k1: units::HPA_S_PER_L.to_si(5.0), k2: 1e-30 });
     let effort = EffortConfig { shape: EffortShape::PaperContinuous, amplitude: hpa(6.0), ..EffortConfig::paper() };
-    let mut a = Patient::new(PatientConfig { mechanics: lin, effort }, TS, hpa(5.0)).unwrap();
-    let mut b = Patient::new(PatientConfig { mechanics: nl, effort }, TS, hpa(5.0)).unwrap();
-    assert_eq!(a.lungs().substeps(), 0);
-    let (mut worst, mut fmax) = (0.0f64, 0.0f64);
-    for k in 0..8000 {
-        let (x, y) = (a.step(p_aw(k)).unwrap(), b.step(p_aw(k)).unwrap());
-        worst = worst.max((x.flow - y.flow).abs());
-        fmax = fmax.max(x.flow.abs());
+    for (rk4, tol) in [(false, 1e-10), (true, 1e-6)] {
+        let mut a = Patient::new(PatientConfig { mechanics: lin.clone(), effort }, TS, hpa(5.0)).unwrap();
+        let mut b = Patient::new(PatientConfig { mechanics: nl.clone(), effort }, TS, hpa(5.0)).unwrap();
+        b.force_rk4(rk4);
+        assert_eq!(a.lungs().substeps(), 0);
+        let (mut worst, mut fmax) = (0.0f64, 0.0f64);
+        for k in 0..8000 {
+            let (x, y) = (a.step(p_aw(k)).unwrap(), b.step(p_aw(k)).unwrap());
+            worst = worst.max((x.flow - y.flow).abs());
+            fmax = fmax.max(x.flow.abs());
+        }
+        println!("{} ({} RK4 steps) vs exact: max flow error {:e} of {:e}", if rk4 { "RK4" } else { "Taylor" }, b.lungs().rk4_steps(), worst, fmax);
+        assert!(worst < tol * fmax, "rk4 {rk4}: {worst} vs {fmax}");
     }
-    println!("RK4 ({} substeps) vs exact: max flow error {:e} of {:e}", b.lungs().substeps(), worst, fmax);
-    assert!(worst < 1e-6 * fmax, "{worst} vs {fmax}");
 }
 
 #[test]

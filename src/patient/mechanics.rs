@@ -18,11 +18,57 @@
 //!   between the breakpoints of the wave (jumps and kinks split off), kernels
 //!   `K_i = w_i·e^{A(h−s_i)}·b` precomputed for the unsplit step. For one
 //!   compartment this is `lung.rs`'s scheme term by term (φ − 1 by `exp_m1`).
-//! - **RK4** otherwise (Rohrer, inspiratory ≠ expiratory, sigmoid): classical
-//!   Runge–Kutta with `m` equal substeps, `m = ⌈2·h·λ_max⌉` from a bound of
-//!   the fastest linearised rate (so `h/m·λ ≤ 0.5`); global error O((h/m)⁴)
-//!   for smooth p_mus, O(h/m) local at a jump of p_mus. Tested against a
-//!   100× finer run (tests/patient_mechanics.rs).
+//! - **Taylor** otherwise (Rohrer, inspiratory ≠ expiratory, sigmoid): the
+//!   Taylor series of order K = 5 of the solution over the step, in the
+//!   scaled time τ = (t − t0)/h ∈ [0, 1]. With `p_aw` held and p_mus given
+//!   on the step as a degree-4 polynomial (through its values at the GL5
+//!   nodes, tabulated per breath: [`StepEffort::taylor`]), the coefficients
+//!   follow order by order from the equations above, each from the lower
+//!   ones: the recoils' `E_k` from the volumes' `Z_k` (linear: `Z_k/C`;
+//!   sigmoid: the series of ln y and ln(1 − y) by the recursion of
+//!   `(ln f)' = f'/f`), the airway drive's `S_k`, the flow's `Q_k` from
+//!   `(K1 + 2K2σQ_0)·Q_k = S_k − K2σ·Σ_{j=1}^{k−1} Q_j Q_{k−j}` (Rohrer's
+//!   quadratic differentiated; `K1 + 2K2σQ_0 = √(K1² + 4K2|S_0|)` is the
+//!   root of the closed-form order 0, [`Rohrer::flow`], so the whole step
+//!   costs one square root and two divisions), then `Z_{k+1} = h·q_k/(k+1)`.
+//!   The increment is `Σ_{k=1}^{K} Z_k`. For a linear system this is the
+//!   degree-5 Taylor polynomial of `e^{Ah}`, one order above RK4's; its
+//!   error per step is the first omitted term, `≈ |Z_5|·h·λ/6` for a mode
+//!   of rate λ. Why Taylor and not a linearised ZOH step: the Rohrer law's
+//!   linearisation changes with the flow at every step, so its Φ, Γ would be
+//!   recomputed (a 2×2 exponential) or tabulated and interpolated (an error
+//!   of its own) per step; the Taylor step is exact in its structure (the
+//!   quadratic is differentiated, not linearised), needs no table of the
+//!   mechanics, and its last term is a free error estimate.
+//!
+//!   **Error control and fallback.** The Taylor step is refused (and the
+//!   step taken by RK4, below) when (i) the airway drive may change sign in
+//!   the step, `|S_0| ≤ Σ_{k≥1} |S_k|` (a flow reversal: the Rohrer law
+//!   switches branch, with insp ≠ exp its slope jumps, and the series of one
+//!   branch does not describe the other), (ii) the last term exceeds
+//!   [`TAYLOR_TOL`] = 1e-13 m³ (0.1 nL) in any compartment (a sigmoid near
+//!   its asymptote, a very fast mode), so that the omitted remainder is
+//!   below ≈ 1e-15 m³ per step where the step is taken, or (iii) p_mus has
+//!   a breakpoint strictly inside the step (a jump or kink off the grid) or
+//!   the end state leaves the sigmoid's range. On the presets this is a few
+//!   steps per breath (copd 55, ards_severe 91 of 60 000 steps).
+//! - **RK4** (the fallback, and the whole scheme with [`Lungs::force_rk4`]):
+//!   classical Runge–Kutta, the step first cut at the breakpoints of p_mus
+//!   inside it, each piece with `m` equal substeps, `m = ⌈2·h·λ_max⌉` from a
+//!   bound of the fastest linearised rate (so `h/m·λ ≤ 0.5`), and as the
+//!   fallback at least 16 (the kink of a flow reversal lies inside one
+//!   substep, where the error is O(dt²): 16 substeps make it 256× smaller
+//!   than one). Global error O((h/m)⁴) for smooth p_mus. Before the Taylor
+//!   step this was the scheme of every nonlinear step (with m = 1 at most
+//!   presets).
+//!
+//!   Accuracy (tests/patient_mechanics.rs, against the same run at Ts/100
+//!   with every step through RK4): volume ≤ 2e-10 of the run's largest
+//!   volume and mean flow per step ≤ 2.2e-7 L/s for Rohrer, insp ≠ exp,
+//!   sigmoid near its asymptote, two compartments with pendelluft and jumps
+//!   of p_mus; tested to 1e-8 and 1e-6 L/s (1/5000 of the flow sensor's σ).
+//!   The scheme it replaces missed by up to 3e-5 L/s (flow reversal) and
+//!   0.01 L/s (a jump inside a step) there.
 //!
 //! The reported flow is the mean over the step, `(V(t+h) − V(t))/h`, as in
 //! `lung.rs`: a plate that delivers it reproduces the lung volume exactly.
