@@ -407,22 +407,88 @@ pub(crate) fn start_time(t0: f64, h: f64) -> f64 {
 }
 
 /// p_mus over one step (Pa) as the integrators need it: the right limit at
-/// the start, the midpoint, the left limit at the end, the GL5 nodes; valid
-/// only for a step with no breakpoint of the wave strictly inside.
+/// the start, the midpoint, the left limit at the end, the GL5 nodes, and
+/// the Taylor coefficients in the step's scaled time τ = (t − t0)/h of the
+/// degree-4 polynomial through the GL5 nodes (`p ≈ Σ_k taylor_k·τ^k`,
+/// [`gl5_taylor`]); valid only for a step with no breakpoint of the wave
+/// strictly inside. A view of the breath's table row (unit wave) and the
+/// breath's amplitude: nothing is copied until a value is asked for.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StepEffort {
-    pub start: f64,
-    pub mid: f64,
-    pub end: f64,
-    pub gl: [f64; 5],
+pub struct StepEffort<'a> {
+    amp: f64,
+    row: &'a [f64; 13],
 }
 
-/// One breath's unit wave tabulated per step (rows: report, start, mid,
-/// end, gl0…gl4; `None` where a breakpoint falls strictly inside the step).
+impl StepEffort<'_> {
+    #[inline]
+    pub fn start(&self) -> f64 {
+        self.amp * self.row[0]
+    }
+    #[inline]
+    pub fn mid(&self) -> f64 {
+        self.amp * self.row[1]
+    }
+    #[inline]
+    pub fn end(&self) -> f64 {
+        self.amp * self.row[2]
+    }
+    /// p_mus at GL5 node `i`.
+    #[inline]
+    pub fn gl(&self, i: usize) -> f64 {
+        self.amp * self.row[3 + i]
+    }
+    /// Taylor coefficient `k` (0…4) in τ.
+    #[inline]
+    pub fn taylor(&self, k: usize) -> f64 {
+        self.amp * self.row[8 + k]
+    }
+}
+
+/// The matrix that maps the values at the GL5 nodes of a step to the
+/// coefficients in τ ∈ [0, 1] of the interpolating polynomial of degree 4
+/// (row k: coefficient of τ^k), from the Lagrange basis.
+fn gl5_taylor_matrix() -> &'static [[f64; 5]; 5] {
+    static M: std::sync::OnceLock<[[f64; 5]; 5]> = std::sync::OnceLock::new();
+    M.get_or_init(|| {
+        let tau: [f64; 5] = std::array::from_fn(|i| 0.5 + 0.5 * GL5[i].0);
+        let mut m = [[0.0; 5]; 5];
+        for i in 0..5 {
+            // ℓ_i(τ) = Π_{j≠i} (τ − τ_j)/(τ_i − τ_j), coefficients ascending
+            let mut c = [0.0; 5];
+            c[0] = 1.0;
+            let mut deg = 0;
+            for j in (0..5).filter(|&j| j != i) {
+                let inv = 1.0 / (tau[i] - tau[j]);
+                let mut next = [0.0; 5];
+                for k in 0..=deg {
+                    next[k + 1] += c[k] * inv;
+                    next[k] -= c[k] * tau[j] * inv;
+                }
+                c = next;
+                deg += 1;
+            }
+            for k in 0..5 {
+                m[k][i] = c[k];
+            }
+        }
+        m
+    })
+}
+
+/// Taylor coefficients in τ at the step start of the degree-4 polynomial
+/// through the values `gl` at the GL5 nodes of the step.
+pub fn gl5_taylor(gl: &[f64; 5]) -> [f64; 5] {
+    let m = gl5_taylor_matrix();
+    std::array::from_fn(|k| m[k][0] * gl[0] + m[k][1] * gl[1] + m[k][2] * gl[2] + m[k][3] * gl[3] + m[k][4] * gl[4])
+}
+
+/// One breath's unit wave tabulated per step (rows: start, mid, end,
+/// gl0…gl4, taylor0…taylor4; `None` where a breakpoint falls strictly inside
+/// the step; the reported value separately).
 #[derive(Debug, Clone, PartialEq)]
 struct Table {
     key: BreathWave,
-    rows: Vec<Option<[f64; 8]>>,
+    rows: Vec<Option<[f64; 13]>>,
     report: Vec<f64>,
 }
 
@@ -437,10 +503,12 @@ impl Table {
             report.push(w.p(t0));
             let inside = bps.iter().any(|&b| b > t0 && b < t0 + h);
             rows.push((!inside).then(|| {
-                let mut r = [w.p(start_time(t0, h)), w.p(t0 + 0.5 * h), w.p(t0 + h), 0.0, 0.0, 0.0, 0.0, 0.0];
+                let mut r = [w.p(start_time(t0, h)), w.p(t0 + 0.5 * h), w.p(t0 + h), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
                 for (i, (x, _)) in GL5.iter().enumerate() {
                     r[3 + i] = w.p(gl_time(t0, h, *x));
                 }
+                let tc = gl5_taylor(&[r[3], r[4], r[5], r[6], r[7]]);
+                r[8..13].copy_from_slice(&tc);
                 r
             }));
         }
@@ -597,17 +665,17 @@ impl Effort {
     /// p_mus over the current step from the table, if it applies (a regular
     /// breath without cough, no breakpoint inside the step).
     #[inline]
-    pub fn step_effort(&self) -> Option<StepEffort> {
+    pub fn step_effort(&self) -> Option<StepEffort<'_>> {
         let t = self.table.as_ref()?;
         if !self.table_current || self.wave.cough.is_some() || self.wave.amp == 0.0 {
             return None;
         }
-        let r = (*t.rows.get(self.j as usize)?)?;
-        let a = self.wave.amp;
-        Some(StepEffort { start: a * r[0], mid: a * r[1], end: a * r[2], gl: [a * r[3], a * r[4], a * r[5], a * r[6], a * r[7]] })
+        let row = t.rows.get(self.j as usize)?.as_ref()?;
+        Some(StepEffort { amp: self.wave.amp, row })
     }
 
     /// The sample of the current step (pure).
+    #[inline]
     pub fn sample(&self) -> EffortSample {
         let t = self.j as f64 * self.ts;
         let phase = self.wave.phase(t);
@@ -634,6 +702,7 @@ impl Effort {
     }
 
     /// Record the sample of this step and move to the next step.
+    #[inline]
     pub fn advance(&mut self, s: &EffortSample) {
         self.prev_phase = s.phase;
         if s.onset {

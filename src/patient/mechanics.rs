@@ -18,11 +18,57 @@
 //!   between the breakpoints of the wave (jumps and kinks split off), kernels
 //!   `K_i = w_i·e^{A(h−s_i)}·b` precomputed for the unsplit step. For one
 //!   compartment this is `lung.rs`'s scheme term by term (φ − 1 by `exp_m1`).
-//! - **RK4** otherwise (Rohrer, inspiratory ≠ expiratory, sigmoid): classical
-//!   Runge–Kutta with `m` equal substeps, `m = ⌈2·h·λ_max⌉` from a bound of
-//!   the fastest linearised rate (so `h/m·λ ≤ 0.5`); global error O((h/m)⁴)
-//!   for smooth p_mus, O(h/m) local at a jump of p_mus. Tested against a
-//!   100× finer run (tests/patient_mechanics.rs).
+//! - **Taylor** otherwise (Rohrer, inspiratory ≠ expiratory, sigmoid): the
+//!   Taylor series of order K = 5 of the solution over the step, in the
+//!   scaled time τ = (t − t0)/h ∈ [0, 1]. With `p_aw` held and p_mus given
+//!   on the step as a degree-4 polynomial (through its values at the GL5
+//!   nodes, tabulated per breath: [`StepEffort::taylor`]), the coefficients
+//!   follow order by order from the equations above, each from the lower
+//!   ones: the recoils' `E_k` from the volumes' `Z_k` (linear: `Z_k/C`;
+//!   sigmoid: the series of ln y and ln(1 − y) by the recursion of
+//!   `(ln f)' = f'/f`), the airway drive's `S_k`, the flow's `Q_k` from
+//!   `(K1 + 2K2σQ_0)·Q_k = S_k − K2σ·Σ_{j=1}^{k−1} Q_j Q_{k−j}` (Rohrer's
+//!   quadratic differentiated; `K1 + 2K2σQ_0 = √(K1² + 4K2|S_0|)` is the
+//!   root of the closed-form order 0, [`Rohrer::flow`], so the whole step
+//!   costs one square root and two divisions), then `Z_{k+1} = h·q_k/(k+1)`.
+//!   The increment is `Σ_{k=1}^{K} Z_k`. For a linear system this is the
+//!   degree-5 Taylor polynomial of `e^{Ah}`, one order above RK4's; its
+//!   error per step is the first omitted term, `≈ |Z_5|·h·λ/6` for a mode
+//!   of rate λ. Why Taylor and not a linearised ZOH step: the Rohrer law's
+//!   linearisation changes with the flow at every step, so its Φ, Γ would be
+//!   recomputed (a 2×2 exponential) or tabulated and interpolated (an error
+//!   of its own) per step; the Taylor step is exact in its structure (the
+//!   quadratic is differentiated, not linearised), needs no table of the
+//!   mechanics, and its last term is a free error estimate.
+//!
+//!   **Error control and fallback.** The Taylor step is refused (and the
+//!   step taken by RK4, below) when (i) the airway drive may change sign in
+//!   the step, `|S_0| ≤ Σ_{k≥1} |S_k|` (a flow reversal: the Rohrer law
+//!   switches branch, with insp ≠ exp its slope jumps, and the series of one
+//!   branch does not describe the other), (ii) the last term exceeds
+//!   [`TAYLOR_TOL`] = 1e-13 m³ (0.1 nL) in any compartment (a sigmoid near
+//!   its asymptote, a very fast mode), so that the omitted remainder is
+//!   below ≈ 1e-15 m³ per step where the step is taken, or (iii) p_mus has
+//!   a breakpoint strictly inside the step (a jump or kink off the grid) or
+//!   the end state leaves the sigmoid's range. On the presets this is a few
+//!   steps per breath (copd 55, ards_severe 91 of 60 000 steps).
+//! - **RK4** (the fallback, and the whole scheme with [`Lungs::force_rk4`]):
+//!   classical Runge–Kutta, the step first cut at the breakpoints of p_mus
+//!   inside it, each piece with `m` equal substeps, `m = ⌈2·h·λ_max⌉` from a
+//!   bound of the fastest linearised rate (so `h/m·λ ≤ 0.5`), and as the
+//!   fallback at least 16 (the kink of a flow reversal lies inside one
+//!   substep, where the error is O(dt²): 16 substeps make it 256× smaller
+//!   than one). Global error O((h/m)⁴) for smooth p_mus. Before the Taylor
+//!   step this was the scheme of every nonlinear step (with m = 1 at most
+//!   presets).
+//!
+//!   Accuracy (tests/patient_mechanics.rs, against the same run at Ts/100
+//!   with every step through RK4): volume ≤ 2e-10 of the run's largest
+//!   volume and mean flow per step ≤ 2.2e-7 L/s for Rohrer, insp ≠ exp,
+//!   sigmoid near its asymptote, two compartments with pendelluft and jumps
+//!   of p_mus; tested to 1e-8 and 1e-6 L/s (1/5000 of the flow sensor's σ).
+//!   The scheme it replaces missed by up to 3e-5 L/s (flow reversal) and
+//!   0.01 L/s (a jump inside a step) there.
 //!
 //! The reported flow is the mean over the step, `(V(t+h) − V(t))/h`, as in
 //! `lung.rs`: a plate that delivers it reproduces the lung volume exactly.
@@ -30,7 +76,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::compliance::Compliance;
-use super::effort::{gl_time, start_time, BreathWave, StepEffort, GL5};
+use super::effort::{gl5_taylor, gl_time, start_time, BreathWave, StepEffort, GL5};
 use super::resistance::{Airway, Rohrer};
 use super::PatientError;
 use crate::units;
@@ -125,6 +171,13 @@ struct Coef {
     /// RK4 substeps when every compliance is linear (the bound is then
     /// state-independent); 0 otherwise.
     fixed_substeps: usize,
+    /// Taylor step, linear compliances: `S_k = W_k − sig[0] Z_0,k − sig[1] Z_1,k`
+    /// (two: `sig_i = series·g_i/C_i`; one: `1/C`), and `gh[i][k] = h·g_i/(k+1)`
+    /// (two compartments; one: `h/(k+1)`).
+    sig: [f64; 2],
+    gh: [[f64; TAYLOR_ORDER]; 2],
+    /// Every compliance linear.
+    all_linear_c: bool,
 }
 
 impl Coef {
@@ -143,7 +196,10 @@ impl Coef {
         }
         let all_lin = linear_c[0] && (m.n() == 1 || linear_c[1]);
         let fixed_substeps = if all_lin { (2.0 * h * m.rate_bound([0.0; 2])).ceil().max(1.0).min(MAX_SUBSTEPS as f64) as usize } else { 0 };
-        Self { n: m.n(), g, series, insp: m.airway.insp, exp: m.airway.exp, insp_s: add(m.airway.insp), exp_s: add(m.airway.exp), inv_c, linear_c, fixed_substeps }
+        let sig = if m.n() == 2 { [series * g[0] * inv_c[0], series * g[1] * inv_c[1]] } else { [inv_c[0], 0.0] };
+        let gi = if m.n() == 2 { g } else { [1.0, 0.0] };
+        let gh = std::array::from_fn(|i| std::array::from_fn(|k| h * gi[i] / (k + 1) as f64));
+        Self { n: m.n(), g, series, insp: m.airway.insp, exp: m.airway.exp, insp_s: add(m.airway.insp), exp_s: add(m.airway.exp), inv_c, linear_c, fixed_substeps, sig, gh, all_linear_c: all_lin }
     }
     /// Flows per compartment for the drive `u` and recoil pressures `pel`
     /// (the equations of [`Mechanics`], module doc).
@@ -272,8 +328,9 @@ impl Exact {
     fn muscle(&self, w: &BreathWave, t0: f64, h: f64, fast: Option<&StepEffort>) -> [f64; 2] {
         if let Some(se) = fast {
             let k = &self.kern;
-            let m0 = k[0][0] * se.gl[0] + k[1][0] * se.gl[1] + k[2][0] * se.gl[2] + k[3][0] * se.gl[3] + k[4][0] * se.gl[4];
-            let m1 = k[0][1] * se.gl[0] + k[1][1] * se.gl[1] + k[2][1] * se.gl[2] + k[3][1] * se.gl[3] + k[4][1] * se.gl[4];
+            let gl: [f64; 5] = std::array::from_fn(|i| se.gl(i));
+            let m0 = k[0][0] * gl[0] + k[1][0] * gl[1] + k[2][0] * gl[2] + k[3][0] * gl[3] + k[4][0] * gl[4];
+            let m1 = k[0][1] * gl[0] + k[1][1] * gl[1] + k[2][1] * gl[2] + k[3][1] * gl[3] + k[4][1] * gl[4];
             return [m0, m1];
         }
         if w.amp == 0.0 && w.cough.is_none() {
@@ -319,7 +376,30 @@ impl Exact {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 enum Scheme {
     Exact(Exact),
-    Rk4,
+    /// Taylor series of order [`TAYLOR_ORDER`], RK4 substeps where its
+    /// checks fail (module doc).
+    Nonlinear,
+}
+
+/// Order of the Taylor step of the nonlinear mechanics.
+const TAYLOR_ORDER: usize = 5;
+/// Largest accepted last Taylor term |Z_K| of any compartment's volume, m³
+/// (1e-10 L); above it the step is taken by RK4 substeps.
+pub const TAYLOR_TOL: f64 = 1e-13;
+
+/// Least RK4 substeps per piece of a step the Taylor step hands over (a
+/// flow reversal puts a kink of the flow law inside the step, where RK4's
+/// error is O(dt²) on the substep that holds it).
+const FALLBACK_SUBSTEPS: usize = 16;
+
+/// Why a Taylor step was not taken (the step then goes through RK4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum NoTaylor {
+    /// The driving pressure of the airway may change sign in the step (the
+    /// Rohrer law switches branch: not analytic there).
+    SignChange,
+    /// The last term exceeds [`TAYLOR_TOL`].
+    Error,
 }
 
 /// Mechanics with its state: volumes V_i (m³) and volume origins V₀_i.
@@ -332,6 +412,12 @@ pub struct Lungs {
     v0: [f64; 2],
     last_substeps: usize,
     coef: Coef,
+    /// Nonlinear steps taken by RK4 (fallback, or forced) so far.
+    #[serde(default)]
+    rk4_steps: u64,
+    /// Integrate every nonlinear step by RK4 substeps (tests, benchmarks).
+    #[serde(default)]
+    force_rk4: bool,
 }
 
 /// Which quantity a mid-run mechanics change keeps continuous (besides the
@@ -357,7 +443,7 @@ impl Lungs {
             v[i] = c.compliance.volume(u0);
         }
         let coef = Coef::new(&mech, h);
-        let l = Self { mech, scheme, h, v, v0: [0.0; 2], last_substeps: 0, coef };
+        let l = Self { mech, scheme, h, v, v0: [0.0; 2], last_substeps: 0, coef, rk4_steps: 0, force_rk4: false };
         if !l.mech.is_linear() {
             l.substeps_for(l.recoil()?)?;
         }
@@ -367,7 +453,7 @@ impl Lungs {
         if mech.is_linear() {
             return Ok(Scheme::Exact(Exact::new(mech, h)));
         }
-        Ok(Scheme::Rk4)
+        Ok(Scheme::Nonlinear)
     }
     /// RK4 substeps for the current state: `⌈2·h·λ⌉` with λ the local rate
     /// bound at the current recoil pressures (so `h/m·λ ≤ 0.5`).
@@ -388,9 +474,20 @@ impl Lungs {
     pub fn mechanics(&self) -> &Mechanics {
         &self.mech
     }
-    /// RK4 substeps the last step used (0 for the exact scheme).
+    /// RK4 substeps the last step used (0 for the exact scheme and for a
+    /// Taylor step).
     pub fn substeps(&self) -> usize {
         self.last_substeps
+    }
+    /// Nonlinear steps integrated by RK4 so far (the Taylor step's fallback,
+    /// or every nonlinear step with [`Lungs::force_rk4`]).
+    pub fn rk4_steps(&self) -> u64 {
+        self.rk4_steps
+    }
+    /// Integrate every nonlinear step with the RK4 substeps instead of the
+    /// Taylor step (the reference scheme of the tests and benchmarks).
+    pub fn force_rk4(&mut self, on: bool) {
+        self.force_rk4 = on;
     }
     /// Volumes V_i (m³).
     pub fn volumes(&self) -> [f64; 2] {
@@ -405,7 +502,7 @@ impl Lungs {
     fn recoil_at(&self, v: [f64; 2]) -> Result<[f64; 2], PatientError> {
         let mut p = [0.0; 2];
         let co = &self.coef;
-        if co.linear_c[0] && (co.n == 1 || co.linear_c[1]) {
+        if co.all_linear_c {
             return Ok([(v[0] - self.v0[0]) * co.inv_c[0], (v[1] - self.v0[1]) * co.inv_c[1]]);
         }
         for (i, c) in self.mech.compartments.iter().enumerate() {
@@ -467,13 +564,21 @@ impl Lungs {
     #[inline]
     pub fn apply(&mut self, dv: [f64; 2], ms: usize) {
         self.last_substeps = ms;
+        self.rk4_steps += (ms > 0) as u64;
         self.v[0] += dv[0];
         self.v[1] += dv[1];
     }
 
     /// The volume increments of [`Lungs::step`] and the RK4 substeps used
-    /// (0 for the exact scheme), without changing the state.
+    /// (0 for the exact scheme and a Taylor step), without changing the state.
     pub fn increment(&self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>) -> Result<([f64; 2], usize), PatientError> {
+        let pel = self.recoil()?;
+        self.increment_at(p_aw, w, t0, fast, pel)
+    }
+
+    /// [`Lungs::increment`] given the recoils now, `pel` = [`Lungs::recoil`].
+    #[inline]
+    pub fn increment_at(&self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>, pel: [f64; 2]) -> Result<([f64; 2], usize), PatientError> {
         let h = self.h;
         let mut used = 0;
         let dv = match &self.scheme {
@@ -489,55 +594,315 @@ impl Lungs {
                     ]
                 }
             }
-            Scheme::Rk4 => {
-                let co = self.coef;
-                let all_linear_c = co.linear_c[0] && (co.n == 1 || co.linear_c[1]);
-                // with linear compliances the stiffness bound is constant (cached)
-                let ms = match (all_linear_c, co.fixed_substeps) {
-                    (true, m) if m > 0 => m,
-                    _ => self.substeps_for(self.recoil()?)?,
-                };
+            Scheme::Nonlinear => {
+                if !self.force_rk4 {
+                    if let Some(pm) = Self::effort_taylor(w, t0, h, fast) {
+                        if let Ok(dv) = self.taylor(p_aw, &pm, pel) {
+                            return Ok((dv, 0));
+                        }
+                    }
+                }
+                let table = fast.map(|f| (f.start(), f.mid(), f.end()));
+                let (dv, ms) = self.rk4(p_aw, w, t0, table, !self.force_rk4)?;
                 used = ms;
-                let dt = h / ms as f64;
-                let mut v = self.v;
-                let table = if ms == 1 { fast } else { None };
-                let v0 = self.v0;
-                for s in 0..ms {
-                    let ta = t0 + s as f64 * dt;
-                    // p_mus at the stage times: tabulated (one substep) or direct;
-                    // at a breakpoint on the substep start, its right limit
-                    let (pa, pm, pe) = match table {
-                        Some(se) => (se.start, se.mid, se.end),
-                        None => (w.p(start_time(ta, dt)), w.p(ta + 0.5 * dt), w.p(ta + dt)),
-                    };
-                    let add = |v: [f64; 2], k: [f64; 2], c: f64| [v[0] + c * k[0], v[1] + c * k[1]];
-                    let (k1, k2, k3, k4);
-                    if all_linear_c {
-                        // no domain to leave: no error path in the hot loop
-                        let f = |v: [f64; 2], pmus: f64| co.flows(p_aw - pmus, [(v[0] - v0[0]) * co.inv_c[0], (v[1] - v0[1]) * co.inv_c[1]]);
-                        k1 = f(v, pa);
-                        k2 = f(add(v, k1, 0.5 * dt), pm);
-                        k3 = f(add(v, k2, 0.5 * dt), pm);
-                        k4 = f(add(v, k3, dt), pe);
-                    } else {
-                        let f = |v: [f64; 2], pmus: f64| -> Result<[f64; 2], PatientError> { Ok(co.flows(p_aw - pmus, self.recoil_at(v)?)) };
-                        k1 = f(v, pa)?;
-                        k2 = f(add(v, k1, 0.5 * dt), pm)?;
-                        k3 = f(add(v, k2, 0.5 * dt), pm)?;
-                        k4 = f(add(v, k3, dt), pe)?;
-                    }
-                    for i in 0..2 {
-                        v[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-                    }
-                }
-                if !all_linear_c {
-                    // the end state must lie in the compliance domain
-                    self.recoil_at(v)?;
-                }
-                [v[0] - self.v[0], v[1] - self.v[1]]
+                dv
             }
         };
         Ok((dv, used))
+    }
+
+    /// p_mus over the step as Taylor coefficients in τ ([`StepEffort::taylor`]):
+    /// from the table, zero without effort, from the wave at the GL5 nodes
+    /// when no breakpoint is inside the step, else `None`.
+    #[inline]
+    fn effort_taylor(w: &BreathWave, t0: f64, h: f64, fast: Option<&StepEffort>) -> Option<[f64; 5]> {
+        if let Some(f) = fast {
+            return Some(std::array::from_fn(|k| f.taylor(k)));
+        }
+        if w.amp == 0.0 && w.cough.is_none() {
+            return Some([0.0; 5]);
+        }
+        if w.breakpoints().iter().any(|&b| b > t0 && b < t0 + h) {
+            return None;
+        }
+        let gl: [f64; 5] = std::array::from_fn(|i| w.p(gl_time(t0, h, GL5[i].0)));
+        Some(gl5_taylor(&gl))
+    }
+
+    /// The Taylor step of order K = [`TAYLOR_ORDER`] in the scaled time
+    /// τ = (t − t0)/h: the coefficients Z_k of the volumes, E_k of the
+    /// recoils, S_k of the airway's driving pressure and Q_k of the airway
+    /// flow follow order by order from the equations of [`Mechanics`]
+    /// (module doc), from the recoils `pel` now. `Err` when a check fails
+    /// (then RK4 is used).
+    #[inline]
+    fn taylor(&self, p_aw: f64, pm: &[f64; 5], pel: [f64; 2]) -> Result<[f64; 2], NoTaylor> {
+        let co = &self.coef;
+        if co.all_linear_c {
+            return self.taylor_linear_c(p_aw, pm);
+        }
+        self.taylor_general(p_aw, pm, pel)
+    }
+
+    /// [`Lungs::taylor`] with linear compliances (E_k = Z_k/C), unrolled.
+    #[inline]
+    fn taylor_linear_c(&self, p_aw: f64, pm: &[f64; 5]) -> Result<[f64; 2], NoTaylor> {
+        let co = &self.coef;
+        let za = self.v[0] - self.v0[0];
+        let zb = self.v[1] - self.v0[1];
+        let (ica, icb) = (co.inv_c[0], co.inv_c[1]);
+        let [sa, sb] = co.sig;
+        let w0 = p_aw - pm[0];
+        let s0 = w0 - sa * za - sb * zb;
+        let insp = s0 >= 0.0;
+        let (r, rs) = if insp { (&co.insp, &co.insp_s) } else { (&co.exp, &co.exp_s) };
+        let k2s = if insp { rs.k2 } else { -rs.k2 };
+        let root = (rs.k1 * rs.k1 + 4.0 * rs.k2 * s0.abs()).sqrt();
+        let q0 = 2.0 * s0 / (rs.k1 + root);
+        let d = 1.0 / root;
+        let [ga, gb] = &co.gh;
+        let (dv, s_var, z5) = if co.n == 1 {
+            // Z_{k+1} = h/(k+1)·Q_k
+            let z1 = ga[0] * q0;
+            let s1 = -pm[1] - sa * z1;
+            let q1 = d * s1;
+            let z2 = ga[1] * q1;
+            let s2 = -pm[2] - sa * z2;
+            let q2 = d * (s2 - k2s * q1 * q1);
+            let z3 = ga[2] * q2;
+            let s3 = -pm[3] - sa * z3;
+            let q3 = d * (s3 - k2s * 2.0 * q1 * q2);
+            let z4 = ga[3] * q3;
+            let s4 = -pm[4] - sa * z4;
+            let q4 = d * (s4 - k2s * (2.0 * q1 * q3 + q2 * q2));
+            let z5 = ga[4] * q4;
+            ([z1 + z2 + z3 + z4 + z5, 0.0], s1.abs() + s2.abs() + s3.abs() + s4.abs(), [z5, 0.0])
+        } else {
+            // junction pressure P_j,k = W_k − K1 Q_k − K2σ (Q²)_k; Z_i,k+1 = h g_i/(k+1)·(P_j,k − Z_i,k/C_i)
+            let k1 = r.k1;
+            let pj0 = w0 - (k1 + k2s * q0) * q0;
+            let (a1, b1) = (ga[0] * (pj0 - ica * za), gb[0] * (pj0 - icb * zb));
+            let s1 = -pm[1] - sa * a1 - sb * b1;
+            let q1 = d * s1;
+            let k1q = k1 + 2.0 * k2s * q0; // ∂P_drop/∂Q_k at order k ≥ 1
+            let pj1 = -pm[1] - k1q * q1;
+            let (a2, b2) = (ga[1] * (pj1 - ica * a1), gb[1] * (pj1 - icb * b1));
+            let s2 = -pm[2] - sa * a2 - sb * b2;
+            let c2 = k2s * q1 * q1;
+            let q2 = d * (s2 - c2);
+            let pj2 = -pm[2] - k1q * q2 - c2;
+            let (a3, b3) = (ga[2] * (pj2 - ica * a2), gb[2] * (pj2 - icb * b2));
+            let s3 = -pm[3] - sa * a3 - sb * b3;
+            let c3 = k2s * 2.0 * q1 * q2;
+            let q3 = d * (s3 - c3);
+            let pj3 = -pm[3] - k1q * q3 - c3;
+            let (a4, b4) = (ga[3] * (pj3 - ica * a3), gb[3] * (pj3 - icb * b3));
+            let s4 = -pm[4] - sa * a4 - sb * b4;
+            let c4 = k2s * (2.0 * q1 * q3 + q2 * q2);
+            let q4 = d * (s4 - c4);
+            let pj4 = -pm[4] - k1q * q4 - c4;
+            let (a5, b5) = (ga[4] * (pj4 - ica * a4), gb[4] * (pj4 - icb * b4));
+            ([a1 + a2 + a3 + a4 + a5, b1 + b2 + b3 + b4 + b5], s1.abs() + s2.abs() + s3.abs() + s4.abs(), [a5, b5])
+        };
+        if !(s0.abs() > s_var || (s0 == 0.0 && s_var == 0.0)) {
+            return Err(NoTaylor::SignChange);
+        }
+        if !(z5[0].abs() <= TAYLOR_TOL && z5[1].abs() <= TAYLOR_TOL) {
+            return Err(NoTaylor::Error);
+        }
+        Ok(dv)
+    }
+
+    /// [`Lungs::taylor`] for any compliances (the sigmoid's recoil series
+    /// from those of ln y and ln(1 − y)).
+    fn taylor_general(&self, p_aw: f64, pm: &[f64; 5], e0: [f64; 2]) -> Result<[f64; 2], NoTaylor> {
+        const K: usize = TAYLOR_ORDER;
+        let co = &self.coef;
+        let h = self.h;
+        let n2 = co.n == 2;
+        // volume (relative to the origin) and recoil coefficients per compartment
+        let mut z = [[0.0; K + 1]; 2];
+        let mut e = [[0.0; K]; 2];
+        z[0][0] = self.v[0] - self.v0[0];
+        z[1][0] = self.v[1] - self.v0[1];
+        e[0][0] = e0[0];
+        e[1][0] = e0[1];
+        // sigmoid: ln y and ln(1 − y) coefficients, y = (x − a)/b
+        let mut ly = [[0.0; K]; 2];
+        let mut lm = [[0.0; K]; 2];
+        let mut sig = [(0.0, 0.0, 0.0); 2]; // (1/b, 1/y0, 1/(1 − y0)), d
+        let mut sig_d = [0.0; 2];
+        let lin = [co.linear_c[0], co.linear_c[1] || !n2];
+        for i in 0..co.n {
+            if let Compliance::Sigmoid { a, b, d, .. } = self.mech.compartments[i].compliance {
+                let y0 = (z[i][0] - a) / b;
+                sig[i] = (1.0 / b, 1.0 / y0, 1.0 / (1.0 - y0));
+                sig_d[i] = d;
+            }
+        }
+        let mut q = [0.0; K];
+        let mut s = [0.0; K];
+        // order 0: the closed-form Rohrer flow
+        let w0 = p_aw - pm[0];
+        s[0] = if n2 { w0 - co.series * (co.g[0] * e[0][0] + co.g[1] * e[1][0]) } else { w0 - e[0][0] };
+        let insp = s[0] >= 0.0;
+        let (r, rs) = if insp { (&co.insp, &co.insp_s) } else { (&co.exp, &co.exp_s) };
+        let k2s = if insp { rs.k2 } else { -rs.k2 };
+        let root = (rs.k1 * rs.k1 + 4.0 * rs.k2 * s[0].abs()).sqrt();
+        q[0] = 2.0 * s[0] / (rs.k1 + root);
+        let dinv = 1.0 / root;
+        let mut s_var = 0.0;
+        // one order of the recursion; expanded for k = 0…K−1 (constant k:
+        // the inner sums unroll)
+        macro_rules! order {
+            ($k:expr) => {{
+                let k: usize = $k;
+            if k > 0 {
+                // recoil coefficients of order k from the volumes'
+                for i in 0..co.n {
+                    e[i][k] = if lin[i] {
+                        z[i][k] * co.inv_c[i]
+                    } else {
+                        let (ib, iy, iy1) = sig[i];
+                        let yk = z[i][k] * ib;
+                        // (f ln f)' recursion: L_k = (f_k − (1/k) Σ_{j=1}^{k−1} j L_j f_{k−j}) / f_0
+                        let (mut cy, mut cm) = (0.0, 0.0);
+                        for j in 1..k {
+                            let yj = z[i][k - j] * ib;
+                            cy += j as f64 * ly[i][j] * yj;
+                            cm -= j as f64 * lm[i][j] * yj;
+                        }
+                        ly[i][k] = (yk - cy / k as f64) * iy;
+                        lm[i][k] = (-yk - cm / k as f64) * iy1;
+                        sig_d[i] * (ly[i][k] - lm[i][k])
+                    };
+                }
+                let wk = -pm[k];
+                s[k] = if n2 { wk - co.series * (co.g[0] * e[0][k] + co.g[1] * e[1][k]) } else { wk - e[0][k] };
+                s_var += s[k].abs();
+                // (K1s + 2 K2σ Q_0) Q_k = S_k − K2σ Σ_{j=1}^{k−1} Q_j Q_{k−j}, K1s + 2K2σQ_0 = root
+                let mut c = 0.0;
+                for j in 1..k {
+                    c += q[j] * q[k - j];
+                }
+                q[k] = dinv * (s[k] - k2s * c);
+            }
+            let hk = h / (k + 1) as f64;
+            if n2 {
+                // junction pressure, then the compartments' flows
+                let mut qq = 0.0;
+                for j in 0..=k {
+                    qq += q[j] * q[k - j];
+                }
+                let pj = if k == 0 { w0 } else { -pm[k] } - r.k1 * q[k] - k2s * qq;
+                z[0][k + 1] = hk * co.g[0] * (pj - e[0][k]);
+                z[1][k + 1] = hk * co.g[1] * (pj - e[1][k]);
+            } else {
+                z[0][k + 1] = hk * q[k];
+            }
+                    }};
+        }
+        order!(0);
+        order!(1);
+        order!(2);
+        order!(3);
+        order!(4);
+        const _: () = assert!(TAYLOR_ORDER == 5, "order! is expanded for k = 0…4");
+        // no branch switch inside the step: |S_0| > Σ_{k≥1} |S_k| ≥ max |S(τ) − S_0|
+        if !(s[0].abs() > s_var || (s[0] == 0.0 && s_var == 0.0)) {
+            return Err(NoTaylor::SignChange);
+        }
+        if !(z[0][K].abs() <= TAYLOR_TOL && z[1][K].abs() <= TAYLOR_TOL) {
+            return Err(NoTaylor::Error);
+        }
+        let mut dv = [0.0; 2];
+        for i in 0..2 {
+            for k in 1..=K {
+                dv[i] += z[i][k];
+            }
+        }
+        // the end state must lie in the compliance domain (else RK4 decides)
+        for i in 0..co.n {
+            if !self.mech.compartments[i].compliance.contains(z[i][0] + dv[i]) {
+                return Err(NoTaylor::Error);
+            }
+        }
+        Ok(dv)
+    }
+
+    /// RK4 with `m` substeps (`m` from the stiffness bound, [`Lungs::substeps_for`]);
+    /// `table` the tabulated p_mus (start, mid, end) of the step, used with
+    /// one substep. The step is first cut at the breakpoints of p_mus inside
+    /// it (each piece takes `m` substeps), and with `refine` (the Taylor
+    /// step's fallback) every piece takes at least `FALLBACK_SUBSTEPS`.
+    /// Returns the increments and the substeps taken.
+    fn rk4(&self, p_aw: f64, w: &BreathWave, t0: f64, table: Option<(f64, f64, f64)>, refine: bool) -> Result<([f64; 2], usize), PatientError> {
+        let h = self.h;
+        let co = self.coef;
+        let all_linear_c = co.all_linear_c;
+        // with linear compliances the stiffness bound is constant (cached)
+        let ms = match (all_linear_c, co.fixed_substeps) {
+            (true, m) if m > 0 => m,
+            _ => self.substeps_for(self.recoil()?)?,
+        };
+        // pieces [cuts[i], cuts[i+1]] of the step (s since t0)
+        let mut cuts = [0.0; 8];
+        let mut nc = 1;
+        for bp in w.breakpoints() {
+            if bp > t0 && bp < t0 + h {
+                cuts[nc] = bp - t0;
+                nc += 1;
+            }
+        }
+        cuts[nc] = h;
+        cuts[..=nc].sort_by(|a, b| a.total_cmp(b));
+        let m_piece = if refine { ms.max(FALLBACK_SUBSTEPS) } else { ms };
+        let table = if ms == 1 && !refine && nc == 1 { table } else { None };
+        let mut v = self.v;
+        let v0 = self.v0;
+        let mut total = 0;
+        for piece in cuts[..=nc].windows(2) {
+            let (lo, hi) = (piece[0], piece[1]);
+            if hi <= lo {
+                continue;
+            }
+            let dt = (hi - lo) / m_piece as f64;
+            total += m_piece;
+            for s in 0..m_piece {
+                let ta = t0 + lo + s as f64 * dt;
+                let tb = if s + 1 == m_piece { t0 + hi } else { ta + dt };
+                // p_mus at the stage times: tabulated (one substep) or direct;
+                // the right limit at the substep's start, the left limit at its end
+                let (pa, pm, pe) = match table {
+                    Some(se) => se,
+                    None => (w.p(start_time(ta, dt)), w.p(0.5 * (ta + tb)), w.p(tb - dt * 1e-9)),
+                };
+                let add = |v: [f64; 2], k: [f64; 2], c: f64| [v[0] + c * k[0], v[1] + c * k[1]];
+                let (k1, k2, k3, k4);
+                if all_linear_c {
+                    // no domain to leave: no error path in the hot loop
+                    let f = |v: [f64; 2], pmus: f64| co.flows(p_aw - pmus, [(v[0] - v0[0]) * co.inv_c[0], (v[1] - v0[1]) * co.inv_c[1]]);
+                    k1 = f(v, pa);
+                    k2 = f(add(v, k1, 0.5 * dt), pm);
+                    k3 = f(add(v, k2, 0.5 * dt), pm);
+                    k4 = f(add(v, k3, dt), pe);
+                } else {
+                    let f = |v: [f64; 2], pmus: f64| -> Result<[f64; 2], PatientError> { Ok(co.flows(p_aw - pmus, self.recoil_at(v)?)) };
+                    k1 = f(v, pa)?;
+                    k2 = f(add(v, k1, 0.5 * dt), pm)?;
+                    k3 = f(add(v, k2, 0.5 * dt), pm)?;
+                    k4 = f(add(v, k3, dt), pe)?;
+                }
+                for i in 0..2 {
+                    v[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
+        }
+        if !all_linear_c {
+            // the end state must lie in the compliance domain
+            self.recoil_at(v)?;
+        }
+        Ok(([v[0] - self.v[0], v[1] - self.v[1]], total))
     }
 
     /// Instantaneous flows (total, per compartment) at the current state for

@@ -120,6 +120,11 @@ impl Patient {
     pub fn lungs(&self) -> &Lungs {
         &self.lungs
     }
+    /// Integrate every nonlinear step by RK4 substeps ([`Lungs::force_rk4`]):
+    /// the reference scheme of the accuracy tests and benchmarks.
+    pub fn force_rk4(&mut self, on: bool) {
+        self.lungs.force_rk4(on);
+    }
     pub fn effort(&self) -> &Effort {
         &self.effort
     }
@@ -135,6 +140,7 @@ impl Patient {
     /// Advance one step with the airway pressure `p_aw` (Pa) held over it.
     /// On error (a sigmoid compartment pushed past its asymptote) the state
     /// is left as it was before the call.
+    #[inline]
     pub fn step(&mut self, p_aw: f64) -> Result<PatientOutput, PatientError> {
         let (out, dv, ms) = self.evaluate(p_aw)?;
         self.lungs.apply(dv, ms);
@@ -147,13 +153,14 @@ impl Patient {
         self.evaluate(p_aw).map(|x| x.0)
     }
 
+    #[inline]
     fn evaluate(&self, p_aw: f64) -> Result<(PatientOutput, [f64; 2], usize), PatientError> {
         let s = self.effort.sample();
         let v = self.lungs.volumes();
         let pel = self.lungs.recoil()?;
         let fast = self.effort.step_effort();
         let (w, t0) = self.effort.wave();
-        let (dv, ms) = self.lungs.increment(p_aw, w, t0, fast.as_ref())?;
+        let (dv, ms) = self.lungs.increment_at(p_aw, w, t0, fast.as_ref(), pel)?;
         let n2 = self.lungs.mechanics().n() == 2;
         Ok((PatientOutput {
             flow: (dv[0] + dv[1]) / self.ts,
