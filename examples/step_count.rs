@@ -9,7 +9,8 @@
 //!
 //! Instructions per step = (Ir(STEPS₂) − Ir(STEPS₁)) / (STEPS₂ − STEPS₁),
 //! which removes the set-up (synthesis, tables). CASE is one of
-//! `closed_loop_step` (the paper's lung), `closed_loop_step_rohrer_two_paper`
+//! `closed_loop_step` (the paper's lung; `closed_loop_step_no_breath_analysis`
+//! the same with the on-line breath analysis off), `closed_loop_step_rohrer_two_paper`
 //! (the `two_compartment` preset with Rohrer K2 4, adult rig, as the
 //! criterion bench `patient_step`), `patient_rohrer_two_paper` (the patient
 //! alone; `_rk4`: every step through RK4, the scheme before), or `preset:NAME` (a closed loop with that preset).
@@ -57,7 +58,7 @@ fn main() -> Result<(), String> {
         }
         other => {
             let ov: Vec<String> = match other {
-                "closed_loop_step" => vec![],
+                "closed_loop_step" | "closed_loop_step_no_breath_analysis" => vec![],
                 "closed_loop_step_rohrer_two_paper" => {
                     ["rig.size=adult", "patient=two_compartment", "lung.k2=4", "reference.volume_check=false"].iter().map(|s| s.to_string()).collect()
                 }
@@ -67,6 +68,8 @@ fn main() -> Result<(), String> {
                 },
             };
             let mut cl = closed_loop(&ov)?;
+            // the on-line breath analysis off: its cost per step is the difference
+            cl.set_breath_analysis(other != "closed_loop_step_no_breath_analysis");
             for _ in 0..n {
                 acc += cl.step(black_box(500.0)).flow;
             }

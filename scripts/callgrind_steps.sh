@@ -10,7 +10,7 @@ bin=${1:-target/release/examples/step_count}
 shift || true
 cases=("$@")
 if [ ${#cases[@]} -eq 0 ]; then
-  cases=(closed_loop_step closed_loop_step_rohrer_two_paper patient_rohrer_two_paper preset:normal_adult preset:copd preset:ards_severe preset:two_compartment)
+  cases=(closed_loop_step closed_loop_step_no_breath_analysis closed_loop_step_rohrer_two_paper patient_rohrer_two_paper preset:normal_adult preset:copd preset:ards_severe preset:two_compartment)
 fi
 n1=${N1:-20000}
 n2=${N2:-60000}
