@@ -227,3 +227,26 @@ fn running_out_of_patience_is_reported_as_not_converged() {
         other => panic!("expected NotConverged, got {other:?}"),
     }
 }
+
+/// The physical region of the fit (m > 0, d ≥ 0, k + k_vt > 0) applies to
+/// the initial guess too: a guess exactly on the stiffness boundary
+/// k = −k_vt is refused before the fit with the rule and the numbers; a
+/// guess on the damping boundary d = 0 is inside the region and fits.
+#[test]
+fn an_initial_guess_on_the_boundary_of_the_physical_region() {
+    let rig = ideal_rig(truth());
+    let exp = IdentificationExperiment { rig, ..Default::default() };
+    let rec = exp.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    assert!(c.k_extra() != 0.0, "the protocol's virtual spring");
+    let on_k = ModelParams { stiffness: -c.k_extra(), ..far_guess() };
+    let opts = FitOptions { initial: on_k, ..Default::default() };
+    match identify(&c, &rec.data, Some(&rec.train), None, &opts) {
+        Err(IdentifyError::Options(msg)) => assert!(msg.contains("k + k_vt > 0") && msg.contains("initial guess"), "{msg}"),
+        other => panic!("a guess on k = −k_vt must be refused, got {:?}", other.map(|i| i.fit.params)),
+    }
+    let on_d = ModelParams { damping: 0.0, ..far_guess() };
+    let opts = FitOptions { initial: on_d, ..Default::default() };
+    let id = identify(&c, &rec.data, Some(&rec.train), None, &opts).unwrap();
+    assert!(rel(id.fit.params.damping, truth().damping) < 1e-3, "d = {}", id.fit.params.damping);
+}

@@ -46,6 +46,7 @@ pub mod protocol;
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use crate::units::fmt_edge;
 
 pub use data::{Recording, Window};
 pub use model::{FreeSet, Hold, ModelConstants, ModelParams};
@@ -456,6 +457,18 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
         jac_evals: std::cell::Cell::new(0),
         singular: std::cell::Cell::new(false),
     };
+    let p0 = problem.params();
+    if !problem.admissible(&p0) {
+        // the fit would start where every residual is the out-of-region penalty
+        return Err(IdentifyError::Options(format!(
+            "initial guess m = {} kg, d = {} N·s/m, k = {} N/m is outside the physical region: \
+             m > 0, d ≥ 0 and k + k_vt > 0 (k_vt = {} N/m, the virtual spring of the protocol), all finite",
+            fmt_edge(p0.mass),
+            fmt_edge(p0.damping),
+            fmt_edge(p0.stiffness),
+            fmt_edge(c.k_extra())
+        )));
+    }
     let lm = LevenbergMarquardt::new()
         .with_ftol(opts.tol)
         .with_xtol(opts.tol)
