@@ -67,10 +67,10 @@ impl VentilatorProfile {
     pub fn duration(&self) -> f64 {
         self.lead_in + self.period * self.p_insp.len() as f64
     }
-    /// Check the timing.
+    /// Check the timing (period > 0 follows from t_insp > 0, fall ≥ 0
+    /// and t_insp + fall ≤ period; NaN fails every comparison).
     pub fn validate(&self) -> Result<(), IdentifyError> {
-        let ok = self.period > 0.0
-            && self.t_insp > 0.0
+        let ok = self.t_insp > 0.0
             && self.rise_time >= 0.0
             && self.fall_time >= 0.0
             && self.rise_time <= self.t_insp

@@ -503,3 +503,40 @@ fn window_length_and_ar1_inflation() {
     let e60 = fit(&c, &short(60), &opts).err().map(|e| e.to_string()).unwrap_or_default();
     assert!(!e60.contains("samples in the training window"), "{e60}");
 }
+
+/// The ventilator profile of the identification protocol: its timing rule
+/// 0 ≤ rise ≤ t_insp, t_insp > 0, t_insp + fall ≤ period, lead-in ≥ 0, at
+/// and just beyond each edge.
+#[test]
+fn ventilator_profile_timing_edges() {
+    use testlung::identify::protocol::VentilatorProfile;
+    let base = VentilatorProfile::with_levels_hpa(&[10.0, 15.0], 2.0);
+    assert!(base.validate().is_ok());
+    let ok = |f: &dyn Fn(&mut VentilatorProfile)| {
+        let mut v = base.clone();
+        f(&mut v);
+        v.validate().is_ok()
+    };
+    let tight = 1e-9;
+    // t_insp + fall = period is allowed, a little more is not; period 0 never
+    assert!(ok(&|v| v.period = v.t_insp + v.fall_time));
+    assert!(!ok(&|v| v.period = v.t_insp + v.fall_time - tight));
+    assert!(!ok(&|v| v.period = 0.0));
+    assert!(!ok(&|v| v.period = f64::NAN));
+    // rise = t_insp allowed, more not; rise 0 and fall 0 allowed, negative not
+    assert!(ok(&|v| v.rise_time = v.t_insp));
+    assert!(!ok(&|v| v.rise_time = v.t_insp + tight));
+    assert!(ok(&|v| v.rise_time = 0.0));
+    assert!(!ok(&|v| v.rise_time = -tight));
+    assert!(ok(&|v| v.fall_time = 0.0));
+    assert!(!ok(&|v| v.fall_time = -tight));
+    // t_insp must be positive
+    assert!(!ok(&|v| {
+        v.t_insp = 0.0;
+        v.rise_time = 0.0
+    }));
+    assert!(ok(&|v| v.lead_in = 0.0));
+    assert!(!ok(&|v| v.lead_in = -tight));
+    assert!(!ok(&|v| v.peep = f64::INFINITY));
+    assert!(!ok(&|v| v.p_insp[1] = f64::NAN));
+}
