@@ -143,7 +143,9 @@ pub fn run_identify(args: &IdentifyArgs) -> Result<()> {
     } else {
         ModelConstants::identification(&params.rig)
     };
-    let rec = Recording::read_csv_path(&args.data).map_err(|e| anyhow!("{}: {e}", args.data.display()))?;
+    // the path named once: by the open error, or before the parser's (line-numbered) error
+    let file = std::fs::File::open(&args.data).with_context(|| format!("cannot read recording {}", args.data.display()))?;
+    let rec = Recording::read_csv(file).map_err(|e| anyhow!("{}: {e}", args.data.display()))?;
     rec.validate().map_err(|e| anyhow!("{}: {e}", args.data.display()))?;
     let (t_first, t_last) = (rec.t[0], rec.t[rec.len() - 1]);
     let parse_w = |s: &Option<String>| -> Result<Option<Window>> {

@@ -425,12 +425,13 @@ pub struct ControllerFile {
     pub control: ControlParams,
 }
 
-/// Error reading a controller file.
+/// Error reading a controller file. The messages do not name the file:
+/// the caller does, once (`controller file PATH: …`).
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerFileError {
-    #[error("controller file is not valid TOML of the expected layout: {0}")]
+    #[error("not valid TOML of the controller file layout: {0}")]
     Parse(String),
-    #[error("controller file: {0}")]
+    #[error("{0}")]
     Invalid(String),
     #[error(
         "not a controller file of format {CONTROLLER_FORMAT}: {found}; files written before format 1 are not read, \
@@ -443,15 +444,15 @@ pub enum ControllerFileError {
         .sections.join("], [")
     )]
     Configuration { sections: Vec<String> },
-    #[error("controller file: {0}")]
+    #[error("{0}")]
     Discrete(#[from] DiscreteError),
     /// A design input outside the configuration's range (named by its
     /// configuration key, in the configuration's unit).
-    #[error("controller file: [design_plant_si]/[control_design_si] (checked as the configuration keys): {0}")]
+    #[error("[design_plant_si]/[control_design_si] (checked as the configuration keys): {0}")]
     DesignInput(#[from] crate::variables::VariableError),
     /// The sampled controller does not stabilize its own design plant.
     #[error(
-        "controller file: the sampled loop of [discrete] with the design plant [design_plant_si] and {delay} step(s) \
+        "the sampled loop of [discrete] with the design plant [design_plant_si] and {delay} step(s) \
          of actuator delay is unstable: spectral radius {} (must be < 1)", crate::units::fmt_edge(*.rho)
     )]
     Unstable { delay: usize, rho: f64 },
