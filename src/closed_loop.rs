@@ -234,17 +234,19 @@ pub enum ClosedLoopError {
     StepMismatch { controller: f64, loop_ts: f64 },
     #[error(transparent)]
     Param(#[from] crate::lung::ParamError),
-    #[error("H∞ synthesis failed: {0}")]
-    Synthesis(#[from] crate::control::synthesis::SynthesisError),
+    /// The synthesis of the design inputs failed; `keys` names the design
+    /// inputs ([plant], [control]) that differ from their defaults.
+    #[error("H∞ synthesis failed ({keys}): {source}")]
+    Synthesis { source: crate::control::synthesis::SynthesisError, keys: String },
     #[error("reference.replay_file: {0}")]
     Replay(String),
     #[error(transparent)]
     Patient(#[from] crate::patient::PatientError),
     #[error(
         "the patient needs {needed_l:.3} L of plate volume under the expected airway pressure (up to {p_max_hpa} hPa) but the {rig} rig holds {available_l:.3} L; \
-         ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort, compliance or pressure, or reference.volume_check = false to run anyway and see the end stops (docs/patients.md §12)"
+         with {keys}; ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort, compliance or pressure, or reference.volume_check = false to run anyway and see the end stops (docs/patients.md §12)"
     )]
-    PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64 },
+    PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64, keys: String },
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
     #[error("{0} cannot change during a run (it changes the kind of lung model); set it before the run")]
@@ -276,13 +278,35 @@ pub fn build_reference(params: &Params) -> Result<FlowReference, ClosedLoopError
     }
 }
 
+/// The design inputs of the H∞ synthesis (the `plant.*` and `control.*`
+/// numbers, and `sim.ts`) that differ from their defaults, as `key = value
+/// unit, …` ("the default design inputs" when none does).
+pub fn changed_design_inputs(params: &Params) -> String {
+    let d = Params::default();
+    let changed: Vec<&'static str> = crate::variables::VARIABLES
+        .iter()
+        .filter(|v| v.name.starts_with("plant.") || v.name.starts_with("control.") || v.name == "sim.ts")
+        .filter(|v| match (v.start_real(params), v.start_real(&d)) {
+            (Some(a), Some(b)) => a.to_bits() != b.to_bits(),
+            _ => false,
+        })
+        .map(|v| v.name)
+        .collect();
+    if changed.is_empty() {
+        return "the default design inputs".into();
+    }
+    format!("design inputs changed from their defaults: {}", crate::sizing::key_values(params, &changed))
+}
+
 /// The controller `params` select; the H∞ controller is synthesized from
 /// the nominal plant and the design inputs (and sampled at `sim.ts`).
 pub fn build_controller(params: &Params) -> Result<AnyController, ClosedLoopError> {
     let ts = params.sim.ts;
     Ok(match params.control.kind {
         ControllerKind::Hinf | ControllerKind::Hinf2dof => {
-            AnyController::Hinf(crate::control::synthesis::synthesize(&params.plant, &params.control, ts)?.discrete)
+            let k = crate::control::synthesis::synthesize(&params.plant, &params.control, ts)
+                .map_err(|source| ClosedLoopError::Synthesis { source, keys: changed_design_inputs(params) })?;
+            AnyController::Hinf(k.discrete)
         }
         ControllerKind::Pi => AnyController::Pi(PiController::new(params.control.pi_kp, params.control.pi_ki, ts)),
         ControllerKind::Ideal => AnyController::Ideal,

@@ -201,8 +201,25 @@ pub fn clamp_to_stops(h: &mut f64, v: &mut f64, stroke: f64) -> bool {
 pub enum RigError {
     #[error("rig.delay_steps = {0} is out of range: allowed 0 … {MAX_DELAY}")]
     Delay(u32),
-    #[error("{name} = {value} {unit} is out of range: {allowed}")]
+    #[error("{name} = {} {unit} is out of range: {allowed}", crate::units::fmt_edge(*.value))]
     Range { name: &'static str, value: f64, unit: &'static str, allowed: String },
+}
+
+/// The working range between the margins must not be empty:
+/// `2 · rig.margin < rig.stroke` (each key is in range on its own).
+pub fn check_margin(rig: &RigParams) -> Result<(), RigError> {
+    if rig.h_max_safe() > rig.h_min_safe() {
+        return Ok(());
+    }
+    Err(RigError::Range {
+        name: "rig.margin",
+        value: crate::units::to_mm(rig.margin),
+        unit: "mm",
+        allowed: format!(
+            "below half of rig.stroke = {} mm (the margin is kept at both ends; nothing of the stroke is left to work in)",
+            crate::units::fmt_edge(crate::units::to_mm(rig.stroke))
+        ),
+    })
 }
 
 /// The true mechanics of the virtual rig, stepped at a fixed `ts`.
@@ -239,12 +256,13 @@ impl Rig {
         if !(ts > 0.0 && ts.is_finite()) {
             return Err(RigError::Range { name: "sim.ts", value: ts, unit: "s", allowed: "a positive, finite step".into() });
         }
+        check_margin(&params)?;
         if !(0.0..=params.stroke).contains(&h0) {
             return Err(RigError::Range {
                 name: "sim.h_start",
                 value: crate::units::to_mm(h0),
                 unit: "mm",
-                allowed: format!("0 … {} mm (the stroke)", crate::units::to_mm(params.stroke)),
+                allowed: format!("0 … {} mm (the stroke)", crate::units::fmt_edge(crate::units::to_mm(params.stroke))),
             });
         }
         let p = params.plant;

@@ -109,6 +109,7 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
 /// `reference.volume_check` is off); with placement
 /// `auto`, return the parameters with the start height and h* placed.
 pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
+    crate::plant::check_margin(&params.rig)?;
     let Some(need) = volume_need(params)? else { return Ok(params.clone()) };
     if !need.fits() && params.reference.volume_check {
         return Err(ClosedLoopError::PatientTooLarge {
@@ -116,6 +117,7 @@ pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
             available_l: units::to_litre(need.available),
             rig: params.rig_size.name(),
             p_max_hpa: units::to_hpa(params.reference.p_aw_max.max(params.sim.p_aw)),
+            keys: key_values(params, VOLUME_KEYS),
         });
     }
     let mut p = params.clone();
@@ -130,4 +132,21 @@ pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
         p.reference.h_schedule = vec![(0.0, h_star)];
     }
     Ok(p)
+}
+
+/// The configuration keys the volume check depends on (named in its refusal).
+pub const VOLUME_KEYS: &[&str] =
+    &["lung.compliance", "effort.amplitude", "sim.p_aw", "reference.p_aw_max", "rig.area", "rig.stroke", "rig.margin"];
+
+/// `key = value unit, …` of `keys` in `params` (clinical units, as printed by `testlung config`).
+pub fn key_values(params: &Params, keys: &[&str]) -> String {
+    keys.iter()
+        .filter_map(|k| {
+            let v = crate::variables::by_name(k)?;
+            let x = v.start_real(params)?;
+            let unit = v.unit_symbol();
+            Some(if unit.is_empty() { format!("{k} = {}", units::fmt_edge(x)) } else { format!("{k} = {} {unit}", units::fmt_edge(x)) })
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }

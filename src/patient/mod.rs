@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 /// Every way a patient can be refused, naming the key(s) and the range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PatientError {
-    #[error("{name} = {value} {unit} is out of range: {allowed}")]
+    #[error("{name} = {} {unit} is out of range: {allowed}", crate::units::fmt_edge(*.value))]
     Param { name: String, value: f64, unit: &'static str, allowed: String },
     #[error("inconsistent parameters ({}): {reason}", keys.join(", "))]
     Inconsistent { keys: Vec<&'static str>, reason: String },

@@ -38,6 +38,15 @@ pub fn structured(p: &Params) -> Result<PatientConfig, PatientError> {
         ComplianceModel::Linear => Compliance::Linear { c: p.lung.compliance },
         ComplianceModel::Sigmoid => Compliance::Sigmoid { a: x.sigmoid_a, b: x.sigmoid_b, c: x.sigmoid_c, d: x.sigmoid_d },
     };
+    if x.compartments == 2 && !(x.resistance_1 > 0.0) {
+        // the mechanics would refuse it as patient.compartment[0]: name the key the user sets
+        return Err(PatientError::param(
+            "lung.resistance_1",
+            crate::units::HPA_S_PER_L.from_si(x.resistance_1),
+            "hPa.s/L",
+            "> 0 with lung.compartments = 2 (the default 0 is for one compartment)",
+        ));
+    }
     let mut compartments = vec![Compartment { resistance: x.resistance_1, compliance: c1 }];
     if x.compartments == 2 {
         compartments.push(Compartment { resistance: x.resistance_2, compliance: Compliance::Linear { c: x.compliance_2 } });
