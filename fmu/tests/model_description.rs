@@ -58,6 +58,9 @@ fn metadata_a_tool_user_reads() {
         assert!((f - factor).abs() < 1e-12 * factor, "{unit} → {display}: {f}");
     }
     assert!(doc.contains("author=\"testlung contributors\"") && doc.contains("license=\"MIT OR Apache-2.0\""));
+    assert!(doc.contains("generationTool=\"testlung-fmu "), "no generationTool");
+    // the date is not in the checked-in (undated) document: the packer adds it from the commit (pack.rs)
+    assert!(!doc.contains("generationDateAndTime"), "a wall-clock date in the generated description");
     assert!(doc.contains("Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing"));
     assert!(doc.contains("eq. (14) of Lohse et al."));
     assert!(doc.contains("A·h of the true plate height"));
