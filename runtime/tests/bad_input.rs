@@ -1,8 +1,14 @@
 //! Issue 15 (bad input and first contact): child-process checks of the
-//! exit codes and messages, one test per defect, each seen failing on the
-//! code before its fix. The fuzz over every configuration edge runs
-//! in-process (tests/config_edges.rs of the core); here only a handful of
-//! child processes check that the binary turns refusals into exit 2.
+//! exit codes and messages, one test per defect (docs/bad-input.md maps
+//! each defect to its test). The tests down to `a_zero_length_run…` were
+//! seen failing on the code before their fixes; the later ones were
+//! written from the issue's description after most fixes had landed: of
+//! those, `a_missing_or_bad_input_file_is_named_once` (identify's "X:
+//! cannot open X", a controller file's "controller file X: controller
+//! file: …") and the fuzz through the binary (cross-check refusals that
+//! named no key, `rig.margin`, `lung.compartments = 2`) failed and were
+//! fixed here. The in-process fuzz over every configuration edge is
+//! tests/config_edges.rs of the core; the fuzz here runs the binary.
 
 
 mod cli_support;
