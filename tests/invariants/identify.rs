@@ -540,3 +540,26 @@ fn ventilator_profile_timing_edges() {
     assert!(!ok(&|v| v.peep = f64::INFINITY));
     assert!(!ok(&|v| v.p_insp[1] = f64::NAN));
 }
+
+/// The window's tolerance is inclusive at both ends (docs: "with 1 ms or
+/// half a sample of tolerance at both ends"): on samples k·2⁻⁹ s (so the
+/// tolerance is half a sample, 2⁻¹⁰ s, and every time is exact in binary),
+/// a window from one tolerance after a sample starts at that sample and one
+/// ending one tolerance before a sample ends with it.
+#[test]
+fn window_tolerance_includes_the_sample_exactly_at_it() {
+    use testlung::identify::{Recording, Window};
+    let dt = 2f64.powi(-9);
+    let n = 2048;
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+    let rec = Recording { t: t.clone(), p_bel: vec![0.0; n], h: vec![0.0; n], u: None };
+    let tol = 0.5 * dt;
+    let w = Window { t0: 1.0 + tol, t1: 2.0 - tol };
+    let (i0, i1) = rec.window_indices(&w).unwrap();
+    assert_eq!(t[i0], 1.0, "the sample at t0 − tol is inside");
+    assert_eq!(t[i1 - 1], 2.0, "the sample at t1 + tol is inside");
+    // a hair further and they are outside
+    let w = Window { t0: 1.0 + tol + dt / 64.0, t1: 2.0 - tol - dt / 64.0 };
+    let (i0, i1) = rec.window_indices(&w).unwrap();
+    assert_eq!((t[i0], t[i1 - 1]), (1.0 + dt, 2.0 - dt));
+}

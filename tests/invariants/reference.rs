@@ -200,3 +200,16 @@ fn a_refused_patient_step_is_latched_as_a_fault_with_zero_flow() {
     lung.step(1e6);
     assert_eq!(lung.fault(), None);
 }
+
+/// A replay window may end up to 1e-9 s after the recording (rounding of
+/// start + length), not more: exactly at the tolerance it is resampled, a
+/// little beyond it is refused with the longest window that fits.
+#[test]
+fn replay_window_end_tolerance_is_inclusive() {
+    use testlung::reference::Recording;
+    let rec = Recording { t: vec![0.0, 0.5, 1.0], flow: vec![0.0, 1e-3, 0.0] };
+    let q = rec.resample(0.25, 0.0, 1.0 + 1e-9, 1.0).unwrap();
+    assert_eq!(q.len(), 4);
+    let e = rec.resample(0.25, 0.0, 1.0 + 3e-9, 1.0).unwrap_err().to_string();
+    assert!(e.contains("ends after the recording") && e.contains("the longest window from 0 s is 1 s"), "{e}");
+}
