@@ -336,6 +336,31 @@ mod tests {
         assert!((d.gamma_min - want).abs() < 1e-12, "{} vs {want}", d.gamma_min);
     }
 
+    /// At γ_min exactly the rank drop of L = (1 − γ²)I + XZ is eliminated,
+    /// judged relative to L's largest singular value: two decoupled
+    /// channels 1/(s+1) and 1/(s+1.0002) (X_i = √(a_i² + 1) − a_i) give L
+    /// one zero singular value and one of ≈5e-5 — small, but not a rank
+    /// drop — so one state goes and the controller keeps one.
+    #[test]
+    fn only_the_rank_drop_is_eliminated_at_gamma_min() {
+        let (a1, a2) = (1.0f64, 1.0002f64);
+        let g = StateSpace::new(
+            DMatrix::from_row_slice(2, 2, &[-a1, 0.0, 0.0, -a2]),
+            DMatrix::identity(2, 2),
+            DMatrix::identity(2, 2),
+            DMatrix::zeros(2, 2),
+        )
+        .unwrap();
+        let one = StateSpace::gain(DMatrix::identity(2, 2));
+        let d = design(&g, &one, &one, 1.0).unwrap();
+        let x = |a: f64| (a * a + 1.0).sqrt() - a;
+        let want = (1.0 + x(a1).powi(2)).sqrt();
+        assert!((d.gamma_min - want).abs() < 1e-12, "{} vs {want}", d.gamma_min);
+        assert!((x(a1).powi(2) - x(a2).powi(2)).abs() < 1e-4, "the second singular value is small");
+        assert_eq!(d.eliminated, 1);
+        assert_eq!(d.controller.order(), 1);
+    }
+
     /// The defining property: the central controller achieves
     /// ‖[I; K](I − G_s K)⁻¹ [I, G_s]‖∞ = γ (positive feedback form), here
     /// checked for the shaped test-lung plant with factor 1.1 and 1.
