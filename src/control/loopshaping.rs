@@ -359,6 +359,8 @@ mod tests {
         assert!((x(a1).powi(2) - x(a2).powi(2)).abs() < 1e-4, "the second singular value is small");
         assert_eq!(d.eliminated, 1);
         assert_eq!(d.controller.order(), 1);
+        // κ(X) of the diagonal X = diag(x(a1), x(a2)) reported with the design
+        assert!((d.cond_x - x(a1) / x(a2)).abs() < 1e-9, "κ(X) = {}", d.cond_x);
     }
 
     /// The defining property: the central controller achieves

@@ -384,3 +384,26 @@ fn the_breath_length_error_names_the_sum_and_the_period() {
     let err = validate_effort(&EffortParams { rate: -0.5, ..e }, 1e-3).unwrap_err();
     assert_eq!((err.name, err.value, err.unit), ("effort.rate", -30.0, "1/min"));
 }
+
+/// A compliance change mid-run keeps the elastic recoil P_el = (V − v0)/C
+/// continuous (lung.rs, retune), so the alveolar pressure p_alv = P_el +
+/// p_mus of the current step is the same just before and just after the
+/// change, while the volume stays and its origin v0 moves: after C
+/// 0.015 → 0.03 L/hPa at V ≠ 0, p_alv equals the value before, not V/C'.
+#[test]
+fn a_compliance_change_keeps_the_alveolar_pressure() {
+    let lp = LungParams::default();
+    let mut lung = Lung::new(lp, EffortParams::default(), 1e-3, 500.0).unwrap();
+    for _ in 0..700 {
+        lung.step(500.0); // into the inspiration: volume above its start
+    }
+    let before = lung.output(500.0);
+    assert!(before.volume.abs() > 1e-5, "volume {}", before.volume);
+    let softer = LungParams { compliance: 2.0 * lp.compliance, ..lp };
+    lung.set_mechanics(softer).unwrap();
+    let after = lung.output(500.0);
+    assert_eq!(after.volume, before.volume);
+    assert!((after.p_alv[0] - before.p_alv[0]).abs() < 1e-9 * before.p_alv[0].abs().max(1.0), "{} vs {}", after.p_alv[0], before.p_alv[0]);
+    let naive = after.volume / softer.compliance + after.p_mus;
+    assert!((after.p_alv[0] - naive).abs() > 1.0, "p_alv {} should not be V/C' + p_mus = {naive}", after.p_alv[0]);
+}
