@@ -689,6 +689,16 @@ mod tests {
         let cont_d = line("continuous_reduced", "d");
         let e = edit(&cont_d, &cont_d.replace("]]", ", 1.0]]"));
         assert!(e.to_string().contains("continuous_reduced"), "{e}");
+        // … and a second output row (C and D consistent, one output too many)
+        let cont_c = line("continuous_reduced", "c");
+        let twice = |l: &str| {
+            let (head, rest) = l.split_once("[[").unwrap();
+            let inner = rest.trim_end().trim_end_matches("]]");
+            format!("{head}[[{inner}], [{inner}]]")
+        };
+        let two_rows = text.replacen(&cont_c, &twice(&cont_c), 1).replacen(&cont_d, &twice(&cont_d), 1);
+        let e = load_controller_toml(&two_rows).unwrap_err();
+        assert!(e.to_string().contains("continuous_reduced") && e.to_string().contains("1 output (duty), has 2 and 2"), "{e}");
         // an unstable controller: A's first entry 1.5 (an eigenvalue outside the unit circle)
         let a = line("discrete", "a");
         let e = edit(&a, &first(&a, "1.5"));

@@ -563,3 +563,16 @@ fn window_tolerance_includes_the_sample_exactly_at_it() {
     let (i0, i1) = rec.window_indices(&w).unwrap();
     assert_eq!((t[i0], t[i1 - 1]), (1.0 + dt, 2.0 - dt));
 }
+
+/// Lag-1 autocorrelation ρ₁ = Σ(rₖ − r̄)(rₖ₊₁ − r̄) / Σ(rₖ − r̄)², from three
+/// samples on (by hand for [1, 2, 4]: r̄ = 7/3, Σ products −1/9, Σ squares
+/// 42/9, ρ₁ = −1/42); 0 for fewer than three (no estimate) and for a
+/// constant series.
+#[test]
+fn lag1_autocorrelation_by_hand() {
+    use testlung::identify::lag1_autocorrelation;
+    assert!((lag1_autocorrelation(&[1.0, 2.0, 4.0]) + 1.0 / 42.0).abs() < 1e-15);
+    assert_eq!(lag1_autocorrelation(&[1.0, 2.0]), 0.0);
+    assert_eq!(lag1_autocorrelation(&[]), 0.0);
+    assert_eq!(lag1_autocorrelation(&[3.0; 10]), 0.0);
+}

@@ -251,3 +251,27 @@ fn json_is_in_clinical_units() {
     assert!((f("exp_overshoot_mean_lps") - 0.02).abs() < 1e-12 && (f("exp_overshoot_mean_pct") - 4.0).abs() < 1e-9);
     assert_eq!(g("peak_delay_s"), 0.0);
 }
+
+/// The "cannot follow" counts of the rig (RigEvents): each flag's episodes
+/// are its rising edges and its time is Ts × the samples it is set, for the
+/// end stop, the duty saturation and lost tracking alike, counted by hand
+/// on a flag pattern with two episodes of each.
+#[test]
+fn rig_events_count_episodes_and_time_of_each_flag() {
+    use testlung::metrics::RigEvents;
+    let ts = 2e-3;
+    // (on_stop, saturated, tracking_ok) per sample
+    let pattern = [(0, 0, 1), (1, 0, 1), (1, 1, 0), (0, 1, 0), (0, 0, 0), (1, 0, 1), (0, 1, 1), (0, 0, 0), (0, 0, 1)];
+    let mut ev = RigEvents::default();
+    let mut prev = (false, false, false);
+    for (k, (stop, sat, ok)) in pattern.iter().enumerate() {
+        let s = Sample { t: k as f64 * ts, on_stop: *stop == 1, saturated: *sat == 1, tracking_ok: *ok == 1, ..Sample::default() };
+        ev.add(&mut prev, &s, ts);
+    }
+    assert_eq!((ev.stop_episodes, ev.saturation_episodes, ev.tracking_lost_episodes), (2, 2, 2));
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-15;
+    assert!(close(ev.stop_time, 3.0 * ts), "{}", ev.stop_time);
+    assert!(close(ev.saturation_time, 3.0 * ts), "{}", ev.saturation_time);
+    assert!(close(ev.tracking_lost_time, 4.0 * ts), "{}", ev.tracking_lost_time);
+    assert!(!ev.clean());
+}

@@ -212,4 +212,7 @@ fn replay_window_end_tolerance_is_inclusive() {
     assert_eq!(q.len(), 4);
     let e = rec.resample(0.25, 0.0, 1.0 + 3e-9, 1.0).unwrap_err().to_string();
     assert!(e.contains("ends after the recording") && e.contains("the longest window from 0 s is 1 s"), "{e}");
+    // the note for a looping replay follows the same edge
+    assert_eq!(rec.window_note(0.0, 1.0 + 1e-9), None);
+    assert!(rec.window_note(0.0, 1.0 + 3e-9).is_some());
 }
