@@ -17,20 +17,11 @@ use testlung::closed_loop::ClosedLoop;
 use testlung::lung::Lung;
 use testlung::params::{EffortParams, LungParams, Params};
 use testlung::patient::*;
-use testlung::units;
 
-fn rohrer_two() -> PatientConfig {
-    PatientConfig {
-        mechanics: Mechanics {
-            airway: Airway::symmetric(Rohrer::from_clinical(5.0, 10.0)),
-            compartments: vec![
-                Compartment { resistance: units::HPA_S_PER_L.to_si(2.0), compliance: Compliance::linear_l_per_hpa(0.03) },
-                Compartment { resistance: units::HPA_S_PER_L.to_si(20.0), compliance: Compliance::linear_l_per_hpa(0.02) },
-            ],
-        },
-        effort: EffortConfig::paper(),
-    }
-}
+#[path = "support/patient_cases.rs"]
+mod patient_cases;
+use patient_cases::rohrer_two;
+
 
 fn bench(c: &mut Criterion) {
     let ts = 1e-3;

@@ -20,7 +20,9 @@ use std::hint::black_box;
 use testlung::closed_loop::ClosedLoop;
 use testlung::params::Params;
 use testlung::patient::*;
-use testlung::units;
+
+#[path = "../benches/support/patient_cases.rs"]
+mod patient_cases;
 
 fn closed_loop(overrides: &[String]) -> Result<ClosedLoop, String> {
     let mut p = Params::default();
@@ -39,16 +41,7 @@ fn main() -> Result<(), String> {
     let mut acc = 0.0;
     match case.as_str() {
         "patient_rohrer_two_paper" | "patient_rohrer_two_paper_rk4" => {
-            let cfg = PatientConfig {
-                mechanics: Mechanics {
-                    airway: Airway::symmetric(Rohrer::from_clinical(5.0, 10.0)),
-                    compartments: vec![
-                        Compartment { resistance: units::HPA_S_PER_L.to_si(2.0), compliance: Compliance::linear_l_per_hpa(0.03) },
-                        Compartment { resistance: units::HPA_S_PER_L.to_si(20.0), compliance: Compliance::linear_l_per_hpa(0.02) },
-                    ],
-                },
-                effort: EffortConfig::paper(),
-            };
+            let cfg = patient_cases::rohrer_two();
             let mut p = Patient::new(cfg, 1e-3, 500.0).map_err(|e| e.to_string())?;
             p.force_rk4(case.ends_with("_rk4"));
             for _ in 0..n {
