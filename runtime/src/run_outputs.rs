@@ -38,6 +38,10 @@ pub struct RunOutputs {
     plots: RunPlots,
     recorder: Recorder,
     patient: bool,
+    /// Why the breath analysis stopped (a sample it refuses, e.g. a
+    /// non-finite flow of a diverged run): the other outputs go on, and
+    /// breaths.csv holds the breaths before it.
+    breaths_stopped: Option<String>,
 }
 
 /// What [`RunOutputs::finish`] wrote.
@@ -67,6 +71,7 @@ impl RunOutputs {
             plots: RunPlots::new(params, t0, n, params.sim.ts),
             recorder: Recorder::new(out, breaths::run_thresholds(params), breaths::WINDOW_SECONDS)?,
             patient: breaths::has_patient(params),
+            breaths_stopped: None,
         })
     }
 
@@ -80,9 +85,12 @@ impl RunOutputs {
             self.breaths.push(b)?;
         }
         self.plots.push(s, b);
-        self.recorder
-            .push(&s.analysed(self.patient))
-            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, format!("breath analysis of the run: {e}")))
+        if self.breaths_stopped.is_none() {
+            if let Err(e) = self.recorder.push(&s.analysed(self.patient)) {
+                self.breaths_stopped = Some(e.to_string());
+            }
+        }
+        Ok(())
     }
 
     /// The temporary files being written (removed on an interrupt).
@@ -118,6 +126,9 @@ impl RunOutputs {
         files.push(metrics);
         files.extend(self.plots.draw(&self.out)?);
         let rec = self.recorder.finish()?;
+        if let Some(why) = &self.breaths_stopped {
+            out!("note: the breath analysis stopped at a sample it cannot use ({why}); breaths.csv has the breaths before it");
+        }
         files.extend(rec.files);
         Ok(Written { files, breaths: rec.summary })
     }
@@ -300,5 +311,36 @@ mod tests {
         let inner: Vec<String> = v["a"].as_array().unwrap().iter().map(|e| indented(e, 4)).collect();
         let ours = format!("{{\n  \"a\": [\n{}\n  ]\n}}", inner.join(",\n"));
         assert_eq!(ours, serde_json::to_string_pretty(&v).unwrap());
+    }
+
+    /// A sample the breath analysis refuses (a non-finite flow of a
+    /// diverged run) does not cost the run its outputs: trace.csv,
+    /// metrics.json and breaths.csv are still written, the breaths up to
+    /// the bad sample kept.
+    #[test]
+    fn a_refused_sample_stops_the_breath_analysis_not_the_outputs() {
+        let d = tempfile::tempdir().unwrap();
+        let p = Params::default();
+        let mut cl = ClosedLoop::from_params(&p).unwrap();
+        let n = 10_000u64;
+        let mut o = RunOutputs::create(d.path(), &p, 0.0, n).unwrap();
+        let mut acc = testlung::metrics::Accumulator::new(&experiment::metrics_setup(&p), 0.0, false);
+        for k in 0..n {
+            let mut s = cl.step(p.sim.p_aw);
+            if k == 9_000 {
+                s.meas.flow_m3ps = f64::NAN;
+            }
+            let b = acc.push(&s);
+            o.push(&s, b.as_ref()).unwrap();
+        }
+        let summary = RunSummary { params: p.clone(), metrics: acc.finish(), events: Vec::new() };
+        let w = o.finish(&summary).unwrap();
+        for f in ["trace.csv", "metrics.json", "breaths.csv"] {
+            assert!(w.files.contains(&d.path().join(f)), "{f} in {:?}", w.files);
+        }
+        // 9 s of 4 s breaths: the first breath is final once the second starts
+        assert!(w.breaths.breaths >= 1, "{:?}", w.breaths);
+        let rows = std::fs::read_to_string(d.path().join("breaths.csv")).unwrap().lines().count() - 1;
+        assert_eq!(rows as u64, w.breaths.breaths);
     }
 }
