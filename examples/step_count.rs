@@ -13,7 +13,9 @@
 //! the same with the on-line breath analysis off), `closed_loop_step_rohrer_two_paper`
 //! (the `two_compartment` preset with Rohrer K2 4, adult rig, as the
 //! criterion bench `patient_step`), `patient_rohrer_two_paper` (the patient
-//! alone; `_rk4`: every step through RK4, the scheme before), or `preset:NAME` (a closed loop with that preset).
+//! alone; `_rk4`: every step through RK4, the scheme before), `breath_monitor`
+//! (the on-line breath analysis alone on 100 000 recorded samples of the
+//! paper's loop), or `preset:NAME` (a closed loop with that preset).
 
 use std::hint::black_box;
 
@@ -49,6 +51,24 @@ fn main() -> Result<(), String> {
             }
             println!("RK4 steps (Taylor fallback) {} of {n}", p.lungs().rk4_steps());
         }
+        "breath_monitor" => {
+            // the on-line analysis alone on the samples of the paper's loop:
+            // 100 000 samples recorded once (fixed set-up), pushed n times in
+            // turn, shifted by 100 s per round so that time increases
+            let mut cl = closed_loop(&[])?;
+            cl.set_breath_analysis(false);
+            let rec: Vec<_> = (0..100_000).map(|_| cl.step(500.0)).collect();
+            let mut m = testlung::ventilation::BreathMonitor::new(testlung::ventilation::Thresholds::default()).map_err(|e| e.to_string())?;
+            let mut off = 0.0;
+            for k in 0..n as usize {
+                let s = &rec[k % rec.len()];
+                if k > 0 && k % rec.len() == 0 {
+                    off += 100.0;
+                }
+                push_one(&mut m, s, off);
+            }
+            acc = m.outputs().vt_insp;
+        }
         other => {
             let ov: Vec<String> = match other {
                 "closed_loop_step" | "closed_loop_step_no_breath_analysis" => vec![],
@@ -70,4 +90,11 @@ fn main() -> Result<(), String> {
     }
     println!("{case}: {n} steps, sum of flows {acc:e}");
     Ok(())
+}
+
+/// One on-line analysis sample (kept out of line so that its instructions
+/// are its own under callgrind).
+#[inline(never)]
+fn push_one(m: &mut testlung::ventilation::BreathMonitor, s: &testlung::closed_loop::Sample, off: f64) {
+    m.push_values(s.t + off, s.p_aw, s.meas.flow_m3ps, s.volume, s.lung.p_mus, s.lung.p_alv[0], true);
 }

@@ -775,8 +775,9 @@ impl ClosedLoop {
         let s = self.sample(p_aw, meas, &c);
         self.track_bad = self.track_run(&s);
         if !self.breath_off {
-            let v = self.analysed(&s);
-            self.monitor.push(&v);
+            // the values of `Sample::analysed`, without the Options
+            let (p_mus, p_alv) = if self.patient { (s.lung.p_mus, s.lung.p_alv[0]) } else { (0.0, 0.0) };
+            self.monitor.push_values(s.t, s.p_aw, s.meas.flow_m3ps, s.volume, p_mus, p_alv, self.patient);
         }
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;

@@ -353,3 +353,42 @@ fn a_breath_after_the_nadir_is_not_held_back() {
     close(b.cycling_delay.unwrap(), 2.0 - 1.5, 1e-9, "cycling delay");
     assert!(b.asynchrony.has(Asynchrony::DOUBLE_TRIGGER) && b.asynchrony.has(Asynchrony::DELAYED_CYCLE));
 }
+
+/// The closed loop's hot path (`push_values`: no Options, absent columns as
+/// 0) gives bit for bit the outputs of `push` on the same samples, with and
+/// without the patient side, and a non-finite value stops both at the same
+/// sample (the hot path's one finiteness test on the sum falls back to the
+/// per-field check).
+#[test]
+fn the_loop_path_equals_the_sample_path() {
+    use testlung::ventilation::BreathMonitor;
+    for patient in [true, false] {
+        let mut samples: Vec<VentSample> = asynchrony_scenario()
+            .samples()
+            .into_iter()
+            .enumerate()
+            .map(|(k, s)| VentSample {
+                // the loop always has a volume: any offset
+                volume: Some(1e-3 + 2e-6 * k as f64),
+                p_mus: s.p_mus.filter(|_| patient),
+                p_alv: if patient { Some(s.p_aw - 10.0) } else { None },
+                ..s
+            })
+            .collect();
+        let bad = samples.len() - 500;
+        samples[bad].flow = f64::NAN;
+        let mut a = BreathMonitor::new(Thresholds::default()).unwrap();
+        let mut b = BreathMonitor::new(Thresholds::default()).unwrap();
+        let mut breaths = 0;
+        for (k, s) in samples.iter().enumerate() {
+            a.push(s);
+            let z = |x: Option<f64>| x.unwrap_or(0.0);
+            b.push_values(s.t, s.p_aw, s.flow, z(s.volume), z(s.p_mus), z(s.p_alv), patient);
+            assert_eq!(a.outputs(), b.outputs(), "patient {patient}, sample {k}");
+            assert_eq!(a.stopped(), b.stopped(), "patient {patient}, sample {k}");
+            assert_eq!(b.stopped(), k >= bad, "stopped from the NaN sample on");
+            breaths = b.outputs().count;
+        }
+        assert!(breaths >= 8, "the scenario's breaths were analysed: {breaths}");
+    }
+}

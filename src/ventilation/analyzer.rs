@@ -195,6 +195,17 @@ pub fn analyze(samples: &[VentSample], th: &Thresholds) -> Result<Analysis, Anal
     Ok(Analysis { breaths, summary })
 }
 
+/// Which optional columns a sample has (bit 0 volume, 1 p_mus, 2 p_alv).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+struct Shape(u8);
+
+impl Shape {
+    #[inline]
+    fn of(s: &VentSample) -> Self {
+        Shape(s.volume.is_some() as u8 | (s.p_mus.is_some() as u8) << 1 | (s.p_alv.is_some() as u8) << 2)
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Phase {
     /// Before the first flow ≤ 0: a breath must not start mid-inspiration.
@@ -288,7 +299,11 @@ pub struct Analyzer {
     q_prev: f64,
     v_given_prev: f64,
     pmus_prev: f64,
-    palv_prev: Option<f64>,
+    /// p_alv of the previous sample (0 without the column), Pa.
+    palv_prev: f64,
+    /// Which optional columns sample 0 had ([`Shape`]).
+    #[serde(default)]
+    shape: Shape,
     has_volume: bool,
     has_p_mus: bool,
     has_p_alv: bool,
@@ -339,7 +354,8 @@ impl Analyzer {
             q_prev: 0.0,
             v_given_prev: 0.0,
             pmus_prev: 0.0,
-            palv_prev: None,
+            palv_prev: 0.0,
+            shape: Shape::default(),
             has_volume: false,
             has_p_mus: false,
             has_p_alv: false,
@@ -379,56 +395,135 @@ impl Analyzer {
     }
 
     /// Process one sample. `out` receives every breath that became final.
+    ///
+    /// Hot path: a sample with the columns of sample 0, a time after the
+    /// previous one and a finite sum of its values (a sum of finite numbers
+    /// is finite unless it overflows; NaN and ±∞ propagate) needs no
+    /// per-field check; anything else goes through [`Self::check`], which
+    /// names the field.
+    #[inline]
     pub fn push(&mut self, s: &VentSample, out: &mut impl FnMut(Breath)) -> Result<(), AnalysisError> {
         let index = self.n;
-        self.check(s, index)?;
-        let p = s.p_aw;
-        let q = s.flow;
-        if index == 0 {
-            self.t0 = s.t;
-            self.has_volume = s.volume.is_some();
-            self.has_p_mus = s.p_mus.is_some();
-            self.has_p_alv = s.p_alv.is_some();
-            self.v = s.volume.unwrap_or(0.0);
-        } else {
-            let dt = s.t - self.t_prev;
-            let dv = match s.volume {
-                Some(v) => v - self.v_given_prev,
-                None => 0.5 * (q + self.q_prev) * dt,
-            };
-            self.v += dv;
-            let p_avg = 0.5 * (p + self.p_prev);
-            let pmus = s.p_mus.unwrap_or(0.0);
-            if let Some(o) = &mut self.open {
-                o.int_p_dt += p_avg * dt;
-                if self.phase == Phase::Insp {
-                    o.int_p_dt_insp += p_avg * dt;
-                    o.int_p_dv_insp += p_avg * dv;
-                    o.int_pmus_dv_insp += 0.5 * (pmus + self.pmus_prev) * dv;
-                }
-            }
-            if let Some(e) = &mut self.effort {
-                if self.effort_state == EffortState::Active && e.t_rise.is_none() {
-                    let d0 = (e.baseline - self.p_prev).max(0.0);
-                    let d1 = (e.baseline - p).max(0.0);
-                    e.ptp_trigger += 0.5 * (d0 + d1) * dt;
-                }
+        let v_in = s.volume.unwrap_or(0.0);
+        let pmus = s.p_mus.unwrap_or(0.0);
+        let palv = s.p_alv.unwrap_or(0.0);
+        let shape = Shape::of(s);
+        let fast = (index > 0) & (shape == self.shape) & (s.t > self.t_prev) & (s.t + s.p_aw + s.flow + v_in + pmus + palv).is_finite();
+        if !fast {
+            self.check(s, index)?;
+            if index == 0 {
+                self.first(s, out);
+                return Ok(());
             }
         }
-        if let Some(pmus) = s.p_mus {
-            // The baseline of the trigger metrics is the last sample at rest.
-            let baseline = if index == 0 { p } else { self.p_prev };
-            self.effort_step(s.t, p, q, baseline, pmus, out);
+        self.step(s.t, s.p_aw, s.flow, v_in, pmus, palv, out);
+        Ok(())
+    }
+
+    /// Sample 0 (checked): fixes the shape and the start of the volume; no
+    /// interval before it.
+    #[cold]
+    fn first(&mut self, s: &VentSample, out: &mut impl FnMut(Breath)) {
+        let (v_in, pmus, palv) = (s.volume.unwrap_or(0.0), s.p_mus.unwrap_or(0.0), s.p_alv.unwrap_or(0.0));
+        self.t0 = s.t;
+        self.shape = Shape::of(s);
+        self.has_volume = s.volume.is_some();
+        self.has_p_mus = s.p_mus.is_some();
+        self.has_p_alv = s.p_alv.is_some();
+        self.v = v_in;
+        if self.has_p_mus {
+            // the baseline of the trigger metrics is this sample (no sample
+            // at rest before it)
+            self.effort_step(s.t, s.p_aw, s.flow, s.p_aw, pmus, 0.0, out);
         }
-        self.breath_step(s, out);
-        self.t_prev = s.t;
+        self.breath_step(s.t, s.p_aw, s.flow, out);
+        self.remember(s.t, s.p_aw, s.flow, v_in, pmus, palv);
+    }
+
+    /// The sample just processed becomes the previous one.
+    #[inline(always)]
+    fn remember(&mut self, t: f64, p: f64, q: f64, v_in: f64, pmus: f64, palv: f64) {
+        self.t_prev = t;
         self.p_prev = p;
         self.q_prev = q;
-        self.v_given_prev = s.volume.unwrap_or(0.0);
-        self.pmus_prev = s.p_mus.unwrap_or(0.0);
-        self.palv_prev = s.p_alv;
+        self.v_given_prev = v_in;
+        self.pmus_prev = pmus;
+        self.palv_prev = palv;
         self.n += 1;
-        Ok(())
+    }
+
+    /// [`Self::push`] for a producer whose samples all have the columns of
+    /// its first one (a closed loop): the values of the optional columns
+    /// with 0 for those absent from sample 0 (`volume`, `p_mus`, `p_alv`
+    /// as [`VentSample`]'s). Takes the hot path without building a
+    /// [`VentSample`]; the first sample and anything the hot path does not
+    /// accept go through [`Self::push`] with the shape of sample 0
+    /// (`shape_of_first` for the first: which columns are present).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_values(
+        &mut self,
+        t: f64,
+        p_aw: f64,
+        flow: f64,
+        volume: f64,
+        p_mus: f64,
+        p_alv: f64,
+        shape_of_first: [bool; 3],
+        out: &mut impl FnMut(Breath),
+    ) -> Result<(), AnalysisError> {
+        if (self.n > 0) & (t > self.t_prev) & (t + p_aw + flow + volume + p_mus + p_alv).is_finite() {
+            self.step(t, p_aw, flow, volume, p_mus, p_alv, out);
+            return Ok(());
+        }
+        self.push_values_checked(t, p_aw, flow, volume, p_mus, p_alv, shape_of_first, out)
+    }
+
+    /// [`Self::push_values`] off the hot path: through [`Self::push`].
+    #[cold]
+    #[inline(never)]
+    #[allow(clippy::too_many_arguments)]
+    fn push_values_checked(
+        &mut self,
+        t: f64,
+        p_aw: f64,
+        flow: f64,
+        volume: f64,
+        p_mus: f64,
+        p_alv: f64,
+        shape_of_first: [bool; 3],
+        out: &mut impl FnMut(Breath),
+    ) -> Result<(), AnalysisError> {
+        let has = if self.n == 0 { shape_of_first } else { [self.has_volume, self.has_p_mus, self.has_p_alv] };
+        let opt = |x: f64, h: bool| h.then_some(x);
+        let s = VentSample { t, p_aw, flow, volume: opt(volume, has[0]), p_mus: opt(p_mus, has[1]), p_alv: opt(p_alv, has[2]) };
+        self.push(&s, out)
+    }
+
+    /// One checked sample after sample 0, its absent columns 0 (the shape
+    /// of sample 0 says which are present). The interval [t_prev, t]
+    /// belongs to the phase of the previous sample.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn step(&mut self, t: f64, p: f64, q: f64, v_in: f64, pmus: f64, palv: f64, out: &mut impl FnMut(Breath)) {
+        let dt = t - self.t_prev;
+        let dv = if self.has_volume { v_in - self.v_given_prev } else { 0.5 * (q + self.q_prev) * dt };
+        self.v += dv;
+        let p_avg = 0.5 * (p + self.p_prev);
+        if let Some(o) = &mut self.open {
+            o.int_p_dt += p_avg * dt;
+            if self.phase == Phase::Insp {
+                o.int_p_dt_insp += p_avg * dt;
+                o.int_p_dv_insp += p_avg * dv;
+                o.int_pmus_dv_insp += 0.5 * (pmus + self.pmus_prev) * dv;
+            }
+        }
+        if self.has_p_mus {
+            // The baseline of the trigger metrics is the last sample at rest.
+            self.effort_step(t, p, q, self.p_prev, pmus, dt, out);
+        }
+        self.breath_step(t, p, q, out);
+        self.remember(t, p, q, v_in, pmus, palv);
     }
 
     fn check(&self, s: &VentSample, index: u64) -> Result<(), AnalysisError> {
@@ -473,75 +568,46 @@ impl Analyzer {
     }
 
     /// The effort state machine on p_mus (docs § Efforts).
-    fn effort_step(&mut self, t: f64, p: f64, q: f64, baseline: f64, pmus: f64, out: &mut impl FnMut(Breath)) {
+    #[inline(always)]
+    /// `p_prev`: p_aw of the previous sample (the baseline of an onset at
+    /// this sample), `dt`: the interval since it (0 for sample 0).
+    fn effort_step(&mut self, t: f64, p: f64, q: f64, p_prev: f64, pmus: f64, dt: f64, out: &mut impl FnMut(Breath)) {
         match self.effort_state {
             EffortState::Rest => {
                 if pmus < -self.th.effort_onset {
-                    let open_untriggered = self.open.map(|o| o.effort_id.is_none()).unwrap_or(false);
-                    let reverse = self.phase == Phase::Insp && open_untriggered;
-                    if reverse {
-                        if let Some(o) = &mut self.open {
-                            o.b.asynchrony.0 |= Asynchrony::REVERSE_TRIGGER;
-                        }
-                    }
-                    self.effort = Some(Effort {
-                        id: self.efforts,
-                        onset: t,
-                        baseline,
-                        p_min: pmus,
-                        t_min: t,
-                        nadir_confirmed: false,
-                        t_rise: (p > baseline + self.th.pressure_rise).then_some(t),
-                        t_flow: (q > self.th.flow_on).then_some(t),
-                        p_aw_min: p,
-                        ptp_trigger: 0.0,
-                        breaths_started: 0,
-                        reverse,
-                        onset_in_exp: self.phase != Phase::Insp,
-                    });
-                    self.efforts += 1;
-                    self.effort_state = EffortState::Active;
+                    self.onset(t, p, q, p_prev, pmus);
                 }
             }
             EffortState::Active => {
-                let th = self.th;
-                let mut confirmed = None;
-                let mut relaxed = None;
-                if let Some(e) = &mut self.effort {
-                    if e.t_flow.is_none() && q > th.flow_on {
-                        e.t_flow = Some(t);
-                    }
-                    if e.t_rise.is_none() {
-                        if p > e.baseline + th.pressure_rise {
-                            e.t_rise = Some(t);
-                        } else {
-                            e.p_aw_min = e.p_aw_min.min(p);
-                        }
-                    }
-                    if !e.nadir_confirmed {
-                        if pmus < e.p_min {
-                            e.p_min = pmus;
-                            e.t_min = t;
-                        } else if pmus > e.p_min + th.nadir_fraction * e.p_min.abs() {
-                            e.nadir_confirmed = true;
-                            confirmed = Some(*e);
-                        }
-                    }
-                    if e.nadir_confirmed && pmus >= -th.relax_fraction * e.p_min.abs() {
-                        relaxed = Some(*e);
+                let th = &self.th;
+                let Some(e) = &mut self.effort else { return };
+                // PTP of triggering over [t_prev, t], until the pressure rise
+                if e.t_rise.is_none() {
+                    let d0 = (e.baseline - p_prev).max(0.0);
+                    let d1 = (e.baseline - p).max(0.0);
+                    e.ptp_trigger += 0.5 * (d0 + d1) * dt;
+                    if p > e.baseline + th.pressure_rise {
+                        e.t_rise = Some(t);
+                    } else {
+                        e.p_aw_min = e.p_aw_min.min(p);
                     }
                 }
-                if let Some(e) = confirmed {
-                    self.resolve_effort(&e, out);
+                if e.t_flow.is_none() && q > th.flow_on {
+                    e.t_flow = Some(t);
                 }
-                if let Some(e) = relaxed {
-                    self.effort_state = if pmus >= -th.effort_onset { EffortState::Rest } else { EffortState::Relaxed };
-                    if e.breaths_started == 0 && !e.reverse && e.onset_in_exp {
-                        self.summary.ineffective_efforts += 1;
-                        if let Some(o) = &mut self.open {
-                            o.b.ineffective_efforts += 1;
-                        }
+                let mut confirmed = false;
+                if !e.nadir_confirmed {
+                    if pmus < e.p_min {
+                        e.p_min = pmus;
+                        e.t_min = t;
+                    } else if pmus > e.p_min + th.nadir_fraction * e.p_min.abs() {
+                        e.nadir_confirmed = true;
+                        confirmed = true;
                     }
+                }
+                let relaxed = e.nadir_confirmed && pmus >= -th.relax_fraction * e.p_min.abs();
+                if confirmed | relaxed {
+                    self.effort_events(confirmed, relaxed, pmus, out);
                 }
             }
             EffortState::Relaxed => {
@@ -552,24 +618,75 @@ impl Analyzer {
         }
     }
 
-    /// The breath state machine on flow (docs § Breaths).
-    fn breath_step(&mut self, s: &VentSample, out: &mut impl FnMut(Breath)) {
-        let (t, p, q) = (s.t, s.p_aw, s.flow);
-        let th = self.th;
-        let by_pressure = th.segment_on == SegmentOn::Pressure;
-        match self.phase {
-            Phase::Unarmed => {
-                if q <= 0.0 {
-                    self.phase = Phase::Exp;
-                    self.p_ref = p;
-                    self.exp_p_max = p;
-                    self.exp_p_last = p;
+    /// The active effort's nadir was confirmed at this sample (`confirmed`:
+    /// resolve the breaths it triggered) and/or it relaxed (`relaxed`: back
+    /// to rest, counted as ineffective if it triggered nothing).
+    #[cold]
+    fn effort_events(&mut self, confirmed: bool, relaxed: bool, pmus: f64, out: &mut impl FnMut(Breath)) {
+        let Some(e) = self.effort else { return };
+        if confirmed {
+            self.resolve_effort(&e, out);
+        }
+        if relaxed {
+            self.effort_state = if pmus >= -self.th.effort_onset { EffortState::Rest } else { EffortState::Relaxed };
+            if e.breaths_started == 0 && !e.reverse && e.onset_in_exp {
+                self.summary.ineffective_efforts += 1;
+                if let Some(o) = &mut self.open {
+                    o.b.ineffective_efforts += 1;
                 }
             }
+        }
+    }
+
+    /// An effort starts at sample t (p_mus below −effort_onset); `baseline`
+    /// is p_aw of the last sample at rest.
+    #[cold]
+    fn onset(&mut self, t: f64, p: f64, q: f64, baseline: f64, pmus: f64) {
+        let open_untriggered = self.open.map(|o| o.effort_id.is_none()).unwrap_or(false);
+        let reverse = self.phase == Phase::Insp && open_untriggered;
+        if reverse {
+            if let Some(o) = &mut self.open {
+                o.b.asynchrony.0 |= Asynchrony::REVERSE_TRIGGER;
+            }
+        }
+        self.effort = Some(Effort {
+            id: self.efforts,
+            onset: t,
+            baseline,
+            p_min: pmus,
+            t_min: t,
+            nadir_confirmed: false,
+            t_rise: (p > baseline + self.th.pressure_rise).then_some(t),
+            t_flow: (q > self.th.flow_on).then_some(t),
+            p_aw_min: p,
+            ptp_trigger: 0.0,
+            breaths_started: 0,
+            reverse,
+            onset_in_exp: self.phase != Phase::Insp,
+        });
+        self.efforts += 1;
+        self.effort_state = EffortState::Active;
+    }
+
+    /// The breath state machine on flow (docs § Breaths).
+    #[inline(always)]
+    fn breath_step(&mut self, t: f64, p: f64, q: f64, out: &mut impl FnMut(Breath)) {
+        let th = &self.th;
+        let by_pressure = th.segment_on == SegmentOn::Pressure;
+        // One branch per phase; each transition leaves the state exactly as
+        // "transition, then this sample's peak and reference updates in the
+        // new phase" would (those updates are no-ops on the transition sample
+        // except the non-rising rule after the end of an inspiration).
+        match self.phase {
             Phase::Exp => {
                 let rise = if by_pressure { p > self.p_ref + th.pressure_rise } else { q > th.flow_on };
                 if rise && t - self.t_last_insp_end >= th.min_exp_time {
-                    self.start_breath(s, out);
+                    self.start_breath(t, p, q, out);
+                } else {
+                    if let Some(o) = &mut self.open {
+                        o.b.flow_exp_peak = o.b.flow_exp_peak.min(q);
+                    }
+                    self.non_rising(p);
                 }
             }
             Phase::Insp => {
@@ -583,30 +700,36 @@ impl Analyzer {
                         self.t_last_insp_end = t;
                         self.exp_p_max = f64::NEG_INFINITY;
                         self.exp_p_last = p;
+                        self.non_rising(p);
+                    } else {
+                        o.b.pip = o.b.pip.max(p);
+                        o.b.flow_insp_peak = o.b.flow_insp_peak.max(q);
                     }
                 }
             }
-        }
-        if let Some(o) = &mut self.open {
-            match self.phase {
-                Phase::Insp => {
-                    o.b.pip = o.b.pip.max(p);
-                    o.b.flow_insp_peak = o.b.flow_insp_peak.max(q);
+            Phase::Unarmed => {
+                if q <= 0.0 {
+                    self.phase = Phase::Exp;
+                    self.p_ref = p;
+                    self.exp_p_max = p;
+                    self.exp_p_last = p;
                 }
-                Phase::Exp => o.b.flow_exp_peak = o.b.flow_exp_peak.min(q),
-                Phase::Unarmed => {}
             }
         }
-        // Non-rising expiratory samples: a ventilator's pressure ramp and the
-        // recovery from a trigger dip rise, so neither sets the reference.
-        if self.phase == Phase::Exp && p <= self.p_prev {
+    }
+
+    /// Non-rising expiratory samples: a ventilator's pressure ramp and the
+    /// recovery from a trigger dip rise, so neither sets the reference.
+    #[inline]
+    fn non_rising(&mut self, p: f64) {
+        if p <= self.p_prev {
             self.exp_p_max = self.exp_p_max.max(p);
             self.exp_p_last = p;
         }
     }
 
-    fn start_breath(&mut self, s: &VentSample, out: &mut impl FnMut(Breath)) {
-        let t = s.t;
+    #[cold]
+    fn start_breath(&mut self, t: f64, p: f64, q: f64, out: &mut impl FnMut(Breath)) {
         // Thille's waveform rule needs the expiratory time before this start.
         let te_before = self.open.map(|o| t - o.b.t_insp_end);
         if let Some(o) = self.open.take() {
@@ -615,8 +738,8 @@ impl Analyzer {
         let mut b = Breath {
             index: self.next_index,
             t_start: t,
-            pip: s.p_aw,
-            flow_insp_peak: s.flow,
+            pip: p,
+            flow_insp_peak: q,
             flow_exp_peak: 0.0,
             peep: self.exp_p_last,
             ..Breath::default()
@@ -625,8 +748,8 @@ impl Analyzer {
         if self.exp_p_max.is_finite() {
             self.p_ref = self.exp_p_max;
         }
-        if let Some(palv) = self.palv_prev {
-            b.peep_intrinsic = Some(palv - self.p_prev);
+        if self.has_p_alv {
+            b.peep_intrinsic = Some(self.palv_prev - self.p_prev);
         }
         let mut effort_id = None;
         // A breath that starts after its effort's nadir was confirmed keeps

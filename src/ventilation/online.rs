@@ -100,6 +100,24 @@ impl BreathMonitor {
         self.stopped = r.is_err();
     }
 
+    /// [`Self::push`] for a closed loop's own samples, whose columns never
+    /// change ([`Analyzer::push_values`]): the volume always, p_mus and the
+    /// alveolar pressure when `patient` (else pass 0).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_values(&mut self, t: f64, p_aw: f64, flow: f64, volume: f64, p_mus: f64, p_alv: f64, patient: bool) {
+        if self.stopped {
+            return;
+        }
+        let Self { analyzer, out, asynchronous, ineffective, .. } = self;
+        let r = analyzer.push_values(t, p_aw, flow, volume, p_mus, p_alv, [true, patient, patient], &mut |b| {
+            *asynchronous += (b.asynchrony.0 != 0) as u64;
+            *ineffective += b.ineffective_efforts as u64;
+            *out = BreathOutputs::after(&b, out.count + 1, *asynchronous, *ineffective);
+        });
+        self.stopped = r.is_err();
+    }
+
     /// The outputs as of the last final breath.
     #[inline]
     pub fn outputs(&self) -> BreathOutputs {
