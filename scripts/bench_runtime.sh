@@ -4,6 +4,10 @@
 # Part 1 (sim backend): 60 s at 1 kHz and 10 kHz (DURATION=…): compute time
 # per cycle, wake-up latency p50/p99/max, overruns, dropped log samples.
 #
+# Part 1b (issue 13): the early wake-up (runtime.wake_early = 0 vs
+# WAKE_EARLY_US, default 100 µs) side by side, REPEAT rounds: compute
+# p50/p99 and the CPU time per cycle. SKIP_WAKE=1 skips it.
+#
 # Part 2a (issue 14): the work the safety contract adds per cycle, CPU only:
 # one sensor frame decoded and checked, one command encoded, v1 vs v2
 # (runtime/benches/frame_path.rs), p50/p99 side by side, ROUNDS rounds.
@@ -37,6 +41,26 @@ if [ "$SKIP_SIM" != 1 ]; then
     echo "== sim backend, ${RATE} Hz, ${DURATION} s =="
     "$BIN" run --backend sim --rate "$RATE" --duration "$DURATION" --log "$OUT/bench_${RATE}.csv" --no-plots 2>&1 \
       | grep -E "warning|real time|wake-up|compute|overruns|dropped|stop:" || true
+  done
+fi
+
+# ── part 1b (issue 13): the early wake-up, side by side ──
+# runtime.wake_early = 0 (sleep to the deadline) vs W µs (wake W µs early, one
+# warm-up evaluation of the controller, spin to the deadline), alternating,
+# REPEAT rounds of WAKE_DURATION s at 1 kHz: compute p50/p99 and the
+# process's CPU time per cycle (user + system, /usr/bin/time).
+if [ "${SKIP_WAKE:-0}" != 1 ]; then
+  WAKE_DURATION="${WAKE_DURATION:-20}"
+  echo "== sim backend, 1 kHz, early wake-up (runtime.wake_early) side by side, ${WAKE_DURATION} s × ${REPEAT} =="
+  for round in $(seq 1 "$REPEAT"); do
+    for W in 0 ${WAKE_EARLY_US:-100}; do
+      printf '[runtime]\nwake_early = %s\ndeadline_late = 1000\n' "$W" > "$OUT/wake_$W.toml"
+      /usr/bin/time -f "%U %S" -o "$OUT/time_$W" "$BIN" run --config "$OUT/wake_$W.toml" --backend sim --rate 1000 \
+        --duration "$WAKE_DURATION" --log "$OUT/wake_$W.csv" --no-plots > "$OUT/wake_$W.out" 2>&1 || true
+      comp=$(grep -E "compute time" "$OUT/wake_$W.out" | sed 's/.*compute time µs: *//')
+      cpu=$(awk -v n="$WAKE_DURATION" '{printf "%.2f", ($1 + $2) / (n * 1000) * 1e6}' "$OUT/time_$W")
+      echo "round $round wake_early $W µs: compute $comp; CPU $cpu µs per cycle"
+    done
   done
 fi
 

@@ -40,7 +40,11 @@ static GLOBAL: Counting = Counting;
 
 /// Configure, activate, then run `cycles` with counting on; returns the
 /// allocations made by the loop and its outcome.
-fn count_loop(mut p: run::Prepared, cycles: u64) -> (u64, run::rt::LoopOutcome) {
+fn count_loop(p: run::Prepared, cycles: u64) -> (u64, run::rt::LoopOutcome) {
+    count_loop_early(p, cycles, 0)
+}
+
+fn count_loop_early(mut p: run::Prepared, cycles: u64, wake_early_ns: i64) -> (u64, run::rt::LoopOutcome) {
     let dir = tempfile::tempdir().unwrap();
     let ts = p.ctrl.ts();
     p.backend.configure(ts).unwrap();
@@ -56,6 +60,7 @@ fn count_loop(mut p: run::Prepared, cycles: u64) -> (u64, run::rt::LoopOutcome) 
         arm_rate_mps: run::ARM_RATE_MPS,
         arm_timeout_cycles: (run::ARM_TIMEOUT_S / ts) as u64,
         deadlines: run::rt::Deadlines::off(), // this test counts allocations, not time
+        wake_early_ns,
     };
     ALLOCS.store(0, Ordering::SeqCst);
     COUNT_HERE.with(|c| c.set(true));
@@ -74,6 +79,16 @@ fn sim_loop_allocates_nothing() {
     let (n, out) = count_loop(p, 2000);
     assert_eq!(out.reason, run::supervisor::StopReason::Completed);
     assert_eq!(out.cycles, 2000);
+    assert_eq!(n, 0, "{n} allocations in the loop");
+}
+
+/// The early wake-up's warm-up evaluation allocates nothing either.
+#[test]
+fn sim_loop_with_early_wake_allocates_nothing() {
+    let args = run::RunArgs::sim(0.5, "unused.csv".into());
+    let p = run::prepare(&args).unwrap();
+    let (n, out) = count_loop_early(p, 500, 200_000);
+    assert_eq!(out.reason, run::supervisor::StopReason::Completed);
     assert_eq!(n, 0, "{n} allocations in the loop");
 }
 

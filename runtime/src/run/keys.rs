@@ -169,6 +169,7 @@ pub static RUNTIME_KEYS: &[RuntimeKey] = &[
     real!("runtime.arm_rate", "mm/s", 0.1, 50.0, "Speed of the arming ramp that lifts a resting plate to h*", arm_rate),
     real!("runtime.arm_timeout", "s", 0.1, 600.0, "Longest arming phase before a safe stop", arm_timeout),
     real!("runtime.deadline_late", "ms", 1.0, 10_000.0, "Deadline monitor: a cycle that wakes later than this after its deadline (at least 2 periods) is a safe stop", deadline_late),
+    real!("runtime.wake_early", "µs", 0.0, 5000.0, "Wake this long before each deadline, run the controller once without advancing it (its data back into the caches after the sleep) and spin to the deadline; 0 = sleep to the deadline. Costs about this much CPU time per cycle; below half the period", wake_early),
     int!("runtime.deadline_overruns", "cycles", 1.0, 1_000_000.0, "Deadline monitor: this many cycles in a row ending after the next deadline are a safe stop", deadline_overruns),
     opt_real!("runtime.supervisor.h_min", "mm", 0.0, 200.0, "Lower end of the plate's working range", "rig.margin", Some(|c| units::to_mm(c.h_min_m)), supervisor.h_min),
     opt_real!("runtime.supervisor.h_max", "mm", 0.0, 200.0, "Upper end of the plate's working range", "rig.stroke − rig.margin", Some(|c| units::to_mm(c.h_max_m)), supervisor.h_max),

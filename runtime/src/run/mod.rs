@@ -187,6 +187,8 @@ pub struct RuntimeSection {
     pub deadline_late: f64,
     /// Deadline monitor: the longest tolerated run of consecutive overruns.
     pub deadline_overruns: u32,
+    /// Early wake-up before each deadline, µs (`rt::LoopSettings::wake_early_ns`).
+    pub wake_early: f64,
     pub supervisor: SupervisorSection,
     pub udp: udp::UdpConfig,
     pub linux: linux::LinuxConfig,
@@ -204,12 +206,17 @@ impl Default for RuntimeSection {
             arm_timeout: ARM_TIMEOUT_S,
             deadline_late: 20.0,
             deadline_overruns: 1000,
+            wake_early: WAKE_EARLY_US,
             supervisor: SupervisorSection::default(),
             udp: udp::UdpConfig::default(),
             linux: linux::LinuxConfig::default(),
         }
     }
 }
+
+/// Default of `runtime.wake_early`, µs: README § Performance (the runtime
+/// rows) has the compute-time percentiles and the CPU time with and without.
+pub const WAKE_EARLY_US: f64 = 0.0;
 
 /// Read a run configuration: the core's parameters and the `[runtime]`
 /// section. Relative paths in `[runtime]` and `reference.replay_file` are
@@ -366,6 +373,15 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
         bail!("--duration {} s is out of range: allowed (0, {}] s", units::fmt_edge(duration), units::fmt_edge(keys::MAX_DURATION_S));
     }
     let cycles = (duration * rate).round().max(1.0) as u64;
+    let period_us = 1e6 / rate;
+    if !(rt.wake_early < 0.5 * period_us) {
+        bail!(
+            "runtime.wake_early = {} µs must be below half the period ({} µs at runtime.rate = {} Hz)",
+            units::fmt_edge(rt.wake_early),
+            units::fmt_edge(0.5 * period_us),
+            units::fmt_edge(rate)
+        );
+    }
     // before anything is activated: a patient the rig cannot hold is refused,
     // and the plate placed for the breath when asked (testlung::sizing)
     let params = testlung::sizing::check_and_place(&params)?;
@@ -509,6 +525,7 @@ pub fn execute_paced(mut p: Prepared, log_path: &Path, stop: &StopFlag, want_rt:
         area_m2: p.params.rig.plant.area,
         arm_rate_mps: units::mm(p.runtime.arm_rate),
         arm_timeout_cycles: (p.runtime.arm_timeout / ts).round() as u64,
+        wake_early_ns: (p.runtime.wake_early * 1e3).round() as i64,
         // A paced-down test loop runs faster than real time: no deadlines.
         deadlines: if period_ns.is_some() {
             rt::Deadlines::off()

@@ -203,6 +203,16 @@ pub struct LoopSettings {
     pub arm_timeout_cycles: u64,
     /// The deadline monitor.
     pub deadlines: Deadlines,
+    /// Early wake-up, ns (0: sleep to the deadline). The loop sleeps to
+    /// `deadline − wake_early_ns`, evaluates the controller once for the
+    /// last reading without advancing it ([`ControlStep::evaluate`], pure:
+    /// the run's samples are those without it) and reads the backend's
+    /// truth (a simulated rig's state), which brings the controller's, the
+    /// reference's, the lung model's and the rig's data back into the
+    /// caches after the sleep, then spins to the deadline. A wake-up
+    /// later than the deadline skips the spin; the latency is measured
+    /// against the deadline either way.
+    pub wake_early_ns: i64,
 }
 
 /// The arming phase. A rig usually starts with the plate resting on its
@@ -274,7 +284,16 @@ pub fn run_loop<B: Backend + ?Sized>(
     let mut overruns_in_row: u32 = 0;
     let reason = loop {
         let deadline = t0 + k as i64 * period;
-        sleep_until_ns(deadline);
+        if settings.wake_early_ns > 0 {
+            sleep_until_ns(deadline - settings.wake_early_ns);
+            std::hint::black_box(ctrl.evaluate(std::hint::black_box(&last.sensors)));
+            std::hint::black_box(backend.truth());
+            while now_ns() < deadline {
+                std::hint::spin_loop();
+            }
+        } else {
+            sleep_until_ns(deadline);
+        }
         let t_wake = now_ns();
         let t = k as f64 * ts;
 
