@@ -96,5 +96,6 @@ fn main() -> Result<(), String> {
 /// are its own under callgrind).
 #[inline(never)]
 fn push_one(m: &mut testlung::ventilation::BreathMonitor, s: &testlung::closed_loop::Sample, off: f64) {
-    m.push_values(s.t + off, s.p_aw, s.meas.flow_m3ps, s.volume, s.lung.p_mus, s.lung.p_alv[0], true);
+    let v = testlung::ventilation::LoopSample { t: s.t + off, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: s.volume, p_mus: s.lung.p_mus, p_alv: s.lung.p_alv[0] };
+    m.push_values(v, true);
 }

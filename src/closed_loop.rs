@@ -38,7 +38,7 @@ use crate::reference::Replay;
 use crate::units;
 use crate::plant::{saturate_duty, RigError, Sensors, VirtualTerms};
 use crate::sim_rig::SimulatedRig;
-use crate::ventilation::{BreathMonitor, BreathOutputs, ThresholdError, Thresholds, VentSample};
+use crate::ventilation::{BreathMonitor, BreathOutputs, LoopSample, ThresholdError, Thresholds, VentSample};
 use crate::reference::{FlowReference, HeightSchedule, PatientReference};
 use crate::patient::{Continuity, Patient};
 
@@ -777,7 +777,7 @@ impl ClosedLoop {
         if !self.breath_off {
             // the values of `Sample::analysed`, without the Options
             let (p_mus, p_alv) = if self.patient { (s.lung.p_mus, s.lung.p_alv[0]) } else { (0.0, 0.0) };
-            self.monitor.push_values(s.t, s.p_aw, s.meas.flow_m3ps, s.volume, p_mus, p_alv, self.patient);
+            self.monitor.push_values(LoopSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: s.volume, p_mus, p_alv }, self.patient);
         }
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;

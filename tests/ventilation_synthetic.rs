@@ -361,7 +361,7 @@ fn a_breath_after_the_nadir_is_not_held_back() {
 /// per-field check).
 #[test]
 fn the_loop_path_equals_the_sample_path() {
-    use testlung::ventilation::BreathMonitor;
+    use testlung::ventilation::{BreathMonitor, LoopSample};
     for patient in [true, false] {
         let mut samples: Vec<VentSample> = asynchrony_scenario()
             .samples()
@@ -383,7 +383,7 @@ fn the_loop_path_equals_the_sample_path() {
         for (k, s) in samples.iter().enumerate() {
             a.push(s);
             let z = |x: Option<f64>| x.unwrap_or(0.0);
-            b.push_values(s.t, s.p_aw, s.flow, z(s.volume), z(s.p_mus), z(s.p_alv), patient);
+            b.push_values(LoopSample { t: s.t, p_aw: s.p_aw, flow: s.flow, volume: z(s.volume), p_mus: z(s.p_mus), p_alv: z(s.p_alv) }, patient);
             assert_eq!(a.outputs(), b.outputs(), "patient {patient}, sample {k}");
             assert_eq!(a.stopped(), b.stopped(), "patient {patient}, sample {k}");
             assert_eq!(b.stopped(), k >= bad, "stopped from the NaN sample on");

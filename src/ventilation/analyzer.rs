@@ -32,6 +32,19 @@ pub struct VentSample {
     pub p_alv: Option<f64>,
 }
 
+/// One sample of a producer whose columns never change (a closed loop's own
+/// samples, [`Analyzer::push_values`]): the fields of [`VentSample`] with
+/// the optional columns as plain numbers, 0 for those absent. SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoopSample {
+    pub t: f64,
+    pub p_aw: f64,
+    pub flow: f64,
+    pub volume: f64,
+    pub p_mus: f64,
+    pub p_alv: f64,
+}
+
 /// Asynchrony flags of one breath (a bit set; docs/ventilation.md § Asynchrony).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Asynchrony(pub u8);
@@ -453,51 +466,28 @@ impl Analyzer {
     }
 
     /// [`Self::push`] for a producer whose samples all have the columns of
-    /// its first one (a closed loop): the values of the optional columns
-    /// with 0 for those absent from sample 0 (`volume`, `p_mus`, `p_alv`
-    /// as [`VentSample`]'s). Takes the hot path without building a
-    /// [`VentSample`]; the first sample and anything the hot path does not
-    /// accept go through [`Self::push`] with the shape of sample 0
-    /// (`shape_of_first` for the first: which columns are present).
+    /// its first one (a closed loop, [`LoopSample`]). Takes the hot path
+    /// without building a [`VentSample`]; the first sample and anything the
+    /// hot path does not accept go through [`Self::push`] with the shape of
+    /// sample 0 (`shape_of_first` for the first: whether volume, p_mus and
+    /// p_alv are present).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    pub fn push_values(
-        &mut self,
-        t: f64,
-        p_aw: f64,
-        flow: f64,
-        volume: f64,
-        p_mus: f64,
-        p_alv: f64,
-        shape_of_first: [bool; 3],
-        out: &mut impl FnMut(Breath),
-    ) -> Result<(), AnalysisError> {
-        if (self.n > 0) & (t > self.t_prev) & (t + p_aw + flow + volume + p_mus + p_alv).is_finite() {
-            self.step(t, p_aw, flow, volume, p_mus, p_alv, out);
+    pub fn push_values(&mut self, s: &LoopSample, shape_of_first: [bool; 3], out: &mut impl FnMut(Breath)) -> Result<(), AnalysisError> {
+        if (self.n > 0) & (s.t > self.t_prev) & (s.t + s.p_aw + s.flow + s.volume + s.p_mus + s.p_alv).is_finite() {
+            self.step(s.t, s.p_aw, s.flow, s.volume, s.p_mus, s.p_alv, out);
             return Ok(());
         }
-        self.push_values_checked(t, p_aw, flow, volume, p_mus, p_alv, shape_of_first, out)
+        self.push_values_checked(s, shape_of_first, out)
     }
 
     /// [`Self::push_values`] off the hot path: through [`Self::push`].
     #[cold]
     #[inline(never)]
-    #[allow(clippy::too_many_arguments)]
-    fn push_values_checked(
-        &mut self,
-        t: f64,
-        p_aw: f64,
-        flow: f64,
-        volume: f64,
-        p_mus: f64,
-        p_alv: f64,
-        shape_of_first: [bool; 3],
-        out: &mut impl FnMut(Breath),
-    ) -> Result<(), AnalysisError> {
+    fn push_values_checked(&mut self, s: &LoopSample, shape_of_first: [bool; 3], out: &mut impl FnMut(Breath)) -> Result<(), AnalysisError> {
         let has = if self.n == 0 { shape_of_first } else { [self.has_volume, self.has_p_mus, self.has_p_alv] };
         let opt = |x: f64, h: bool| h.then_some(x);
-        let s = VentSample { t, p_aw, flow, volume: opt(volume, has[0]), p_mus: opt(p_mus, has[1]), p_alv: opt(p_alv, has[2]) };
-        self.push(&s, out)
+        let v = VentSample { t: s.t, p_aw: s.p_aw, flow: s.flow, volume: opt(s.volume, has[0]), p_mus: opt(s.p_mus, has[1]), p_alv: opt(s.p_alv, has[2]) };
+        self.push(&v, out)
     }
 
     /// One checked sample after sample 0, its absent columns 0 (the shape

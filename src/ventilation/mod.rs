@@ -23,6 +23,6 @@ pub mod online;
 mod thresholds;
 pub mod trace;
 
-pub use analyzer::{analyze, Analysis, AnalysisError, Analyzer, Asynchrony, Breath, Summary, VentSample};
+pub use analyzer::{analyze, Analysis, AnalysisError, Analyzer, Asynchrony, Breath, LoopSample, Summary, VentSample};
 pub use online::{BreathMonitor, BreathOutputs};
 pub use thresholds::{SegmentOn, ThresholdError, Thresholds};

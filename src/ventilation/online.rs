@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::analyzer::{Analyzer, Breath, VentSample};
+use super::analyzer::{Analyzer, Breath, LoopSample, VentSample};
 use super::thresholds::{ThresholdError, Thresholds};
 
 /// The per-breath outputs, SI, as of the last final breath (all 0 before the first).
@@ -102,15 +102,14 @@ impl BreathMonitor {
 
     /// [`Self::push`] for a closed loop's own samples, whose columns never
     /// change ([`Analyzer::push_values`]): the volume always, p_mus and the
-    /// alveolar pressure when `patient` (else pass 0).
+    /// alveolar pressure when `patient` (else 0 in `s`).
     #[inline]
-    #[allow(clippy::too_many_arguments)]
-    pub fn push_values(&mut self, t: f64, p_aw: f64, flow: f64, volume: f64, p_mus: f64, p_alv: f64, patient: bool) {
+    pub fn push_values(&mut self, s: LoopSample, patient: bool) {
         if self.stopped {
             return;
         }
         let Self { analyzer, out, asynchronous, ineffective, .. } = self;
-        let r = analyzer.push_values(t, p_aw, flow, volume, p_mus, p_alv, [true, patient, patient], &mut |b| {
+        let r = analyzer.push_values(&s, [true, patient, patient], &mut |b| {
             *asynchronous += (b.asynchrony.0 != 0) as u64;
             *ineffective += b.ineffective_efforts as u64;
             *out = BreathOutputs::after(&b, out.count + 1, *asynchronous, *ineffective);
