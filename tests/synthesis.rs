@@ -74,3 +74,26 @@ fn controller_file_drives_the_same_outputs() {
         b.update(e);
     }
 }
+
+/// A synthesis failure names the design inputs that differ from their
+/// defaults (the [plant] and [control] numbers and sim.ts), each with its
+/// value in the file's unit, and nothing else: a lung or rig key is not a
+/// design input.
+#[test]
+fn the_changed_design_inputs_are_named() {
+    use testlung::closed_loop::changed_design_inputs;
+    use testlung::params::Params;
+    let d = Params::default();
+    assert_eq!(changed_design_inputs(&d), "the default design inputs");
+    let mut p = d.clone();
+    p.lung.compliance *= 2.0; // not a design input
+    p.rig.friction = 3.0; // nor this
+    assert_eq!(changed_design_inputs(&p), "the default design inputs");
+    p.plant.mass = 1.25;
+    p.control.w_f_gain = d.control.w_f_gain * 2.0;
+    let s = changed_design_inputs(&p);
+    assert!(s.starts_with("design inputs changed from their defaults: "), "{s}");
+    assert!(s.contains("plant.mass = 1.25 kg"), "{s}");
+    assert!(s.contains("control.w_f_gain = "), "{s}");
+    assert_eq!(s.matches(" = ").count(), 2, "exactly the two changed keys: {s}");
+}
