@@ -15,4 +15,9 @@ if ! cargo mutants --version 2>/dev/null | grep -qx "cargo-mutants $version"; th
   echo "installing cargo-mutants $version" >&2
   cargo install --locked "cargo-mutants@$version"
 fi
+nextest=0.9.143
+if ! cargo nextest --version 2>/dev/null | grep -q "^cargo-nextest $nextest"; then
+  echo "installing cargo-nextest $nextest (the test tool of .cargo/mutants.toml)" >&2
+  cargo install --locked "cargo-nextest@$nextest"
+fi
 exec cargo mutants -p testlung "$@"
