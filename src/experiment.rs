@@ -335,11 +335,14 @@ pub fn trace_header() -> String {
 
 /// One row of [`trace_csv`] appended to `s` (newline included).
 pub fn trace_row(s: &mut String, x: &Sample) {
-    use std::fmt::Write as _;
-    let _ = write!(s, "{},{}", x.t, units::to_hpa(x.p_aw));
+    let mut b = ryu::Buffer::new();
+    s.push_str(units::full_precision(&mut b, x.t));
+    s.push(',');
+    s.push_str(units::full_precision(&mut b, units::to_hpa(x.p_aw)));
     for v in variables::outputs() {
         if let Some(y) = v.output_edge(x) {
-            let _ = write!(s, ",{y}");
+            s.push(',');
+            s.push_str(units::full_precision(&mut b, y));
         }
     }
     s.push('\n');

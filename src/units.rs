@@ -160,6 +160,18 @@ pub fn fmt_edge(x: f64) -> String {
     shortest(x, 15)
 }
 
+/// A number as the files hold it (trace.csv, the run log): the shortest
+/// decimal that parses back to exactly `x` (ryu; Ryū, Adams 2018, "Ryū: fast
+/// float-to-string conversion", PLDI), without a trailing `.0` (`0`, `1`,
+/// `250`), with an exponent below 1e-5 and from 1e16 (`1.5e-7`), and `NaN`,
+/// `inf`, `-inf` for the non-finite. Several times faster than `{}`, whose
+/// digits are the same (the trace's values parse back bit for bit either way).
+#[inline]
+pub fn full_precision(buf: &mut ryu::Buffer, x: f64) -> &str {
+    let s = buf.format(x);
+    s.strip_suffix(".0").unwrap_or(s)
+}
+
 /// A value for a table a user reads: rounded to `digits` significant
 /// digits (1 … 15), printed as [`fmt_edge`] prints (`0.0302`, `1.4e-5`).
 pub fn fmt_sig(x: f64, digits: usize) -> String {
@@ -240,6 +252,32 @@ pub fn to_percent(duty: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+
+    /// Files hold every number so that it parses back bit for bit: random
+    /// doubles over the whole exponent range, the integers of flags and
+    /// counts without `.0`, and the non-finite as Rust writes them.
+    #[test]
+    fn full_precision_round_trips() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut b = ryu::Buffer::new();
+        for _ in 0..100_000 {
+            let x = f64::from_bits(rng.random::<u64>());
+            let s = full_precision(&mut b, x).to_string();
+            if x.is_nan() {
+                assert_eq!(s, "NaN");
+            } else {
+                let y: f64 = s.parse().unwrap();
+                assert_eq!(y.to_bits(), x.to_bits(), "{x:e} → {s}");
+            }
+        }
+        for (x, s) in [(0.0, "0"), (1.0, "1"), (250.0, "250"), (-3.0, "-3"), (0.0302, "0.0302"), (1.5e-5, "0.000015"), (1.5e-7, "1.5e-7"), (f64::INFINITY, "inf"), (f64::NEG_INFINITY, "-inf")] {
+            assert_eq!(full_precision(&mut b, x), s);
+            // the digits are those of Rust's shortest form
+            assert_eq!(full_precision(&mut b, x).parse::<f64>().ok(), format!("{x}").parse::<f64>().ok());
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -35,6 +35,7 @@ use std::time::Duration;
 
 use testlung::closed_loop::Sample;
 use testlung::variables::{self, Access, Causality};
+use testlung::units;
 
 use super::supervisor::StopReason;
 
@@ -115,12 +116,14 @@ pub fn header() -> String {
 }
 
 fn write_row(w: &mut impl Write, r: &LogRecord) -> io::Result<()> {
-    write!(w, "{}", r.sample.t)?;
+    let mut b = ryu::Buffer::new();
+    w.write_all(units::full_precision(&mut b, r.sample.t).as_bytes())?;
     for v in variables::VARIABLES.iter().filter(|v| v.causality == Causality::Output) {
         match v.access {
             Access::Output { .. } => {
                 let x = v.output_real(&r.sample).unwrap_or(f64::NAN);
-                write!(w, ",{x}")?;
+                w.write_all(b",")?;
+                w.write_all(units::full_precision(&mut b, x).as_bytes())?;
             }
             Access::OutputBool { get, .. } => write!(w, ",{}", get(&r.sample) as u8)?,
             Access::OutputInt { get, .. } => write!(w, ",{}", get(&r.sample))?,
