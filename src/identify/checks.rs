@@ -255,6 +255,17 @@ pub fn assess(fit: &FitReport, train: &WindowSim) -> Assessment {
 mod tests {
     use super::*;
 
+    /// The median of an odd count is the middle value; of an even count the
+    /// mean of the two middle values (the Hampel filter's windows are even
+    /// at the edges of the record), whatever the order given.
+    #[test]
+    fn median_of_odd_and_even_counts() {
+        assert_eq!(median(&mut [5.0, 1.0, 3.0]), 3.0);
+        assert_eq!(median(&mut [4.0, 1.0, 3.0, 2.0]), 2.5);
+        assert_eq!(median(&mut [10.0, -2.0, 7.0, 0.0, 1.0, 30.0]), 0.5 * (1.0 + 7.0));
+        assert_eq!(median(&mut [2.0]), 2.0);
+    }
+
     #[test]
     fn correlation_condition_of_known_matrices() {
         // diag(1, 1e6): correlation form is the identity → 1, whatever the units
