@@ -641,6 +641,20 @@ impl HeightSchedule {
 
 #[cfg(test)]
 mod tests {
+
+    /// The largest scale that fits is printed rounded *down* to 3
+    /// significant digits (so the printed value still fits), and a scale
+    /// that is not a positive finite number is printed as it is.
+    #[test]
+    fn scale_printed_rounded_down() {
+        assert_eq!(fmt_scale_down(0.5656), "0.565");
+        assert_eq!(fmt_scale_down(123.99), "123");
+        assert_eq!(fmt_scale_down(2.0), "2");
+        assert_eq!(fmt_scale_down(f64::INFINITY), "inf");
+        assert_eq!(fmt_scale_down(0.0), "0");
+        assert_eq!(fmt_scale_down(-0.5656), "-0.5656");
+    }
+
     use super::*;
 
     fn csv_of(t: &[f64], q: &[f64]) -> String {

@@ -138,6 +138,26 @@ impl SimulatedRig {
 
 #[cfg(test)]
 mod tests {
+
+    /// A noise-free rig draws nothing (module doc): its generator stays
+    /// where the seed put it, so stepping its sensor errors leaves the whole
+    /// rig equal to a fresh one (a noisy rig's does not).
+    #[test]
+    fn a_noise_free_rig_draws_no_normals() {
+        let quiet = RigParams { noise_p: 0.0, noise_flow: 0.0, noise_h: 0.0, flow_offset: 1e-6, ..RigParams::ideal() };
+        let fresh = SimulatedRig::new(quiet, 1e-3, 0.01).unwrap();
+        let mut r = fresh.clone();
+        for _ in 0..10 {
+            r.hold();
+        }
+        assert_eq!(r, fresh);
+        let noisy = RigParams { noise_h: 1e-6, ..quiet };
+        let fresh = SimulatedRig::new(noisy, 1e-3, 0.01).unwrap();
+        let mut r = fresh.clone();
+        r.hold();
+        assert_ne!(r, fresh);
+    }
+
     use super::*;
 
     #[test]

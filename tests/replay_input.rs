@@ -128,30 +128,32 @@ fn drift_correction_removes_a_flow_offset_and_keeps_the_breaths() {
 /// the breath's start: a flow that dips below zero for one sample 0.1 s into
 /// an inspiration (a valve flutter, noise) does not start a breath, so the
 /// whole breath — dip included — is scaled by its own V_insp/V_exp. Breaths
-/// 1 and 2 s apart (beyond the debounce) are balanced each on its own.
+/// 3 s apart (beyond the debounce) are balanced each on its own: their
+/// expiratory flows differ, so one factor for the whole record is wrong.
 #[test]
 fn balancing_does_not_split_a_breath_at_a_flutter() {
     use testlung::reference::MIN_BREATH_S;
     assert!(MIN_BREATH_S > 0.1 && MIN_BREATH_S < 1.0);
     let dt = 0.01;
-    // breath: 1 s in at 1 L/s with one sample of −0.05 L/s at 0.1 s, then 2 s out at −0.4 L/s
-    let breath = |k: usize| -> f64 {
+    // breath b: 1 s in at 1 L/s with one sample of −0.05 L/s at 0.1 s, then
+    // 2 s out at −0.4·(1 + 0.1 b) L/s
+    let q_out = |b: usize| -0.4e-3 * (1.0 + 0.1 * b as f64);
+    let breath = |b: usize, k: usize| -> f64 {
         match k {
             10 => -0.05e-3,
             0..=99 => 1e-3,
-            _ => -0.4e-3,
+            _ => q_out(b),
         }
     };
     let n = 3 * 300;
     let t: Vec<f64> = (0..n).map(|k| 10.0 + k as f64 * dt).collect();
-    let flow: Vec<f64> = (0..n).map(|k| breath(k % 300)).collect();
+    let flow: Vec<f64> = (0..n).map(|k| breath(k / 300, k % 300)).collect();
     let fixed = Recording { t, flow: flow.clone() }.without_drift(Drift::Balance);
-    // the balancing's volumes, by hand: rectangle rule over the samples
-    let v_in = 99.0 * 1e-3 * dt;
-    let v_out = (0.05e-3 + 200.0 * 0.4e-3) * dt;
-    let k = v_in / v_out;
     for (i, (&a, &b)) in flow.iter().zip(&fixed.flow).enumerate() {
-        let want = if a < 0.0 { a * k } else { a };
+        // the balancing's volumes of breath i/300, by hand: rectangle rule over its samples
+        let v_in = 99.0 * 1e-3 * dt;
+        let v_out = (0.05e-3 - 200.0 * q_out(i / 300)) * dt;
+        let want = if a < 0.0 { a * v_in / v_out } else { a };
         assert!((b - want).abs() < 1e-12, "sample {i}: {b} vs {want}");
     }
 }

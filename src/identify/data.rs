@@ -268,3 +268,16 @@ fn normalise(h: &str) -> String {
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_recording_is_empty_without_samples_only() {
+        let empty = Recording { t: vec![], p_bel: vec![], h: vec![], u: None };
+        assert!(empty.is_empty());
+        let one = Recording { t: vec![0.0], p_bel: vec![0.0], h: vec![0.01], u: None };
+        assert!(!one.is_empty() && one.len() == 1);
+    }
+}
