@@ -108,3 +108,32 @@ fn a_window_may_end_where_the_last_sample_interval_ends() {
     let e = identify(&c, &rec, Some(&Window::new(0.0, 26.0)), Some(&Window::new(26.0, 52.002)), &opts).unwrap_err();
     assert!(e.to_string().contains("outside the data, which cover 0 … 52 s"), "{e}");
 }
+
+/// The first-order hold with the stick–slip friction model: as F_c → 0 the
+/// simulated height of the friction branch (every sample through the
+/// stick–slip rule plus the pressure ramp) stays with the frictionless
+/// branch's over 52 s on a plate that moves throughout. Not exactly: the
+/// rule ends a step whose velocity changes sign at v = 0 (the plate stops,
+/// the next step decides whether it breaks away), an O(v·Ts) error per
+/// reversal that does not vanish with F_c (3.3 µm at most here); the bound
+/// is 10 µm, 0.04 % of the 23 mm the plate travels. With F_c = 2 N
+/// the trace differs visibly (the friction acts).
+#[test]
+fn foh_with_vanishing_friction_tends_to_the_frictionless_trace() {
+    let c = ModelConstants::identification(&RigParams::default());
+    let rec = recording();
+    let prep = Prepared::with_hold(&c, &rec, None, Hold::Foh).unwrap();
+    let p = |friction: f64| ModelParams { mass: TRUE.0, damping: TRUE.1, stiffness: TRUE.2, friction, offset: 0.0 };
+    let free = prep.simulate(&c, &p(0.0));
+    let tiny = prep.simulate(&c, &p(1e-9));
+    let worst = free.iter().zip(&tiny).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max);
+    assert!(worst < 1e-5, "F_c = 1e-9 N moves the trace by {worst} m");
+    let (lo, hi) = rec.h.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(hi - lo > 20e-3, "the plate travels {} mm", (hi - lo) * 1e3);
+    // and the frictionless FOH trace is the recording's (noise-free, same model)
+    let fit_err = free.iter().zip(&rec.h).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max);
+    assert!(fit_err < 1e-6, "{fit_err}");
+    let stuck = prep.simulate(&c, &p(2.0));
+    let d = stuck.iter().zip(&free).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max);
+    assert!(d > 1e-5, "2 N of friction changes nothing: {d}");
+}
