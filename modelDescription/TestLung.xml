@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{6618b29b-f6a6-4f56-8f1e-a24c9d651a31}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{45234ef4-45d8-a624-86b1-22c4a74a53f3}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
@@ -406,8 +406,8 @@
     <ScalarVariable name="rig.delay_steps" valueReference="320" description="Actuator transport delay in control steps" causality="parameter" variability="fixed">
       <Integer min="0" max="10000" start="1"/>
     </ScalarVariable>
-    <ScalarVariable name="control.kind" valueReference="400" description="Controller: hinf (the paper&apos;s H∞ loop shaping), hinf-2dof (the same + reference feed-forward and friction compensation), pi (flow PI baseline) or ideal" causality="parameter" variability="fixed">
-      <String start="hinf"/>
+    <ScalarVariable name="control.kind" valueReference="400" description="Controller: hinf-2dof (default: the paper&apos;s H∞ loop shaping + reference feed-forward and friction compensation), hinf (the paper&apos;s H∞ loop shaping alone, the paper experiments&apos; headline), pi (flow PI baseline) or ideal" causality="parameter" variability="fixed">
+      <String start="hinf-2dof"/>
     </ScalarVariable>
     <ScalarVariable name="control.h_scale" valueReference="401" description="Scaling h_max of D_e, eq. (12) of Lohse et al." causality="parameter" variability="fixed">
       <Real unit="mm" min="1" max="1000" start="35"/>

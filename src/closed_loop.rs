@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::discrete::DiscreteController;
 use crate::control::feedforward::ReferenceFeedForward;
+use crate::control::learning::{BreathLearning, LearningError};
 use crate::control::pi::PiController;
 use crate::control::Controller;
 use crate::lung::LungOutput;
@@ -251,6 +252,8 @@ pub enum ClosedLoopError {
     Scenario(#[from] crate::scenario::ScenarioError),
     #[error("{0} cannot change during a run (it changes the kind of lung model); set it before the run")]
     ModelKind(String),
+    #[error(transparent)]
+    Learning(#[from] LearningError),
 }
 
 /// The flow reference `params` describe: the lung model, starting at rest
@@ -303,7 +306,7 @@ pub fn changed_design_inputs(params: &Params) -> String {
 pub fn build_controller(params: &Params) -> Result<AnyController, ClosedLoopError> {
     let ts = params.sim.ts;
     Ok(match params.control.kind {
-        ControllerKind::Hinf | ControllerKind::Hinf2dof => {
+        ControllerKind::Hinf | ControllerKind::Hinf2dof | ControllerKind::Hinf2dofLearn => {
             let k = crate::control::synthesis::synthesize(&params.plant, &params.control, ts)
                 .map_err(|source| ClosedLoopError::Synthesis { source, keys: changed_design_inputs(params) })?;
             AnyController::Hinf(k.discrete)
@@ -336,6 +339,9 @@ pub struct ControlStep {
     /// The reference feed-forward of `hinf-2dof` ([`ReferenceFeedForward`]).
     #[serde(default)]
     ref_ff: Option<ReferenceFeedForward>,
+    /// The learning across breaths of `hinf-2dof-learn` ([`BreathLearning`]).
+    #[serde(default)]
+    learn: Option<Box<BreathLearning>>,
 }
 
 /// What the controller side computed for one step.
@@ -371,8 +377,22 @@ impl ControlStep {
         }
         let rp = &params.rig;
         let schedule = HeightSchedule::new(&params.reference.h_schedule, ts, rp.h_min_safe(), rp.h_max_safe())?;
-        let two_dof = params.control.kind == ControllerKind::Hinf2dof;
+        let two_dof = params.control.kind.is_two_dof();
         let ref_ff = two_dof.then(|| ReferenceFeedForward::new(&params.plant, &params.control, ts, schedule.at(0)));
+        // the learning layer: its convergence condition is checked on the
+        // nominal loop with this controller before anything runs, and the
+        // reference's period against its memory
+        let learn = match (&controller, params.control.kind) {
+            (AnyController::Hinf(k), ControllerKind::Hinf2dofLearn) => {
+                let conv = crate::control::learning::check(&params.plant, &params.control, k)?;
+                let l = BreathLearning::new(&params.control, ts, rp.duty_limit, conv);
+                if let Some((_, n)) = reference.learning_phase() {
+                    l.admissible(n)?;
+                }
+                Some(Box::new(l))
+            }
+            _ => None,
+        };
         Ok(Self {
             ts,
             k: 0,
@@ -385,6 +405,7 @@ impl ControlStep {
             h_hi: rp.h_max_safe(),
             scenario: None,
             ref_ff,
+            learn,
         })
     }
 
@@ -401,16 +422,22 @@ impl ControlStep {
     /// [`ClosedLoop::retune_patient`]).
     pub fn retune_patient(&mut self, params: &Params) -> Result<(), ClosedLoopError> {
         let cfg = crate::patient::table::config_of(params)?;
+        let mut changed = false;
         match (&mut self.reference, cfg) {
-            (FlowReference::Lung(l), None) => l.retune(params.lung, params.effort)?,
+            (FlowReference::Lung(l), None) => {
+                changed = l.mechanics() != &params.lung || l.effort() != &params.effort;
+                l.retune(params.lung, params.effort)?
+            }
             (FlowReference::Patient(p), Some(c)) => {
                 let pat = &mut p.patient;
                 c.validate(pat.ts())?;
                 if pat.lungs().mechanics() != &c.mechanics {
                     pat.set_mechanics(c.mechanics, Continuity::Recoil)?;
+                    changed = true;
                 }
                 if pat.effort().config() != &c.effort {
                     pat.set_effort(c.effort)?;
+                    changed = true;
                 }
             }
             (FlowReference::Replay(_), _) => {}
@@ -420,7 +447,22 @@ impl ControlStep {
                 ))
             }
         }
+        if changed {
+            self.forget_learning();
+        }
         Ok(())
+    }
+
+    /// The breath pattern changed: the learning layer (if any) forgets its
+    /// learned duty and learns again from the next breath start.
+    pub fn forget_learning(&mut self) {
+        if let Some(l) = &mut self.learn {
+            l.forget();
+        }
+    }
+    /// The learning layer of `hinf-2dof-learn`, if any.
+    pub fn learning(&self) -> Option<&BreathLearning> {
+        self.learn.as_deref()
     }
 
     /// The scenario's changes due at this step, applied before it.
@@ -524,15 +566,26 @@ impl ControlStep {
     /// The command for the reference output `r` and the preview `pv`
     /// (see [`ControlStep::preview`]); returns it with the feed-forward's
     /// next model height, for [`ReferenceFeedForward::advance`].
+    /// `ph`: the breath phase of the step for the learned duty.
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>) -> (Command, f64) {
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
             None => (self.command_for(meas, h_ref, r, 0.0), 0.0),
             Some(f) => {
                 let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref);
-                (self.command_for(meas, h_ref, r, u), h_next)
+                let u_learn = self.learn.as_ref().map_or(0.0, |l| l.duty(ph));
+                (self.command_for(meas, h_ref, r, u + u_learn), h_next)
             }
+        }
+    }
+
+    /// The breath phase the learning layer plays and records at this step.
+    #[inline]
+    fn learning_phase(&self) -> Option<(u64, u64)> {
+        match &self.learn {
+            Some(_) => self.reference.learning_phase(),
+            None => None,
         }
     }
 
@@ -540,7 +593,7 @@ impl ControlStep {
     /// In ideal mode the flow error is computed against `meas` as given.
     pub fn evaluate(&self, meas: &Sensors) -> Command {
         let pv = self.preview(meas.p_aw_pa);
-        self.command(meas, self.reference.output(meas.p_aw_pa), pv).0
+        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase()).0
     }
 
     /// Compute the command for `meas` and advance the reference and the
@@ -550,15 +603,25 @@ impl ControlStep {
         if self.scenario.is_some() {
             self.play(meas.p_aw_pa);
         }
+        let ph = self.learning_phase();
         let r = self.reference.step(meas.p_aw_pa);
         let pv = match &self.ref_ff {
             Some(f) => self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow),
             None => None,
         };
-        let (c, h_next) = self.command(meas, r, pv);
+        let (c, h_next) = self.command(meas, r, pv, ph);
         self.controller.update(c.e);
         if let Some(f) = &mut self.ref_ff {
+            if f.h_set() != c.h_ref {
+                // a set-point step: not a breath to learn from
+                if let Some(l) = &mut self.learn {
+                    l.disturb();
+                }
+            }
             f.advance(h_next, c.h_ref, r.flow);
+        }
+        if let Some(l) = &mut self.learn {
+            l.record(ph, c.e[crate::control::FLOW]);
         }
         self.k += 1;
         c
@@ -685,7 +748,11 @@ impl ClosedLoop {
     /// has no lung; then this does nothing.
     pub fn retune_lung(&mut self, lung: crate::params::LungParams, effort: crate::params::EffortParams) -> Result<(), ClosedLoopError> {
         if let FlowReference::Lung(l) = self.ctrl.reference_mut() {
+            let changed = l.mechanics() != &lung || l.effort() != &effort;
             l.retune(lung, effort)?;
+            if changed {
+                self.ctrl.forget_learning();
+            }
         }
         Ok(())
     }

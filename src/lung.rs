@@ -298,6 +298,11 @@ impl Lung {
     pub fn period_steps(&self) -> u64 {
         self.profile.period_steps()
     }
+    /// Breath phase j = k mod N of the current step (the row of the muscle
+    /// table the next step uses), 0 … N−1.
+    pub fn phase(&self) -> u64 {
+        self.phase
+    }
     /// Current step index.
     pub fn step_index(&self) -> u64 {
         self.k

@@ -238,13 +238,21 @@ pub(crate) use choice_names;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
-    /// The paper's McFarlane–Glover H∞ loop-shaping controller (default).
+    /// The paper's McFarlane–Glover H∞ loop-shaping controller (the
+    /// headline of the paper's experiments, `experiment lung-model`/`replay`).
     Hinf,
     /// The same feedback plus the reference feed-forward through the nominal
     /// plant's inverse with friction compensation (two degrees of freedom,
-    /// [`crate::control::feedforward`], docs/control-2dof.md).
+    /// [`crate::control::feedforward`], docs/control-2dof.md). The default of
+    /// `simulate`, the FMU and `run`: it passes every cell of the robustness
+    /// table (README, issue 12) and its feedback loop is the paper's.
     #[serde(rename = "hinf-2dof")]
     Hinf2dof,
+    /// `hinf-2dof` plus the learning across breaths: an iterative-learning
+    /// feed-forward over the effort period ([`crate::control::learning`],
+    /// docs/control-learning.md).
+    #[serde(rename = "hinf-2dof-learn")]
+    Hinf2dofLearn,
     /// The paper's discarded baseline: PI on the flow error only.
     Pi,
     /// No mechatronics: the measured flow equals the reference.
@@ -255,15 +263,20 @@ choice_names!(ControllerKind, "controller");
 
 impl ControllerKind {
     /// All kinds with their names, for parsing and help texts.
-    pub const ALL: [(ControllerKind, &'static str); 4] = [
+    pub const ALL: [(ControllerKind, &'static str); 5] = [
         (ControllerKind::Hinf, "hinf"),
         (ControllerKind::Hinf2dof, "hinf-2dof"),
+        (ControllerKind::Hinf2dofLearn, "hinf-2dof-learn"),
         (ControllerKind::Pi, "pi"),
         (ControllerKind::Ideal, "ideal"),
     ];
     /// Whether the kind's feedback is the synthesized H∞ controller.
     pub fn is_hinf(self) -> bool {
-        matches!(self, ControllerKind::Hinf | ControllerKind::Hinf2dof)
+        matches!(self, ControllerKind::Hinf | ControllerKind::Hinf2dof | ControllerKind::Hinf2dofLearn)
+    }
+    /// Whether the kind adds the reference feed-forward (`hinf-2dof`, `hinf-2dof-learn`).
+    pub fn is_two_dof(self) -> bool {
+        matches!(self, ControllerKind::Hinf2dof | ControllerKind::Hinf2dofLearn)
     }
 }
 
@@ -338,7 +351,35 @@ pub struct ControlParams {
     /// ahead), so it is complete when the reference leaves rest. Default 0.
     #[serde(default)]
     pub friction_lead: f64,
+    /// `hinf-2dof-learn`: learning gain γ of the ILC law
+    /// `u_{j+1} = Q(u_j + γ z^n e_j)`, duty per m³/s of flow error
+    /// ([`crate::control::learning`]).
+    #[serde(default = "default_learn_gain")]
+    pub learn_gain: f64,
+    /// `hinf-2dof-learn`: lead n of the learning law, steps.
+    #[serde(default = "default_learn_lead")]
+    pub learn_lead: u32,
+    /// `hinf-2dof-learn`: standard deviation σ of the zero-phase Gaussian
+    /// Q-filter, s (0: Q = 1; −3 dB at √(ln 2)/(2πσ) Hz).
+    #[serde(default = "default_learn_q_sigma")]
+    pub learn_q_sigma: f64,
 }
+
+fn default_learn_gain() -> f64 {
+    LEARN_GAIN_DEFAULT
+}
+fn default_learn_lead() -> u32 {
+    LEARN_LEAD_DEFAULT
+}
+fn default_learn_q_sigma() -> f64 {
+    LEARN_Q_SIGMA_DEFAULT
+}
+/// Default γ, duty per m³/s: 20 %/(L/s) (docs/control-learning.md §4).
+pub const LEARN_GAIN_DEFAULT: f64 = 200.0;
+/// Default n, steps.
+pub const LEARN_LEAD_DEFAULT: u32 = 0;
+/// Default σ, s.
+pub const LEARN_Q_SIGMA_DEFAULT: f64 = 1e-2;
 
 fn default_ff_lead() -> u32 {
     1
@@ -353,7 +394,7 @@ fn default_friction_band() -> f64 {
 impl Default for ControlParams {
     fn default() -> Self {
         Self {
-            kind: ControllerKind::Hinf,
+            kind: ControllerKind::Hinf2dof,
             h_scale: 0.035,
             flow_scale: 1.8e-3,
             w_h_gain: 1.77,
@@ -371,6 +412,9 @@ impl Default for ControlParams {
             friction_comp: default_friction_comp(),
             friction_band: default_friction_band(),
             friction_lead: 0.0,
+            learn_gain: LEARN_GAIN_DEFAULT,
+            learn_lead: LEARN_LEAD_DEFAULT,
+            learn_q_sigma: LEARN_Q_SIGMA_DEFAULT,
         }
     }
 }

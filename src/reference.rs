@@ -527,6 +527,28 @@ impl FlowReference {
             }
         }
     }
+    /// The breath phase of the current step and the period, (i, N) in
+    /// steps, for the learning across breaths ([`crate::control::learning`]):
+    /// the paper's lung with effort (its exact phase grid), a library patient
+    /// whose breaths repeat (no variability, sigh, cough or apnea; the
+    /// breath's own step counter). None for a replay, a passive lung and a
+    /// patient whose breaths do not repeat. Pure.
+    #[inline]
+    pub fn learning_phase(&self) -> Option<(u64, u64)> {
+        match self {
+            FlowReference::Lung(l) => {
+                let e = l.effort();
+                (e.enabled && e.amplitude > 0.0).then(|| (l.phase(), l.period_steps()))
+            }
+            FlowReference::Patient(p) => {
+                let e = p.patient.effort();
+                let c = e.config();
+                let repeats = c.enabled && c.variability.is_none() && c.sigh.is_none() && c.cough.is_none() && c.apnea.is_none();
+                repeats.then(|| (e.step_in_breath(), e.breath_steps()))
+            }
+            FlowReference::Replay(_) => None,
+        }
+    }
     /// The reference flows (m³/s) of steps k+`lead` and k+`lead`+1 as far
     /// as the reference can tell them now, `p_aw` (Pa) held from now on:
     /// exact for the paper's lung ([`Lung::preview`]) and for a replay

@@ -513,7 +513,7 @@ pub static VARIABLES: &[Variable] = &[
     // ── controller design (fixed) ─────────────────────────────────────────
     Variable {
         name: "control.kind", vr: 400, causality: Causality::Parameter, variability: Variability::Fixed,
-        unit: None, min: 0.0, max: 0.0, description: "Controller: hinf (the paper's H∞ loop shaping), hinf-2dof (the same + reference feed-forward and friction compensation), pi (flow PI baseline) or ideal",
+        unit: None, min: 0.0, max: 0.0, description: "Controller: hinf-2dof (default: the paper's H∞ loop shaping + reference feed-forward and friction compensation), hinf-2dof-learn (hinf-2dof + learning across breaths), hinf (the paper's H∞ loop shaping alone, the paper experiments' headline), pi (flow PI baseline) or ideal",
         scope: Scope::All,
         access: Access::String { get: |p| p.control.kind.name().to_string(), set: |p, v| { p.control.kind = ControllerKind::parse(v)?; Ok(()) } },
     },
@@ -551,6 +551,10 @@ pub static VARIABLES: &[Variable] = &[
     real!("control.friction_comp", 801, Fixed, Some(units::NEWTON), 0.0, 50.0, "hinf-2dof: Coulomb friction F_c compensated in the reference velocity's direction (identify --fit friction)", control.friction_comp),
     real!("control.friction_band", 802, Fixed, Some(units::L_PER_S), 1e-4, 1.0, "hinf-2dof: reference flow below which the friction compensation fades out linearly (band around v = 0)", control.friction_band),
     real!("control.friction_lead", 803, Fixed, Some(units::SECOND), 0.0, 1.0, "hinf-2dof: lead of the friction compensation's direction (the reference velocity this far ahead)", control.friction_lead),
+    // learning across breaths (hinf-2dof-learn, docs/control-learning.md)
+    real!("control.learn_gain", 804, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e5, "hinf-2dof-learn: learning gain γ of u_{j+1} = Q(u_j + γ z^n e_j) (flow error of the previous breath → duty); refused if the convergence check fails", control.learn_gain),
+    integer!("control.learn_lead", 805, Fixed, 0.0, 200.0, "hinf-2dof-learn: lead n of the learning law, steps (the error of step i+n corrects the duty of step i)", control.learn_lead),
+    real!("control.learn_q_sigma", 806, Fixed, Some(units::SECOND), 0.0, 0.1, "hinf-2dof-learn: standard deviation σ of the zero-phase Gaussian Q-filter (0 = none; −3 dB at √(ln 2)/(2πσ))", control.learn_q_sigma),
     // ── reference ─────────────────────────────────────────────────────────
     Variable {
         name: "reference.source", vr: 500, causality: Causality::Parameter, variability: Variability::Fixed,

@@ -7,10 +7,15 @@
 mod golden;
 
 use testlung::closed_loop::ClosedLoop;
-use testlung::params::Params;
+use testlung::params::{ControllerKind, Params};
 
+/// The golden traces are the paper's controller's: `control.kind = "hinf"`
+/// is pinned (the default is `hinf-2dof` since issue 12), so they stay
+/// bit for bit what they were.
 fn run(name: &str) -> Vec<Vec<f64>> {
-    let mut lp = ClosedLoop::from_params(&Params::default()).expect("default loop");
+    let mut p = Params::default();
+    p.control.kind = ControllerKind::Hinf;
+    let mut lp = ClosedLoop::from_params(&p).expect("default loop");
     (0..golden::STEPS).map(|k| golden::fields(&lp.step(golden::p_aw_hpa(name, k) * 100.0))).collect()
 }
 

@@ -19,6 +19,8 @@ fn run(fmu: &std::path::Path, name: &str) -> Vec<Vec<f64>> {
     let mut cs = import.instantiate_cs("golden", false, true).expect("instantiate");
     cs.setup_experiment(None, 0.0, None).expect("setup");
     cs.enter_initialization_mode().expect("enter init");
+    // the golden traces are the paper's controller's (the default is hinf-2dof since issue 12)
+    cs.set_string(&[vr("control.kind")], &[std::ffi::CString::new("hinf").unwrap()]).expect("set control.kind");
     cs.exit_initialization_mode().expect("exit init");
     let reals: Vec<&str> = golden::COLUMNS.iter().copied().filter(|c| *c != "t" && *c != "saturated").collect();
     let vrs: Vec<u32> = reals.iter().map(|n| vr(n)).collect();

@@ -361,6 +361,16 @@ fn controller_note(p: &Params, file: Option<&Path>) -> String {
             "H∞ loop shaping (γ factor {}, order {}) + reference feed-forward through the nominal inverse, preview {} step(s), friction compensation {} N (hinf-2dof)",
             p.control.gamma_factor, p.control.order, p.control.ff_lead, p.control.friction_comp
         ),
+        (None, ControllerKind::Hinf2dofLearn) => format!(
+            "H∞ loop shaping (γ factor {}, order {}) + reference feed-forward (preview {} step(s), friction compensation {} N) + learning across breaths (gain {} %/(L/s), lead {} steps, Q σ {} s) (hinf-2dof-learn)",
+            p.control.gamma_factor,
+            p.control.order,
+            p.control.ff_lead,
+            p.control.friction_comp,
+            units::PERCENT_PER_LPS.from_si(p.control.learn_gain),
+            p.control.learn_lead,
+            p.control.learn_q_sigma
+        ),
         (None, ControllerKind::Pi) => "PI flow baseline".into(),
         (None, ControllerKind::Ideal) => "ideal (flow = reference)".into(),
     }

@@ -17,7 +17,12 @@ fn sim_backend_reproduces_the_golden_trace() {
     let path = dir.path().join("golden.csv");
     // One cycle more than the trace: the last cycle writes the safe command.
     let cycles = golden::STEPS as u64 + 1;
-    let p = run::prepare(&run::RunArgs::sim(cycles as f64 * 1e-3, path.clone())).unwrap();
+    // the golden trace is the paper's controller's (the default is hinf-2dof since issue 12)
+    let cfg = dir.path().join("hinf.toml");
+    std::fs::write(&cfg, "[control]\nkind = \"hinf\"\n").unwrap();
+    let args = run::RunArgs { config: Some(cfg), ..run::RunArgs::sim(cycles as f64 * 1e-3, path.clone()) };
+    let p = run::prepare(&args).unwrap();
+    assert_eq!(p.params.control.kind, testlung::params::ControllerKind::Hinf);
     assert_eq!(p.ctrl.ts(), 1e-3);
     assert_eq!(p.cycles, cycles);
     let r = run::execute_paced(p, &path, &run::supervisor::StopFlag::manual(), false, Some(1_000)).unwrap();

@@ -89,6 +89,12 @@ impl ReferenceFeedForward {
         }
     }
 
+    /// The set-point ĥ was last shifted to, m.
+    #[inline]
+    pub fn h_set(&self) -> f64 {
+        self.h_set
+    }
+
     /// The preview L, steps.
     pub fn lead(&self) -> u32 {
         self.lead

@@ -12,10 +12,11 @@
 //! [`loopshaping`] McFarlane–Glover H∞ design, [`reduction`] balanced
 //! reduction, [`discrete`] the sampled controller run in the loop, [`pi`] the
 //! paper's PI baseline, [`feedforward`] the reference feed-forward of the
-//! two-degree-of-freedom controller.
+//! two-degree-of-freedom controller, [`learning`] its learning across breaths.
 
 pub mod discrete;
 pub mod feedforward;
+pub mod learning;
 pub mod loopshaping;
 pub mod lti;
 pub mod pi;

@@ -609,6 +609,10 @@ impl Effort {
     pub fn breath_steps(&self) -> u64 {
         self.n
     }
+    /// Step of the coming sample within the current breath, 0 … N−1.
+    pub fn step_in_breath(&self) -> u64 {
+        self.j
+    }
 
     fn start_breath(&mut self, after_regular: bool) {
         let c = self.cfg;

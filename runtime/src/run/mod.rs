@@ -398,6 +398,9 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
             }
         };
         ctrl.set_feedforward(ff);
+        // the protocol's duty is the profile's alone: no reference feed-forward
+        // of the configured controller kind (hinf-2dof by default)
+        ctrl.set_reference_feedforward(None);
     }
     let mut supervisor = supervisor_config(&params, &rt.supervisor)?;
     let backend: Box<dyn Backend + Send> = match backend_kind {
