@@ -513,53 +513,60 @@ pub fn report_markdown(exp: Experiment, r: &dyn RunRecord, controller_note: &str
     s
 }
 
-/// The paper's method and the two-degree-of-freedom controller side by side
-/// (same rig, same noise seed), next to the paper's numbers: a Markdown
-/// section for the report.
-pub fn comparison_markdown(exp: Experiment, paper_run: &dyn RunRecord, two_dof: &dyn RunRecord) -> String {
-    let (a, b) = (paper_run.metrics(), two_dof.metrics());
+/// The paper's method and the improved controllers side by side (same rig,
+/// same noise seed), next to the paper's numbers: a Markdown section for the
+/// report. `improved`: (controller name, run) in column order, e.g.
+/// `hinf-2dof` and `hinf-2dof-learn`.
+pub fn comparison_markdown(exp: Experiment, paper_run: &dyn RunRecord, improved: &[(&str, &dyn RunRecord)]) -> String {
+    let mut runs: Vec<(&str, &Metrics)> = vec![("hinf (paper's method)", paper_run.metrics())];
+    runs.extend(improved.iter().map(|(n, r)| (*n, r.metrics())));
     let mut s = String::from(
         "\n## The paper's method and the two-degree-of-freedom controller\n\n\
          Same rig, same noise seed; `hinf` is the paper's H∞ loop shaping (the headline above), `hinf-2dof` adds the \
-         reference feed-forward through the nominal plant's inverse with friction compensation (docs/control-2dof.md).\n\n\
-         | metric | hinf (paper's method) | hinf-2dof | paper |\n|---|---|---|---|\n",
+         reference feed-forward through the nominal plant's inverse with friction compensation (docs/control-2dof.md), \
+         `hinf-2dof-learn` adds to that the learning across breaths (docs/control-learning.md).\n\n",
     );
+    s += "| metric |";
+    for (n, _) in &runs {
+        s += &format!(" {n} |");
+    }
+    s += " paper |\n|---|";
+    s += &"---|".repeat(runs.len() + 1);
+    s += "\n";
+    let line = |s: &mut String, name: &str, f: &dyn Fn(&Metrics) -> String, paper: &str| {
+        *s += &format!("| {name} |");
+        for (_, m) in &runs {
+            *s += &format!(" {} |", f(m));
+        }
+        *s += &format!(" {paper} |\n");
+    };
     let lps = |x: f64| format!("{:.4}", units::to_lps(x));
     let opt = |x: Option<f64>, f: &dyn Fn(f64) -> String| x.map_or("–".to_string(), f);
     let paper_rmse = match exp {
         Experiment::LungModel => paper::LUNG_FLOW_RMSE_LPS,
         Experiment::Replay => paper::REPLAY_FLOW_RMSE_LPS,
     };
-    s += &format!("| flow RMSE, measured vs reference (L/s) | {} | {} | {paper_rmse} |\n", lps(a.flow_rmse), lps(b.flow_rmse));
-    s += &format!(
-        "| flow RMSE, true plate flow vs noise-free reference (L/s) | {} | {} | – |\n",
-        opt(a.flow_true_rmse, &lps),
-        opt(b.flow_true_rmse, &lps)
-    );
-    s += &format!("| flow max abs error (L/s) | {} | {} | – |\n", lps(a.flow_max_error), lps(b.flow_max_error));
+    line(&mut s, "flow RMSE, measured vs reference (L/s)", &|m| lps(m.flow_rmse), &paper_rmse.to_string());
+    line(&mut s, "flow RMSE, true plate flow vs noise-free reference (L/s)", &|m| opt(m.flow_true_rmse, &lps), "–");
+    line(&mut s, "flow max abs error (L/s)", &|m| lps(m.flow_max_error), "–");
     if exp == Experiment::LungModel {
         let pct = |x: f64| format!("{:.2}", 100.0 * x);
         let sec = |x: f64| format!("{x:.4}");
-        s += &format!(
-            "| compliance relative error (%) | {} | {} | {} (magnitude) |\n",
-            opt(a.compliance_rel_error, &pct),
-            opt(b.compliance_rel_error, &pct),
-            paper::LUNG_COMPLIANCE_ERROR_PCT
+        line(
+            &mut s,
+            "compliance relative error (%)",
+            &|m| opt(m.compliance_rel_error, &pct),
+            &format!("{} (magnitude)", paper::LUNG_COMPLIANCE_ERROR_PCT),
         );
-        s += &format!(
-            "| inspiratory peak delay (s) | {} | {} | {} |\n",
-            opt(a.peak_delay_mean, &sec),
-            opt(b.peak_delay_mean, &sec),
-            paper::LUNG_PEAK_DELAY_S
-        );
-        s += &format!(
-            "| expiratory overshoot (%) | {} | {} | ≈{} |\n",
-            opt(a.overshoot_rel_mean, &|x| format!("{:.1}", 100.0 * x)),
-            opt(b.overshoot_rel_mean, &|x| format!("{:.1}", 100.0 * x)),
-            paper::LUNG_OVERSHOOT_PCT
+        line(&mut s, "inspiratory peak delay (s)", &|m| opt(m.peak_delay_mean, &sec), &paper::LUNG_PEAK_DELAY_S.to_string());
+        line(
+            &mut s,
+            "expiratory overshoot (%)",
+            &|m| opt(m.overshoot_rel_mean, &|x| format!("{:.1}", 100.0 * x)),
+            &format!("≈{}", paper::LUNG_OVERSHOOT_PCT),
         );
     }
-    s += &format!("| PWM saturation time (s) | {:.3} | {:.3} | – |\n", a.saturation_time, b.saturation_time);
+    line(&mut s, "PWM saturation time (s)", &|m| format!("{:.3}", m.saturation_time), "–");
     s
 }
 

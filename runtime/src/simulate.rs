@@ -503,8 +503,18 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     let mut report = experiment::report_markdown(exp, &run.summary, &note);
     if p.control.kind == ControllerKind::Hinf && a.controller_file.is_none() {
         // the improved controller on the same rig and noise seed, side by side (issue 12); streamed, nothing kept
-        let q = testlung::params::Params { control: testlung::params::ControlParams { kind: ControllerKind::Hinf2dof, ..p.control }, ..p.clone() };
-        report += &experiment::comparison_markdown(exp, &run.summary, &run_summary(&q)?);
+        let with = |kind| testlung::params::Params { control: testlung::params::ControlParams { kind, ..p.control }, ..p.clone() };
+        let two = run_summary(&with(ControllerKind::Hinf2dof))?;
+        let mut improved: Vec<(&str, &dyn testlung::experiment::RunRecord)> = vec![("hinf-2dof", &two)];
+        // the learning layer needs a breath period: the lung model's, not a replay's
+        let learn = match exp {
+            Experiment::LungModel => Some(run_summary(&with(ControllerKind::Hinf2dofLearn))?),
+            Experiment::Replay => None,
+        };
+        if let Some(l) = &learn {
+            improved.push(("hinf-2dof-learn", l));
+        }
+        report += &experiment::comparison_markdown(exp, &run.summary, &improved);
     }
     out!("{report}");
     let rp = a.out.join("report.md");

@@ -321,7 +321,12 @@ impl BreathLearning {
 
     #[cold]
     fn set_period(&mut self, n: u64) {
+        // the first period seen is no change of pattern
+        let first = self.n == 0 && self.refused.is_none() && self.learned == 0;
         self.forget();
+        if first {
+            self.forgotten -= 1;
+        }
         match self.admissible(n) {
             Ok(()) => {
                 self.n = n as usize;
