@@ -26,7 +26,7 @@ pub struct CommonArgs {
     /// TOML configuration (keys as in `testlung config`); applied over the run's defaults.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
-    /// Controller: hinf (default, the paper's, synthesized), hinf-2dof (the same + reference feed-forward and friction compensation), pi (the paper's baseline), ideal (flow = reference).
+    /// Controller: hinf-2dof (default: the paper's H∞ + reference feed-forward and friction compensation), hinf-2dof-learn (the same + learning across breaths), hinf (the paper's, synthesized; the paper experiments' headline), pi (the paper's baseline), ideal (flow = reference).
     #[arg(long, value_name = "KIND")]
     pub controller: Option<String>,
     /// A controller written by `testlung synthesize` (overrides --controller).

@@ -379,6 +379,20 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
             build_controller(&params)?
         }
     };
+    if backend_kind != BackendKind::Sim
+        && experiment != Experiment::Identification
+        && params.control.kind.is_two_dof()
+        && params.control.friction_comp == testlung::params::ControlParams::default().friction_comp
+    {
+        // hinf-2dof's default F̂_c is the virtual rig's; an over-compensation is worse
+        // than none (robustness table, friction 0 N), so say so on hardware
+        notes.push(format!(
+            "{}: control.friction_comp = {} N is the virtual rig's default, not this rig's: identify the friction with \
+             `testlung identify --fit friction` (it writes params.toml; run with --config params.toml), or set control.friction_comp = 0",
+            params.control.kind.name(),
+            params.control.friction_comp
+        ));
+    }
     let mut ctrl = ControlStep::new(&params, reference, controller)?;
     if !params.scenario.is_empty() {
         let sc = testlung::scenario::Scenario::load(std::path::Path::new(&params.scenario), &params)?;
