@@ -42,7 +42,9 @@ fn bench(c: &mut Criterion) {
         Err(e) => panic!("{e}"),
     };
     two_rk4.force_rk4(true);
-    let mut cl = match ClosedLoop::from_params(&Params::default()) {
+    // the paper's controller, pinned (the default is hinf-2dof since issue 12)
+    let hinf = || Params { control: testlung::params::ControlParams { kind: testlung::params::ControllerKind::Hinf, ..Default::default() }, ..Params::default() };
+    let mut cl = match ClosedLoop::from_params(&hinf()) {
         Ok(cl) => cl,
         Err(e) => panic!("{e}"),
     };
@@ -55,7 +57,7 @@ fn bench(c: &mut Criterion) {
     // the closed loop (H∞ + virtual rig) with a library patient in it: the
     // wired path, one step
     let mut cl_two = {
-        let mut p = Params::default();
+        let mut p = hinf();
         for s in ["rig.size=adult", "patient=two_compartment", "lung.k2=4", "reference.volume_check=false"] {
             if let Err(e) = testlung::config::set_override(&mut p, s) {
                 panic!("{e}");
@@ -72,7 +74,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("preset_300s");
     g.sample_size(10);
     for name in ["paper", "normal_adult", "copd", "ards_severe", "two_compartment"] {
-        let mut p = Params::default();
+        let mut p = hinf();
         for s in [format!("rig.size={}", if name == "paper" { "paper" } else { "adult" }), format!("patient={name}")] {
             if let Err(e) = testlung::config::set_override(&mut p, &s) {
                 panic!("{e}");

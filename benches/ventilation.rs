@@ -56,7 +56,9 @@ fn bench(c: &mut Criterion) {
     // The on-line analysis inside the closed loop (the FMU's breath_*
     // outputs): the default loop's step with the analysis on and off, side
     // by side, alternating, and the analyzer alone on the loop's own stream.
-    let p = testlung::params::Params::default();
+    // the paper's controller, pinned (the default is hinf-2dof since issue 12)
+    let mut p = testlung::params::Params::default();
+    p.control.kind = testlung::params::ControllerKind::Hinf;
     let mut g = c.benchmark_group("online");
     let mut on = testlung::closed_loop::ClosedLoop::from_params(&p).unwrap();
     let mut off = on.clone();

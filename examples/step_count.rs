@@ -9,8 +9,9 @@
 //!
 //! Instructions per step = (Ir(STEPS₂) − Ir(STEPS₁)) / (STEPS₂ − STEPS₁),
 //! which removes the set-up (synthesis, tables). CASE is one of
-//! `closed_loop_step` (the paper's lung; `closed_loop_step_no_breath_analysis`
-//! the same with the on-line breath analysis off), `closed_loop_step_rohrer_two_paper`
+//! `closed_loop_step` (the paper's lung and controller `hinf`; `closed_loop_step_no_breath_analysis`
+//! the same with the on-line breath analysis off; `closed_loop_step_2dof`,
+//! `closed_loop_step_2dof_learn` with `hinf-2dof`, `hinf-2dof-learn`), `closed_loop_step_rohrer_two_paper`
 //! (the `two_compartment` preset with Rohrer K2 4, adult rig, as the
 //! criterion bench `patient_step`), `patient_rohrer_two_paper` (the patient
 //! alone; `_rk4`: every step through RK4, the scheme before), or `preset:NAME` (a closed loop with that preset).
@@ -24,8 +25,11 @@ use testlung::patient::*;
 #[path = "../benches/support/patient_cases.rs"]
 mod patient_cases;
 
+/// The loop of `overrides` on the paper's controller (`hinf`, pinned: the
+/// default is `hinf-2dof` since issue 12; an override may change it).
 fn closed_loop(overrides: &[String]) -> Result<ClosedLoop, String> {
     let mut p = Params::default();
+    p.control.kind = testlung::params::ControllerKind::Hinf;
     for s in overrides {
         testlung::config::set_override(&mut p, s).map_err(|e| e.to_string())?;
     }
@@ -52,6 +56,8 @@ fn main() -> Result<(), String> {
         other => {
             let ov: Vec<String> = match other {
                 "closed_loop_step" | "closed_loop_step_no_breath_analysis" => vec![],
+                "closed_loop_step_2dof" => vec!["control.kind=hinf-2dof".to_string()],
+                "closed_loop_step_2dof_learn" => vec!["control.kind=hinf-2dof-learn".to_string()],
                 "closed_loop_step_rohrer_two_paper" => {
                     ["rig.size=adult", "patient=two_compartment", "lung.k2=4", "reference.volume_check=false"].iter().map(|s| s.to_string()).collect()
                 }

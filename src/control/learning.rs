@@ -211,6 +211,9 @@ pub struct BreathLearning {
     /// The refusal of the current period, if any (the layer then idles).
     #[serde(default)]
     pub refused: Option<String>,
+    /// The period refused (not retried every step).
+    #[serde(default)]
+    refused_period: Option<u64>,
     /// The convergence check's result.
     pub convergence: Convergence,
 }
@@ -235,6 +238,7 @@ impl BreathLearning {
             learned: 0,
             forgotten: 0,
             refused: None,
+            refused_period: None,
             convergence,
         }
     }
@@ -291,7 +295,7 @@ impl BreathLearning {
             self.next = None;
             return;
         };
-        if n as usize != self.n {
+        if n as usize != self.n && self.refused_period != Some(n) {
             self.set_period(n);
         }
         if self.n == 0 {
@@ -335,12 +339,14 @@ impl BreathLearning {
                 self.e.clear();
                 self.e.resize(self.n, 0.0);
                 self.refused = None;
+                self.refused_period = None;
             }
             Err(err) => {
                 self.n = 0;
                 self.u = Vec::new();
                 self.e = Vec::new();
                 self.refused = Some(err.to_string());
+                self.refused_period = Some(n);
             }
         }
     }
@@ -487,5 +493,17 @@ mod tests {
         // a new period forgets
         l.record(Some((0, 10)), 1.0);
         assert!(l.learned_duty().iter().all(|x| *x == 0.0) && l.learned_duty().len() == 10);
+        assert_eq!(l.forgotten, 1);
+        // a period beyond the memory idles, refused once (not every step)
+        let big = MAX_PERIOD_STEPS + 1;
+        for i in 0..5 {
+            l.record(Some((i, big)), 1.0);
+        }
+        assert_eq!(l.forgotten, 2);
+        assert!(l.refused.as_deref().is_some_and(|r| r.contains("effort.rate")), "{:?}", l.refused);
+        assert_eq!(l.duty(Some((0, big))), 0.0);
+        // and a period it can hold learns again
+        l.record(Some((0, 8)), 1.0);
+        assert!(l.refused.is_none() && l.learned_duty().len() == 8);
     }
 }
