@@ -329,6 +329,12 @@ pub struct ControlStep {
     schedule: HeightSchedule,
     controller: AnyController,
     ff: FeedForward,
+    /// The measured-signal feed-forward of the manual steps (the runtime's
+    /// arming ramp): the paper's loop, without the pressure term that
+    /// `hinf-2dof` switches on with its reference feed-forward (which the
+    /// manual steps do not run). Equal to `ff` unless two-degree-of-freedom.
+    #[serde(default = "FeedForward::zero")]
+    ff_manual: FeedForward,
     duty_limit: f64,
     /// Working range of the plate, m (set-points must lie inside).
     h_lo: f64,
@@ -400,6 +406,7 @@ impl ControlStep {
             schedule,
             controller,
             ff: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward || two_dof),
+            ff_manual: FeedForward::new(&params.plant, rp, params.control.pressure_feedforward),
             duty_limit: rp.duty_limit,
             h_lo: rp.h_min_safe(),
             h_hi: rp.h_max_safe(),
@@ -505,6 +512,7 @@ impl ControlStep {
     /// identification protocol on a rig that applies the virtual terms itself).
     pub fn set_feedforward(&mut self, ff: FeedForward) {
         self.ff = ff;
+        self.ff_manual = ff;
     }
 
     /// Step Ts, s.
@@ -539,12 +547,12 @@ impl ControlStep {
     /// feedback on `e = r − y` plus the feed-forward, saturated by
     /// [`saturate_duty`]; nothing in ideal mode.
     #[inline]
-    fn command_for(&self, meas: &Sensors, h_ref: f64, r: LungOutput, u_ref: f64) -> Command {
+    fn command_for(&self, ff: &FeedForward, meas: &Sensors, h_ref: f64, r: LungOutput, u_ref: f64) -> Command {
         let e = [h_ref - meas.h_m, r.flow - meas.flow_m3ps];
         let (u_demand, u, saturated) = if self.is_ideal() {
             (0.0, 0.0, false)
         } else {
-            let d = self.controller.output(e) + self.ff.duty(meas) + u_ref;
+            let d = self.controller.output(e) + ff.duty(meas) + u_ref;
             let (u, sat) = saturate_duty(d, self.duty_limit);
             (d, u, sat)
         };
@@ -571,11 +579,11 @@ impl ControlStep {
     fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
-            None => (self.command_for(meas, h_ref, r, 0.0), 0.0),
+            None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0),
             Some(f) => {
                 let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref);
                 let u_learn = self.learn.as_ref().map_or(0.0, |l| l.duty(ph));
-                (self.command_for(meas, h_ref, r, u + u_learn), h_next)
+                (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next)
             }
         }
     }
@@ -633,7 +641,7 @@ impl ControlStep {
     /// Used by the runtime's arming phase, which ramps the plate into its
     /// working range before the run proper starts.
     pub fn step_manual(&mut self, meas: &Sensors, h_ref: f64, flow_ref: f64) -> Command {
-        let c = self.command_for(meas, h_ref, LungOutput { flow: flow_ref, ..LungOutput::default() }, 0.0);
+        let c = self.command_for(&self.ff_manual, meas, h_ref, LungOutput { flow: flow_ref, ..LungOutput::default() }, 0.0);
         self.controller.update(c.e);
         c
     }

@@ -279,6 +279,9 @@ fn run_constant_reports_progress_every_10000_steps_and_at_the_end() {
 fn set_feedforward_replaces_the_feed_forward() {
     let mut p = params();
     p.rig.gravity = 9.81;
+    // the measured-signal feed-forward alone: not the reference feed-forward
+    // the default kind (hinf-2dof since issue 12) adds
+    p.control.kind = ControllerKind::Hinf;
     let pi = AnyController::Pi(PiController::new(100.0, 50.0, 1e-3));
     let mut cs = ControlStep::new(&p, replay(vec![2e-3; 10]), pi).unwrap();
     let meas = Sensors { flow_m3ps: 2e-3, h_m: cs.h_ref_now(), ..Sensors::default() };

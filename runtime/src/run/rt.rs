@@ -216,7 +216,12 @@ pub struct LoopSettings {
 /// check stays). Arming ends when the ramp has arrived and the measured
 /// height is inside the working range within 1 mm of h*; then the run proper
 /// starts — the lung model's clock starts at that cycle. It is a safe stop
-/// if this takes longer than `arm_timeout_cycles`.
+/// if this takes longer than `arm_timeout_cycles`. The ramp runs the
+/// feedback with the paper's measured-signal feed-forward
+/// (`ControlStep::step_manual`): `hinf-2dof`'s reference feed-forward and its
+/// bellow-pressure term start with the run proper (with the pressure term but
+/// without the inverse's spring force the plate stuck 1.2 mm short of h* on
+/// the default virtual rig, `runtime/tests/run_hw.rs`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arming {
     h_cmd: f64,
