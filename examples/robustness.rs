@@ -1,6 +1,6 @@
-//! The robustness table of the README (issue 12): `hinf` and `hinf-2dof` on
+//! The robustness table of the README (issue 12): `hinf`, `hinf-2dof` and `hinf-2dof-learn` on
 //! the cells of [`testlung::robustness`], each cell's sampled-loop spectral
-//! radius and both controllers' scores, as Markdown on stdout.
+//! radius and the three controllers' scores, as Markdown on stdout.
 //!
 //! `cargo run --release --example robustness [-- SECONDS]` (default 300 s
 //! per lung-model run); `scripts/robustness.sh` runs it.

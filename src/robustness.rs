@@ -1,5 +1,7 @@
 //! The robustness table of the controllers (README, issue 12): the paper's
-//! `hinf` and the two-degree-of-freedom `hinf-2dof` on rigs that differ from
+//! `hinf`, the two-degree-of-freedom `hinf-2dof` and `hinf-2dof-learn` (the
+//! learning across breaths on top, a feed-forward within a breath, so the
+//! same ρ) on rigs that differ from
 //! the design model, each cell's sampled loop checked for stability and its
 //! lung-model run scored.
 //!
@@ -94,6 +96,9 @@ pub struct Row {
     pub rho: f64,
     pub hinf: Scores,
     pub two_dof: Scores,
+    /// `hinf-2dof-learn` (on the replay cell, which has no breath period, it
+    /// learns nothing and equals `hinf-2dof`).
+    pub learn: Scores,
 }
 
 /// The cells of the module doc as (name, parameters); `duration` s per run,
@@ -146,16 +151,19 @@ pub enum RobustnessError {
     Synthesis(#[from] SynthesisError),
 }
 
-/// Run every cell with both controllers (same rig, same noise seed).
+/// Run every cell with the three controllers (same rig, same noise seed).
 pub fn table(duration: f64, replay_file: &str) -> Result<Vec<Row>, RobustnessError> {
     let mut rows = Vec::new();
     for (cell, p) in cells(duration, replay_file)? {
         let rho = spectral_radius(&p, p.rig.delay_steps as usize)?;
         let mut q = p.clone();
         q.control.kind = ControllerKind::Hinf2dof;
+        let mut l = p.clone();
+        l.control.kind = ControllerKind::Hinf2dofLearn;
         let a = experiment::run(&p, &mut |_, _| {})?;
         let b = experiment::run(&q, &mut |_, _| {})?;
-        rows.push(Row { cell, rho, hinf: Scores::of(&a.metrics), two_dof: Scores::of(&b.metrics) });
+        let c = experiment::run(&l, &mut |_, _| {})?;
+        rows.push(Row { cell, rho, hinf: Scores::of(&a.metrics), two_dof: Scores::of(&b.metrics), learn: Scores::of(&c.metrics) });
     }
     Ok(rows)
 }
@@ -164,23 +172,27 @@ pub fn table(duration: f64, replay_file: &str) -> Result<Vec<Row>, RobustnessErr
 pub fn markdown(rows: &[Row]) -> String {
     let opt = |x: Option<f64>, d: usize| x.map_or("–".to_string(), |v| format!("{v:.d$}"));
     let mut s = String::from(
-        "| cell | ρ (sampled loop) | stable | RMSE hinf / 2dof (L/s) | true-flow RMSE hinf / 2dof (L/s) | compliance error hinf / 2dof (%) | peak delay hinf / 2dof (ms) |\n\
+        "| cell | ρ (sampled loop) | stable | RMSE hinf / 2dof / learn (L/s) | true-flow RMSE hinf / 2dof / learn (L/s) | compliance error hinf / 2dof / learn (%) | peak delay hinf / 2dof / learn (ms) |\n\
          |---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {:.6} | {} | {:.4} / {:.4} | {:.4} / {:.4} | {} / {} | {} / {} |\n",
+            "| {} | {:.6} | {} | {:.4} / {:.4} / {:.4} | {:.4} / {:.4} / {:.4} | {} / {} / {} | {} / {} / {} |\n",
             r.cell,
             r.rho,
             if r.rho < 1.0 { "yes" } else { "**no**" },
             r.hinf.rmse_lps,
             r.two_dof.rmse_lps,
+            r.learn.rmse_lps,
             r.hinf.true_rmse_lps,
             r.two_dof.true_rmse_lps,
+            r.learn.true_rmse_lps,
             opt(r.hinf.compliance_pct, 2),
             opt(r.two_dof.compliance_pct, 2),
+            opt(r.learn.compliance_pct, 2),
             opt(r.hinf.peak_delay_ms, 1),
             opt(r.two_dof.peak_delay_ms, 1),
+            opt(r.learn.peak_delay_ms, 1),
         );
     }
     s
