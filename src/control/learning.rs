@@ -363,16 +363,23 @@ impl BreathLearning {
         for (w, u) in self.e.iter_mut().zip(&self.u) {
             *w = *u + self.gain * *w;
         }
-        let mut sum = 0.0;
-        for i in 0..n {
-            let mut acc = self.q[0] * self.e[i];
-            for (k, qk) in self.q.iter().enumerate().skip(1) {
-                // k < n/2 ([`BreathLearning::admissible`])
-                acc += qk * (self.e[(i + k) % n] + self.e[(i + n - k) % n]);
-            }
-            self.u[i] = acc;
-            sum += acc;
+        // u = Q w, accumulated tap by tap over the whole breath (the same
+        // additions per sample, in the same order, as Σ_k per sample; this
+        // order lets the interior, where no index wraps, vectorize)
+        let (w, u) = (&self.e, &mut self.u);
+        for (ui, wi) in u.iter_mut().zip(w.iter()) {
+            *ui = self.q[0] * wi;
         }
+        for (k, &qk) in self.q.iter().enumerate().skip(1) {
+            // k < n/2 ([`BreathLearning::admissible`])
+            for i in (0..k).chain(n - k..n) {
+                u[i] += qk * (w[(i + k) % n] + w[(i + n - k) % n]);
+            }
+            for ((ui, a), b) in u[k..n - k].iter_mut().zip(&w[2 * k..]).zip(&w[..n - 2 * k]) {
+                *ui += qk * (a + b);
+            }
+        }
+        let sum: f64 = u.iter().fold(0.0, |s, x| s + x);
         let mean = sum / n as f64;
         let lim = self.limit;
         for u in &mut self.u {
@@ -458,6 +465,40 @@ mod tests {
                 assert!((got - want).norm() <= 1e-9 * want.norm(), "delay {delay}, {hz} Hz: {got} vs {want}");
             }
         }
+    }
+
+    /// The tap-by-tap Q of the update against the plain circular
+    /// convolution Σ_m q_|m| w((i+m) mod N), sample by sample, bit for bit
+    /// (the same additions in the same order), on a 50-sample breath with a
+    /// 7-tap kernel and a lead of 3.
+    #[test]
+    fn update_matches_the_plain_circular_convolution() {
+        let c = ControlParams { learn_gain: 3.0, learn_lead: 3, learn_q_sigma: 2.0, ..ControlParams::default() };
+        let mut l = BreathLearning::new(&c, 1.0, 1e9, Convergence { rho: 0.5, at_hz: 0.0 });
+        let n = 50usize;
+        let e: Vec<f64> = (0..n).map(|i| ((i * 37 % 11) as f64 - 5.0) * 0.1 + (i as f64 * 0.3).sin()).collect();
+        for (i, x) in e.iter().enumerate() {
+            l.record(Some((i as u64, n as u64)), *x);
+        }
+        let q = q_kernel(2.0, 1.0);
+        assert_eq!(q.len(), 7);
+        let w: Vec<f64> = (0..n).map(|i| 0.0 + 3.0 * e[(i + 3) % n]).collect();
+        let mut want: Vec<f64> = (0..n)
+            .map(|i| {
+                let mut acc = q[0] * w[i];
+                for (k, qk) in q.iter().enumerate().skip(1) {
+                    acc += qk * (w[(i + k) % n] + w[(i + n - k) % n]);
+                }
+                acc
+            })
+            .collect();
+        let mut sum = 0.0;
+        for x in &want {
+            sum += x;
+        }
+        let mean = sum / n as f64;
+        want.iter_mut().for_each(|x| *x -= mean);
+        assert_eq!(l.learned_duty(), &want[..]);
     }
 
     /// The batch update by hand on a 8-sample period with Q = 1: w = u + γ e
