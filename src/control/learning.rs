@@ -38,8 +38,16 @@
 //! removed). [`check`] evaluates it on [`CHECK_POINTS`] log-spaced
 //! frequencies of that band and the build refuses ρ ≥ 1 naming the keys.
 //!
-//! **Safety.** Memory: two buffers of one period (u, e), at most
-//! [`MAX_PERIOD_STEPS`] samples each; a longer breath is refused. The
+//! **Cost.** The next trial's table is computed during the trial: at step i,
+//! w(i − n) and, once its window of 2M + 1 samples is complete,
+//! u_{j+1}(i − n − M) (2M + 1 multiply-adds); at the trial's last step the
+//! 2M + n entries whose window wraps around the breath, the mean and the
+//! swap of the tables (callgrind, docs/control-learning.md §1: ≈470
+//! instructions per step more than hinf-2dof, ≈96 000 at a breath's end).
+//!
+//! **Safety.** Memory: three buffers of one period (u_j, u_{j+1}, w) and n
+//! samples of error, at most [`MAX_PERIOD_STEPS`] samples each; a longer
+//! breath is refused. The
 //! layer learns only from a complete, undisturbed trial: a phase that does
 //! not follow the previous one (a retune moves the phase), a set-point
 //! step of h* inside the trial, or a reference without a period (replay, a
@@ -58,8 +66,8 @@ use crate::control::synthesis::plant_ss;
 use crate::params::{ControlParams, PlantParams};
 use crate::units;
 
-/// Longest breath the layer learns, steps (60 s at 1 ms): its two buffers
-/// then hold 2 × 60 000 f64, 960 kB.
+/// Longest breath the layer learns, steps (60 s at 1 ms): its three buffers
+/// then hold 3 × 60 000 f64, 1.44 MB.
 pub const MAX_PERIOD_STEPS: u64 = 60_000;
 
 /// Frequencies at which [`check`] evaluates the condition.
@@ -79,7 +87,7 @@ pub enum LearningError {
     /// The Q-filter is wider than half the breath.
     #[error(
         "hinf-2dof-learn: control.learn_q_sigma = {sigma_s} s makes the Q-filter {taps} steps wide, more than half the breath of {period} steps \
-         (effort.rate = {rate_per_min} /min); allowed: 2·⌈3σ/Ts⌉ + 1 ≤ N/2"
+         less control.learn_lead (effort.rate = {rate_per_min} /min); allowed: 2·(2·⌈3σ/Ts⌉ + 1) + n ≤ N"
     )]
     FilterTooWide { sigma_s: f64, taps: usize, period: u64, rate_per_min: f64 },
     /// The breath is longer than the layer's memory.
@@ -195,10 +203,17 @@ pub struct BreathLearning {
     limit: f64,
     /// Period the buffers hold (0: none yet, or refused).
     n: usize,
-    /// u_j(i), duty.
+    /// u_j(i), duty: the table played in this trial.
     u: Vec<f64>,
-    /// e_j(i), m³/s.
-    e: Vec<f64>,
+    /// u_{j+1}(i) before the mean is removed, filled during the trial.
+    u_next: Vec<f64>,
+    /// w(i) = u_j(i) + γ e_j(i + n), filled during the trial.
+    w: Vec<f64>,
+    /// e_j(0 … n−1), m³/s: the error the last n entries of w wrap to.
+    e_head: Vec<f64>,
+    /// Every error of the trial finite.
+    #[serde(default)]
+    finite: bool,
     /// Phase expected next (None: waiting for a breath start).
     next: Option<usize>,
     /// Samples of the current trial recorded in phase order.
@@ -231,7 +246,10 @@ impl BreathLearning {
             limit,
             n: 0,
             u: Vec::new(),
-            e: Vec::new(),
+            u_next: Vec::new(),
+            w: Vec::new(),
+            e_head: Vec::new(),
+            finite: true,
             next: None,
             filled: 0,
             clean: true,
@@ -250,7 +268,7 @@ impl BreathLearning {
             return Err(LearningError::PeriodTooLong { period: n, max: MAX_PERIOD_STEPS, rate_per_min, ts: self.ts });
         }
         let taps = 2 * (self.q.len() - 1) + 1;
-        if 2 * taps > n as usize {
+        if 2 * taps + self.lead > n as usize {
             return Err(LearningError::FilterTooWide { sigma_s: self.sigma, taps, period: n, rate_per_min });
         }
         Ok(())
@@ -285,10 +303,13 @@ impl BreathLearning {
         self.clean = false;
     }
 
-    /// Record the flow error `e` (m³/s) of the step with phase `ph`; after a
-    /// complete, undisturbed trial, compute the next trial's duty (module
-    /// doc). A new period forgets (and resizes the buffers: the only
-    /// allocation, when the period grows).
+    /// Record the flow error `e` (m³/s) of the step with phase `ph` and do
+    /// this step's share of the next trial's table: w(i − n) and, once its
+    /// window is complete, u_{j+1}(i − n − M) (2M + 1 multiply-adds per step);
+    /// after a complete, undisturbed trial the few entries whose window wraps,
+    /// the mean, and the swap (module doc; no allocation). A new period
+    /// forgets (and resizes the buffers: the only allocation, when the period
+    /// grows).
     #[inline]
     pub fn record(&mut self, ph: Phase, e: f64) {
         let Some((i, n)) = ph else {
@@ -305,22 +326,61 @@ impl BreathLearning {
         if i == 0 {
             self.filled = 0;
             self.clean = true;
+            self.finite = true;
             self.next = Some(0);
         }
         if self.next != Some(i) {
             self.next = None;
             return;
         }
-        self.e[i] = e;
+        self.finite &= e.is_finite();
         self.filled += 1;
+        let (lead, m) = (self.lead, self.q.len() - 1);
+        if i < lead {
+            self.e_head[i] = e;
+        } else {
+            let k = i - lead;
+            self.w[k] = self.u[k] + self.gain * e;
+            // the window of k − M is complete and does not wrap
+            if k >= 2 * m {
+                self.filter_interior(k - m);
+            }
+        }
         if i + 1 == self.n {
-            if self.filled == self.n && self.clean && e.is_finite() {
-                self.update();
+            if self.filled == self.n && self.clean && self.finite {
+                self.finish();
             }
             self.next = Some(0);
         } else {
             self.next = Some(i + 1);
         }
+    }
+
+    /// [`BreathLearning::filter_at`] for M ≤ i < N − M (no index wraps):
+    /// the same operations in the same order, without the modulo.
+    #[inline]
+    fn filter_interior(&mut self, i: usize) {
+        let m = self.q.len() - 1;
+        let win = &self.w[i - m..=i + m];
+        let mut acc = self.q[0] * win[m];
+        // k = 1 … M: (w(i+k), w(i−k), q_k)
+        for ((a, b), qk) in win[m + 1..].iter().zip(win[..m].iter().rev()).zip(&self.q[1..]) {
+            acc += qk * (a + b);
+        }
+        self.u_next[i] = acc;
+    }
+
+    /// u_next(i) = q_0 w(i) + Σ_k q_k (w(i+k) + w(i−k)), indices mod N.
+    #[inline]
+    fn filter_at(&mut self, i: usize) {
+        let n = self.n;
+        let w = &self.w;
+        let mut acc = self.q[0] * w[i];
+        for (k, qk) in self.q.iter().enumerate().skip(1) {
+            // k < N/2 ([`BreathLearning::admissible`])
+            acc += qk * (w[(i + k) % n] + w[(i + n - k) % n]);
+        }
+        self.u_next[i] = acc;
     }
 
     #[cold]
@@ -334,57 +394,48 @@ impl BreathLearning {
         match self.admissible(n) {
             Ok(()) => {
                 self.n = n as usize;
-                self.u.clear();
-                self.u.resize(self.n, 0.0);
-                self.e.clear();
-                self.e.resize(self.n, 0.0);
+                for b in [&mut self.u, &mut self.u_next, &mut self.w] {
+                    b.clear();
+                    b.resize(self.n, 0.0);
+                }
+                self.e_head.clear();
+                self.e_head.resize(self.lead, 0.0);
                 self.refused = None;
                 self.refused_period = None;
             }
             Err(err) => {
                 self.n = 0;
                 self.u = Vec::new();
-                self.e = Vec::new();
+                self.u_next = Vec::new();
+                self.w = Vec::new();
+                self.e_head = Vec::new();
                 self.refused = Some(err.to_string());
                 self.refused_period = Some(n);
             }
         }
     }
 
-    /// The batch update at the end of a trial (module doc); in place, no
-    /// allocation: e becomes w, then u = Q w − mean, limited.
+    /// The end of a complete, undisturbed trial: the last n entries of w
+    /// (their error is the trial's first n, the breath repeating), the
+    /// entries of u_next whose window wraps (M at the start, M + n at the
+    /// end), the breath mean removed, the limit, and u_{j+1} becomes the
+    /// table. (2M + n)(2M + 1) + 2N operations, once per breath.
     #[cold]
-    fn update(&mut self) {
-        let n = self.n;
-        if self.e.iter().any(|x| !x.is_finite()) {
-            return;
+    fn finish(&mut self) {
+        let (n, lead, m) = (self.n, self.lead, self.q.len() - 1);
+        for (k, e) in (n - lead..n).zip(0..lead) {
+            self.w[k] = self.u[k] + self.gain * self.e_head[e];
         }
-        self.e.rotate_left(self.lead % n);
-        for (w, u) in self.e.iter_mut().zip(&self.u) {
-            *w = *u + self.gain * *w;
+        for i in (0..m).chain(n - m - lead..n) {
+            self.filter_at(i);
         }
-        // u = Q w, accumulated tap by tap over the whole breath (the same
-        // additions per sample, in the same order, as Σ_k per sample; this
-        // order lets the interior, where no index wraps, vectorize)
-        let (w, u) = (&self.e, &mut self.u);
-        for (ui, wi) in u.iter_mut().zip(w.iter()) {
-            *ui = self.q[0] * wi;
-        }
-        for (k, &qk) in self.q.iter().enumerate().skip(1) {
-            // k < n/2 ([`BreathLearning::admissible`])
-            for i in (0..k).chain(n - k..n) {
-                u[i] += qk * (w[(i + k) % n] + w[(i + n - k) % n]);
-            }
-            for ((ui, a), b) in u[k..n - k].iter_mut().zip(&w[2 * k..]).zip(&w[..n - 2 * k]) {
-                *ui += qk * (a + b);
-            }
-        }
-        let sum: f64 = u.iter().fold(0.0, |s, x| s + x);
+        let sum: f64 = self.u_next.iter().fold(0.0, |s, x| s + x);
         let mean = sum / n as f64;
         let lim = self.limit;
-        for u in &mut self.u {
+        for u in &mut self.u_next {
             *u = (*u - mean).max(-lim).min(lim);
         }
+        std::mem::swap(&mut self.u, &mut self.u_next);
         self.learned += 1;
     }
 }
