@@ -215,3 +215,76 @@ fn the_learning_is_a_feedforward_within_a_breath() {
     }
     assert!(worst <= 1e-12, "duty difference depends on the measurements by {worst}");
 }
+
+/// The convergence condition with the default keys holds not only on the
+/// nominal plant it is checked on but on every rig of the robustness grid
+/// (m, d, k each ×0.8, ×1, ×1.2, delay 0, 1 and 3 steps: the process
+/// sensitivity of the rig's plate with the nominal design's controller);
+/// the worst ρ is printed.
+#[test]
+fn the_default_keys_converge_on_the_robustness_grid() {
+    use testlung::control::learning::{process_sensitivity, q_kernel};
+    let p = params(ControllerKind::Hinf2dofLearn);
+    let AnyController::Hinf(k) = build_controller(&p).unwrap() else { panic!("hinf") };
+    let q = q_kernel(p.control.learn_q_sigma, p.sim.ts);
+    let mut worst = (0.0f64, String::new());
+    for sm in [0.8, 1.0, 1.2] {
+        for sd in [0.8, 1.0, 1.2] {
+            for sk in [0.8, 1.0, 1.2] {
+                for delay in [0usize, 1, 3] {
+                    let mut rig = p.plant;
+                    rig.mass *= sm;
+                    rig.damping *= sd;
+                    rig.stiffness *= sk;
+                    let ps = process_sensitivity(&rig, &k, delay).unwrap();
+                    // the harmonics of the default breath (4000 steps) up to Nyquist
+                    for h in 1..=2000 {
+                        let th = 2.0 * std::f64::consts::PI * h as f64 / 4000.0;
+                        let pz = ps.freq_resp(th / p.sim.ts).unwrap()[(1, 0)];
+                        let qz = testlung::control::learning::q_response(&q, th);
+                        let one = testlung::control::lti::C64::new(1.0, 0.0);
+                        let r = qz.abs() * (one - testlung::control::lti::C64::from_polar(p.control.learn_gain, th * p.control.learn_lead as f64) * pz).norm();
+                        if r > worst.0 {
+                            worst = (r, format!("m ×{sm}, d ×{sd}, k ×{sk}, delay {delay}, harmonic {h} ({:.2} Hz)", h as f64 / 4.0));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("worst ρ over the grid: {:.6} at {}", worst.0, worst.1);
+    assert!(worst.0 < 1.0, "ρ = {} at {}", worst.0, worst.1);
+}
+
+/// A library patient (the continuous effort shape) whose breaths repeat is
+/// learned over its configured period, and the error falls (without sensor
+/// noise: with it, this patient's error is the noise's, 0.0180 vs 0.0180
+/// L/s, measured); the same with
+/// breath-to-breath variability has no period: nothing is learned, the run
+/// is hinf-2dof's.
+#[test]
+fn a_library_patient_is_learned_only_when_its_breaths_repeat() {
+    let run = |extra: &[&str], kind| {
+        let mut p = params(kind);
+        // the repeating error alone (no sensor noise or offset), as above
+        (p.rig.noise_h, p.rig.noise_flow, p.rig.noise_p, p.rig.flow_offset) = (0.0, 0.0, 0.0, 0.0);
+        for s in ["effort.shape=continuous"].iter().chain(extra) {
+            testlung::config::set_override(&mut p, s).unwrap();
+        }
+        let mut cl = ClosedLoop::from_params(&p).unwrap();
+        assert!(matches!(cl.control().reference(), testlung::reference::FlowReference::Patient(_)));
+        let flows: Vec<f64> = (0..12 * 4000).map(|_| cl.step(p.sim.p_aw)).map(|s| s.flow - s.flow_ref).collect();
+        (cl.control().learning().map_or(0, |l| l.learned), cl.control().reference().learning_phase(), flows)
+    };
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let (learned, ph, e) = run(&[], ControllerKind::Hinf2dofLearn);
+    assert_eq!(ph.map(|x| x.1), Some(4000), "the configured period");
+    assert!(learned >= 10, "learned from {learned} breaths");
+    let (_, _, f) = run(&[], ControllerKind::Hinf2dof);
+    eprintln!("continuous effort, breaths 9–12: learn {} vs hinf-2dof {} L/s", units::to_lps(rms(&e[32000..])), units::to_lps(rms(&f[32000..])));
+    assert!(rms(&e[32000..]) < 0.9 * rms(&f[32000..]));
+    let (learned, ph, e) = run(&["effort.cv_rate=10"], ControllerKind::Hinf2dofLearn);
+    assert_eq!((learned, ph), (0, None), "variability: no period, nothing learned");
+    let (_, _, f) = run(&["effort.cv_rate=10"], ControllerKind::Hinf2dof);
+    assert_eq!(e, f, "and the run is hinf-2dof's");
+}

@@ -60,3 +60,24 @@ fn fmu_runs_hinf_2dof_as_the_core_does() {
     let paper = run_fmu(&fmu, "hinf");
     assert!(rmse(&two) < 0.7 * rmse(&paper), "2-DOF {} vs paper {} L/s", rmse(&two), rmse(&paper));
 }
+
+/// `control.kind = "hinf-2dof-learn"` through the FMU parameter: step for
+/// step the core's loop over 10 s (two breaths learned from, the learned
+/// table played in the third), and different from hinf-2dof once learned.
+#[test]
+fn fmu_runs_hinf_2dof_learn_as_the_core_does() {
+    let (_dir, fmu) = support::packed_fmu();
+    let learn = run_fmu(&fmu, "hinf-2dof-learn");
+    let mut p = Params::default();
+    p.control.kind = ControllerKind::Hinf2dofLearn;
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    for (k, (m, r)) in learn.iter().enumerate() {
+        let s = cl.step(500.0);
+        let (cm, cr) = (testlung::units::to_lps(s.meas.flow_m3ps), testlung::units::to_lps(s.flow_ref));
+        assert!((m - cm).abs() <= 1e-12 && (r - cr).abs() <= 1e-12, "step {k}: FMU ({m}, {r}) vs core ({cm}, {cr})");
+    }
+    assert_eq!(cl.control().learning().map(|l| l.learned), Some(2));
+    let two = run_fmu(&fmu, "hinf-2dof");
+    assert_eq!(learn[..4000], two[..4000], "the first breath is hinf-2dof's");
+    assert!(learn[8000..].iter().zip(&two[8000..]).any(|(a, b)| a != b), "the learned table plays in the third breath");
+}
