@@ -305,8 +305,10 @@ def test_synthetic_pressure_support_agrees(tmp_path, segment):
 
 
 def fmu_psv(cycle, min_insp, refractory, t_end=40.0, dt=1e-3):
-    """TestLung.fmu (default patient) with the pressure-support ventilator in a Python master loop."""
-    lung = Slave("lung").init()
+    """TestLung.fmu (default patient) with the pressure-support ventilator in a Python master loop.
+    The paper's controller (control.kind = hinf, pinned: the default is hinf-2dof since issue 12):
+    this is issue 11's case, whose numbers (≈ 22 ms trigger delay) were the paper controller's."""
+    lung = Slave("lung").init(control__kind="hinf")
     vent = PressureSupport(peep=5.0, support=4.0, trigger_flow=0.1, cycle_fraction=cycle, min_insp=min_insp,
                            refractory=refractory)
     rows = []

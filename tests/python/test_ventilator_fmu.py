@@ -5,6 +5,7 @@ fmpy.ssp.simulation.simulate_ssp."""
 
 import pathlib
 import subprocess
+import types
 import sys
 
 import numpy as np
@@ -63,7 +64,9 @@ def _events(rows_p, peep=5.0):
 
 @pytest.mark.parametrize("step", [1e-3, 1e-2])
 def test_pair_runs_in_fmpy(step):
-    rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 20.0, step)
+    # the paper's controller (pinned; the default hinf-2dof double-triggers more on the default
+    # patient, whose breaths exceed the stroke: README, "Two-degree-of-freedom control")
+    rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 20.0, step, lung_params={"control.kind": "hinf"})
     t, p, q, vol, p_mus = (np.array(c) for c in zip(*rows))
     assert len(t) == int(round(20.0 / step))
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(vol))
@@ -109,11 +112,19 @@ def test_ssp_runs_in_simulate_ssp(tmp_path):
     ssp = tmp_path / "vent_lung.ssp"
     subprocess.run([sys.executable, str(ROOT / "scripts" / "make_ssp.py"), "--out", str(ssp),
                     "--fmu-dir", str(vent_fmu().parent)], check=True, capture_output=True, timeout=60)
-    res = simulate_ssp(str(ssp), stop_time=20.0, step_size=1e-3)
+    # fmpy's simulate_ssp sets Real, Integer and Boolean start values only (not control.kind), so
+    # the lung runs the default hinf-2dof; the patient is the one within the rig's limits
+    # (scripts/vent_rig_effects.py `within-limits`: R 5 hPa.s/L, C 0.01 L/hPa, effort 5 hPa,
+    # support 8 hPa): the default patient's breaths exceed the stroke and hinf-2dof then
+    # double-triggers more (README, "Two-degree-of-freedom control")
+    within = {"TestLung.lung.resistance": 5.0, "TestLung.lung.compliance": 0.01, "TestLung.effort.amplitude": 5.0,
+              "Ventilator.p_support": 8.0}
+    params = types.SimpleNamespace(parameters=[types.SimpleNamespace(name=k, value=v) for k, v in within.items()])
+    res = simulate_ssp(str(ssp), stop_time=20.0, step_size=1e-3, parameter_set=params)
     p = res["Ventilator.p_aw"]
     assert len(res) == 20000
     # fmpy's SSP master is Jacobi: the connection carries each output to the other FMU one step later
     np.testing.assert_array_equal(res["TestLung.p_aw"], p)
     assert np.all(np.isfinite(res["TestLung.flow"]))
-    assert p.min() == pytest.approx(5.0) and p.max() == pytest.approx(20.0)
+    assert p.min() == pytest.approx(5.0) and p.max() == pytest.approx(5.0 + 8.0)
     assert 5 <= _events(p) <= 20, _events(p)
