@@ -127,7 +127,7 @@ pub fn events_csv(events: &[(f64, Event)]) -> String {
 /// `testlung simulate --ventilator MODE`.
 pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     if a.controller_file.is_some() {
-        bail!("--controller-file is not supported with --ventilator (use --controller hinf|hinf-2dof|pi|ideal)");
+        bail!("--controller-file is not supported with --ventilator (use --controller hinf-2dof|hinf-2dof-learn|hinf|pi|ideal)");
     }
     let (p, v) = settings(mode, a)?;
     let (_, events, written) = run_coupled(&p, v, &a.out)?;

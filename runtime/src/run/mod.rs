@@ -374,7 +374,7 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
         Experiment::Identification => AnyController::Pi(PiController::new(0.0, 0.0, params.sim.ts)),
         _ => {
             if params.control.kind == ControllerKind::Ideal {
-                bail!("control.kind = ideal has no hardware: choose hinf or pi for `testlung run`");
+                bail!("control.kind = ideal has no hardware: choose hinf-2dof, hinf-2dof-learn, hinf or pi for `testlung run`");
             }
             build_controller(&params)?
         }
