@@ -26,7 +26,7 @@ pub struct CommonArgs {
     /// TOML configuration (keys as in `testlung config`); applied over the run's defaults.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
-    /// Controller: hinf (default, the paper's, synthesized), hinf-2dof (the same + reference feed-forward and friction compensation), pi (the paper's baseline), ideal (flow = reference).
+    /// Controller: hinf-2dof (default: the paper's H∞ + reference feed-forward and friction compensation), hinf-2dof-learn (the same + learning across breaths), hinf (the paper's, synthesized; the paper experiments' headline), pi (the paper's baseline), ideal (flow = reference).
     #[arg(long, value_name = "KIND")]
     pub controller: Option<String>,
     /// A controller written by `testlung synthesize` (overrides --controller).
@@ -361,6 +361,16 @@ fn controller_note(p: &Params, file: Option<&Path>) -> String {
             "H∞ loop shaping (γ factor {}, order {}) + reference feed-forward through the nominal inverse, preview {} step(s), friction compensation {} N (hinf-2dof)",
             p.control.gamma_factor, p.control.order, p.control.ff_lead, p.control.friction_comp
         ),
+        (None, ControllerKind::Hinf2dofLearn) => format!(
+            "H∞ loop shaping (γ factor {}, order {}) + reference feed-forward (preview {} step(s), friction compensation {} N) + learning across breaths (gain {} %/(L/s), lead {} steps, Q σ {} s) (hinf-2dof-learn)",
+            p.control.gamma_factor,
+            p.control.order,
+            p.control.ff_lead,
+            p.control.friction_comp,
+            units::PERCENT_PER_LPS.from_si(p.control.learn_gain),
+            p.control.learn_lead,
+            p.control.learn_q_sigma
+        ),
         (None, ControllerKind::Pi) => "PI flow baseline".into(),
         (None, ControllerKind::Ideal) => "ideal (flow = reference)".into(),
     }
@@ -493,8 +503,18 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     let mut report = experiment::report_markdown(exp, &run.summary, &note);
     if p.control.kind == ControllerKind::Hinf && a.controller_file.is_none() {
         // the improved controller on the same rig and noise seed, side by side (issue 12); streamed, nothing kept
-        let q = testlung::params::Params { control: testlung::params::ControlParams { kind: ControllerKind::Hinf2dof, ..p.control }, ..p.clone() };
-        report += &experiment::comparison_markdown(exp, &run.summary, &run_summary(&q)?);
+        let with = |kind| testlung::params::Params { control: testlung::params::ControlParams { kind, ..p.control }, ..p.clone() };
+        let two = run_summary(&with(ControllerKind::Hinf2dof))?;
+        let mut improved: Vec<(&str, &dyn testlung::experiment::RunRecord)> = vec![("hinf-2dof", &two)];
+        // the learning layer needs a breath period: the lung model's, not a replay's
+        let learn = match exp {
+            Experiment::LungModel => Some(run_summary(&with(ControllerKind::Hinf2dofLearn))?),
+            Experiment::Replay => None,
+        };
+        if let Some(l) = &learn {
+            improved.push(("hinf-2dof-learn", l));
+        }
+        report += &experiment::comparison_markdown(exp, &run.summary, &improved);
     }
     out!("{report}");
     let rp = a.out.join("report.md");

@@ -390,11 +390,25 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
         Experiment::Identification => AnyController::Pi(PiController::new(0.0, 0.0, params.sim.ts)),
         _ => {
             if params.control.kind == ControllerKind::Ideal {
-                bail!("control.kind = ideal has no hardware: choose hinf or pi for `testlung run`");
+                bail!("control.kind = ideal has no hardware: choose hinf-2dof, hinf-2dof-learn, hinf or pi for `testlung run`");
             }
             build_controller(&params)?
         }
     };
+    if backend_kind != BackendKind::Sim
+        && experiment != Experiment::Identification
+        && params.control.kind.is_two_dof()
+        && params.control.friction_comp == testlung::params::ControlParams::default().friction_comp
+    {
+        // hinf-2dof's default F̂_c is the virtual rig's; an over-compensation is worse
+        // than none (robustness table, friction 0 N), so say so on hardware
+        notes.push(format!(
+            "{}: control.friction_comp = {} N is the virtual rig's default, not this rig's: identify the friction with \
+             `testlung identify --fit friction` (it writes params.toml; run with --config params.toml), or set control.friction_comp = 0",
+            params.control.kind.name(),
+            params.control.friction_comp
+        ));
+    }
     let mut ctrl = ControlStep::new(&params, reference, controller)?;
     if !params.scenario.is_empty() {
         let sc = testlung::scenario::Scenario::load(std::path::Path::new(&params.scenario), &params)?;
@@ -414,6 +428,9 @@ pub fn prepare(args: &RunArgs) -> Result<Prepared> {
             }
         };
         ctrl.set_feedforward(ff);
+        // the protocol's duty is the profile's alone: no reference feed-forward
+        // of the configured controller kind (hinf-2dof by default)
+        ctrl.set_reference_feedforward(None);
     }
     let mut supervisor = supervisor_config(&params, &rt.supervisor)?;
     let backend: Box<dyn Backend + Send> = match backend_kind {
