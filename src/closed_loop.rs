@@ -546,7 +546,7 @@ impl ControlStep {
     /// The command for the references (h* in m, flow and p_mus of `r`):
     /// feedback on `e = r − y` plus the feed-forward, saturated by
     /// [`saturate_duty`]; nothing in ideal mode.
-    #[inline]
+    #[inline(always)]
     fn command_for(&self, ff: &FeedForward, meas: &Sensors, h_ref: f64, r: LungOutput, u_ref: f64) -> Command {
         let e = [h_ref - meas.h_m, r.flow - meas.flow_m3ps];
         let (u_demand, u, saturated) = if self.is_ideal() {
