@@ -535,6 +535,17 @@ impl DiscreteStateSpace {
 mod tests {
     use super::*;
 
+    /// The sample time of the Tustin transform must be a positive finite
+    /// number: zero, negative, infinite and NaN are refused.
+    #[test]
+    fn tustin_refuses_a_sample_time_that_is_not_positive_and_finite() {
+        let g = StateSpace::new(DMatrix::from_element(1, 1, -1.0), DMatrix::from_element(1, 1, 1.0), DMatrix::from_element(1, 1, 1.0), DMatrix::zeros(1, 1)).unwrap();
+        for ts in [0.0, -1e-3, f64::INFINITY, f64::NAN] {
+            assert!(g.c2d_tustin(ts, None).is_err(), "ts = {ts} accepted");
+        }
+        assert!(g.c2d_tustin(1e-3, None).is_ok());
+    }
+
     fn first_order(tau: f64, k: f64) -> StateSpace {
         StateSpace::new(
             DMatrix::from_element(1, 1, -1.0 / tau),

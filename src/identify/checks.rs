@@ -258,6 +258,18 @@ mod tests {
     /// The median of an odd count is the middle value; of an even count the
     /// mean of the two middle values (the Hampel filter's windows are even
     /// at the edges of the record), whatever the order given.
+    /// Every estimate with a configuration key has that key's range as its
+    /// physical range (the friction is the rig's); the offset has none.
+    #[test]
+    fn physical_ranges_are_the_keys_ranges() {
+        for (name, key) in [("mass", "plant.mass"), ("damping", "plant.damping"), ("stiffness", "plant.stiffness"), ("friction", "rig.friction")] {
+            let (k, lo, hi, _) = physical_range(name).unwrap_or_else(|| panic!("{name} has no range"));
+            let v = crate::variables::by_name(key).unwrap();
+            assert_eq!((k, lo, hi), (key, v.to_si(v.min), v.to_si(v.max)));
+        }
+        assert!(physical_range("offset").is_none());
+    }
+
     #[test]
     fn median_of_odd_and_even_counts() {
         assert_eq!(median(&mut [5.0, 1.0, 3.0]), 3.0);

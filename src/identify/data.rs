@@ -273,6 +273,41 @@ fn normalise(h: &str) -> String {
 mod tests {
     use super::*;
 
+    /// `read_csv_path` reads the file's samples (as `read_csv` reads the
+    /// same text), in SI; a missing file is an I/O error naming it.
+    #[test]
+    fn a_csv_file_is_read_from_its_path() {
+        let text = "t [s],p_bel [hPa],h [mm]\n0,5,16.6\n0.001,5.5,16.7\n0.002,6,16.9\n";
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ident.csv");
+        std::fs::write(&path, text).unwrap();
+        let r = Recording::read_csv_path(&path).unwrap();
+        assert_eq!(r, Recording::read_csv(text.as_bytes()).unwrap());
+        assert_eq!(r.len(), 3);
+        assert_eq!(r.t, vec![0.0, 0.001, 0.002]);
+        assert!((r.p_bel[1] - 550.0).abs() < 1e-9 && (r.h[2] - 16.9e-3).abs() < 1e-12);
+        let missing = dir.path().join("nope.csv");
+        let e = Recording::read_csv_path(&missing).unwrap_err().to_string();
+        assert!(e.contains("nope.csv"), "{e}");
+    }
+
+    /// A non-uniform recording is resampled at its *median* interval: 1 ms
+    /// samples with two 0.2 ms jitters in them give 1 ms, not the
+    /// smallest interval.
+    #[test]
+    fn resampling_uses_the_median_interval() {
+        let mut t: Vec<f64> = (0..20).map(|k| k as f64 * 1e-3).collect();
+        t.insert(5, 4.2e-3);
+        t.insert(12, 10.2e-3);
+        let n = t.len();
+        let rec = Recording { h: t.iter().map(|x| 0.01 + x).collect(), p_bel: vec![500.0; n], t, u: None };
+        let (dt, resampled) = rec.uniform();
+        assert!((dt - 1e-3).abs() < 1e-12, "{dt}");
+        let r = resampled.expect("not uniform");
+        assert_eq!(r.len(), 20);
+        assert!((r.t[19] - 19e-3).abs() < 1e-12);
+    }
+
     #[test]
     fn a_recording_is_empty_without_samples_only() {
         let empty = Recording { t: vec![], p_bel: vec![], h: vec![], u: None };
