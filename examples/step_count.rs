@@ -102,6 +102,7 @@ fn main() -> Result<(), String> {
 /// are its own under callgrind).
 #[inline(never)]
 fn push_one(m: &mut testlung::ventilation::BreathMonitor, s: &testlung::closed_loop::Sample, off: f64) {
-    let v = testlung::ventilation::LoopSample { t: s.t + off, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: s.volume, p_mus: s.lung.p_mus, p_alv: s.lung.p_alv[0] };
+    let mut v = s.analysed_values(true);
+    v.t += off;
     m.push_values(v, true);
 }

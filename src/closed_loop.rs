@@ -183,15 +183,23 @@ impl Sample {
     /// `p_mus`, `p_alv_1` that `testlung analyze` reads by default.
     #[inline]
     pub fn analysed(&self, patient: bool) -> VentSample {
-        let pat = |x: f64| if patient { Some(x) } else { None };
+        let v = self.analysed_values(patient);
         VentSample {
-            t: self.t,
-            p_aw: self.p_aw,
-            flow: self.meas.flow_m3ps,
-            volume: Some(self.volume),
-            p_mus: pat(self.lung.p_mus),
-            p_alv: pat(self.lung.p_alv[0]),
+            t: v.t,
+            p_aw: v.p_aw,
+            flow: v.flow,
+            volume: Some(v.volume),
+            p_mus: patient.then_some(v.p_mus),
+            p_alv: patient.then_some(v.p_alv),
         }
+    }
+
+    /// The same as [`Sample::analysed`] for the on-line analysis' hot path
+    /// ([`LoopSample`]): p_mus and p_alv 0 without a patient model.
+    #[inline]
+    pub fn analysed_values(&self, patient: bool) -> LoopSample {
+        let (p_mus, p_alv) = if patient { (self.lung.p_mus, self.lung.p_alv[0]) } else { (0.0, 0.0) };
+        LoopSample { t: self.t, p_aw: self.p_aw, flow: self.meas.flow_m3ps, volume: self.volume, p_mus, p_alv }
     }
 
     /// The one `Command → Sample` path (the simulation and the runtime's
@@ -850,9 +858,7 @@ impl ClosedLoop {
         let s = self.sample(p_aw, meas, &c);
         self.track_bad = self.track_run(&s);
         if !self.breath_off {
-            // the values of `Sample::analysed`, without the Options
-            let (p_mus, p_alv) = if self.patient { (s.lung.p_mus, s.lung.p_alv[0]) } else { (0.0, 0.0) };
-            self.monitor.push_values(LoopSample { t: s.t, p_aw: s.p_aw, flow: s.meas.flow_m3ps, volume: s.volume, p_mus, p_alv }, self.patient);
+            self.monitor.push_values(s.analysed_values(self.patient), self.patient);
         }
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;

@@ -208,17 +208,6 @@ pub fn analyze(samples: &[VentSample], th: &Thresholds) -> Result<Analysis, Anal
     Ok(Analysis { breaths, summary })
 }
 
-/// Which optional columns a sample has (bit 0 volume, 1 p_mus, 2 p_alv).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-struct Shape(u8);
-
-impl Shape {
-    #[inline]
-    fn of(s: &VentSample) -> Self {
-        Shape(s.volume.is_some() as u8 | (s.p_mus.is_some() as u8) << 1 | (s.p_alv.is_some() as u8) << 2)
-    }
-}
-
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Phase {
     /// Before the first flow ≤ 0: a breath must not start mid-inspiration.
@@ -314,9 +303,6 @@ pub struct Analyzer {
     pmus_prev: f64,
     /// p_alv of the previous sample (0 without the column), Pa.
     palv_prev: f64,
-    /// Which optional columns sample 0 had ([`Shape`]).
-    #[serde(default)]
-    shape: Shape,
     has_volume: bool,
     has_p_mus: bool,
     has_p_alv: bool,
@@ -368,7 +354,6 @@ impl Analyzer {
             v_given_prev: 0.0,
             pmus_prev: 0.0,
             palv_prev: 0.0,
-            shape: Shape::default(),
             has_volume: false,
             has_p_mus: false,
             has_p_alv: false,
@@ -420,8 +405,8 @@ impl Analyzer {
         let v_in = s.volume.unwrap_or(0.0);
         let pmus = s.p_mus.unwrap_or(0.0);
         let palv = s.p_alv.unwrap_or(0.0);
-        let shape = Shape::of(s);
-        let fast = (index > 0) & (shape == self.shape) & (s.t > self.t_prev) & (s.t + s.p_aw + s.flow + v_in + pmus + palv).is_finite();
+        let same_columns = (s.volume.is_some() == self.has_volume) & (s.p_mus.is_some() == self.has_p_mus) & (s.p_alv.is_some() == self.has_p_alv);
+        let fast = (index > 0) & same_columns & (s.t > self.t_prev) & (s.t + s.p_aw + s.flow + v_in + pmus + palv).is_finite();
         if !fast {
             self.check(s, index)?;
             if index == 0 {
@@ -433,13 +418,12 @@ impl Analyzer {
         Ok(())
     }
 
-    /// Sample 0 (checked): fixes the shape and the start of the volume; no
+    /// Sample 0 (checked): fixes which columns are present and the start of the volume; no
     /// interval before it.
     #[cold]
     fn first(&mut self, s: &VentSample, out: &mut impl FnMut(Breath)) {
         let (v_in, pmus, palv) = (s.volume.unwrap_or(0.0), s.p_mus.unwrap_or(0.0), s.p_alv.unwrap_or(0.0));
         self.t0 = s.t;
-        self.shape = Shape::of(s);
         self.has_volume = s.volume.is_some();
         self.has_p_mus = s.p_mus.is_some();
         self.has_p_alv = s.p_alv.is_some();
