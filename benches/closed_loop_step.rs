@@ -3,7 +3,10 @@
 //! and spring, friction, sensor noise on four channels, delay).
 //! `closed_loop_step_2dof`: the same with `hinf-2dof` (reference feed-forward),
 //! between two runs of the paper's step for a side-by-side comparison;
-//! `closed_loop_step_2dof_learn`: `hinf-2dof-learn`.
+//! `closed_loop_step_2dof_learn`: `hinf-2dof-learn`;
+//! `closed_loop_step_no_breath_analysis`: the paper's step with the on-line
+//! breath analysis (issue 11) off — the work the numba twin of
+//! `scripts/bench_step.py` does.
 //! Run: `cargo bench --bench closed_loop_step`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -37,6 +40,14 @@ fn bench(c: &mut Criterion) {
     };
     assert!(cl2.control().reference_feedforward().is_some());
     c.bench_function("closed_loop_step_2dof", |b| b.iter(|| black_box(cl2.step(black_box(500.0)))));
+    // the same step without the on-line breath analysis: what the numba twin
+    // of scripts/bench_step.py computes (it has no analysis)
+    let mut cl_bare = match ClosedLoop::from_params(&p) {
+        Ok(cl) => cl,
+        Err(e) => panic!("cannot build the loop: {e}"),
+    };
+    cl_bare.set_breath_analysis(false);
+    c.bench_function("closed_loop_step_no_breath_analysis", |b| b.iter(|| black_box(cl_bare.step(black_box(500.0)))));
     c.bench_function("closed_loop_step_again", |b| b.iter(|| black_box(cl.step(black_box(500.0)))));
     // the learning across breaths on top (a table look-up and a store per
     // step, the batch update once per breath: the mean over many breaths)

@@ -92,7 +92,8 @@ def synthesized_controller(tmp):
 def rust_trace_no_noise(tmp, duration):
     """`testlung simulate` with the bench's effects and the noise off."""
     out = pathlib.Path(tmp) / "sim"
-    testlung("simulate", "--set", "rig.virtual_enabled=true", "--set", "rig.noise_h=0", "--set", "rig.noise_flow=0",
+    # the twin is the paper's controller (`hinf`; simulate's default is hinf-2dof)
+    testlung("simulate", "--controller", "hinf", "--set", "rig.virtual_enabled=true", "--set", "rig.noise_h=0", "--set", "rig.noise_flow=0",
              "--set", "rig.noise_p=0", "--duration", str(duration), "--out", str(out))
     with open(out / "trace.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -100,14 +101,21 @@ def rust_trace_no_noise(tmp, duration):
 
 
 def rust_bench():
-    """Run the criterion bench; its median (ns) and the printed time line."""
-    cmd = ["cargo", "bench", "--bench", "closed_loop_step", "--", "--noplot", "closed_loop_step"]
+    """Run the two criterion benches side by side: `closed_loop_step_no_breath_analysis`
+    (the work the twins do) and `closed_loop_step` (the same step plus the on-line
+    breath analysis of issue 11, which the twins do not have). Returns both medians
+    (ns) and the printed time lines."""
+    names = ("closed_loop_step_no_breath_analysis", "closed_loop_step")
+    cmd = ["cargo", "bench", "--bench", "closed_loop_step", "--", "--noplot", f"^({'|'.join(names)})$"]
     r = subprocess.run(cmd, cwd=ROOT, env=cargo_env(), capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed:\n{r.stdout}\n{r.stderr}")
-    line = next((l.strip() for l in r.stdout.splitlines() if "time:" in l), "")
-    est = json.loads((ROOT / "target" / "criterion" / "closed_loop_step" / "new" / "estimates.json").read_text())
-    return est["median"]["point_estimate"], line
+    lines = [l.strip() for l in r.stdout.splitlines() if "time:" in l]
+    med = []
+    for n in names:
+        est = json.loads((ROOT / "target" / "criterion" / n / "new" / "estimates.json").read_text())
+        med.append(est["median"]["point_estimate"])
+    return med[0], med[1], " / ".join(lines)
 
 
 # ── parameters (src/params.rs defaults, bench: rig.virtual_enabled = true) ──
@@ -535,17 +543,18 @@ def main():
         nb = time_numba(run_numba, np, P, table, dl, args.numba_steps, 5)
         py = time_python(np, P, table, dl, args.python_steps, 3, 1024)
         py1 = time_python(np, P, table, dl, args.python_steps, 3, 0)
-        rs, line = (float("nan"), "") if args.skip_rust else rust_bench()
-        rows.append((rnd, rs, nb, py, py1))
-        print(f"round {rnd}: rust {rs:.2f} ns ({line}), numba {nb:.2f} ns, python {py:.0f} ns "
+        rs, rs_an, line = (float("nan"), float("nan"), "") if args.skip_rust else rust_bench()
+        rows.append((rnd, rs, rs_an, nb, py, py1))
+        print(f"round {rnd}: rust {rs:.2f} ns, with the breath analysis {rs_an:.2f} ns ({line}), numba {nb:.2f} ns, python {py:.0f} ns "
               f"(scalar draws {py1:.0f} ns)", flush=True)
 
-    print("\nns per closed-loop step (Rust: criterion median; numba: median of 5 x "
+    print("\nns per closed-loop step (Rust: criterion median, the same work as the twins = breath analysis off, "
+          "and with the on-line breath analysis; numba: median of 5 x "
           f"{args.numba_steps} steps; Python: median of 3 x {args.python_steps} steps)\n")
-    print("| round | Rust | numba | plain Python | plain Python, 4 scalar draws | numba / Rust | Python / Rust | Python / numba |")
-    print("|---|---|---|---|---|---|---|---|")
-    for rnd, rs, nb, py, py1 in rows:
-        print(f"| {rnd} | {rs:.1f} | {nb:.1f} | {py:.0f} | {py1:.0f} | {nb / rs:.2f}x | {py / rs:.0f}x | {py / nb:.0f}x |")
+    print("| round | Rust | Rust + breath analysis | numba | plain Python | plain Python, 4 scalar draws | numba / Rust | Python / Rust | Python / numba |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for rnd, rs, rs_an, nb, py, py1 in rows:
+        print(f"| {rnd} | {rs:.1f} | {rs_an:.1f} | {nb:.1f} | {py:.0f} | {py1:.0f} | {nb / rs:.2f}x | {py / rs:.0f}x | {py / nb:.0f}x |")
 
 
 if __name__ == "__main__":
