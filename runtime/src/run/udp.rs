@@ -141,12 +141,29 @@ pub struct CommandFrame {
     pub flags: u8,
 }
 
-fn header(buf: &mut [u8], kind: u8) {
+/// The 4-byte header of every frame: magic, protocol `version`, frame `kind`.
+fn header(buf: &mut [u8], version: u8, kind: u8) {
     buf[0..2].copy_from_slice(&MAGIC.to_le_bytes());
-    buf[2] = VERSION;
+    buf[2] = version;
     buf[3] = kind;
 }
 
+/// The header's fields, checked after the frame's CRC or tag.
+fn check_header(buf: &[u8], version: u8, kind: u8) -> Result<(), FrameError> {
+    if u16::from_le_bytes([buf[0], buf[1]]) != MAGIC {
+        return Err(FrameError::Magic);
+    }
+    if buf[2] != version {
+        return Err(FrameError::Version);
+    }
+    if buf[3] != kind {
+        return Err(FrameError::Type);
+    }
+    Ok(())
+}
+
+/// A v1 frame of `len` bytes: its length, its CRC-32 (the last 4 bytes),
+/// then its header.
 fn check(buf: &[u8], len: usize, kind: u8) -> Result<(), FrameError> {
     if buf.len() != len {
         return Err(FrameError::Length);
@@ -155,16 +172,7 @@ fn check(buf: &[u8], len: usize, kind: u8) -> Result<(), FrameError> {
     if crc32(&buf[..len - 4]) != crc {
         return Err(FrameError::Crc);
     }
-    if u16::from_le_bytes([buf[0], buf[1]]) != MAGIC {
-        return Err(FrameError::Magic);
-    }
-    if buf[2] != VERSION {
-        return Err(FrameError::Version);
-    }
-    if buf[3] != kind {
-        return Err(FrameError::Type);
-    }
-    Ok(())
+    check_header(buf, VERSION, kind)
 }
 
 fn u32_at(b: &[u8], i: usize) -> u32 {
@@ -180,15 +188,8 @@ fn u64_at(b: &[u8], i: usize) -> u64 {
 impl SensorFrame {
     pub fn encode(&self) -> [u8; SENSOR_LEN] {
         let mut b = [0u8; SENSOR_LEN];
-        header(&mut b, TYPE_SENSOR);
-        b[4..8].copy_from_slice(&self.seq.to_le_bytes());
-        b[8..16].copy_from_slice(&self.timestamp_us.to_le_bytes());
-        b[16..20].copy_from_slice(&self.echo_seq.to_le_bytes());
-        b[20..22].copy_from_slice(&self.status.to_le_bytes());
-        b[24..28].copy_from_slice(&self.p_aw_pa.to_le_bytes());
-        b[28..32].copy_from_slice(&self.p_bel_pa.to_le_bytes());
-        b[32..36].copy_from_slice(&self.flow_m3ps.to_le_bytes());
-        b[36..40].copy_from_slice(&self.h_m.to_le_bytes());
+        header(&mut b, VERSION, TYPE_SENSOR);
+        put_sensor_body(&mut b, self);
         let crc = crc32(&b[..SENSOR_LEN - 4]);
         b[SENSOR_LEN - 4..].copy_from_slice(&crc.to_le_bytes());
         b
@@ -196,16 +197,7 @@ impl SensorFrame {
     /// Decode and check a datagram. Never panics, whatever the bytes.
     pub fn decode(b: &[u8]) -> Result<Self, FrameError> {
         check(b, SENSOR_LEN, TYPE_SENSOR)?;
-        Ok(Self {
-            seq: u32_at(b, 4),
-            timestamp_us: u64_at(b, 8),
-            echo_seq: u32_at(b, 16),
-            status: u16::from_le_bytes([b[20], b[21]]),
-            p_aw_pa: f32_at(b, 24),
-            p_bel_pa: f32_at(b, 28),
-            flow_m3ps: f32_at(b, 32),
-            h_m: f32_at(b, 36),
-        })
+        Ok(sensor_body(b))
     }
     pub fn sensors(&self) -> Sensors {
         Sensors { p_aw_pa: self.p_aw_pa as f64, p_bel_pa: self.p_bel_pa as f64, flow_m3ps: self.flow_m3ps as f64, h_m: self.h_m as f64 }
@@ -215,7 +207,7 @@ impl SensorFrame {
 impl CommandFrame {
     pub fn encode(&self) -> [u8; COMMAND_LEN] {
         let mut b = [0u8; COMMAND_LEN];
-        header(&mut b, TYPE_COMMAND);
+        header(&mut b, VERSION, TYPE_COMMAND);
         b[4..8].copy_from_slice(&self.seq.to_le_bytes());
         b[8..16].copy_from_slice(&self.timestamp_us.to_le_bytes());
         b[16..20].copy_from_slice(&self.duty.to_le_bytes());
@@ -277,22 +269,7 @@ fn check_v2(buf: &[u8], len: usize, kind: u8, mac: &HmacSha256) -> Result<(), Fr
     if !auth::verify(mac, &buf[..len - TAG_LEN], &buf[len - TAG_LEN..]) {
         return Err(FrameError::Auth);
     }
-    if u16::from_le_bytes([buf[0], buf[1]]) != MAGIC {
-        return Err(FrameError::Magic);
-    }
-    if buf[2] != VERSION_2 {
-        return Err(FrameError::Version);
-    }
-    if buf[3] != kind {
-        return Err(FrameError::Type);
-    }
-    Ok(())
-}
-
-fn header_v2(buf: &mut [u8], kind: u8) {
-    buf[0..2].copy_from_slice(&MAGIC.to_le_bytes());
-    buf[2] = VERSION_2;
-    buf[3] = kind;
+    check_header(buf, VERSION_2, kind)
 }
 
 fn put_sensor_body(b: &mut [u8], f: &SensorFrame) {
@@ -365,7 +342,7 @@ impl Link {
             Link::V1 => Wire::from(&c.encode()),
             Link::V2 { long, session } => {
                 let mut b = [0u8; COMMAND_LEN_V2];
-                header_v2(&mut b, TYPE_COMMAND);
+                header(&mut b, VERSION_2, TYPE_COMMAND);
                 b[4..8].copy_from_slice(&c.seq.to_le_bytes());
                 b[8..16].copy_from_slice(&c.timestamp_us.to_le_bytes());
                 b[16..20].copy_from_slice(&c.duty.to_le_bytes());
@@ -396,7 +373,7 @@ impl Link {
             Link::V1 => Wire::from(&f.encode()),
             Link::V2 { long, session } => {
                 let mut b = [0u8; SENSOR_LEN_V2];
-                header_v2(&mut b, TYPE_SENSOR);
+                header(&mut b, VERSION_2, TYPE_SENSOR);
                 put_sensor_body(&mut b, f);
                 let t = auth::tag(&Self::session(long, session), &b[..40]);
                 b[40..].copy_from_slice(&t);
@@ -421,7 +398,7 @@ impl Link {
             Link::V1 => Wire::from(&CommandFrame { seq, timestamp_us, duty: 0.0, flags: flags::HELLO }.encode()),
             Link::V2 { long, .. } => {
                 let mut b = [0u8; HELLO_LEN];
-                header_v2(&mut b, TYPE_HELLO);
+                header(&mut b, VERSION_2, TYPE_HELLO);
                 b[4..8].copy_from_slice(&seq.to_le_bytes());
                 b[8..16].copy_from_slice(&timestamp_us.to_le_bytes());
                 b[16..32].copy_from_slice(host_nonce);
@@ -448,7 +425,7 @@ impl Link {
             Link::V1 => Wire::from(&f.encode()),
             Link::V2 { long, .. } => {
                 let mut b = [0u8; HELLO_ACK_LEN];
-                header_v2(&mut b, TYPE_HELLO_ACK);
+                header(&mut b, VERSION_2, TYPE_HELLO_ACK);
                 put_sensor_body(&mut b, f);
                 b[40..56].copy_from_slice(host_nonce);
                 b[56..72].copy_from_slice(bridge_nonce);
