@@ -290,7 +290,7 @@ fn stability_range_edges_are_stability_changes() {
 }
 
 use testlung::control::reduction::{balanced_reduce, Order};
-use testlung::control::riccati::{care, care_lq, care_residual, lyap, lyap_residual, sign_function};
+use testlung::control::riccati::{care, care_lq, care_residual, lyap, lyap_residual, sign_function, RiccatiError, LYAP_MAX_ORDER};
 
 /// Catches: the gap rule keeping another order than the one after the
 /// largest ratio σᵢ/σᵢ₊₁ of the Hankel singular values, and a fixed order
@@ -342,6 +342,12 @@ fn residuals_shapes_and_the_sign_function() {
     assert!((&s2.x - &x).amax() < 1e-12);
     assert!(care_lq(&a, &b, &c, &DMatrix::identity(2, 2)).is_err());
     assert!(care_lq(&a, &DMatrix::zeros(3, 1), &c, &DMatrix::identity(1, 1)).is_err());
+    // a B or a C that does not fit A alone is refused by care_lq itself, in
+    // terms of the arguments the caller passed (not G = B R⁻¹ Bᵀ, Q = CᵀC)
+    for (bb, cc) in [(DMatrix::zeros(3, 1), c.clone()), (b.clone(), DMatrix::zeros(2, 3))] {
+        let e = care_lq(&a, &bb, &cc, &DMatrix::identity(1, 1)).unwrap_err().to_string();
+        assert!(e.contains("care_lq") && e.contains("B, C or R"), "{e}");
+    }
     assert!(care(&a, &DMatrix::zeros(3, 3), &q).is_err());
     // Lyapunov: A = −I, X = Q/2; residual 0 there, not elsewhere
     let am = -DMatrix::<f64>::identity(2, 2);
@@ -349,6 +355,10 @@ fn residuals_shapes_and_the_sign_function() {
     assert!((&l.x - &q * 0.5).amax() < 1e-15 && lyap_residual(&am, &q, &l.x) < 1e-15);
     assert!(lyap_residual(&am, &q, &q) > 0.1);
     assert!(lyap(&DMatrix::zeros(2, 3), &q).is_err());
+    // above the solver's maximum order it refuses (a dense n²×n² system);
+    // the first order above is the boundary
+    let big = -DMatrix::<f64>::identity(LYAP_MAX_ORDER + 1, LYAP_MAX_ORDER + 1);
+    assert!(matches!(lyap(&big, &big), Err(RiccatiError::TooLarge(n)) if n == LYAP_MAX_ORDER + 1));
     // non-finite data in either argument are named as such
     let nan_q = DMatrix::from_row_slice(2, 2, &[1.0, f64::NAN, 0.0, 1.0]);
     assert!(lyap(&am, &nan_q).unwrap_err().to_string().contains("NaN"));
@@ -574,4 +584,64 @@ fn prewarped_tustin_is_exact_at_omega_p_up_to_nyquist() {
     for f in [1.0, 1.2] {
         assert!(g.c2d_tustin(ts, Some(f * nyquist)).is_err(), "ω_p = {f}·Nyquist accepted");
     }
+}
+
+/// The H∞ norm of a system with feedthrough and more outputs than inputs
+/// (D ≠ 0, not square), against an independent peak search on the closed-form
+/// frequency response: G₁ = ωn²/(s² + 2ζωn s + ωn²) + d₁ (a resonance whose
+/// peak lies off the pole magnitude ωn, so the norm needs the Hamiltonian
+/// iteration, not only the test frequencies), G₂ = k/(s + a) + d₂;
+/// σ̄(G(jω)) = √(|G₁|² + |G₂|²) for a column.
+/// Catches: the Hamiltonian's R = DᵀD − γ²I or S = DDᵀ − γ²I built wrong.
+#[test]
+fn hinf_norm_with_feedthrough_and_a_tall_d_matches_a_frequency_search() {
+    let (wn, zeta, d1, k, a, d2) = (10.0, 0.05, 0.3, 2.0, 1.0, -0.2);
+    let am = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, -wn * wn, -2.0 * zeta * wn, 0.0, 0.0, 0.0, -a]);
+    let bm = DMatrix::from_row_slice(3, 1, &[0.0, 1.0, 1.0]);
+    let cm = DMatrix::from_row_slice(2, 3, &[wn * wn, 0.0, 0.0, 0.0, 0.0, k]);
+    let dm = DMatrix::from_row_slice(2, 1, &[d1, d2]);
+    let g = StateSpace::new(am, bm, cm, dm).unwrap();
+    let resp = |w: f64| {
+        let s = C64::new(0.0, w);
+        let g1 = C64::new(wn * wn, 0.0) / (s * s + s * (2.0 * zeta * wn) + wn * wn) + d1;
+        let g2 = C64::new(k, 0.0) / (s + a) + d2;
+        (g1, g2)
+    };
+    let sigma = |w: f64| {
+        let (g1, g2) = resp(w);
+        (g1.norm_sqr() + g2.norm_sqr()).sqrt()
+    };
+    let (peak, w_peak) = peak_search(&sigma);
+    // the peak is not at a test frequency: the pole magnitude ωn is below it
+    assert!(peak > sigma(wn) * (1.0 + 1e-4), "peak {peak} vs σ(ωn) {}", sigma(wn));
+    let (norm, w) = g.hinf_norm(1e-10).unwrap();
+    assert!((norm - peak).abs() <= 1e-8 * peak, "hinf_norm {norm} vs frequency search {peak}");
+    assert!((w - w_peak).abs() <= 1e-3 * w_peak, "peak frequency {w} vs {w_peak}");
+    // the SISO part G₁ alone (square D = d₁ ≠ 0)
+    let (peak1, w_peak1) = peak_search(&|w: f64| resp(w).0.norm());
+    let (norm1, w1) = g.siso(0, 0).unwrap().hinf_norm(1e-10).unwrap();
+    assert!((norm1 - peak1).abs() <= 1e-8 * peak1, "G₁: hinf_norm {norm1} vs frequency search {peak1}");
+    assert!((w1 - w_peak1).abs() <= 1e-3 * w_peak1, "G₁: peak frequency {w1} vs {w_peak1}");
+}
+
+/// The maximum of `f` over ω ∈ [0.01, 1000] rad/s and where it is: a dense
+/// logarithmic grid, then golden-section refinement around its best point.
+fn peak_search(f: &dyn Fn(f64) -> f64) -> (f64, f64) {
+    let sigma = f;
+    // dense logarithmic grid, then golden-section refinement around the best point
+    let n = 20_000;
+    let grid: Vec<f64> = (0..=n).map(|i| 10f64.powf(-2.0 + 5.0 * i as f64 / n as f64)).collect();
+    let i = (0..=n).max_by(|&x, &y| sigma(grid[x]).total_cmp(&sigma(grid[y]))).unwrap();
+    let (mut lo, mut hi) = (grid[i.saturating_sub(1)], grid[(i + 1).min(n)]);
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..200 {
+        let (x1, x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
+        if sigma(x1) > sigma(x2) {
+            hi = x2;
+        } else {
+            lo = x1;
+        }
+    }
+    let w_peak = 0.5 * (lo + hi);
+    (sigma(w_peak), w_peak)
 }
