@@ -287,6 +287,13 @@ mod tests {
         let g = DMatrix::from_row_slice(2, 2, &[4.0, 2.0 * 3.0 * r, 2.0 * 3.0 * r, 9.0]);
         assert!((correlation_condition(&g) - 19.0).abs() < 1e-9, "{}", correlation_condition(&g));
         assert_eq!(correlation_condition(&DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0])), f64::INFINITY);
+        // a diagonal entry that is not a positive finite number (a parameter
+        // with no information, or broken data) makes the matrix singular in
+        // correlation form: ∞, whatever the other entries
+        for bad in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            let g = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, bad]);
+            assert_eq!(correlation_condition(&g), f64::INFINITY, "diagonal entry {bad}");
+        }
     }
 
     #[test]

@@ -400,6 +400,27 @@ fn state_space_checks_zero_system_and_delay_order() {
     assert_eq!(zero.hinf_norm(1e-9).unwrap().0, 0.0);
     assert_eq!(DiscreteStateSpace::delay(2, 3, 1e-3).order(), 6);
     assert_eq!(DiscreteStateSpace::delay(1, 0, 1e-3).order(), 0);
+    // y[n] = u[n − k] channel by channel: an impulse on input j comes out of
+    // output j (and only there) exactly k samples later
+    let (m, k) = (3, 2);
+    let dl = DiscreteStateSpace::delay(m, k, 1e-3);
+    for j in 0..m {
+        let mut x = DMatrix::<f64>::zeros(m * k, 1);
+        for n in 0..5 {
+            let u = DMatrix::from_fn(m, 1, |i, _| if n == 0 && i == j { 1.0 } else { 0.0 });
+            let y = &dl.c * &x + &dl.d * &u;
+            for i in 0..m {
+                let want = if n == k && i == j { 1.0 } else { 0.0 };
+                assert_eq!(y[(i, 0)], want, "impulse on input {j}: output {i} at sample {n}");
+            }
+            x = &dl.a * &x + &dl.b * &u;
+        }
+    }
+    // a sub-system index out of range on either side is refused
+    let g2 = StateSpace::gain(DMatrix::from_row_slice(2, 1, &[2.0, -3.0]));
+    assert!(g2.siso(1, 0).is_ok());
+    assert!(g2.siso(2, 0).is_err(), "output index out of range");
+    assert!(g2.siso(0, 1).is_err(), "input index out of range");
     // a static gain's response is its D at every frequency
     let g = StateSpace::gain(DMatrix::from_row_slice(2, 1, &[2.0, -3.0]));
     assert_eq!((g.order(), g.inputs(), g.outputs()), (0, 1, 2));
