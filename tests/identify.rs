@@ -245,6 +245,19 @@ fn an_initial_guess_on_the_boundary_of_the_physical_region() {
         Err(IdentifyError::Options(msg)) => assert!(msg.contains("k + k_vt > 0") && msg.contains("initial guess"), "{msg}"),
         other => panic!("a guess on k = −k_vt must be refused, got {:?}", other.map(|i| i.fit.params)),
     }
+    // the mass boundary m = 0 (and beyond) is outside the region: refused
+    // before the fit, as a non-finite guess is
+    for (what, guess) in [
+        ("m = 0", ModelParams { mass: 0.0, ..far_guess() }),
+        ("m < 0", ModelParams { mass: -0.5, ..far_guess() }),
+        ("d = NaN", ModelParams { damping: f64::NAN, ..far_guess() }),
+    ] {
+        let opts = FitOptions { initial: guess, ..Default::default() };
+        match identify(&c, &rec.data, Some(&rec.train), None, &opts) {
+            Err(IdentifyError::Options(msg)) => assert!(msg.contains("initial guess"), "{what}: {msg}"),
+            other => panic!("a guess with {what} must be refused, got {:?}", other.map(|i| i.fit.params)),
+        }
+    }
     let on_d = ModelParams { damping: 0.0, ..far_guess() };
     let opts = FitOptions { initial: on_d, ..Default::default() };
     let id = identify(&c, &rec.data, Some(&rec.train), None, &opts).unwrap();

@@ -440,10 +440,9 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
     if free.friction && initial.friction <= 0.0 {
         initial.friction = DEFAULT_INITIAL_FRICTION;
     }
+    // (a guess outside the physical region, non-finite included, is refused
+    // below by `admissible`, with the rule and the numbers)
     let theta0 = free.to_vec(&initial);
-    if theta0.iter().any(|v| !v.is_finite()) || opts.initial.mass <= 0.0 {
-        return Err(IdentifyError::Options(format!("initial guess {theta0:?} is not admissible")));
-    }
     let scale: Vec<f64> = theta0.iter().map(|v| if v.abs() > 1e-6 { v.abs() } else { 1.0 }).collect();
     let x0 = DVector::from_iterator(np, theta0.iter().zip(&scale).map(|(v, s)| v / s));
     let problem = Problem {
