@@ -263,3 +263,33 @@ fn an_initial_guess_on_the_boundary_of_the_physical_region() {
     let id = identify(&c, &rec.data, Some(&rec.train), None, &opts).unwrap();
     assert!(rel(id.fit.params.damping, truth().damping) < 1e-3, "d = {}", id.fit.params.damping);
 }
+
+/// The recording is the documented protocol (docs/design.md, identification):
+/// 1 s at PEEP, the 13 training breaths at 16/min (10, 12, …, 22, …, 10 hPa),
+/// then the 12 validation breaths (11, 13, …, 21, 21, …, 11 hPa) with no
+/// lead-in, each level held in its breath. On the noise-free rig the
+/// recorded bellow pressure is the applied one, so each breath's maximum
+/// is its level. Catches a validation profile played from the wrong time.
+#[test]
+fn the_recording_plays_the_documented_training_and_validation_breaths() {
+    let rig = ideal_rig(truth());
+    let exp = IdentificationExperiment { rig, ..Default::default() };
+    let rec = exp.run().unwrap();
+    let period = 60.0 / 16.0;
+    let t_train = 1.0 + 13.0 * period;
+    let training: Vec<f64> = [10, 12, 14, 16, 18, 20, 22, 20, 18, 16, 14, 12, 10].iter().map(|&p| p as f64).collect();
+    let validation: Vec<f64> = [11, 13, 15, 17, 19, 21, 21, 19, 17, 15, 13, 11].iter().map(|&p| p as f64).collect();
+    let peak_hpa = |t0: f64, t1: f64| {
+        rec.data.t.iter().zip(&rec.data.p_bel).filter(|(t, _)| **t >= t0 && **t < t1).map(|(_, p)| p / 100.0).fold(f64::NEG_INFINITY, f64::max)
+    };
+    for (i, &level) in training.iter().enumerate() {
+        let t0 = 1.0 + i as f64 * period;
+        assert!((peak_hpa(t0, t0 + period) - level).abs() < 1e-9, "training breath {i}: {} hPa, want {level}", peak_hpa(t0, t0 + period));
+    }
+    for (i, &level) in validation.iter().enumerate() {
+        let t0 = t_train + i as f64 * period;
+        assert!((peak_hpa(t0, t0 + period) - level).abs() < 1e-9, "validation breath {i}: {} hPa, want {level}", peak_hpa(t0, t0 + period));
+    }
+    let end = *rec.data.t.last().unwrap();
+    assert!((end - (t_train + 12.0 * period)).abs() < 1e-9, "the recording ends at {end} s");
+}
