@@ -336,6 +336,59 @@ mod tests {
         assert!((d.gamma_min - want).abs() < 1e-12, "{} vs {want}", d.gamma_min);
     }
 
+    /// The central controller of a plant with feedthrough achieves its γ:
+    /// for γ > γ_min the loop (positive feedback u = K_s y) is stable and
+    /// the four-block ‖[I; K_s](I − G K_s)⁻¹[I, G]‖∞ lies in [γ_min, γ]
+    /// (McFarlane & Glover 1990; Skogestad & Postlethwaite 2005, §9.4.1:
+    /// no controller does better than γ_min = 1/b_opt). For SISO the
+    /// four-block is the rank-one u vᵀ/(1 − G K_s), u = [1; K_s], v = [1, G],
+    /// so σ̄ = √(1 + |K_s|²)·√(1 + |G|²)/|1 − G K_s|, with G = 0.5 + 1/(s+1)
+    /// in closed form. Catches the controller formulas' S = I + DᵀD.
+    #[test]
+    fn central_controller_with_feedthrough_achieves_its_gamma() {
+        let g = StateSpace::new(
+            DMatrix::from_element(1, 1, -1.0),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::from_element(1, 1, 0.5),
+        )
+        .unwrap();
+        for factor in [1.05, 1.3] {
+            let (ks, gamma_min, gamma, ..) = ncf_central_controller(&g, factor).unwrap();
+            let loop_ = g.feedback(&ks.0, false).unwrap();
+            assert!(loop_.is_stable().unwrap(), "factor {factor}: the closed loop is unstable");
+            let mut worst: f64 = 0.0;
+            for i in 0..=4000 {
+                let w = 10f64.powf(-3.0 + 6.0 * i as f64 / 4000.0);
+                let s = C64::new(0.0, w);
+                let gj = C64::new(1.0, 0.0) / (s + 1.0) + 0.5;
+                let kj = ks.0.freq_resp(w).unwrap()[(0, 0)];
+                let sv = (1.0 + kj.norm_sqr()).sqrt() * (1.0 + gj.norm_sqr()).sqrt() / (C64::new(1.0, 0.0) - gj * kj).norm();
+                worst = worst.max(sv);
+            }
+            assert!(worst <= gamma * (1.0 + 1e-9), "factor {factor}: four-block {worst} > γ = {gamma}");
+            assert!(worst >= gamma_min * (1.0 - 1e-3), "factor {factor}: four-block {worst} below γ_min = {gamma_min}");
+            // and it is the textbook central controller (Skogestad &
+            // Postlethwaite 2005, eq. 9.66), written out here for the
+            // one-state plant a = −1, b = c = 1, d = 0.5 with X = Z the
+            // root of X² + 3.5 X − 1 = 0 (gamma_with_feedthrough_closed_form):
+            // F = −S⁻¹(dc + bX), L = 1 − γ² + XZ,
+            // K_s = [a + bF + γ²Zc(c + dF)/L, γ²Zc/L; bX, −d]
+            let (a, b, c, dd) = (-1.0, 1.0, 1.0, 0.5);
+            let x = (16.25f64.sqrt() - 3.5) / 2.0;
+            let z = x;
+            let g2 = gamma * gamma;
+            let f = -(dd * c + b * x) / (1.0 + dd * dd);
+            let l = 1.0 - g2 + x * z;
+            let (ak, bk, ck, dk) = (a + b * f + g2 * z * c * (c + dd * f) / l, g2 * z * c / l, b * x, -dd);
+            for w in [0.0, 0.3, 1.0, 3.0, 30.0] {
+                let want = C64::new(ck * bk, 0.0) / (C64::new(0.0, w) - ak) + dk;
+                let got = ks.0.freq_resp(w).unwrap()[(0, 0)];
+                assert!((got - want).norm() <= 1e-9 * want.norm().max(1.0), "factor {factor}, ω = {w}: K_s = {got}, textbook {want}");
+            }
+        }
+    }
+
     /// At γ_min exactly the rank drop of L = (1 − γ²)I + XZ is eliminated,
     /// judged relative to L's largest singular value: two decoupled
     /// channels 1/(s+1) and 1/(s+1.0002) (X_i = √(a_i² + 1) − a_i) give L
