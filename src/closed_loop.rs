@@ -583,13 +583,15 @@ impl ControlStep {
     /// (see [`ControlStep::preview`]); returns it with the feed-forward's
     /// next model height, for [`ReferenceFeedForward::advance`].
     /// `ph`: the breath phase of the step for the learned duty.
+    /// `onset`: the direction of an effort onset at the step the feed-forward's
+    /// command is for ([`FlowReference::onset_ahead`]; 0: none).
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>) -> (Command, f64) {
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
             None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0),
             Some(f) => {
-                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref);
+                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref, onset);
                 let u_learn = self.learn.as_ref().map_or(0.0, |l| l.duty(ph));
                 (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next)
             }
@@ -609,7 +611,12 @@ impl ControlStep {
     /// In ideal mode the flow error is computed against `meas` as given.
     pub fn evaluate(&self, meas: &Sensors) -> Command {
         let pv = self.preview(meas.p_aw_pa);
-        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase()).0
+        // the command is for step k+L, the onset that matters the flow of k+L+1
+        let onset = match &self.ref_ff {
+            Some(f) if f.breakaway_on() => self.reference.onset_ahead(f.lead() + 1),
+            _ => 0.0,
+        };
+        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase(), onset).0
     }
 
     /// Compute the command for `meas` and advance the reference and the
@@ -621,11 +628,15 @@ impl ControlStep {
         }
         let ph = self.learning_phase();
         let r = self.reference.step(meas.p_aw_pa);
-        let pv = match &self.ref_ff {
-            Some(f) => self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow),
-            None => None,
+        let (pv, onset) = match &self.ref_ff {
+            // the reference now stands at k+1: the flow of k+L+1 is L ahead
+            Some(f) => (
+                self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow),
+                if f.breakaway_on() { self.reference.onset_ahead(f.lead()) } else { 0.0 },
+            ),
+            None => (None, 0.0),
         };
-        let (c, h_next) = self.command(meas, r, pv, ph);
+        let (c, h_next) = self.command(meas, r, pv, ph, onset);
         self.controller.update(c.e);
         if let Some(f) = &mut self.ref_ff {
             if f.h_set() != c.h_ref {
@@ -634,7 +645,7 @@ impl ControlStep {
                     l.disturb();
                 }
             }
-            f.advance(h_next, c.h_ref, r.flow);
+            f.advance(h_next, c.h_ref, r.flow, onset);
         }
         if let Some(l) = &mut self.learn {
             l.record(ph, c.e[crate::control::FLOW]);

@@ -157,6 +157,15 @@ pub struct MuscleProfile {
     /// Per phase j: [p_mus(t_j) (the paper's value, reported), M_j (m³, see
     /// the module doc)].
     table: Vec<[f64; 2]>,
+    /// The phase whose step first carries the effort after a step without
+    /// (M_j ≠ 0, M_{j−1} = 0: the reference leaves rest there), and the
+    /// direction of the flow it drives (+1 into the lung); `u64::MAX`: none.
+    #[serde(default = "no_onset")]
+    onset: (u64, f64),
+}
+
+fn no_onset() -> (u64, f64) {
+    (u64::MAX, 0.0)
 }
 
 impl MuscleProfile {
@@ -168,8 +177,16 @@ impl MuscleProfile {
                 let t = j as f64 * ts;
                 [p_mus(e, t), muscle_term(e, lung, t, ts)]
             })
-            .collect();
-        Self { period_steps: n, table }
+            .collect::<Vec<[f64; 2]>>();
+        let onset = (0..n as usize)
+            .find(|&j| table[j][1] != 0.0 && table[(j + n as usize - 1) % n as usize][1] == 0.0)
+            .map_or(no_onset(), |j| (j as u64, -table[j][1].signum()));
+        Self { period_steps: n, table, onset }
+    }
+    /// The onset phase and its flow direction (see the field), `u64::MAX`: none.
+    #[inline]
+    pub fn onset(&self) -> (u64, f64) {
+        self.onset
     }
     /// Steps per breath.
     pub fn period_steps(&self) -> u64 {
@@ -378,6 +395,24 @@ impl Lung {
         }
         let dv1 = self.phi_m1 * v + drive - self.profile.at_phase(j)[1];
         (dv / self.ts, dv1 / self.ts)
+    }
+
+    /// The direction (+1 into the lung, −1 out) of the effort whose first
+    /// step is `ahead` steps from the current one (the step where the
+    /// reference leaves rest, [`MuscleProfile::onset`]), or 0 when that step
+    /// is no onset. For the feed-forward's break-away. Pure.
+    #[inline]
+    pub fn onset_ahead(&self, ahead: u32) -> f64 {
+        let (j_on, dir) = self.profile.onset();
+        let (n, mut j) = (self.profile.period_steps(), self.phase + ahead as u64);
+        if j >= n {
+            j %= n;
+        }
+        if j == j_on {
+            dir
+        } else {
+            0.0
+        }
     }
 
     /// [`Lung::output`] and then advance one step with the same `p_aw`.

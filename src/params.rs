@@ -351,6 +351,18 @@ pub struct ControlParams {
     /// ahead), so it is complete when the reference leaves rest. Default 0.
     #[serde(default)]
     pub friction_lead: f64,
+    /// `hinf-2dof`: extra break-away force at an effort onset from rest, as
+    /// a fraction of F̂_c (docs/control-2dof.md §3): the reference previews
+    /// the onset, and from the step its flow leaves rest until it is through
+    /// the friction band (at most `breakaway_time`) the compensation is
+    /// `(1 + breakaway)·F̂_c` in the effort's direction instead of the band's
+    /// fraction of F̂_c. The plate rests with a preload of up to ±F̂_c from
+    /// the feedback, so 0 … 1 covers it.
+    #[serde(default = "default_breakaway")]
+    pub breakaway: f64,
+    /// `hinf-2dof`: the longest break-away window after an onset, s.
+    #[serde(default = "default_breakaway_time")]
+    pub breakaway_time: f64,
     /// `hinf-2dof-learn`: learning gain γ of the ILC law
     /// `u_{j+1} = Q(u_j + γ z^n e_j)`, duty per m³/s of flow error
     /// ([`crate::control::learning`]).
@@ -390,6 +402,16 @@ fn default_friction_comp() -> f64 {
 fn default_friction_band() -> f64 {
     0.02e-3
 }
+fn default_breakaway() -> f64 {
+    BREAKAWAY_DEFAULT
+}
+fn default_breakaway_time() -> f64 {
+    BREAKAWAY_TIME_DEFAULT
+}
+/// Default break-away fraction of F̂_c (docs/control-2dof.md §3).
+pub const BREAKAWAY_DEFAULT: f64 = 0.7;
+/// Default longest break-away window, s.
+pub const BREAKAWAY_TIME_DEFAULT: f64 = 0.02;
 
 impl Default for ControlParams {
     fn default() -> Self {
@@ -412,6 +434,8 @@ impl Default for ControlParams {
             friction_comp: default_friction_comp(),
             friction_band: default_friction_band(),
             friction_lead: 0.0,
+            breakaway: default_breakaway(),
+            breakaway_time: default_breakaway_time(),
             learn_gain: LEARN_GAIN_DEFAULT,
             learn_lead: LEARN_LEAD_DEFAULT,
             learn_q_sigma: LEARN_Q_SIGMA_DEFAULT,

@@ -558,7 +558,7 @@ impl FlowReference {
     pub fn preview(&self, p_aw: f64, lead: u32) -> Option<(f64, f64)> {
         match self {
             FlowReference::Lung(l) => Some(l.preview(p_aw, lead)),
-            FlowReference::Patient(_) => None,
+            FlowReference::Patient(p) => p.patient.preview(p_aw, lead),
             FlowReference::Replay(r) => Some((r.at(r.k + lead as u64), r.at(r.k + lead as u64 + 1))),
         }
     }
@@ -571,6 +571,18 @@ impl FlowReference {
             self.preview(p_aw, 0).map(|(q1, _)| (q_now, q1))
         } else {
             self.preview(p_aw, lead - 1)
+        }
+    }
+    /// The direction (+1 into the lung) of an effort onset at step
+    /// k+`ahead` (k the current step): the first step of an effort after
+    /// rest, which the feed-forward's break-away acts on; 0 when that step
+    /// is no onset, or the reference cannot tell (a replay). Pure.
+    #[inline]
+    pub fn onset_ahead(&self, ahead: u32) -> f64 {
+        match self {
+            FlowReference::Lung(l) => l.onset_ahead(ahead),
+            FlowReference::Patient(p) => p.patient.onset_ahead(ahead),
+            FlowReference::Replay(_) => 0.0,
         }
     }
     /// Breath period in steps, when the reference has a fixed one (the

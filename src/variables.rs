@@ -551,6 +551,8 @@ pub static VARIABLES: &[Variable] = &[
     real!("control.friction_comp", 801, Fixed, Some(units::NEWTON), 0.0, 50.0, "hinf-2dof: Coulomb friction F_c compensated in the reference velocity's direction (identify --fit friction)", control.friction_comp),
     real!("control.friction_band", 802, Fixed, Some(units::L_PER_S), 1e-4, 1.0, "hinf-2dof: reference flow below which the friction compensation fades out linearly (band around v = 0)", control.friction_band),
     real!("control.friction_lead", 803, Fixed, Some(units::SECOND), 0.0, 1.0, "hinf-2dof: lead of the friction compensation's direction (the reference velocity this far ahead)", control.friction_lead),
+    real!("control.breakaway", 807, Fixed, None, 0.0, 2.0, "hinf-2dof: extra break-away force at an effort onset from rest, as a fraction of control.friction_comp, on top of the full compensation (the preview sees the onset coming; the resting plate's preload is up to ±F_c)", control.breakaway),
+    real!("control.breakaway_time", 808, Fixed, Some(units::SECOND), 0.0, 1.0, "hinf-2dof: longest break-away window after an effort onset (ends earlier when the reference flow leaves the friction band; 0 = off)", control.breakaway_time),
     // learning across breaths (hinf-2dof-learn, docs/control-learning.md)
     real!("control.learn_gain", 804, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e5, "hinf-2dof-learn: learning gain γ of u_{j+1} = Q(u_j + γ z^n e_j) (flow error of the previous breath → duty); refused if the convergence check fails", control.learn_gain),
     integer!("control.learn_lead", 805, Fixed, 0.0, 200.0, "hinf-2dof-learn: lead n of the learning law, steps (the error of step i+n corrects the duty of step i)", control.learn_lead),

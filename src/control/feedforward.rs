@@ -65,6 +65,18 @@ pub struct ReferenceFeedForward {
     h_set: f64,
     /// The reference flow of the previous step, m³/s (patient extrapolation).
     q_prev: f64,
+    /// Break-away (docs/control-2dof.md §3.1): the extra force at an onset
+    /// from rest, N (`control.breakaway`·F̂_c), and the longest window,
+    /// steps (0: off).
+    #[serde(default)]
+    breakaway: f64,
+    #[serde(default)]
+    breakaway_steps: u32,
+    /// The open window's direction (0: none) and the steps left in it.
+    #[serde(default)]
+    brk_dir: f64,
+    #[serde(default)]
+    brk_left: u32,
 }
 
 impl ReferenceFeedForward {
@@ -86,7 +98,17 @@ impl ReferenceFeedForward {
             h_model: h0,
             h_set: h0,
             q_prev: 0.0,
+            breakaway: control.breakaway * control.friction_comp,
+            breakaway_steps: (control.breakaway_time / ts).round() as u32,
+            brk_dir: 0.0,
+            brk_left: 0,
         }
+    }
+
+    /// Whether the break-away at onsets is on (a window of at least a step).
+    #[inline]
+    pub fn breakaway_on(&self) -> bool {
+        self.breakaway_steps > 0
     }
 
     /// The set-point ĥ was last shifted to, m.
@@ -113,14 +135,20 @@ impl ReferenceFeedForward {
 
     /// Force of the inverse (N, friction included) and the model height it
     /// leads to, for the flows `q` and the set-point `h_set` (m). Pure.
+    /// `onset`: the direction of an effort onset from rest at the step
+    /// the command is for (0: none; [`crate::reference::FlowReference::onset_ahead`]).
     #[inline]
-    fn force(&self, q: (f64, f64), h_set: f64) -> (f64, f64) {
+    fn force(&self, q: (f64, f64), h_set: f64, onset: f64) -> (f64, f64) {
         let (phi, gamma) = (&self.zoh.phi, &self.zoh.gamma);
         let h = self.h_model + (h_set - self.h_set);
         let (v, vn) = (q.0 * self.inv_area, q.1 * self.inv_area);
         let f = (vn - phi[1][0] * h - phi[1][1] * v) * self.inv_gamma_v;
         let v_dir = 0.5 * (v + vn) + self.lead_steps * (vn - v);
-        let fric = self.friction * (v_dir * self.inv_band).max(-1.0).min(1.0);
+        let c = v_dir * self.inv_band;
+        // break-away: from the onset until the reference is through the band
+        // in the effort's direction, the full F̂_c plus the extra force
+        let d = if onset != 0.0 { onset } else { self.brk_dir };
+        let fric = if d != 0.0 && d * c < 1.0 { d * (self.friction + self.breakaway) } else { self.friction * c.max(-1.0).min(1.0) };
         (f + fric, phi[0][0] * h + phi[0][1] * v + gamma[0] * f)
     }
 
@@ -128,18 +156,28 @@ impl ReferenceFeedForward {
     /// [`ReferenceFeedForward::flows`]) and the set-point `h_set` (m), and
     /// the model height ĥ it leads to (m, for [`ReferenceFeedForward::advance`]). Pure.
     #[inline]
-    pub fn duty(&self, q: (f64, f64), h_set: f64) -> (f64, f64) {
-        let (f, h_next) = self.force(q, h_set);
+    pub fn duty(&self, q: (f64, f64), h_set: f64, onset: f64) -> (f64, f64) {
+        let (f, h_next) = self.force(q, h_set, onset);
         (f * self.duty_per_force, h_next)
     }
 
     /// Advance to the next step: `h_next` from [`ReferenceFeedForward::duty`]
-    /// for the set-point `h_set`; `q_now` is this step's reference flow.
+    /// for the set-point `h_set` and the onset direction `onset` it was
+    /// given; `q_now` is this step's reference flow.
     #[inline]
-    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64) {
+    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64, onset: f64) {
         self.h_model = h_next;
         self.h_set = h_set;
         self.q_prev = q_now;
+        if onset != 0.0 {
+            self.brk_left = self.breakaway_steps.saturating_sub(1);
+            self.brk_dir = if self.brk_left > 0 { onset } else { 0.0 };
+        } else if self.brk_left > 0 {
+            self.brk_left -= 1;
+            if self.brk_left == 0 {
+                self.brk_dir = 0.0;
+            }
+        }
     }
 }
 
@@ -158,23 +196,23 @@ mod tests {
         let (v, a) = (0.02, 0.5); // m/s, m/s²
         let q = (v * p.area, (v + a * ts) * p.area);
         let want = p.mass * a + p.damping * v + p.stiffness * 0.01;
-        let (f, _) = ff.force(q, 0.01);
+        let (f, _) = ff.force(q, 0.01, 0.0);
         assert!((f - want).abs() < 2e-3 * want, "{f} vs {want}");
         let c = ControlParams { friction_comp: 3.0, friction_band: 1e-5, ..ControlParams::default() };
         let ff2 = ReferenceFeedForward::new(&p, &c, ts, 0.01);
-        let (f2, _) = ff2.force(q, 0.01);
+        let (f2, _) = ff2.force(q, 0.01, 0.0);
         assert!((f2 - f - 3.0).abs() < 1e-9, "full F_c beyond the band");
         let vb = 0.25e-5 / p.area; // a quarter of the band
-        let (f3, _) = ff2.force((vb * p.area, vb * p.area), 0.01);
-        let (f0, _) = ff.force((vb * p.area, vb * p.area), 0.01);
+        let (f3, _) = ff2.force((vb * p.area, vb * p.area), 0.01, 0.0);
+        let (f0, _) = ff.force((vb * p.area, vb * p.area), 0.01, 0.0);
         assert!((f3 - f0 - 0.75).abs() < 1e-9, "a quarter of the band: F_c/4: {}", f3 - f0);
         // with a lead of 0.5 ms (5 steps) the direction is v̄ + 5·(v⁺ − v): a
         // velocity rising by a tenth of the band per step gets half of F_c more
         let c = ControlParams { friction_comp: 3.0, friction_band: 1e-5, friction_lead: 5e-4, ..ControlParams::default() };
         let ff3 = ReferenceFeedForward::new(&p, &c, ts, 0.01);
         let (qa, qb) = (0.25e-5, 0.35e-5);
-        let (f4, _) = ff3.force((qa, qb), 0.01);
-        let (f5, _) = ff.force((qa, qb), 0.01);
+        let (f4, _) = ff3.force((qa, qb), 0.01, 0.0);
+        let (f5, _) = ff.force((qa, qb), 0.01, 0.0);
         assert!((f4 - f5 - 3.0 * (0.30 + 0.5)).abs() < 1e-9, "led direction: {}", f4 - f5);
     }
 }

@@ -670,12 +670,65 @@ impl Effort {
     /// breath without cough, no breakpoint inside the step).
     #[inline]
     pub fn step_effort(&self) -> Option<StepEffort<'_>> {
+        self.step_effort_at(self.j)
+    }
+
+    /// [`Effort::step_effort`] for step `j` of the current breath's wave.
+    #[inline]
+    fn step_effort_at(&self, j: u64) -> Option<StepEffort<'_>> {
         let t = self.table.as_ref()?;
         if !self.table_current || self.wave.cough.is_some() || self.wave.amp == 0.0 {
             return None;
         }
-        let row = t.rows.get(self.j as usize)?.as_ref()?;
+        let row = t.rows.get(j as usize)?.as_ref()?;
         Some(StepEffort { amp: self.wave.amp, row })
+    }
+
+    /// Whether the next breath is known now to be the current one again: a
+    /// regular breath of an effort without variability, sighs, coughs or
+    /// apneas whose configuration gives the current wave (a pending
+    /// [`Effort::set_config`] does not).
+    fn next_repeats(&self) -> bool {
+        let c = &self.cfg;
+        c.variability.is_none()
+            && c.sigh.is_none()
+            && c.cough.is_none()
+            && c.apnea.is_none()
+            && self.kind == (false, false, false)
+            && ((1.0 / (c.rate * self.ts)).round() as u64).max(4) == self.n
+            && c.unit_wave(c.t_insp, c.t_exp, self.n as f64 * self.ts, 1.0) == self.wave
+    }
+
+    /// The wave, the time in it and the tabulated step (as [`Effort::wave`]
+    /// and [`Effort::step_effort`]) of the step `ahead` steps from the
+    /// current one, if that is known now: within the current breath, or in
+    /// the next when it repeats this one ([`Effort::next_repeats`]). Pure;
+    /// for the feed-forward's preview ([`super::Patient::preview`]).
+    #[inline]
+    pub fn ahead(&self, ahead: u64) -> Option<(&BreathWave, f64, Option<StepEffort<'_>>)> {
+        let mut j = self.j + ahead;
+        if j >= self.n {
+            j -= self.n;
+            if j >= self.n || !self.next_repeats() {
+                return None;
+            }
+        }
+        Some((&self.wave, j as f64 * self.ts, self.step_effort_at(j)))
+    }
+
+    /// The direction (+1: inspiratory) of an effort onset from rest at the
+    /// step `ahead` steps from the current one, 0 if that step is none or
+    /// unknown now. The flow of a breath's first step already carries its
+    /// effort (every shape leaves 0 right after t = 0), so the onset is the
+    /// next breath's step 0 when the current breath ends at rest and the
+    /// next is known to carry an effort ([`Effort::next_repeats`]).
+    #[inline]
+    pub fn onset_ahead(&self, ahead: u64) -> f64 {
+        if self.j + ahead == self.n && self.wave.amp > 0.0 && self.wave.t_end < self.wave.period - self.ts && self.next_repeats() {
+            1.0
+        } else {
+            0.0
+        }
     }
 
     /// The sample of the current step (pure).

@@ -611,6 +611,25 @@ impl Lungs {
         Ok((dv, used))
     }
 
+    /// The volume increments of the exact (linear) scheme from the volumes
+    /// `v` instead of the state's (as [`Lungs::increment`] would give there),
+    /// or `None` for nonlinear mechanics. Pure; for the preview of
+    /// [`super::Patient::preview`].
+    #[inline]
+    pub fn exact_increment_from(&self, v: [f64; 2], p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>) -> Option<[f64; 2]> {
+        let Scheme::Exact(e) = &self.scheme else { return None };
+        let z = [v[0] - self.v0[0], v[1] - self.v0[1]];
+        let m = e.muscle(w, t0, self.h, fast);
+        Some(if e.n == 1 {
+            [e.phi_m1[0][0] * z[0] + e.gamma[0] * p_aw - m[0], 0.0]
+        } else {
+            [
+                e.phi_m1[0][0] * z[0] + e.phi_m1[0][1] * z[1] + e.gamma[0] * p_aw - m[0],
+                e.phi_m1[1][0] * z[0] + e.phi_m1[1][1] * z[1] + e.gamma[1] * p_aw - m[1],
+            ]
+        })
+    }
+
     /// p_mus over the step as Taylor coefficients in τ ([`StepEffort::taylor`]):
     /// from the table, zero without effort, from the wave at the GL5 nodes
     /// when no breakpoint is inside the step, else `None`.

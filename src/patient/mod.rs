@@ -148,6 +148,35 @@ impl Patient {
         Ok(out)
     }
 
+    /// The flows (m³/s, step means) of the steps `lead` and `lead` + 1 from
+    /// the current one with `p_aw` (Pa) held from now on, for the
+    /// feed-forward's preview: the exact step iterated from the state
+    /// without advancing it, when the mechanics are linear (the exact
+    /// scheme) and the effort of those steps is known now
+    /// ([`Effort::ahead`]); `None` otherwise (the caller extrapolates). Pure.
+    #[inline]
+    pub fn preview(&self, p_aw: f64, lead: u32) -> Option<(f64, f64)> {
+        let mut v = self.lungs.volumes();
+        let mut q = 0.0;
+        for i in 0..=lead as u64 + 1 {
+            let (w, t0, fast) = self.effort.ahead(i)?;
+            let dv = self.lungs.exact_increment_from(v, p_aw, w, t0, fast.as_ref())?;
+            if i == lead as u64 + 1 {
+                return Some((q, (dv[0] + dv[1]) / self.ts));
+            }
+            q = (dv[0] + dv[1]) / self.ts;
+            v = [v[0] + dv[0], v[1] + dv[1]];
+        }
+        None
+    }
+
+    /// The direction of an effort onset at the step `ahead` steps from the
+    /// current one ([`Effort::onset_ahead`]; 0: none). Pure.
+    #[inline]
+    pub fn onset_ahead(&self, ahead: u32) -> f64 {
+        self.effort.onset_ahead(ahead as u64)
+    }
+
     /// The outputs of [`Patient::step`] for `p_aw` (Pa), without advancing.
     pub fn output(&self, p_aw: f64) -> Result<PatientOutput, PatientError> {
         self.evaluate(p_aw).map(|x| x.0)
