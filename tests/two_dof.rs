@@ -263,3 +263,79 @@ fn evaluate_and_step_agree() {
         }
     }
 }
+
+/// A library patient with linear mechanics previews its own future exactly
+/// (the feed-forward's preview, `Patient::preview`): with the pressure held,
+/// the flows previewed L and L+1 steps ahead are the flows the patient then
+/// reports, across a breath boundary too (the continuous effort variant).
+#[test]
+fn linear_patient_preview_is_the_patients_future() {
+    let mut p = experiment::lung_model_params();
+    testlung::config::set_override(&mut p, "effort.shape=continuous").unwrap();
+    let FlowReference::Patient(mut r) = testlung::closed_loop::build_reference(&p).unwrap() else { panic!("continuous effort is a library patient") };
+    let p_aw = units::hpa(5.0);
+    let n = (1.0 / (p.effort.rate * p.sim.ts)).round() as usize;
+    for k in 0..2 * n + 10 {
+        // every step of the first breaths, the last ones before a boundary included
+        for lead in [0u32, 1, 3] {
+            let (q0, q1) = r.patient.preview(p_aw, lead).expect("a linear patient previews");
+            let mut ahead = r.patient.clone();
+            let future: Vec<f64> = (0..=lead + 1).map(|_| ahead.step(p_aw).unwrap().flow).collect();
+            let (f0, f1) = (future[lead as usize], future[lead as usize + 1]);
+            let tol = |f: f64| 1e-12 * f.abs().max(1e-6);
+            assert!((q0 - f0).abs() <= tol(f0) && (q1 - f1).abs() <= tol(f1), "step {k}, lead {lead}: {q0} {q1} vs {f0} {f1}");
+            // the onset is announced at the step whose flow leaves rest
+            let on = r.patient.onset_ahead(lead + 1);
+            assert_eq!(on != 0.0, future[lead as usize].abs() < 1e-12 && future[lead as usize + 1] > 0.0, "step {k}, lead {lead}: onset {on}");
+        }
+        r.patient.step(p_aw).unwrap();
+    }
+}
+
+/// The PSV case of issue 12 (`scripts/vent_rig_effects.py --patient
+/// within-limits --modes psv`, 20 s here): effort onset → triggered breath
+/// start, on the default rig with `hinf-2dof`, minus the same with no
+/// mechatronics (`control.kind = ideal` on the ideal rig: the port flow is
+/// the lung model's). The rig adds at most 3 ms; without the break-away at
+/// the onsets (`control.breakaway = 0`) it adds more (the check can fail).
+#[test]
+fn psv_trigger_delay_added_by_the_rig_is_within_3_ms() {
+    use testlung::ventilator::{couple, Event, VentParams, Ventilator};
+    let delay = |sets: &[&str]| -> f64 {
+        let mut v = VentParams::default();
+        for s in ["mode=psv", "p_support=8", "p_insp=8", "vt=0.1"] {
+            v.set_override(&format!("ventilator.{s}")).unwrap();
+        }
+        v.validate().unwrap();
+        let mut p = Params::default();
+        p.sim.p_aw = v.peep;
+        p.sim.duration = 20.0;
+        p.reference.p_aw_max = v.peak_pressure();
+        for s in ["reference.volume_check=false", "lung.resistance=5", "lung.compliance=0.01", "effort.amplitude=5"].iter().chain(sets) {
+            testlung::config::set_override(&mut p, s).unwrap();
+        }
+        let mut cl = ClosedLoop::from_params(&p).unwrap();
+        let mut vent = Ventilator::new(v).unwrap();
+        let (mut onsets, mut last_onset, mut delays) = (0u64, None::<f64>, Vec::new());
+        couple(&mut cl, &mut vent, 20_000, |s| {
+            if s.sample.lung.onset_count != onsets {
+                onsets = s.sample.lung.onset_count;
+                last_onset = Some(s.sample.t);
+            }
+            if s.vent.event == Some(Event::BreathStart { triggered: true }) {
+                if let Some(t0) = last_onset.take() {
+                    delays.push(s.sample.t - t0);
+                }
+            }
+        })
+        .unwrap();
+        assert!(delays.len() >= 4, "{sets:?}: {} triggered onsets", delays.len());
+        delays.iter().sum::<f64>() / delays.len() as f64
+    };
+    let ideal = delay(&["control.kind=ideal", "rig.gravity=0", "rig.friction=0", "rig.noise_h=0", "rig.noise_flow=0", "rig.noise_p=0", "rig.flow_offset=0", "rig.delay_steps=0"]);
+    let rig = delay(&["control.kind=hinf-2dof"]);
+    let without = delay(&["control.kind=hinf-2dof", "control.breakaway=0"]);
+    eprintln!("PSV trigger delay: ideal {:.1} ms, rig {:.1} ms, without break-away {:.1} ms", 1e3 * ideal, 1e3 * rig, 1e3 * without);
+    assert!(rig - ideal <= 3e-3, "added {} ms", 1e3 * (rig - ideal));
+    assert!(without - ideal > 3e-3, "without the break-away: added {} ms", 1e3 * (without - ideal));
+}

@@ -154,7 +154,9 @@ impl Patient {
     /// without advancing it, when the mechanics are linear (the exact
     /// scheme) and the effort of those steps is known now
     /// ([`Effort::ahead`]); `None` otherwise (the caller extrapolates). Pure.
-    #[inline]
+    /// Not inlined: it keeps the paper lung's path through
+    /// [`crate::reference::FlowReference::preview`] short.
+    #[inline(never)]
     pub fn preview(&self, p_aw: f64, lead: u32) -> Option<(f64, f64)> {
         let mut v = self.lungs.volumes();
         let mut q = 0.0;
@@ -171,8 +173,9 @@ impl Patient {
     }
 
     /// The direction of an effort onset at the step `ahead` steps from the
-    /// current one ([`Effort::onset_ahead`]; 0: none). Pure.
-    #[inline]
+    /// current one ([`Effort::onset_ahead`]; 0: none). Pure; not inlined
+    /// (as [`Patient::preview`]).
+    #[inline(never)]
     pub fn onset_ahead(&self, ahead: u32) -> f64 {
         self.effort.onset_ahead(ahead as u64)
     }
