@@ -6,8 +6,12 @@ For each mode (psv, pcv, vcv, cpap) and rig configuration, run
 
 - trigger delay: effort onset → ventilator pressure rise (the analysis'
   `trigger_delay_pressure`, mean over the triggered breaths), and the part
-  the rig adds = the delay minus that of the run without mechatronics
-  (`control.kind = ideal`: the port flow *is* the lung model's flow);
+  the rig adds **per breath**: for each breath the delay minus that of the
+  same breath (the same effort onset) in the run without mechatronics
+  (`control.kind = ideal`: the port flow *is* the lung model's flow),
+  reported as the signed mean, the mean |·| and the max |·| over the breaths
+  both runs triggered (a signed mean alone lets early and late breaths
+  cancel: docs/control-2dof.md §3);
 - volume error: per ventilator inspiration (breath start → cycle-off, from
   ventilator_events.csv), ∫flow_true dt (what the plate delivered) minus
   ∫flow_ref dt (what the lung model asked for), mean and mean |·| in mL and
@@ -20,7 +24,11 @@ plus one effect each (gravity, 2 N friction, one step of actuator delay,
 sensor noise + flow offset), and the `default rig` (all of them).
 
     python3 scripts/vent_rig_effects.py [--duration 60] [--bin target/release/testlung] [--controller hinf-2dof] \
-        [--modes psv,pcv] > table.md
+        [--modes psv,pcv] [--configs "default rig"] [--set KEY=VALUE ...] [--breaths] > table.md
+
+`--configs` runs only the named configurations (comma-separated; the ideal one always runs, it is the
+baseline), `--set` adds a key to every configuration but the ideal one (e.g. `--set control.breakaway_time=0.04`),
+`--breaths` also prints the per-breath added delays (ms, in breath order).
 
 `--controller KIND` closes the loop with that controller in every configuration but the first (default `hinf`,
 the paper's; `hinf-2dof` with its default keys, which match the default rig: 1 step preview, 2 N friction
@@ -89,6 +97,17 @@ def volume_errors(out):
     return errs, rel
 
 
+def breath_delays(out):
+    """{effort onset (ms, rounded): trigger_delay_pressure (s)} of the triggered breaths."""
+    b = read_csv(out / "breaths.csv")
+    return {round(1e3 * float(t)): float(d) for t, d in zip(b["effort_onset"], b["trigger_delay_pressure"]) if t and d}
+
+
+def per_breath(r, base):
+    """The delays the rig adds per breath (ms), matched by effort onset."""
+    return [1e3 * (r["delays"][t] - base["delays"][t]) for t in sorted(r["delays"]) if t in base["delays"]]
+
+
 def run(binary, mode, extra, duration):
     with tempfile.TemporaryDirectory() as d:
         out = pathlib.Path(d)
@@ -103,6 +122,7 @@ def run(binary, mode, extra, duration):
         m = json.loads((out / "metrics.json").read_text())
         errs, rel = volume_errors(out)
         return {
+            "delays": breath_delays(out),
             "delay": s["means"].get("trigger_delay_pressure_s"),
             "breaths": s["breaths"],
             "double": s["asynchrony"]["double_triggers"],
@@ -125,22 +145,39 @@ def main():
     ap.add_argument("--patient", choices=sorted(PATIENTS), default="default")
     ap.add_argument("--controller", default="hinf")
     ap.add_argument("--modes", default=",".join(MODES))
+    ap.add_argument("--configs", default=None)
+    ap.add_argument("--set", action="append", default=[], dest="sets")
+    ap.add_argument("--breaths", action="store_true")
     a = ap.parse_args()
+    configs = CONFIGS if a.configs is None else [c for c in CONFIGS if c is CONFIGS[0] or c[0] in a.configs.split(",")]
+    sets = [x for kv in a.sets for x in ("--set", kv)]
     print(f"Patient `{a.patient}`, {a.duration:g} s per run, controller `{a.controller}` "
           f"(`scripts/vent_rig_effects.py --patient {a.patient} --duration {a.duration:g} --controller {a.controller}`).\n")
-    print("| mode | rig | breaths (double) | trigger delay ms | added by the rig ms | ΔVt mean mL | mean abs ΔVt mL | ΔVt % | flow RMSE L/s | h mm |")
+    if sets:
+        print(f"With {' '.join(a.sets)} in every configuration but the ideal one.\n")
+    print("| mode | rig | breaths (double) | trigger delay ms | added by the rig per breath: mean / mean abs / max abs ms (breaths) "
+          "| ΔVt mean mL | mean abs ΔVt mL | ΔVt % | flow RMSE L/s | h mm |")
     print("|---|---|---|---|---|---|---|---|---|---|")
+    lists = []
     for mode in a.modes.split(","):
         base = None
-        for name, extra in CONFIGS:
-            ctrl = [] if "--controller" in extra else ["--controller", a.controller]
+        for name, extra in configs:
+            ctrl = [] if "--controller" in extra else ["--controller", a.controller] + sets
             r = run(a.bin, mode, extra + ctrl + PATIENTS[a.patient], a.duration)
             if base is None:
                 base = r
-            added = None if r["delay"] is None or base["delay"] is None else 1e3 * (r["delay"] - base["delay"])
+            add = per_breath(r, base)
+            added = "–" if not add else (f"{sum(add) / len(add):+.1f} / {sum(map(abs, add)) / len(add):.1f} / "
+                                         f"{max(map(abs, add)):.1f} ({len(add)})")
             print(f"| {mode} | {name} | {r['breaths']} ({r['double']}) | {fmt(r['delay'] and 1e3 * r['delay'], 1)} | "
-                  f"{fmt(added, 1)} | {fmt(r['dv'], 2)} | {fmt(r['dv_abs'], 2)} | {fmt(r['rel'], 2)} | {r['rmse']:.4f} | "
+                  f"{added} | {fmt(r['dv'], 2)} | {fmt(r['dv_abs'], 2)} | {fmt(r['rel'], 2)} | {r['rmse']:.4f} | "
                   f"{r['h'][0]:.1f} … {r['h'][1]:.1f} |")
+            if a.breaths and add:
+                lists.append(f"{mode}, {name}: " + " ".join(f"{x:+.0f}" for x in add))
+    if lists:
+        print("\nAdded per breath (ms, breath order):\n")
+        for line in lists:
+            print(f"- {line}")
 
 
 if __name__ == "__main__":

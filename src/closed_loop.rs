@@ -356,7 +356,15 @@ pub struct ControlStep {
     /// The learning across breaths of `hinf-2dof-learn` ([`BreathLearning`]).
     #[serde(default)]
     learn: Option<Box<BreathLearning>>,
+    /// `hinf-2dof`: short average of the issued duty (the preload estimate
+    /// of the break-away, [`ReferenceFeedForward::preload`]).
+    #[serde(default)]
+    u_avg: f64,
 }
+
+/// Weight of the newest duty in [`ControlStep`]'s duty average (τ ≈ 32 steps: the
+/// pause before an onset is much longer, the duty noise is averaged out).
+const U_AVG_ALPHA: f64 = 1.0 / 32.0;
 
 /// What the controller side computed for one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -421,6 +429,7 @@ impl ControlStep {
             scenario: None,
             ref_ff,
             learn,
+            u_avg: 0.0,
         })
     }
 
@@ -586,16 +595,28 @@ impl ControlStep {
     /// `onset`: the direction of an effort onset at the step the feed-forward's
     /// command is for ([`FlowReference::onset_ahead`]; 0: none).
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64) -> (Command, f64) {
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64) -> (Command, f64, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
-            None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0),
+            None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0, 0.0),
             Some(f) => {
-                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref, onset);
+                let extra = if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 };
+                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref, onset, extra);
                 let u_learn = self.learn.as_ref().map_or(0.0, |l| l.duty(ph));
-                (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next)
+                (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next, extra)
             }
         }
+    }
+
+    /// The break-away's extra force at an onset in the direction `onset`
+    /// ([`ReferenceFeedForward::onset_extra`]): the preload is estimated from
+    /// the average issued duty and `meas` when the measured flow says the
+    /// plate rests (|q| within the friction band), else taken as 0.
+    #[cold]
+    #[inline(never)]
+    fn onset_extra(&self, f: &ReferenceFeedForward, meas: &Sensors, onset: f64) -> f64 {
+        let pre = if meas.flow_m3ps.abs() <= f.band() { f.preload(self.u_avg, self.ff.duty(meas), meas.h_m) } else { 0.0 };
+        f.onset_extra(onset, pre)
     }
 
     /// The breath phase the learning layer plays and records at this step.
@@ -636,7 +657,7 @@ impl ControlStep {
             ),
             None => (None, 0.0),
         };
-        let (c, h_next) = self.command(meas, r, pv, ph, onset);
+        let (c, h_next, extra) = self.command(meas, r, pv, ph, onset);
         self.controller.update(c.e);
         if let Some(f) = &mut self.ref_ff {
             if f.h_set() != c.h_ref {
@@ -645,7 +666,8 @@ impl ControlStep {
                     l.disturb();
                 }
             }
-            f.advance(h_next, c.h_ref, r.flow, onset);
+            f.advance(h_next, c.h_ref, r.flow, onset, extra);
+            self.u_avg += U_AVG_ALPHA * (c.u - self.u_avg);
         }
         if let Some(l) = &mut self.learn {
             l.record(ph, c.e[crate::control::FLOW]);

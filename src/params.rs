@@ -352,17 +352,25 @@ pub struct ControlParams {
     #[serde(default)]
     pub friction_lead: f64,
     /// `hinf-2dof`: extra break-away force at an effort onset from rest, as
-    /// a fraction of F̂_c (docs/control-2dof.md §3): the reference previews
-    /// the onset, and from the step its flow leaves rest until it is through
-    /// the friction band (at most `breakaway_time`) the compensation is
-    /// `(1 + breakaway)·F̂_c` in the effort's direction instead of the band's
-    /// fraction of F̂_c. The plate rests with a preload of up to ±F̂_c from
-    /// the feedback, so 0 … 1 covers it.
+    /// a fraction of F̂_c, beyond what cancels the resting plate's preload
+    /// (docs/control-2dof.md §3): the reference previews the onset, and from
+    /// the step its flow leaves rest the compensation is the full F̂_c in the
+    /// effort's direction (until the reference is through the band) plus the
+    /// extra force `breakaway·F̂_c − breakaway_preload·P̂` latched at the
+    /// onset (P̂ the estimated preload, clamped to ±F̂_c), faded out linearly
+    /// over `breakaway_time`. Default 0: the preload cancel alone.
     #[serde(default = "default_breakaway")]
     pub breakaway: f64,
-    /// `hinf-2dof`: the longest break-away window after an onset, s.
+    /// `hinf-2dof`: the break-away window after an onset, s (0: off).
     #[serde(default = "default_breakaway_time")]
     pub breakaway_time: f64,
+    /// `hinf-2dof`: the fraction of the resting plate's estimated preload
+    /// (the net non-friction force on it by the nominal model, from the
+    /// issued duty and the measured height and pressures) that the
+    /// break-away cancels at an onset (docs/control-2dof.md §3; 0: the
+    /// fixed break-away alone).
+    #[serde(default = "default_breakaway_preload")]
+    pub breakaway_preload: f64,
     /// `hinf-2dof-learn`: learning gain γ of the ILC law
     /// `u_{j+1} = Q(u_j + γ z^n e_j)`, duty per m³/s of flow error
     /// ([`crate::control::learning`]).
@@ -405,13 +413,18 @@ fn default_friction_band() -> f64 {
 fn default_breakaway() -> f64 {
     BREAKAWAY_DEFAULT
 }
+fn default_breakaway_preload() -> f64 {
+    BREAKAWAY_PRELOAD_DEFAULT
+}
 fn default_breakaway_time() -> f64 {
     BREAKAWAY_TIME_DEFAULT
 }
+/// Default fraction of the estimated preload cancelled at an onset.
+pub const BREAKAWAY_PRELOAD_DEFAULT: f64 = 1.0;
 /// Default break-away fraction of F̂_c (docs/control-2dof.md §3).
-pub const BREAKAWAY_DEFAULT: f64 = 0.7;
-/// Default longest break-away window, s.
-pub const BREAKAWAY_TIME_DEFAULT: f64 = 0.02;
+pub const BREAKAWAY_DEFAULT: f64 = 0.0;
+/// Default break-away window, s (the extra force fades out over it).
+pub const BREAKAWAY_TIME_DEFAULT: f64 = 0.08;
 
 impl Default for ControlParams {
     fn default() -> Self {
@@ -436,6 +449,7 @@ impl Default for ControlParams {
             friction_lead: 0.0,
             breakaway: default_breakaway(),
             breakaway_time: default_breakaway_time(),
+            breakaway_preload: default_breakaway_preload(),
             learn_gain: LEARN_GAIN_DEFAULT,
             learn_lead: LEARN_LEAD_DEFAULT,
             learn_q_sigma: LEARN_Q_SIGMA_DEFAULT,

@@ -120,9 +120,15 @@ fn lung_preview_is_the_lungs_future() {
 }
 
 /// The 2-DOF duty minus the paper's duty does not depend on the plate's
-/// measurements (h, flow): the feed-forward reads only the reference, the
-/// set-point and the airway/bellow pressure, so the feedback loop — and
-/// its sampled-loop spectral radius — is the paper's, whatever the rig.
+/// measurements (h, flow) except in the break-away window after an effort
+/// onset: the feed-forward reads only the reference, the set-point and the
+/// airway/bellow pressure, so the feedback loop — and its sampled-loop
+/// spectral radius — is the paper's, whatever the rig. The preload-aware
+/// break-away (docs/control-2dof.md §3) latches one estimate from the
+/// measurements at the onset and plays it, faded, over `breakaway_time`:
+/// there the two measurement sequences may differ, by at most the clamp
+/// (2·`breakaway_preload`·F̂_c of force), and nowhere else; with
+/// `breakaway_preload = 0` they do not differ at all.
 #[test]
 fn the_feedback_loop_is_the_papers() {
     let base = experiment::lung_model_params();
@@ -137,15 +143,49 @@ fn the_feedback_loop_is_the_papers() {
         let x = ((k as u64 * 2654435761 + seq * 97) % 1000) as f64 / 1000.0 - 0.5;
         Sensors { p_aw_pa: 500.0, p_bel_pa: 500.0, h_m: 0.0166 + 0.004 * x, flow_m3ps: 0.4e-3 * x * (seq as f64 + 1.0) }
     };
-    let mut diffs: Vec<Vec<f64>> = Vec::new();
-    for seq in [0u64, 1] {
-        let (mut a, mut b) = (build(&base), build(&two));
-        diffs.push((0..6000).map(|k| b.step(&meas(k, seq)).u_demand - a.step(&meas(k, seq)).u_demand).collect());
-    }
-    let ff_size = diffs[0].iter().fold(0.0f64, |m, d| m.max(d.abs()));
-    assert!(ff_size > 0.01, "the feed-forward acts ({ff_size})");
-    for (k, (x, y)) in diffs[0].iter().zip(&diffs[1]).enumerate() {
-        assert!((x - y).abs() <= 1e-12, "step {k}: the 2-DOF difference depends on the measurements: {x} vs {y}");
+    let window = (two.control.breakaway_time / two.sim.ts).round() as usize;
+    let bound = 2.0 * two.control.breakaway_preload * two.control.friction_comp / two.plant.force_per_duty();
+    let mut no_preload = two.clone();
+    no_preload.control.breakaway_preload = 0.0;
+    let n = 9000; // two onsets of the lung model's 4 s breath
+    for (p2, allowed) in [(&two, bound), (&no_preload, 0.0)] {
+        let mut diffs: Vec<Vec<f64>> = Vec::new();
+        let mut onsets = Vec::new();
+        for seq in [0u64, 1] {
+            let (mut a, mut b) = (build(&base), build(p2));
+            let mut count = 0;
+            diffs.push(
+                (0..n)
+                    .map(|k| {
+                        let c = b.step(&meas(k, seq));
+                        if c.lung.onset_count != count {
+                            count = c.lung.onset_count;
+                            onsets.push(k);
+                        }
+                        c.u_demand - a.step(&meas(k, seq)).u_demand
+                    })
+                    .collect(),
+            );
+        }
+        assert!(onsets.len() >= 4, "onsets {onsets:?}");
+        let ff_size = diffs[0].iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        assert!(ff_size > 0.01, "the feed-forward acts ({ff_size})");
+        let (mut inside, mut worst) = (0, 0.0f64);
+        for (k, (x, y)) in diffs[0].iter().zip(&diffs[1]).enumerate() {
+            let in_window = onsets.iter().any(|&o| k + 5 >= o && k < o + window);
+            let d = (x - y).abs();
+            if in_window {
+                inside += 1;
+                worst = worst.max(d);
+                assert!(d <= allowed + 1e-12, "step {k}: in the window the difference is bounded by {allowed}: {x} vs {y}");
+            } else {
+                assert!(d <= 1e-12, "step {k}: outside the break-away window the 2-DOF difference depends on the measurements: {x} vs {y}");
+            }
+        }
+        assert!(inside > 0);
+        if allowed > 0.0 {
+            assert!(worst > 1e-6, "the preload estimate reads the measurements (the check can fail): {worst}");
+        }
     }
 }
 
@@ -293,23 +333,21 @@ fn linear_patient_preview_is_the_patients_future() {
 }
 
 /// The PSV case of issue 12 (`scripts/vent_rig_effects.py --patient
-/// within-limits --modes psv`, 20 s here): effort onset → triggered breath
-/// start, on the default rig with `hinf-2dof`, minus the same with no
-/// mechatronics (`control.kind = ideal` on the ideal rig: the port flow is
-/// the lung model's). The rig adds at most 3 ms; without the break-away at
-/// the onsets (`control.breakaway = 0`) it adds more (the check can fail).
-///
-/// IGNORED, not yet passing: in-process this gives ideal 9.0 ms, rig 25.0 ms
-/// and 24.6 ms without the break-away, while `testlung simulate
-/// --ventilator psv` with the same keys (scripts/vent_rig_effects.py) gives
-/// 12.0 / 13.7 / 20.9 ms: the coupling here differs from the CLI's in a way
-/// not found yet (the break-away barely acts here). To be reconciled before
-/// the ≤ 3 ms claim is pinned by a test.
+/// within-limits --modes psv`, 40 s here): per breath, effort onset →
+/// triggered breath start on the default rig with `hinf-2dof`, minus the
+/// same breath (same onset) with no mechatronics (`control.kind = ideal` on
+/// the ideal rig: the port flow is the lung model's). Per breath, not the
+/// difference of the means: early and late breaths must not cancel. With
+/// the preload-aware break-away the rig adds at most 3 ms on average over
+/// the breaths (|·|) and no breath is more than 6 ms off; without the
+/// preload cancel (`control.breakaway_preload = 0`, the plate stays stuck
+/// for ≈20 ms in the first breaths) the mean |·| is above 3 ms (the check
+/// can fail).
 #[test]
-#[ignore = "in-process PSV coupling disagrees with simulate --ventilator; see the doc comment"]
-fn psv_trigger_delay_added_by_the_rig_is_within_3_ms() {
+fn psv_trigger_delay_added_by_the_rig_is_within_3_ms_per_breath() {
     use testlung::ventilator::{couple, Event, VentParams, Ventilator};
-    let delay = |sets: &[&str]| -> f64 {
+    let seconds = 40.0;
+    let delays = |sets: &[&str]| -> Vec<(u64, f64)> {
         let mut v = VentParams::default();
         for s in ["mode=psv", "p_support=8", "p_insp=8", "vt=0.1"] {
             v.set_override(&format!("ventilator.{s}")).unwrap();
@@ -317,34 +355,41 @@ fn psv_trigger_delay_added_by_the_rig_is_within_3_ms() {
         v.validate().unwrap();
         let mut p = Params::default();
         p.sim.p_aw = v.peep;
-        p.sim.duration = 20.0;
+        p.sim.duration = seconds;
         p.reference.p_aw_max = v.peak_pressure();
         for s in ["reference.volume_check=false", "lung.resistance=5", "lung.compliance=0.01", "effort.amplitude=5"].iter().chain(sets) {
             testlung::config::set_override(&mut p, s).unwrap();
         }
         let mut cl = ClosedLoop::from_params(&p).unwrap();
         let mut vent = Ventilator::new(v).unwrap();
-        let (mut onsets, mut last_onset, mut delays) = (0u64, None::<f64>, Vec::new());
-        couple(&mut cl, &mut vent, 20_000, |s| {
+        let (mut onsets, mut last_onset, mut out) = (0u64, None::<(u64, f64)>, Vec::new());
+        couple(&mut cl, &mut vent, (seconds / p.sim.ts).round() as u64, |s| {
             if s.sample.lung.onset_count != onsets {
                 onsets = s.sample.lung.onset_count;
-                last_onset = Some(s.sample.t);
+                last_onset = Some((onsets, s.sample.t));
             }
             if s.vent.event == Some(Event::BreathStart { triggered: true }) {
-                if let Some(t0) = last_onset.take() {
-                    delays.push(s.sample.t - t0);
+                if let Some((n, t0)) = last_onset.take() {
+                    out.push((n, s.sample.t - t0));
                 }
             }
         })
         .unwrap();
-        eprintln!("{sets:?}: {delays:?}");
-        assert!(delays.len() >= 4, "{sets:?}: {} triggered onsets", delays.len());
-        delays.iter().sum::<f64>() / delays.len() as f64
+        out
     };
-    let ideal = delay(&["control.kind=ideal", "rig.gravity=0", "rig.friction=0", "rig.noise_h=0", "rig.noise_flow=0", "rig.noise_p=0", "rig.flow_offset=0", "rig.delay_steps=0"]);
-    let rig = delay(&["control.kind=hinf-2dof"]);
-    let without = delay(&["control.kind=hinf-2dof", "control.breakaway=0"]);
-    eprintln!("PSV trigger delay: ideal {:.1} ms, rig {:.1} ms, without break-away {:.1} ms", 1e3 * ideal, 1e3 * rig, 1e3 * without);
-    assert!(rig - ideal <= 3e-3, "added {} ms", 1e3 * (rig - ideal));
-    assert!(without - ideal > 3e-3, "without the break-away: added {} ms", 1e3 * (without - ideal));
+    // (mean |added|, max |added|, min added) over the breaths both runs triggered, ms
+    let added = |rig: &[(u64, f64)], ideal: &[(u64, f64)]| -> (f64, f64, f64, usize) {
+        let a: Vec<f64> = rig.iter().filter_map(|(n, d)| ideal.iter().find(|(m, _)| m == n).map(|(_, d0)| 1e3 * (d - d0))).collect();
+        let n = a.len();
+        (a.iter().map(|x| x.abs()).sum::<f64>() / n as f64, a.iter().fold(0.0f64, |m, x| m.max(x.abs())), a.iter().fold(f64::MAX, |m, x| m.min(*x)), n)
+    };
+    let ideal = delays(&["control.kind=ideal", "rig.gravity=0", "rig.friction=0", "rig.noise_h=0", "rig.noise_flow=0", "rig.noise_p=0", "rig.flow_offset=0", "rig.delay_steps=0"]);
+    assert!(ideal.len() >= 9, "ideal: {} triggered onsets", ideal.len());
+    let rig = delays(&["control.kind=hinf-2dof"]);
+    let without = delays(&["control.kind=hinf-2dof", "control.breakaway_preload=0"]);
+    let (r, w) = (added(&rig, &ideal), added(&without, &ideal));
+    eprintln!("PSV added per breath: rig mean|.| {:.1} max|.| {:.1} min {:+.1} ms ({}), without the preload cancel {:.1} / {:.1} / {:+.1} ms ({})", r.0, r.1, r.2, r.3, w.0, w.1, w.2, w.3);
+    assert!(r.3 >= 9 && w.3 >= 9, "matched breaths: {} {}", r.3, w.3);
+    assert!(r.0 <= 3.0 && r.1 <= 6.0, "rig: mean |added| {:.1} ms, max {:.1} ms", r.0, r.1);
+    assert!(w.0 > 3.0, "without the preload cancel: mean |added| {:.1} ms", w.0);
 }

@@ -77,6 +77,17 @@ pub struct ReferenceFeedForward {
     brk_dir: f64,
     #[serde(default)]
     brk_left: u32,
+    /// Preload-aware break-away (docs/control-2dof.md §3.1): the fraction
+    /// of the resting plate's estimated preload that is cancelled at the
+    /// onset (`control.breakaway_preload`), the nominal spring k (N/m) the
+    /// estimate uses, and the extra force latched at the onset (N), faded
+    /// out linearly over the window.
+    #[serde(default)]
+    preload_gain: f64,
+    #[serde(default)]
+    stiffness: f64,
+    #[serde(default)]
+    brk_extra: f64,
 }
 
 impl ReferenceFeedForward {
@@ -102,13 +113,46 @@ impl ReferenceFeedForward {
             breakaway_steps: (control.breakaway_time / ts).round() as u32,
             brk_dir: 0.0,
             brk_left: 0,
+            preload_gain: control.breakaway_preload,
+            stiffness: nominal.stiffness,
+            brk_extra: 0.0,
         }
+    }
+
+    /// The resting plate's preload (N, + up): the net force on it without
+    /// friction by the nominal model, `K·(ū − u_m) − k·h`, from the duty `u`
+    /// acting on the coil (ū, a short average of the issued duty), the
+    /// measured-signal feed-forward's duty `u_m` for the measurements
+    /// (gravity, bellow pressure, virtual terms: [`crate::closed_loop::FeedForward`])
+    /// and the measured height `h` (m). At rest static friction holds it,
+    /// so it lies within ±F_c. Pure.
+    #[inline]
+    pub fn preload(&self, u: f64, u_m: f64, h: f64) -> f64 {
+        (u - u_m) / self.duty_per_force - self.stiffness * h
+    }
+
+    /// The extra force (N) latched at an onset in the direction `onset`
+    /// (±1) for the estimated preload `pre` (N, [`ReferenceFeedForward::preload`];
+    /// 0 when the plate is not known to rest): `onset·breakaway − g·pre`,
+    /// the preload clamped to ±F̂_c (what static friction can hold) and
+    /// cancelled with the gain g = `control.breakaway_preload`, so that the
+    /// net static force at the onset is `onset·(1 + breakaway)·F̂_c` plus
+    /// what the reference needs. Bounded by (breakaway + g)·F̂_c. Pure.
+    #[inline]
+    pub fn onset_extra(&self, onset: f64, pre: f64) -> f64 {
+        onset * self.breakaway - self.preload_gain * pre.max(-self.friction).min(self.friction)
     }
 
     /// Whether the break-away at onsets is on (a window of at least a step).
     #[inline]
     pub fn breakaway_on(&self) -> bool {
         self.breakaway_steps > 0
+    }
+
+    /// The friction band v_ε as a flow, m³/s.
+    #[inline]
+    pub fn band(&self) -> f64 {
+        1.0 / (self.inv_band * self.inv_area)
     }
 
     /// The set-point ĥ was last shifted to, m.
@@ -138,7 +182,7 @@ impl ReferenceFeedForward {
     /// `onset`: the direction of an effort onset from rest at the step
     /// the command is for (0: none; [`crate::reference::FlowReference::onset_ahead`]).
     #[inline]
-    fn force(&self, q: (f64, f64), h_set: f64, onset: f64) -> (f64, f64) {
+    fn force(&self, q: (f64, f64), h_set: f64, onset: f64, extra: f64) -> (f64, f64) {
         let (phi, gamma) = (&self.zoh.phi, &self.zoh.gamma);
         let h = self.h_model + (h_set - self.h_set);
         let (v, vn) = (q.0 * self.inv_area, q.1 * self.inv_area);
@@ -146,9 +190,13 @@ impl ReferenceFeedForward {
         let v_dir = 0.5 * (v + vn) + self.lead_steps * (vn - v);
         let c = v_dir * self.inv_band;
         // break-away: from the onset until the reference is through the band
-        // in the effort's direction, the full F̂_c plus the extra force
-        let d = if onset != 0.0 { onset } else { self.brk_dir };
-        let fric = if d != 0.0 && d * c < 1.0 { d * (self.friction + self.breakaway) } else { self.friction * c.max(-1.0).min(1.0) };
+        // in the effort's direction the full F̂_c; over the whole window the
+        // extra force latched at the onset, faded out linearly
+        let (d, x) = if onset != 0.0 { (onset, extra) } else { (self.brk_dir, self.brk_extra * self.brk_left as f64 / self.breakaway_steps as f64) };
+        let mut fric = if d != 0.0 && d * c < 1.0 { d * self.friction } else { self.friction * c.max(-1.0).min(1.0) };
+        if d != 0.0 {
+            fric += x;
+        }
         (f + fric, phi[0][0] * h + phi[0][1] * v + gamma[0] * f)
     }
 
@@ -156,8 +204,9 @@ impl ReferenceFeedForward {
     /// [`ReferenceFeedForward::flows`]) and the set-point `h_set` (m), and
     /// the model height ĥ it leads to (m, for [`ReferenceFeedForward::advance`]). Pure.
     #[inline]
-    pub fn duty(&self, q: (f64, f64), h_set: f64, onset: f64) -> (f64, f64) {
-        let (f, h_next) = self.force(q, h_set, onset);
+    /// `extra`: at an onset, the latched extra force ([`ReferenceFeedForward::onset_extra`]).
+    pub fn duty(&self, q: (f64, f64), h_set: f64, onset: f64, extra: f64) -> (f64, f64) {
+        let (f, h_next) = self.force(q, h_set, onset, extra);
         (f * self.duty_per_force, h_next)
     }
 
@@ -165,13 +214,14 @@ impl ReferenceFeedForward {
     /// for the set-point `h_set` and the onset direction `onset` it was
     /// given; `q_now` is this step's reference flow.
     #[inline]
-    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64, onset: f64) {
+    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64, onset: f64, extra: f64) {
         self.h_model = h_next;
         self.h_set = h_set;
         self.q_prev = q_now;
         if onset != 0.0 {
             self.brk_left = self.breakaway_steps.saturating_sub(1);
             self.brk_dir = if self.brk_left > 0 { onset } else { 0.0 };
+            self.brk_extra = extra;
         } else if self.brk_left > 0 {
             self.brk_left -= 1;
             if self.brk_left == 0 {
@@ -196,23 +246,56 @@ mod tests {
         let (v, a) = (0.02, 0.5); // m/s, m/s²
         let q = (v * p.area, (v + a * ts) * p.area);
         let want = p.mass * a + p.damping * v + p.stiffness * 0.01;
-        let (f, _) = ff.force(q, 0.01, 0.0);
+        let (f, _) = ff.force(q, 0.01, 0.0, 0.0);
         assert!((f - want).abs() < 2e-3 * want, "{f} vs {want}");
         let c = ControlParams { friction_comp: 3.0, friction_band: 1e-5, ..ControlParams::default() };
         let ff2 = ReferenceFeedForward::new(&p, &c, ts, 0.01);
-        let (f2, _) = ff2.force(q, 0.01, 0.0);
+        let (f2, _) = ff2.force(q, 0.01, 0.0, 0.0);
         assert!((f2 - f - 3.0).abs() < 1e-9, "full F_c beyond the band");
         let vb = 0.25e-5 / p.area; // a quarter of the band
-        let (f3, _) = ff2.force((vb * p.area, vb * p.area), 0.01, 0.0);
-        let (f0, _) = ff.force((vb * p.area, vb * p.area), 0.01, 0.0);
+        let (f3, _) = ff2.force((vb * p.area, vb * p.area), 0.01, 0.0, 0.0);
+        let (f0, _) = ff.force((vb * p.area, vb * p.area), 0.01, 0.0, 0.0);
         assert!((f3 - f0 - 0.75).abs() < 1e-9, "a quarter of the band: F_c/4: {}", f3 - f0);
         // with a lead of 0.5 ms (5 steps) the direction is v̄ + 5·(v⁺ − v): a
         // velocity rising by a tenth of the band per step gets half of F_c more
         let c = ControlParams { friction_comp: 3.0, friction_band: 1e-5, friction_lead: 5e-4, ..ControlParams::default() };
         let ff3 = ReferenceFeedForward::new(&p, &c, ts, 0.01);
         let (qa, qb) = (0.25e-5, 0.35e-5);
-        let (f4, _) = ff3.force((qa, qb), 0.01, 0.0);
-        let (f5, _) = ff.force((qa, qb), 0.01, 0.0);
+        let (f4, _) = ff3.force((qa, qb), 0.01, 0.0, 0.0);
+        let (f5, _) = ff.force((qa, qb), 0.01, 0.0, 0.0);
         assert!((f4 - f5 - 3.0 * (0.30 + 0.5)).abs() < 1e-9, "led direction: {}", f4 - f5);
+    }
+
+    /// The preload-aware break-away: the latched extra force cancels the
+    /// estimated preload (clamped to ±F̂_c), adds `breakaway·F̂_c` in the
+    /// effort's direction, and fades out linearly over the window; the
+    /// preload estimate is the nominal static force balance.
+    #[test]
+    fn breakaway_cancels_the_clamped_preload_and_fades_over_the_window() {
+        let p = PlantParams::default();
+        let ts = 1e-3;
+        let c = ControlParams { friction_comp: 2.0, breakaway: 0.1, breakaway_preload: 1.0, breakaway_time: 4e-3, ..ControlParams::default() };
+        let mut ff = ReferenceFeedForward::new(&p, &c, ts, 0.0166);
+        let k = p.force_per_duty();
+        // duty 5.46 %, measured-signal duty 3.126 N/K, h 16.28 mm: −1.54 N (the PSV case)
+        let pre = ff.preload(0.0546, 3.126 / k, 16.28e-3);
+        assert!((pre - (0.0546 * k - 3.126 - p.stiffness * 16.28e-3)).abs() < 1e-12 && (pre + 1.54).abs() < 0.01, "{pre}");
+        assert!((ff.onset_extra(1.0, pre) - (0.2 - pre)).abs() < 1e-12);
+        assert_eq!(ff.onset_extra(1.0, -5.0), 0.2 + 2.0, "clamped to F̂_c");
+        assert_eq!(ff.onset_extra(-1.0, 5.0), -0.2 - 2.0, "and downward");
+        let c0 = ControlParams { breakaway_preload: 0.0, ..c };
+        assert_eq!(ReferenceFeedForward::new(&p, &c0, ts, 0.0166).onset_extra(1.0, pre), 0.2, "gain 0: the fixed break-away");
+        // a reference at rest: the force over the window is the full F̂_c plus extra·(4, 3, 2, 1)/4 of the latched extra, then nothing
+        let q = (0.0, 0.0);
+        let (f_rest, _) = ff.force(q, 0.0166, 0.0, 0.0);
+        let x = 1.0;
+        let mut got = vec![ff.force(q, 0.0166, 1.0, x).0 - f_rest];
+        ff.advance(0.0166, 0.0166, 0.0, 1.0, x);
+        for _ in 0..4 {
+            got.push(ff.force(q, 0.0166, 0.0, 0.0).0 - f_rest);
+            ff.advance(0.0166, 0.0166, 0.0, 0.0, 0.0);
+        }
+        let want = [3.0, 2.75, 2.5, 2.25, 0.0];
+        assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-9), "{got:?}");
     }
 }
