@@ -356,15 +356,7 @@ pub struct ControlStep {
     /// The learning across breaths of `hinf-2dof-learn` ([`BreathLearning`]).
     #[serde(default)]
     learn: Option<Box<BreathLearning>>,
-    /// `hinf-2dof`: short average of the issued duty (the preload estimate
-    /// of the break-away, [`ReferenceFeedForward::preload`]).
-    #[serde(default)]
-    u_avg: f64,
 }
-
-/// Weight of the newest duty in [`ControlStep`]'s duty average (τ ≈ 32 steps: the
-/// pause before an onset is much longer, the duty noise is averaged out).
-const U_AVG_ALPHA: f64 = 1.0 / 32.0;
 
 /// What the controller side computed for one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -429,7 +421,6 @@ impl ControlStep {
             scenario: None,
             ref_ff,
             learn,
-            u_avg: 0.0,
         })
     }
 
@@ -595,27 +586,27 @@ impl ControlStep {
     /// `onset`: the direction of an effort onset at the step the feed-forward's
     /// command is for ([`FlowReference::onset_ahead`]; 0: none).
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64) -> (Command, f64, f64) {
+    /// `extra`: the break-away's latched extra force at an onset ([`ControlStep::onset_extra`]).
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64, extra: f64) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
-            None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0, 0.0),
+            None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0),
             Some(f) => {
-                let extra = if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 };
                 let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref, onset, extra);
                 let u_learn = self.learn.as_ref().map_or(0.0, |l| l.duty(ph));
-                (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next, extra)
+                (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next)
             }
         }
     }
 
     /// The break-away's extra force at an onset in the direction `onset`
     /// ([`ReferenceFeedForward::onset_extra`]): the preload is estimated from
-    /// the average issued duty and `meas` when the measured flow says the
-    /// plate rests (|q| within the friction band), else taken as 0.
-    #[cold]
+    /// the feed-forward's average of the issued duty and `meas` when the
+    /// measured flow says the plate rests (|q| within the friction band),
+    /// else taken as 0.
     #[inline(never)]
     fn onset_extra(&self, f: &ReferenceFeedForward, meas: &Sensors, onset: f64) -> f64 {
-        let pre = if meas.flow_m3ps.abs() <= f.band() { f.preload(self.u_avg, self.ff.duty(meas), meas.h_m) } else { 0.0 };
+        let pre = if meas.flow_m3ps.abs() <= f.band() { f.preload(self.ff.duty(meas), meas.h_m) } else { 0.0 };
         f.onset_extra(onset, pre)
     }
 
@@ -633,11 +624,14 @@ impl ControlStep {
     pub fn evaluate(&self, meas: &Sensors) -> Command {
         let pv = self.preview(meas.p_aw_pa);
         // the command is for step k+L, the onset that matters the flow of k+L+1
-        let onset = match &self.ref_ff {
-            Some(f) if f.breakaway_on() => self.reference.onset_ahead(f.lead() + 1),
-            _ => 0.0,
+        let (onset, extra) = match &self.ref_ff {
+            Some(f) if f.breakaway_on() => {
+                let onset = self.reference.onset_ahead(f.lead() + 1);
+                (onset, if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 })
+            }
+            _ => (0.0, 0.0),
         };
-        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase(), onset).0
+        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase(), onset, extra).0
     }
 
     /// Compute the command for `meas` and advance the reference and the
@@ -649,15 +643,16 @@ impl ControlStep {
         }
         let ph = self.learning_phase();
         let r = self.reference.step(meas.p_aw_pa);
-        let (pv, onset) = match &self.ref_ff {
+        let (pv, onset, extra) = match &self.ref_ff {
             // the reference now stands at k+1: the flow of k+L+1 is L ahead
-            Some(f) => (
-                self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow),
-                if f.breakaway_on() { self.reference.onset_ahead(f.lead()) } else { 0.0 },
-            ),
-            None => (None, 0.0),
+            Some(f) => {
+                let onset = if f.breakaway_on() { self.reference.onset_ahead(f.lead()) } else { 0.0 };
+                let extra = if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 };
+                (self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow), onset, extra)
+            }
+            None => (None, 0.0, 0.0),
         };
-        let (c, h_next, extra) = self.command(meas, r, pv, ph, onset);
+        let (c, h_next) = self.command(meas, r, pv, ph, onset, extra);
         self.controller.update(c.e);
         if let Some(f) = &mut self.ref_ff {
             if f.h_set() != c.h_ref {
@@ -666,8 +661,7 @@ impl ControlStep {
                     l.disturb();
                 }
             }
-            f.advance(h_next, c.h_ref, r.flow, onset, extra);
-            self.u_avg += U_AVG_ALPHA * (c.u - self.u_avg);
+            f.advance(h_next, c.h_ref, r.flow, onset, extra, c.u);
         }
         if let Some(l) = &mut self.learn {
             l.record(ph, c.e[crate::control::FLOW]);

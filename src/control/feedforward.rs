@@ -88,7 +88,15 @@ pub struct ReferenceFeedForward {
     stiffness: f64,
     #[serde(default)]
     brk_extra: f64,
+    /// ū: average of the duty issued (all of it, saturated), weight
+    /// [`U_AVG_ALPHA`] per step, for the preload estimate.
+    #[serde(default)]
+    u_avg: f64,
 }
+
+/// Weight of the newest duty in the duty average ū (τ ≈ 32 steps: the pause
+/// before an onset is much longer, the duty noise is averaged out).
+pub const U_AVG_ALPHA: f64 = 1.0 / 32.0;
 
 impl ReferenceFeedForward {
     /// For the nominal plant `nominal`, the settings of `control`, step `ts`
@@ -116,19 +124,20 @@ impl ReferenceFeedForward {
             preload_gain: control.breakaway_preload,
             stiffness: nominal.stiffness,
             brk_extra: 0.0,
+            u_avg: 0.0,
         }
     }
 
     /// The resting plate's preload (N, + up): the net force on it without
-    /// friction by the nominal model, `K·(ū − u_m) − k·h`, from the duty `u`
-    /// acting on the coil (ū, a short average of the issued duty), the
+    /// friction by the nominal model, `K·(ū − u_m) − k·h`, from the duty ū
+    /// acting on the coil (the average of the issued duty), the
     /// measured-signal feed-forward's duty `u_m` for the measurements
     /// (gravity, bellow pressure, virtual terms: [`crate::closed_loop::FeedForward`])
     /// and the measured height `h` (m). At rest static friction holds it,
     /// so it lies within ±F_c. Pure.
     #[inline]
-    pub fn preload(&self, u: f64, u_m: f64, h: f64) -> f64 {
-        (u - u_m) / self.duty_per_force - self.stiffness * h
+    pub fn preload(&self, u_m: f64, h: f64) -> f64 {
+        (self.u_avg - u_m) / self.duty_per_force - self.stiffness * h
     }
 
     /// The extra force (N) latched at an onset in the direction `onset`
@@ -212,9 +221,11 @@ impl ReferenceFeedForward {
 
     /// Advance to the next step: `h_next` from [`ReferenceFeedForward::duty`]
     /// for the set-point `h_set` and the onset direction `onset` it was
-    /// given; `q_now` is this step's reference flow.
+    /// given; `q_now` is this step's reference flow; `extra` the latched
+    /// break-away force given to it at an onset; `u` the duty issued.
     #[inline]
-    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64, onset: f64, extra: f64) {
+    pub fn advance(&mut self, h_next: f64, h_set: f64, q_now: f64, onset: f64, extra: f64, u: f64) {
+        self.u_avg += U_AVG_ALPHA * (u - self.u_avg);
         self.h_model = h_next;
         self.h_set = h_set;
         self.q_prev = q_now;
@@ -278,7 +289,8 @@ mod tests {
         let mut ff = ReferenceFeedForward::new(&p, &c, ts, 0.0166);
         let k = p.force_per_duty();
         // duty 5.46 %, measured-signal duty 3.126 N/K, h 16.28 mm: −1.54 N (the PSV case)
-        let pre = ff.preload(0.0546, 3.126 / k, 16.28e-3);
+        ff.u_avg = 0.0546;
+        let pre = ff.preload(3.126 / k, 16.28e-3);
         assert!((pre - (0.0546 * k - 3.126 - p.stiffness * 16.28e-3)).abs() < 1e-12 && (pre + 1.54).abs() < 0.01, "{pre}");
         assert!((ff.onset_extra(1.0, pre) - (0.2 - pre)).abs() < 1e-12);
         assert_eq!(ff.onset_extra(1.0, -5.0), 0.2 + 2.0, "clamped to F̂_c");
@@ -290,10 +302,10 @@ mod tests {
         let (f_rest, _) = ff.force(q, 0.0166, 0.0, 0.0);
         let x = 1.0;
         let mut got = vec![ff.force(q, 0.0166, 1.0, x).0 - f_rest];
-        ff.advance(0.0166, 0.0166, 0.0, 1.0, x);
+        ff.advance(0.0166, 0.0166, 0.0, 1.0, x, 0.0);
         for _ in 0..4 {
             got.push(ff.force(q, 0.0166, 0.0, 0.0).0 - f_rest);
-            ff.advance(0.0166, 0.0166, 0.0, 0.0, 0.0);
+            ff.advance(0.0166, 0.0166, 0.0, 0.0, 0.0, 0.0);
         }
         let want = [3.0, 2.75, 2.5, 2.25, 0.0];
         assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-9), "{got:?}");
