@@ -22,8 +22,10 @@
 //! **Reference feed-forward** (`hinf-2dof` only): the duty of the nominal
 //! plant's inverse for the previewed reference flow, with friction
 //! compensation ([`ReferenceFeedForward`], docs/control-2dof.md); with it
-//! the pressure term above is always on. It reads no plate measurement, so
-//! the feedback loop is the paper's.
+//! the pressure term above is always on. It reads no plate measurement
+//! but at an effort onset from rest (the break-away's preload estimate,
+//! latched once and played as a clamped, faded pulse), so the feedback loop
+//! is the paper's (docs/control-2dof.md §4).
 
 use serde::{Deserialize, Serialize};
 

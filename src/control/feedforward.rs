@@ -33,8 +33,13 @@
 //! The duty is `(F_j + F_fric) / K` with the nominal `K = K_vc V_vc/R_vc`
 //! ([`PlantParams::force_per_duty`]). Gravity, the virtual terms of (5) and
 //! the bellow pressure are the measured-signal feed-forward of
-//! [`crate::closed_loop::FeedForward`]; nothing here reads a measurement of
-//! the plate, so the feedback loop (and its stability) is the paper's.
+//! [`crate::closed_loop::FeedForward`]. Nothing here reads a measurement of
+//! the plate but the break-away at an effort onset from rest
+//! ([`ReferenceFeedForward::preload`], [`ReferenceFeedForward::onset_extra`]):
+//! one estimate of the resting plate's preload, latched at the onset,
+//! clamped to ±F̂_c and faded out over `control.breakaway_time`, a bounded
+//! pulse of finite duration; so the feedback loop (and its stability) is the
+//! paper's (docs/control-2dof.md §4).
 
 use serde::{Deserialize, Serialize};
 
@@ -65,9 +70,9 @@ pub struct ReferenceFeedForward {
     h_set: f64,
     /// The reference flow of the previous step, m³/s (patient extrapolation).
     q_prev: f64,
-    /// Break-away (docs/control-2dof.md §3.1): the extra force at an onset
-    /// from rest, N (`control.breakaway`·F̂_c), and the longest window,
-    /// steps (0: off).
+    /// Break-away (docs/control-2dof.md §3): the extra force beyond the
+    /// preload cancel at an onset from rest, N (`control.breakaway`·F̂_c),
+    /// and the window it is faded out over, steps (0: off).
     #[serde(default)]
     breakaway: f64,
     #[serde(default)]
@@ -77,7 +82,7 @@ pub struct ReferenceFeedForward {
     brk_dir: f64,
     #[serde(default)]
     brk_left: u32,
-    /// Preload-aware break-away (docs/control-2dof.md §3.1): the fraction
+    /// Preload-aware break-away (docs/control-2dof.md §3): the fraction
     /// of the resting plate's estimated preload that is cancelled at the
     /// onset (`control.breakaway_preload`), the nominal spring k (N/m) the
     /// estimate uses, and the extra force latched at the onset (N), faded
