@@ -30,7 +30,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::discrete::DiscreteController;
-use crate::control::feedforward::ReferenceFeedForward;
+use crate::control::feedforward::{ReferenceFeedForward, U_AVG_ALPHA};
 use crate::control::learning::{BreathLearning, LearningError};
 use crate::control::pi::PiController;
 use crate::control::Controller;
@@ -587,8 +587,8 @@ impl ControlStep {
     /// `ph`: the breath phase of the step for the learned duty.
     /// `onset`: the direction of an effort onset at the step the feed-forward's
     /// command is for ([`FlowReference::onset_ahead`]; 0: none).
-    #[inline]
     /// `extra`: the break-away's latched extra force at an onset ([`ControlStep::onset_extra`]).
+    #[inline]
     fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64, extra: f64) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
@@ -604,11 +604,13 @@ impl ControlStep {
     /// The break-away's extra force at an onset in the direction `onset`
     /// ([`ReferenceFeedForward::onset_extra`]): the preload is estimated from
     /// the feed-forward's average of the issued duty and `meas` when the
-    /// measured flow says the plate rests (|q| within the friction band),
+    /// measured flow says the plate rests (|q| within the friction band)
+    /// and the average has settled (3/[`U_AVG_ALPHA`] steps into the run),
     /// else taken as 0.
     #[inline(never)]
     fn onset_extra(&self, f: &ReferenceFeedForward, meas: &Sensors, onset: f64) -> f64 {
-        let pre = if meas.flow_m3ps.abs() <= f.band() { f.preload(self.ff.duty(meas), meas.h_m) } else { 0.0 };
+        let settled = self.k as f64 * U_AVG_ALPHA >= 3.0;
+        let pre = if settled && meas.flow_m3ps.abs() <= f.band() { f.preload(self.ff.duty(meas), meas.h_m) } else { 0.0 };
         f.onset_extra(onset, pre)
     }
 
