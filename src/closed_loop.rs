@@ -22,13 +22,15 @@
 //! **Reference feed-forward** (`hinf-2dof` only): the duty of the nominal
 //! plant's inverse for the previewed reference flow, with friction
 //! compensation ([`ReferenceFeedForward`], docs/control-2dof.md); with it
-//! the pressure term above is always on. It reads no plate measurement, so
-//! the feedback loop is the paper's.
+//! the pressure term above is always on. It reads no plate measurement
+//! but at an effort onset from rest (the break-away's preload estimate,
+//! latched once and played as a clamped, faded pulse), so the feedback loop
+//! is the paper's (docs/control-2dof.md §4).
 
 use serde::{Deserialize, Serialize};
 
 use crate::control::discrete::DiscreteController;
-use crate::control::feedforward::ReferenceFeedForward;
+use crate::control::feedforward::{ReferenceFeedForward, U_AVG_ALPHA};
 use crate::control::learning::{BreathLearning, LearningError};
 use crate::control::pi::PiController;
 use crate::control::Controller;
@@ -583,17 +585,33 @@ impl ControlStep {
     /// (see [`ControlStep::preview`]); returns it with the feed-forward's
     /// next model height, for [`ReferenceFeedForward::advance`].
     /// `ph`: the breath phase of the step for the learned duty.
+    /// `onset`: the direction of an effort onset at the step the feed-forward's
+    /// command is for ([`FlowReference::onset_ahead`]; 0: none).
+    /// `extra`: the break-away's latched extra force at an onset ([`ControlStep::onset_extra`]).
     #[inline]
-    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>) -> (Command, f64) {
+    fn command(&self, meas: &Sensors, r: LungOutput, pv: Option<(f64, f64)>, ph: Option<(u64, u64)>, onset: f64, extra: f64) -> (Command, f64) {
         let h_ref = self.schedule.at(self.k);
         match &self.ref_ff {
             None => (self.command_for(&self.ff, meas, h_ref, r, 0.0), 0.0),
             Some(f) => {
-                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref);
+                let (u, h_next) = f.duty(f.flows(pv, r.flow), h_ref, onset, extra);
                 let u_learn = self.learn.as_ref().map_or(0.0, |l| l.duty(ph));
                 (self.command_for(&self.ff, meas, h_ref, r, u + u_learn), h_next)
             }
         }
+    }
+
+    /// The break-away's extra force at an onset in the direction `onset`
+    /// ([`ReferenceFeedForward::onset_extra`]): the preload is estimated from
+    /// the feed-forward's average of the issued duty and `meas` when the
+    /// measured flow says the plate rests (|q| within the friction band)
+    /// and the average has settled (3/[`U_AVG_ALPHA`] steps into the run),
+    /// else taken as 0.
+    #[inline(never)]
+    fn onset_extra(&self, f: &ReferenceFeedForward, meas: &Sensors, onset: f64) -> f64 {
+        let settled = self.k as f64 * U_AVG_ALPHA >= 3.0;
+        let pre = if settled && meas.flow_m3ps.abs() <= f.band() { f.preload(self.ff.duty(meas), meas.h_m) } else { 0.0 };
+        f.onset_extra(onset, pre)
     }
 
     /// The breath phase the learning layer plays and records at this step.
@@ -609,7 +627,15 @@ impl ControlStep {
     /// In ideal mode the flow error is computed against `meas` as given.
     pub fn evaluate(&self, meas: &Sensors) -> Command {
         let pv = self.preview(meas.p_aw_pa);
-        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase()).0
+        // the command is for step k+L, the onset that matters the flow of k+L+1
+        let (onset, extra) = match &self.ref_ff {
+            Some(f) if f.breakaway_on() => {
+                let onset = self.reference.onset_ahead(f.lead() + 1);
+                (onset, if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 })
+            }
+            _ => (0.0, 0.0),
+        };
+        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase(), onset, extra).0
     }
 
     /// Compute the command for `meas` and advance the reference and the
@@ -621,11 +647,16 @@ impl ControlStep {
         }
         let ph = self.learning_phase();
         let r = self.reference.step(meas.p_aw_pa);
-        let pv = match &self.ref_ff {
-            Some(f) => self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow),
-            None => None,
+        let (pv, onset, extra) = match &self.ref_ff {
+            // the reference now stands at k+1: the flow of k+L+1 is L ahead
+            Some(f) => {
+                let onset = if f.breakaway_on() { self.reference.onset_ahead(f.lead()) } else { 0.0 };
+                let extra = if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 };
+                (self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow), onset, extra)
+            }
+            None => (None, 0.0, 0.0),
         };
-        let (c, h_next) = self.command(meas, r, pv, ph);
+        let (c, h_next) = self.command(meas, r, pv, ph, onset, extra);
         self.controller.update(c.e);
         if let Some(f) = &mut self.ref_ff {
             if f.h_set() != c.h_ref {
@@ -634,7 +665,7 @@ impl ControlStep {
                     l.disturb();
                 }
             }
-            f.advance(h_next, c.h_ref, r.flow);
+            f.advance(h_next, c.h_ref, r.flow, onset, extra, c.u);
         }
         if let Some(l) = &mut self.learn {
             l.record(ph, c.e[crate::control::FLOW]);
