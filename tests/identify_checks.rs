@@ -75,6 +75,18 @@ fn a_good_fit_stands_and_flags_correlated_residuals() {
     assert!(all.contains("mass = 2e-8 kg is outside the physical range 0.01 … 100 kg (of plant.mass)"), "{all}");
     assert!(all.contains("stiffness = -5 N/m is outside the physical range 0 … 100000 N/m (of plant.stiffness)"), "{all}");
     assert!(!all.contains("params.toml"), "{all}");
+    // the range is closed: estimates exactly on its bounds (mass 100 kg,
+    // stiffness 0 N/m, the documented range of the keys) are inside
+    let mut edge = id.fit.clone();
+    edge.estimates[0].value = 100.0;
+    edge.estimates[2].value = 0.0;
+    let a = assess(&edge, &id.train);
+    assert!(!a.failures.iter().any(|f| f.contains("physical range")), "{:?}", a.failures);
+    // and just beyond them outside
+    edge.estimates[0].value = 100.0 * (1.0 + 1e-12);
+    edge.estimates[2].value = -1e-12;
+    let all = assess(&edge, &id.train).failures.join("\n");
+    assert!(all.contains("mass") && all.contains("stiffness") && all.contains("physical range"), "{all}");
 }
 
 fn experiment_data() -> (ModelConstants, Recording) {

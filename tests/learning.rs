@@ -154,6 +154,11 @@ fn the_check_refuses_a_gain_beyond_its_condition() {
     p.control.learn_gain = 0.95 * g_max;
     let c = check(&p.plant, &p.control, &k).unwrap();
     assert!(c.rho < 1.0);
+    // the worst frequency lies in the checked band of the module doc: from
+    // the longest accepted breath (MAX_PERIOD_STEPS samples) to Nyquist
+    let f_lo = 1.0 / (testlung::control::learning::MAX_PERIOD_STEPS as f64 * p.sim.ts);
+    let f_nyq = 0.5 / p.sim.ts;
+    assert!(c.at_hz >= f_lo * (1.0 - 1e-9) && c.at_hz <= f_nyq * (1.0 + 1e-9), "worst at {} Hz, band {f_lo} … {f_nyq} Hz", c.at_hz);
     p.control.learn_gain = 1.05 * g_max;
     let e = check(&p.plant, &p.control, &k).unwrap_err();
     let LearningError::Diverges { rho, .. } = e else { panic!("{e}") };
