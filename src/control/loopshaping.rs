@@ -320,15 +320,15 @@ mod tests {
     /// S = R = 1 + d² = 1.25 and A_r = a − b S⁻¹ d c = −1.4 read
     /// 2·A_r·X − X²/S + 1/R = 0, i.e. X² + 3.5 X − 1 = 0, and Z = X by
     /// symmetry: X = (√16.25 − 3.5)/2 and γ_min = √(1 + X Z).
+    /// G = 0.5 + 1/(s+1): a = −1, b = c = 1, d = 0.5.
+    fn with_feedthrough() -> StateSpace {
+        let m = |v: f64| DMatrix::from_element(1, 1, v);
+        StateSpace::new(m(-1.0), m(1.0), m(1.0), m(0.5)).unwrap()
+    }
+
     #[test]
     fn gamma_with_feedthrough_closed_form() {
-        let g = StateSpace::new(
-            DMatrix::from_element(1, 1, -1.0),
-            DMatrix::from_element(1, 1, 1.0),
-            DMatrix::from_element(1, 1, 1.0),
-            DMatrix::from_element(1, 1, 0.5),
-        )
-        .unwrap();
+        let g = with_feedthrough();
         let one = StateSpace::gain(DMatrix::identity(1, 1));
         let d = design(&g, &one, &one, 1.0).unwrap();
         let x = (16.25f64.sqrt() - 3.5) / 2.0;
@@ -346,13 +346,7 @@ mod tests {
     /// in closed form. Catches the controller formulas' S = I + DᵀD.
     #[test]
     fn central_controller_with_feedthrough_achieves_its_gamma() {
-        let g = StateSpace::new(
-            DMatrix::from_element(1, 1, -1.0),
-            DMatrix::from_element(1, 1, 1.0),
-            DMatrix::from_element(1, 1, 1.0),
-            DMatrix::from_element(1, 1, 0.5),
-        )
-        .unwrap();
+        let g = with_feedthrough();
         for factor in [1.05, 1.3] {
             let (ks, gamma_min, gamma, ..) = ncf_central_controller(&g, factor).unwrap();
             let loop_ = g.feedback(&ks.0, false).unwrap();
