@@ -578,6 +578,26 @@ impl Metrics {
 
 #[cfg(test)]
 mod tests {
+    /// A run is clean exactly when none of the three kinds of episode
+    /// happened: a run with none is, a run with any one of them is not.
+    #[test]
+    fn a_run_is_clean_only_without_any_episode() {
+        use super::{RigEvents, Sample};
+        let ts = 1e-3;
+        let quiet = vec![Sample { tracking_ok: true, ..Sample::default() }; 5];
+        assert!(RigEvents::of(&quiet, ts).clean());
+        for kind in 0..3 {
+            let mut t = quiet.clone();
+            match kind {
+                0 => t[2].on_stop = true,
+                1 => t[2].saturated = true,
+                _ => t[2].tracking_ok = false,
+            }
+            let e = RigEvents::of(&t, ts);
+            assert!(!e.clean(), "kind {kind}: {e:?}");
+        }
+    }
+
     use super::*;
     use crate::plant::Sensors;
 
