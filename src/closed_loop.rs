@@ -394,7 +394,8 @@ impl ControlStep {
         let rp = &params.rig;
         let schedule = HeightSchedule::new(&params.reference.h_schedule, ts, rp.h_min_safe(), rp.h_max_safe())?;
         let two_dof = params.control.kind.is_two_dof();
-        let ref_ff = two_dof.then(|| ReferenceFeedForward::new(&params.plant, &params.control, ts, schedule.at(0)));
+        let reversal = params.control.breakaway_reversal.applies_to(params.patient.shape);
+        let ref_ff = two_dof.then(|| ReferenceFeedForward::new(&params.plant, &params.control, ts, schedule.at(0)).with_reversal(reversal));
         // the learning layer: its convergence condition is checked on the
         // nominal loop with this controller before anything runs, and the
         // reference's period against its memory
@@ -614,6 +615,22 @@ impl ControlStep {
         f.onset_extra(onset, pre)
     }
 
+    /// The direction the break-away acts in at the step `ahead` steps from
+    /// the reference's current one ([`ReferenceFeedForward::announced`]):
+    /// an effort onset there ([`FlowReference::onset_ahead`]) or, with
+    /// `control.breakaway_reversal`, the end of the inspiratory effort
+    /// ([`FlowReference::reversal_ahead`]) with the previewed flows `pv`
+    /// (or the extrapolation from `q_now`, m³/s).
+    #[inline]
+    fn announced(&self, f: &ReferenceFeedForward, ahead: u32, pv: Option<(f64, f64)>, q_now: f64) -> f64 {
+        let onset = self.reference.onset_ahead(ahead);
+        if onset == 0.0 && f.reversal_on() && self.reference.reversal_ahead(ahead) {
+            f.reversal(f.flows(pv, q_now))
+        } else {
+            onset
+        }
+    }
+
     /// The breath phase the learning layer plays and records at this step.
     #[inline]
     fn learning_phase(&self) -> Option<(u64, u64)> {
@@ -630,7 +647,7 @@ impl ControlStep {
         // the command is for step k+L, the onset that matters the flow of k+L+1
         let (onset, extra) = match &self.ref_ff {
             Some(f) if f.breakaway_on() => {
-                let onset = self.reference.onset_ahead(f.lead() + 1);
+                let onset = self.announced(f, f.lead() + 1, pv, self.reference.output(meas.p_aw_pa).flow);
                 (onset, if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 })
             }
             _ => (0.0, 0.0),
@@ -650,9 +667,10 @@ impl ControlStep {
         let (pv, onset, extra) = match &self.ref_ff {
             // the reference now stands at k+1: the flow of k+L+1 is L ahead
             Some(f) => {
-                let onset = if f.breakaway_on() { self.reference.onset_ahead(f.lead()) } else { 0.0 };
+                let pv = self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow);
+                let onset = if f.breakaway_on() { self.announced(f, f.lead(), pv, r.flow) } else { 0.0 };
                 let extra = if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 };
-                (self.reference.preview_after_step(meas.p_aw_pa, f.lead(), r.flow), onset, extra)
+                (pv, onset, extra)
             }
             None => (None, 0.0, 0.0),
         };

@@ -303,7 +303,7 @@ impl NoiseFree {
     #[inline]
     pub fn push(&mut self, s: &Sample) {
         let q = self.reference.step(s.p_aw).flow;
-        self.acc.push(s.flow, q);
+        self.acc.push(s.t, s.flow, q);
     }
     /// Set the true-flow fields of `m`.
     pub fn apply(&self, m: &mut Metrics) {
@@ -466,6 +466,10 @@ pub fn report_markdown(exp: Experiment, r: &dyn RunRecord, controller_note: &str
     if let Some(t) = m.flow_true_rmse {
         row(&mut s, "true plate flow vs noise-free reference, RMSE (L/s)", format!("{:.4}", units::to_lps(t)), "–");
     }
+    if let Some(t) = m.flow_true_max_error {
+        let what = format!("true plate flow vs noise-free reference, max abs error after {} ms (L/s)", 1e3 * metrics::TRUE_FLOW_SETTLE);
+        row(&mut s, &what, format!("{:.4}", units::to_lps(t)), "–");
+    }
     if exp == Experiment::LungModel {
         let c = |x: Option<f64>| x.map(|v| format!("{:.5}", units::L_PER_HPA.from_si(v))).unwrap_or("–".into());
         row(&mut s, "mean compliance estimate (L/hPa)", c(m.compliance_mean), &format!("{}", paper::LUNG_COMPLIANCE_L_PER_HPA));
@@ -552,6 +556,8 @@ pub fn comparison_markdown(exp: Experiment, paper_run: &dyn RunRecord, improved:
     line(&mut s, "flow RMSE, measured vs reference (L/s)", &|m| lps(m.flow_rmse), &paper_rmse.to_string());
     line(&mut s, "flow RMSE, true plate flow vs noise-free reference (L/s)", &|m| opt(m.flow_true_rmse, &lps), "–");
     line(&mut s, "flow max abs error (L/s)", &|m| lps(m.flow_max_error), "–");
+    let what = format!("flow max abs error, true plate flow after {} ms (L/s)", 1e3 * metrics::TRUE_FLOW_SETTLE);
+    line(&mut s, &what, &|m| opt(m.flow_true_max_error, &lps), "–");
     if exp == Experiment::LungModel {
         let pct = |x: f64| format!("{:.2}", 100.0 * x);
         let sec = |x: f64| format!("{x:.4}");

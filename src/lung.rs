@@ -415,6 +415,18 @@ impl Lung {
         }
     }
 
+    /// Whether the step `ahead` steps from the current one is the first
+    /// after the end of the inspiratory effort (the effort phase leaves 1
+    /// there: `t_{j−1} ≤ T_i < t_j` within the breath), where a spontaneous
+    /// patient's flow turns from inspiration to expiration. For the
+    /// feed-forward's break-away at the reversal (docs/control-2dof.md §3). Pure.
+    #[inline]
+    pub fn reversal_ahead(&self, ahead: u32) -> bool {
+        let e = &self.effort;
+        let j = (self.phase + ahead as u64) % self.profile.period_steps();
+        e.enabled && e.amplitude != 0.0 && j >= 2 && (j - 1) as f64 * self.ts <= e.t_insp && j as f64 * self.ts > e.t_insp
+    }
+
     /// [`Lung::output`] and then advance one step with the same `p_aw`.
     #[inline]
     pub fn step(&mut self, p_aw: f64) -> LungOutput {
@@ -439,6 +451,31 @@ impl Lung {
 mod tests {
     use super::*;
     use crate::units;
+
+    /// `reversal_ahead` names the first step whose reported effort phase is
+    /// no longer inspiratory, from every step of two breaths and leads 0…3,
+    /// and nothing with the effort off.
+    #[test]
+    fn reversal_ahead_is_the_step_where_the_inspiratory_phase_ends() {
+        for ts in [1e-3, 7e-4] {
+            let mut l = Lung::new(LungParams::default(), EffortParams::default(), ts, 0.0).unwrap();
+            let n = l.period_steps() as usize;
+            let (mut phases, mut said) = (Vec::new(), Vec::new());
+            for _ in 0..2 * n {
+                said.push((0..4u32).map(|a| l.reversal_ahead(a)).collect::<Vec<_>>());
+                phases.push(l.step(0.0).phase);
+            }
+            let ends: Vec<usize> = (1..2 * n).filter(|&k| phases[k - 1] == 1 && phases[k] != 1).collect();
+            assert_eq!(ends.len(), 2, "ts {ts}");
+            for (k, s) in said.iter().enumerate().take(2 * n - 4) {
+                for (a, &r) in s.iter().enumerate() {
+                    assert_eq!(r, ends.contains(&(k + a)), "ts {ts}: step {k}, {a} ahead");
+                }
+            }
+        }
+        let off = Lung::new(LungParams::default(), EffortParams { enabled: false, ..EffortParams::default() }, 1e-3, 0.0).unwrap();
+        assert!((0..5000).all(|a| !off.reversal_ahead(a)));
+    }
 
     #[test]
     fn pressure_step_follows_first_order_solution() {

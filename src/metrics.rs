@@ -52,7 +52,8 @@ pub struct Metrics {
     /// *noise-free* reference (the reference recomputed from the true airway
     /// pressure, [`TrueFlow`]), m³/s: the tracking error
     /// without the sensor-noise floor of `flow_rmse`. None when not known
-    /// (a scenario, or a trace read back from a file).
+    /// (a scenario, or a trace read back from a file). The max leaves out
+    /// the start-up, t < [`TRUE_FLOW_SETTLE`].
     pub flow_true_rmse: Option<f64>,
     pub flow_true_max_error: Option<f64>,
     /// The scored breaths, in order (empty when a streamed run sent them to
@@ -489,9 +490,17 @@ impl Accumulator {
     }
 }
 
+/// Start-up left out of the true flow's max |error|, s: the simulated plate
+/// starts at rest with the coil off and the first command reaches it a step
+/// late (the actuator delay), so the first steps measure the start, not the
+/// tracking (≈ 0.1 L/s over the first 3 ms with the paper's effort, which
+/// starts at t = 0; docs/control-2dof.md §6).
+pub const TRUE_FLOW_SETTLE: f64 = 0.05;
+
 /// The RMSE and max |error| of the true plate flow (`Sample::flow`) against
 /// the noise-free reference flow, accumulated sample by sample (m³/s; the
-/// reference itself comes from [`crate::experiment::NoiseFree`]).
+/// reference itself comes from [`crate::experiment::NoiseFree`]). The RMSE
+/// is over every sample, the max over those at t ≥ [`TRUE_FLOW_SETTLE`].
 #[derive(Debug, Clone, Copy, Default)]
 pub struct TrueFlow {
     se: f64,
@@ -500,17 +509,20 @@ pub struct TrueFlow {
 }
 
 impl TrueFlow {
-    /// One sample: the true plate flow and the noise-free reference, m³/s.
+    /// One sample at `t` (s): the true plate flow and the noise-free
+    /// reference, m³/s.
     #[inline]
-    pub fn push(&mut self, flow: f64, clean: f64) {
+    pub fn push(&mut self, t: f64, flow: f64, clean: f64) {
         let e = flow - clean;
         self.se += e * e;
-        self.emax = self.emax.max(e.abs());
+        if t >= TRUE_FLOW_SETTLE {
+            self.emax = self.emax.max(e.abs());
+        }
         self.n += 1;
     }
 
     /// Set `flow_true_rmse` = √(Σe²/n) and `flow_true_max_error` = max |e|
-    /// of `m` (None without samples).
+    /// after the start-up of `m` (None without samples).
     pub fn apply(&self, m: &mut Metrics) {
         m.flow_true_rmse = (self.n > 0).then(|| (self.se / self.n as f64).sqrt());
         m.flow_true_max_error = (self.n > 0).then_some(self.emax);

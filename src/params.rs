@@ -371,6 +371,15 @@ pub struct ControlParams {
     /// fixed break-away alone).
     #[serde(default = "default_breakaway_preload")]
     pub breakaway_preload: f64,
+    /// `hinf-2dof`: the break-away also at the reversal of a spontaneous
+    /// breath, the first step after the end of the inspiratory effort
+    /// (docs/control-2dof.md §3): announced as an onset in the expiratory
+    /// direction, unless the previewed reference is then still through the
+    /// friction band upwards (the paper's p_mus steps at T_i; a ventilator
+    /// still inflating). [`BreakawayReversal::Auto`]: for the effort shapes
+    /// where it was measured to help.
+    #[serde(default = "default_breakaway_reversal")]
+    pub breakaway_reversal: BreakawayReversal,
     /// `hinf-2dof-learn`: learning gain γ of the ILC law
     /// `u_{j+1} = Q(u_j + γ z^n e_j)`, duty per m³/s of flow error
     /// ([`crate::control::learning`]).
@@ -416,6 +425,41 @@ fn default_breakaway() -> f64 {
 fn default_breakaway_preload() -> f64 {
     BREAKAWAY_PRELOAD_DEFAULT
 }
+fn default_breakaway_reversal() -> BreakawayReversal {
+    BreakawayReversal::Auto
+}
+
+/// Whether the `hinf-2dof` break-away acts at the reversal of a spontaneous
+/// breath too ([`ControlParams::breakaway_reversal`], docs/control-2dof.md §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BreakawayReversal {
+    /// For the effort shapes whose inspiratory effort ends on a plateau of
+    /// p_mus, so that the plate turns from near rest: `continuous` and
+    /// `trapezoid` (measured to lower the largest true-flow error; not for
+    /// `fresnel`, whose plate is still moving when the effort ends and is
+    /// overdriven by the break-away, nor `half-sine`, whose flow reverses at
+    /// T_i/2, nor `paper`, whose p_mus steps at T_i).
+    Auto,
+    On,
+    Off,
+}
+
+choice_names!(BreakawayReversal, "break-away at the reversal");
+
+impl BreakawayReversal {
+    pub const ALL: [(BreakawayReversal, &'static str); 3] =
+        [(BreakawayReversal::Auto, "auto"), (BreakawayReversal::On, "on"), (BreakawayReversal::Off, "off")];
+
+    /// Whether the break-away acts at the reversal for the effort `shape`.
+    pub fn applies_to(self, shape: ShapeKind) -> bool {
+        match self {
+            BreakawayReversal::On => true,
+            BreakawayReversal::Off => false,
+            BreakawayReversal::Auto => matches!(shape, ShapeKind::Continuous | ShapeKind::Trapezoid),
+        }
+    }
+}
 fn default_breakaway_time() -> f64 {
     BREAKAWAY_TIME_DEFAULT
 }
@@ -450,6 +494,7 @@ impl Default for ControlParams {
             breakaway: default_breakaway(),
             breakaway_time: default_breakaway_time(),
             breakaway_preload: default_breakaway_preload(),
+            breakaway_reversal: default_breakaway_reversal(),
             learn_gain: LEARN_GAIN_DEFAULT,
             learn_lead: LEARN_LEAD_DEFAULT,
             learn_q_sigma: LEARN_Q_SIGMA_DEFAULT,

@@ -585,6 +585,18 @@ impl FlowReference {
             FlowReference::Replay(_) => 0.0,
         }
     }
+    /// Whether the step `ahead` steps from the current one is the first
+    /// after the end of the patient's inspiratory effort, where a
+    /// spontaneous breath's flow reverses ([`Lung::reversal_ahead`],
+    /// [`crate::patient::Patient::reversal_ahead`]); false for a replay. Pure.
+    #[inline]
+    pub fn reversal_ahead(&self, ahead: u32) -> bool {
+        match self {
+            FlowReference::Lung(l) => l.reversal_ahead(ahead),
+            FlowReference::Patient(p) => p.patient.reversal_ahead(ahead),
+            FlowReference::Replay(_) => false,
+        }
+    }
     /// Breath period in steps, when the reference has a fixed one (the
     /// paper's lung; a library patient's may vary from breath to breath).
     pub fn period_steps(&self) -> Option<u64> {

@@ -12,7 +12,7 @@
 //! `Params::default()`, never written twice.
 
 use crate::closed_loop::Sample;
-use crate::params::{ControllerKind, FlowSource, Params, ReductionMethod, UnknownName};
+use crate::params::{BreakawayReversal, ControllerKind, FlowSource, Params, ReductionMethod, UnknownName};
 use crate::units::{self, fmt_edge, Unit};
 use crate::ventilation::{edge, SegmentOn};
 
@@ -554,6 +554,19 @@ pub static VARIABLES: &[Variable] = &[
     real!("control.breakaway", 807, Fixed, None, 0.0, 2.0, "hinf-2dof: extra break-away force at an effort onset from rest, as a fraction of control.friction_comp, beyond the full compensation and the cancelled preload (control.breakaway_preload; the preview sees the onset coming)", control.breakaway),
     real!("control.breakaway_time", 808, Fixed, Some(units::SECOND), 0.0, 1.0, "hinf-2dof: break-away window after an effort onset: the extra force latched at the onset fades out linearly over it (0 = off)", control.breakaway_time),
     real!("control.breakaway_preload", 809, Fixed, None, 0.0, 1.0, "hinf-2dof: fraction of the resting plate's estimated preload (net non-friction force by the nominal model from the issued duty, measured height and pressures, clamped to ±control.friction_comp) that the break-away cancels at an effort onset; 0 = the fixed break-away alone", control.breakaway_preload),
+    Variable {
+        name: "control.breakaway_reversal", vr: 810, causality: Causality::Parameter, variability: Variability::Fixed,
+        unit: None, min: 0.0, max: 0.0,
+        description: "hinf-2dof: the break-away also at the reversal of a spontaneous breath (the first step after the end of the inspiratory effort, in the expiratory direction, unless the previewed reference is then still through the friction band upwards): auto (for effort.shape continuous and trapezoid, where it was measured to help), on or off",
+        scope: Scope::All,
+        access: Access::String {
+            get: |p| p.control.breakaway_reversal.name().to_string(),
+            set: |p, v| {
+                p.control.breakaway_reversal = BreakawayReversal::parse(v)?;
+                Ok(())
+            },
+        },
+    },
     // learning across breaths (hinf-2dof-learn, docs/control-learning.md)
     real!("control.learn_gain", 804, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e5, "hinf-2dof-learn: learning gain γ of u_{j+1} = Q(u_j + γ z^n e_j) (flow error of the previous breath → duty); refused if the convergence check fails", control.learn_gain),
     integer!("control.learn_lead", 805, Fixed, 0.0, 200.0, "hinf-2dof-learn: lead n of the learning law, steps (the error of step i+n corrects the duty of step i)", control.learn_lead),

@@ -224,3 +224,49 @@ fn validation_names_keys() {
     let e = Effort::new(EffortConfig { rate: 0.0, ..base(EffortShape::Paper) }, ts).unwrap_err();
     assert!(e.to_string().contains("effort.rate"), "{e}");
 }
+
+/// `Effort::reversal_ahead` names the first step whose effort phase is no
+/// longer inspiratory (the sample's `phase` leaves 1 there), looked at from
+/// every step of the breath and every lead up to 3, for each shape; never
+/// in a breath with a cough (its burst starts there) or in an apnea.
+#[test]
+fn reversal_ahead_is_the_step_where_the_inspiratory_phase_ends() {
+    let ts = 1e-3;
+    let shapes = [EffortShape::Paper, EffortShape::PaperContinuous, EffortShape::HalfSine, EffortShape::Trapezoid { rise: 0.2, hold: 0.1, release: 0.25 }];
+    for shape in shapes {
+        let mut e = Effort::new(base(shape), ts).unwrap();
+        let n = e.breath_steps() as usize;
+        // phases of two breaths, and at each step which leads say "reversal"
+        let mut phases = Vec::new();
+        let mut said = Vec::new();
+        for _ in 0..2 * n {
+            said.push((0..4u64).map(|a| e.reversal_ahead(a)).collect::<Vec<_>>());
+            let s = e.sample();
+            phases.push(s.phase);
+            e.advance(&s);
+        }
+        let ends: Vec<usize> = (1..2 * n).filter(|&k| phases[k - 1] == 1 && phases[k] != 1).collect();
+        assert_eq!(ends.len(), 2, "{shape:?}: one end of inspiration per breath");
+        for (k, s) in said.iter().enumerate().take(2 * n - 4) {
+            for (a, &r) in s.iter().enumerate() {
+                assert_eq!(r, ends.contains(&(k + a)), "{shape:?}: step {k}, {a} ahead");
+            }
+        }
+    }
+    let cough = EffortConfig { cough: Some(Cough { every: 1, amplitude: hpa(30.0), duration: 0.3 }), ..base(EffortShape::PaperContinuous) };
+    let mut e = Effort::new(cough, ts).unwrap();
+    let mut apnea = Effort::new(EffortConfig { apnea: Some(Apnea { every: 1, duration: 5.0 }), ..base(EffortShape::PaperContinuous) }, ts).unwrap();
+    let n = e.breath_steps();
+    for _ in 0..3 * n {
+        assert!(!e.reversal_ahead(1));
+        let s = e.sample();
+        e.advance(&s);
+    }
+    let mut seen = 0;
+    for _ in 0..(4.0 / ts + 5.0 / ts) as usize {
+        seen += apnea.reversal_ahead(0) as u32;
+        let s = apnea.sample();
+        apnea.advance(&s);
+    }
+    assert_eq!(seen, 1, "the one regular breath before the apnea");
+}

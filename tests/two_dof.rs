@@ -393,3 +393,51 @@ fn psv_trigger_delay_added_by_the_rig_is_within_3_ms_per_breath() {
     assert!(r.0 <= 3.0 && r.1 <= 6.0, "rig: mean |added| {:.1} ms, max {:.1} ms", r.0, r.1);
     assert!(w.0 > 3.0, "without the preload cancel: mean |added| {:.1} ms", w.0);
 }
+
+/// `params` with the table key `key` set to `value` (as `--set key=value`).
+fn with_key(mut p: Params, key: &str, value: &str) -> Params {
+    testlung::variables::by_name(key).unwrap().set_string(&mut p, value).unwrap();
+    p
+}
+
+/// The break-away at the reversal (docs/control-2dof.md §3, key
+/// `control.breakaway_reversal`): with the continuous effort the plate
+/// turns from near rest at the end of the inspiratory effort and lags
+/// there; announcing the reversal as an expiratory onset lowers the largest
+/// true-flow error after the start-up (300 s, the run). Measured
+/// over rig seeds 1…8 (docs/control-2dof.md §6): 0.042 … 0.073 L/s with it
+/// (`auto` is `on` for this shape), 0.056 … 0.073 without; lower in 7 of
+/// 8 seeds (seed 4's largest error is at an onset). Checked here on seeds
+/// 1…3, each at least 5 mL/s lower, and within the 0.05 L/s there.
+#[test]
+fn continuous_effort_reversal_breakaway_lowers_the_largest_true_flow_error() {
+    let mut p = experiment::lung_model_params();
+    p.control.kind = ControllerKind::Hinf2dof;
+    let p = with_key(p, "effort.shape", "continuous");
+    let max = |p: &Params| units::to_lps(run(p, &mut |_, _| {}).unwrap().metrics.flow_true_max_error.unwrap());
+    for seed in 1..=3 {
+        let p = Params { rig: RigParams { seed, ..p.rig }, ..p.clone() };
+        let (auto, off) = (max(&p), max(&with_key(p.clone(), "control.breakaway_reversal", "off")));
+        eprintln!("continuous effort, 300 s, seed {seed}: true-flow max |error| after the start-up {auto:.4} L/s (reversal off: {off:.4})");
+        assert!(auto <= off - 0.005, "seed {seed}: {auto} vs {off} L/s");
+        assert!(auto <= 0.05, "seed {seed}: {auto} L/s");
+    }
+}
+
+/// With the paper's effort the reversal break-away never acts: its p_mus
+/// steps down at T_i (an inflow pulse), so the previewed reference is then
+/// through the friction band upwards and the gate holds it back; the trace
+/// is the same bit for bit with it on or off.
+#[test]
+fn reversal_breakaway_leaves_the_papers_effort_untouched() {
+    let mut p = experiment::lung_model_params();
+    p.control.kind = ControllerKind::Hinf2dof;
+    p.sim.duration = 12.0;
+    let trace = |p: &Params| run(p, &mut |_, _| {}).unwrap().trace;
+    let (on, off) = (trace(&with_key(p.clone(), "control.breakaway_reversal", "on")), trace(&with_key(p.clone(), "control.breakaway_reversal", "off")));
+    assert!(on.iter().zip(&off).all(|(a, b)| a.u == b.u && a.flow == b.flow));
+    // … while on the continuous effort it does act
+    let p = with_key(p, "effort.shape", "continuous");
+    let (on, off) = (trace(&with_key(p.clone(), "control.breakaway_reversal", "on")), trace(&with_key(p, "control.breakaway_reversal", "off")));
+    assert!(on.iter().zip(&off).any(|(a, b)| a.u != b.u));
+}

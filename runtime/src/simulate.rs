@@ -274,8 +274,9 @@ pub fn metrics_text(m: &Metrics) -> String {
     if let (Some(t), Some(tm)) = (m.flow_true_rmse, m.flow_true_max_error) {
         let _ = writeln!(
             s,
-            "true flow RMSE       {:.4} L/s   (true plate flow vs noise-free reference, max |error| {:.4} L/s)",
+            "true flow RMSE       {:.4} L/s   (true plate flow vs noise-free reference, max |error| after {} ms {:.4} L/s)",
             units::to_lps(t),
+            1e3 * testlung::metrics::TRUE_FLOW_SETTLE,
             units::to_lps(tm)
         );
     }

@@ -97,6 +97,9 @@ pub struct ReferenceFeedForward {
     /// [`U_AVG_ALPHA`] per step, for the preload estimate.
     #[serde(default)]
     u_avg: f64,
+    /// Break-away also at the reversal (`control.breakaway_reversal`).
+    #[serde(default)]
+    reversal: bool,
 }
 
 /// Weight of the newest duty in the duty average ū (τ ≈ 32 steps: the pause
@@ -130,7 +133,44 @@ impl ReferenceFeedForward {
             stiffness: nominal.stiffness,
             brk_extra: 0.0,
             u_avg: 0.0,
+            reversal: false,
         }
+    }
+
+    /// The same with the break-away at reversals on or off
+    /// ([`crate::params::BreakawayReversal::applies_to`]).
+    pub fn with_reversal(self, reversal: bool) -> Self {
+        Self { reversal, ..self }
+    }
+
+    /// The direction of the friction compensation for the flows `q`
+    /// (m³/s, [`ReferenceFeedForward::flows`]) in units of the band:
+    /// `c = (v̄ + τ_f (v⁺ − v)/Ts)/v_ε` (|c| ≥ 1: through the band). Pure.
+    #[inline]
+    fn direction(&self, q: (f64, f64)) -> f64 {
+        let (v, vn) = (q.0 * self.inv_area, q.1 * self.inv_area);
+        (0.5 * (v + vn) + self.lead_steps * (vn - v)) * self.inv_band
+    }
+
+    /// The direction the break-away acts in at the reversal of a
+    /// spontaneous breath (the first step after the end of the inspiratory
+    /// effort) for the previewed flows `q`: −1 (expiratory), unless the
+    /// reference is then still through the friction band upwards (c ≥ 1:
+    /// the paper's p_mus steps at T_i; a ventilator still inflating), where
+    /// −F̂_c would oppose the motion; then 0. Pure.
+    #[inline]
+    pub fn reversal(&self, q: (f64, f64)) -> f64 {
+        if self.direction(q) < 1.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+
+    /// Whether the break-away acts at reversals too (`control.breakaway_reversal`).
+    #[inline]
+    pub fn reversal_on(&self) -> bool {
+        self.reversal && self.breakaway_on()
     }
 
     /// The resting plate's preload (N, + up): the net force on it without
@@ -201,8 +241,7 @@ impl ReferenceFeedForward {
         let h = self.h_model + (h_set - self.h_set);
         let (v, vn) = (q.0 * self.inv_area, q.1 * self.inv_area);
         let f = (vn - phi[1][0] * h - phi[1][1] * v) * self.inv_gamma_v;
-        let v_dir = 0.5 * (v + vn) + self.lead_steps * (vn - v);
-        let c = v_dir * self.inv_band;
+        let c = self.direction(q);
         // break-away: from the onset until the reference is through the band
         // in the effort's direction the full F̂_c; over the whole window the
         // extra force latched at the onset, faded out linearly
@@ -314,5 +353,25 @@ mod tests {
         }
         let want = [3.0, 2.75, 2.5, 2.25, 0.0];
         assert!(got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-9), "{got:?}");
+    }
+
+    /// The reversal's gate: −1 unless the previewed reference is through the
+    /// band upwards (c ≥ 1); the friction direction c is the mean of the two
+    /// previewed velocities (no lead) over the band.
+    #[test]
+    fn reversal_is_announced_unless_the_reference_is_through_the_band_upwards() {
+        let p = PlantParams::default();
+        let c = ControlParams { friction_band: 0.02e-3, ..ControlParams::default() };
+        let ff = ReferenceFeedForward::new(&p, &c, 1e-3, 0.0166);
+        assert!(!ff.reversal_on(), "off unless asked for");
+        assert!(ff.clone().with_reversal(true).reversal_on());
+        let band = 0.02e-3;
+        assert_eq!(ff.reversal((0.0, 0.0)), -1.0, "from rest");
+        assert_eq!(ff.reversal((-0.3e-3, -0.3e-3)), -1.0, "already down through the band");
+        assert_eq!(ff.reversal((0.99 * band, 0.99 * band)), -1.0, "within the band");
+        assert_eq!(ff.reversal((0.9 * band, 1.12 * band)), 0.0, "mean 1.01 band: through it upwards");
+        assert_eq!(ff.reversal((0.5e-3, 0.4e-3)), 0.0, "a ventilator still inflating");
+        let no_break = ControlParams { breakaway_time: 0.0, ..c };
+        assert!(!ReferenceFeedForward::new(&p, &no_break, 1e-3, 0.0166).with_reversal(true).reversal_on(), "no window, no break-away");
     }
 }

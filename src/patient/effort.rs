@@ -731,6 +731,19 @@ impl Effort {
         }
     }
 
+    /// Whether the step `ahead` steps from the current one, within the
+    /// current breath, is the first after the end of its inspiratory effort
+    /// (`t_{j−1} ≤ t_end_insp < t_j`, where [`BreathWave::phase`] leaves 1):
+    /// the reversal of a spontaneous breath, for the feed-forward's
+    /// break-away (docs/control-2dof.md §3). False in an apnea and in a
+    /// breath with a cough (its burst starts there). Pure.
+    #[inline]
+    pub fn reversal_ahead(&self, ahead: u64) -> bool {
+        let j = self.j + ahead;
+        let w = &self.wave;
+        w.amp > 0.0 && w.cough.is_none() && j >= 2 && j < self.n && (j - 1) as f64 * self.ts <= w.t_end_insp && j as f64 * self.ts > w.t_end_insp
+    }
+
     /// The sample of the current step (pure).
     #[inline]
     pub fn sample(&self) -> EffortSample {

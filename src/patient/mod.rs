@@ -180,6 +180,13 @@ impl Patient {
         self.effort.onset_ahead(ahead as u64)
     }
 
+    /// Whether the step `ahead` steps from the current one is the first
+    /// after the end of the inspiratory effort ([`Effort::reversal_ahead`]). Pure.
+    #[inline(never)]
+    pub fn reversal_ahead(&self, ahead: u32) -> bool {
+        self.effort.reversal_ahead(ahead as u64)
+    }
+
     /// The outputs of [`Patient::step`] for `p_aw` (Pa), without advancing.
     pub fn output(&self, p_aw: f64) -> Result<PatientOutput, PatientError> {
         self.evaluate(p_aw).map(|x| x.0)
