@@ -441,3 +441,30 @@ fn reversal_breakaway_leaves_the_papers_effort_untouched() {
     let (on, off) = (trace(&with_key(p.clone(), "control.breakaway_reversal", "on")), trace(&with_key(p, "control.breakaway_reversal", "off")));
     assert!(on.iter().zip(&off).any(|(a, b)| a.u != b.u));
 }
+
+/// What the loop hands the on-line analysis of each sample
+/// (`ClosedLoop::analysed`, the FMU's breath outputs read it): the true
+/// airway pressure, the *measured* flow, the plate volume and, with a lung
+/// model, its p_mus and alveolar pressure; a replay has no patient, so no
+/// p_mus or p_alv.
+#[test]
+fn the_loop_analyses_true_pressure_measured_flow_and_the_patients_pressures() {
+    let p = experiment::lung_model_params();
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    let mut seen_effort = false;
+    for _ in 0..1500 {
+        let s = cl.step(units::hpa(5.0));
+        let v = cl.analysed(&s);
+        assert_eq!((v.t, v.p_aw, v.flow, v.volume), (s.t, s.p_aw, s.meas.flow_m3ps, Some(s.volume)));
+        assert_eq!((v.p_mus, v.p_alv), (Some(s.lung.p_mus), Some(s.lung.p_alv[0])));
+        assert_ne!(v.flow, s.flow, "measured, not the true flow (the rig is noisy)");
+        seen_effort |= s.lung.p_mus < 0.0;
+    }
+    assert!(seen_effort);
+    let q = vec![1e-4; 2000];
+    let replay = FlowReference::Replay(Replay::new(q, p.sim.ts, false, 1.0, (2.0, 31.0), 1.0).unwrap());
+    let mut cl = ClosedLoop::new(&p, replay, no_feedback(&p)).unwrap();
+    let s = cl.step(0.0);
+    let v = cl.analysed(&s);
+    assert_eq!((v.p_mus, v.p_alv, v.volume), (None, None, Some(s.volume)));
+}

@@ -598,4 +598,24 @@ mod tests {
         l.record(Some((0, 8)), 1.0);
         assert!(l.refused.is_none() && l.learned_duty().len() == 8);
     }
+
+    /// The filter-width rule of `admissible` from its documented numbers:
+    /// σ = 10 ms at 1 ms gives M = ⌈3σ/ts⌉ = 30, 2M + 1 = 61 taps, so a
+    /// breath needs ≥ 2·61 + n steps; one step less is refused with the
+    /// taps named, and the lead counts.
+    #[test]
+    fn admissible_needs_twice_the_filter_width_plus_the_lead() {
+        let c = ControlParams { learn_q_sigma: 0.01, learn_lead: 0, ..ControlParams::default() };
+        let l = BreathLearning::new(&c, 1e-3, 1.0, Convergence { rho: 0.5, at_hz: 0.0 });
+        assert!(l.admissible(122).is_ok());
+        match l.admissible(121) {
+            Err(LearningError::FilterTooWide { taps, period, .. }) => assert_eq!((taps, period), (61, 121)),
+            other => panic!("{other:?}"),
+        }
+        let c = ControlParams { learn_lead: 5, ..c };
+        let l = BreathLearning::new(&c, 1e-3, 1.0, Convergence { rho: 0.5, at_hz: 0.0 });
+        assert!(l.admissible(127).is_ok() && l.admissible(126).is_err());
+        assert!(matches!(l.admissible(MAX_PERIOD_STEPS + 1), Err(LearningError::PeriodTooLong { .. })));
+        assert!(l.admissible(MAX_PERIOD_STEPS).is_ok());
+    }
 }
