@@ -262,6 +262,12 @@ fn an_initial_guess_on_the_boundary_of_the_physical_region() {
     let opts = FitOptions { initial: on_d, ..Default::default() };
     let id = identify(&c, &rec.data, Some(&rec.train), None, &opts).unwrap();
     assert!(rel(id.fit.params.damping, truth().damping) < 1e-3, "d = {}", id.fit.params.damping);
+    // the region is on the net spring k + k_vt, not on k: a negative
+    // mechanical k that the virtual spring outweighs is inside it and fits
+    let below_zero = ModelParams { stiffness: -0.5 * c.k_extra(), ..far_guess() };
+    let opts = FitOptions { initial: below_zero, ..Default::default() };
+    let id = identify(&c, &rec.data, Some(&rec.train), None, &opts).unwrap();
+    assert!(rel(id.fit.params.stiffness, truth().stiffness) < 1e-3, "k = {}", id.fit.params.stiffness);
 }
 
 /// The recording is the documented protocol (docs/design.md, identification):
