@@ -150,6 +150,15 @@ pub struct Convergence {
     pub at_hz: f64,
 }
 
+/// The [`CHECK_POINTS`] log-spaced frequencies θ = ω·Ts (rad per step) of
+/// the convergence band of the module doc, from 2π/[`MAX_PERIOD_STEPS`] to π
+/// (both ends included).
+pub fn check_grid() -> impl Iterator<Item = f64> {
+    let lo = (2.0 * std::f64::consts::PI / MAX_PERIOD_STEPS as f64).ln();
+    let hi = std::f64::consts::PI.ln();
+    (0..CHECK_POINTS).map(move |j| (lo + (hi - lo) * j as f64 / (CHECK_POINTS - 1) as f64).exp())
+}
+
 /// The convergence condition of the module doc for the settings `control`
 /// (γ, n, σ, L = `ff_lead`) on the nominal `plant` with the sampled H∞
 /// controller `k`: ρ and where it peaks; an error naming the keys if ρ ≥ 1.
@@ -158,11 +167,8 @@ pub fn check(plant: &PlantParams, control: &ControlParams, k: &DiscreteControlle
     let p = process_sensitivity(plant, k, control.ff_lead as usize)?;
     let q = q_kernel(control.learn_q_sigma, ts);
     let (gain, n) = (control.learn_gain, control.learn_lead as f64);
-    let lo = (2.0 * std::f64::consts::PI / MAX_PERIOD_STEPS as f64).ln();
-    let hi = std::f64::consts::PI.ln();
     let mut worst = Convergence { rho: 0.0, at_hz: 0.0 };
-    for j in 0..CHECK_POINTS {
-        let theta = (lo + (hi - lo) * j as f64 / (CHECK_POINTS - 1) as f64).exp();
+    for theta in check_grid() {
         let pz = p.freq_resp(theta / ts).map_err(|e| LearningError::Loop(e.to_string()))?[(1, 0)];
         let r = q_response(&q, theta).abs() * (C64::new(1.0, 0.0) - C64::from_polar(gain, theta * n) * pz).norm();
         if !(r <= worst.rho) {
@@ -617,5 +623,20 @@ mod tests {
         assert!(l.admissible(127).is_ok() && l.admissible(126).is_err());
         assert!(matches!(l.admissible(MAX_PERIOD_STEPS + 1), Err(LearningError::PeriodTooLong { .. })));
         assert!(l.admissible(MAX_PERIOD_STEPS).is_ok());
+    }
+
+    /// The check's grid spans the documented band: from the lowest
+    /// harmonic of the longest learnable breath, 2π/N_max, to the Nyquist
+    /// frequency π (the high end is where a delay-dominated loop's
+    /// |1 − γ z^n P| peaks), log-spaced: a constant ratio between points.
+    #[test]
+    fn check_grid_spans_the_band_to_nyquist() {
+        let g: Vec<f64> = check_grid().collect();
+        let pi = std::f64::consts::PI;
+        assert_eq!(g.len(), CHECK_POINTS);
+        assert!((g[0] - 2.0 * pi / MAX_PERIOD_STEPS as f64).abs() < 1e-15 * pi);
+        assert!((g[CHECK_POINTS - 1] - pi).abs() < 1e-12, "{}", g[CHECK_POINTS - 1]);
+        let r = g[1] / g[0];
+        assert!(g.windows(2).all(|w| (w[1] / w[0] - r).abs() < 1e-9 * r));
     }
 }

@@ -441,4 +441,43 @@ mod tests {
         let a = m(2, 2, &[1.0, 0.0, 0.0, -1.0]);
         assert!(matches!(lyap(&a, &DMatrix::identity(2, 2)), Err(RiccatiError::SingularLyapunov)));
     }
+
+    /// The sign function of ill-conditioned similarities H = T D T⁻¹
+    /// (cond T from 1e2 to 1e7, six real eigenvalues of both signs): either
+    /// T·sign(D)·T⁻¹ to within the rounding that cond T allows
+    /// (≤ 1e-16·cond² + 1e-12, relative) or, where the iteration cannot converge
+    /// (from cond ≈ 2e6 on), the error that says so with ‖Z² − I‖ —
+    /// never a wrong matrix and never a panic.
+    #[test]
+    fn sign_of_ill_conditioned_similarities_is_right_or_refused() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let n = 6;
+        let mut rand_orth = || DMatrix::from_fn(n, n, |_, _| rng.random::<f64>() - 0.5).qr().q();
+        let (mut ok, mut refused) = (0, 0);
+        for k in 0..=50 {
+            let cond = 10f64.powf(2.0 + k as f64 / 10.0);
+            let sv: Vec<f64> = (0..n).map(|i| cond.powf(-(i as f64) / (n - 1) as f64)).collect();
+            let t = rand_orth() * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(sv)) * rand_orth().transpose();
+            let ti = t.clone().try_inverse().unwrap();
+            let ev = [1.0f64, -2.0, 3.0, -0.5, 0.7, -1.5];
+            let d = DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&ev));
+            let sd = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(ev.iter().map(|x| x.signum()).collect()));
+            let want = &t * &sd * &ti;
+            match sign_function(&(&t * &d * &ti)) {
+                Ok(z) => {
+                    let err = (&z - &want).norm() / want.norm();
+                    assert!(err <= 1e-16 * cond * cond + 1e-12, "cond {cond:e}: {err:e}");
+                    ok += 1;
+                }
+                Err(e) => {
+                    assert!(cond > 1e6 && e.to_string().contains("did not converge (‖Z²−I‖"), "cond {cond:e}: {e}");
+                    refused += 1;
+                }
+            }
+        }
+        assert!(ok >= 40 && refused >= 1, "{ok} solved, {refused} refused");
+    }
+
+
 }

@@ -270,6 +270,24 @@ mod tests {
         assert!(physical_range("offset").is_none());
     }
 
+    /// The span term of the outlier rule (module doc): on a record whose
+    /// local noise is zero (MAD 0, a noise-free staircase), a deviation is
+    /// an outlier only beyond 10 % of the 1–99 % span. Levels 10 and 20
+    /// (span 10, ratio 2): a glitch of 0.5 is below 0.1·10 = 1 and passes,
+    /// one of 1.5 is above it and is flagged at its index.
+    #[test]
+    fn with_no_local_noise_the_span_decides() {
+        let stair = |glitch: f64| {
+            let mut x: Vec<f64> = (0..400).map(|i| if (i / 100) % 2 == 0 { 10.0 } else { 20.0 }).collect();
+            x[250] += glitch;
+            x
+        };
+        assert_eq!(hampel_outlier(&stair(0.0)), None);
+        assert_eq!(hampel_outlier(&stair(0.5)), None, "below 10 % of the span");
+        let (i, med, sigma) = hampel_outlier(&stair(1.5)).expect("above 10 % of the span");
+        assert_eq!((i, med, sigma), (250, 10.0, 0.0));
+    }
+
     #[test]
     fn median_of_odd_and_even_counts() {
         assert_eq!(median(&mut [5.0, 1.0, 3.0]), 3.0);
