@@ -93,6 +93,10 @@ pub struct ReferenceFeedForward {
     stiffness: f64,
     #[serde(default)]
     brk_extra: f64,
+    /// The faded extra force of the current step of the window,
+    /// `brk_extra · brk_left / breakaway_steps`, N (set by `advance`).
+    #[serde(default)]
+    brk_x: f64,
     /// ū: average of the duty issued (all of it, saturated), weight
     /// [`U_AVG_ALPHA`] per step, for the preload estimate.
     #[serde(default)]
@@ -132,6 +136,7 @@ impl ReferenceFeedForward {
             preload_gain: control.breakaway_preload,
             stiffness: nominal.stiffness,
             brk_extra: 0.0,
+            brk_x: 0.0,
             u_avg: 0.0,
             reversal: false,
         }
@@ -245,7 +250,7 @@ impl ReferenceFeedForward {
         // break-away: from the onset until the reference is through the band
         // in the effort's direction the full F̂_c; over the whole window the
         // extra force latched at the onset, faded out linearly
-        let (d, x) = if onset != 0.0 { (onset, extra) } else { (self.brk_dir, self.brk_extra * self.brk_left as f64 / self.breakaway_steps as f64) };
+        let (d, x) = if onset != 0.0 { (onset, extra) } else { (self.brk_dir, self.brk_x) };
         let mut fric = if d != 0.0 && d * c < 1.0 { d * self.friction } else { self.friction * c.max(-1.0).min(1.0) };
         if d != 0.0 {
             fric += x;
@@ -282,6 +287,11 @@ impl ReferenceFeedForward {
             if self.brk_left == 0 {
                 self.brk_dir = 0.0;
             }
+        } else {
+            return;
+        }
+        if self.breakaway_steps > 0 {
+            self.brk_x = self.brk_extra * self.brk_left as f64 / self.breakaway_steps as f64;
         }
     }
 }
