@@ -477,6 +477,38 @@ mod tests {
         assert!((0..5000).all(|a| !off.reversal_ahead(a)));
     }
 
+    /// Compliance steps keep the volume and the elastic recoil: across
+    /// each of two successive steps (the second from a moved origin v0 ≠ 0)
+    /// the alveolar pressure P_el + p_mus = (V − v0)/C + p_mus reported
+    /// just before equals the one just after, and the flow of the next step
+    /// is the first-order solution of the new lung from that recoil, with no
+    /// spike.
+    #[test]
+    fn successive_compliance_steps_keep_the_recoil_continuous() {
+        let p_aw = units::hpa(5.0);
+        let effort = EffortParams { enabled: false, ..EffortParams::default() };
+        let mut l = Lung::new(LungParams::default(), effort, 1e-3, 0.0).unwrap();
+        for _ in 0..30 {
+            l.step(p_aw);
+        }
+        for c in [0.03e-5, 0.02e-5] {
+            let before = l.output(p_aw);
+            l.set_mechanics(LungParams { compliance: c, ..LungParams::default() }).unwrap();
+            let after = l.output(p_aw);
+            assert_eq!(before.volume, after.volume);
+            assert!((before.p_alv[0] - after.p_alv[0]).abs() <= 1e-9 * before.p_alv[0].abs(), "{} vs {}", before.p_alv[0], after.p_alv[0]);
+            // the exact step of dV/dt = (p_aw − P_el)/R over Ts from P_el
+            let r = LungParams::default().resistance;
+            let tau = r * c;
+            let want = c * (p_aw - after.p_alv[0]) * (1.0 - (-1e-3 / tau).exp()) / 1e-3;
+            let q = l.step(p_aw).flow;
+            assert!((q - want).abs() <= 1e-9 * want.abs().max(1e-9), "flow {q} vs {want}");
+            for _ in 0..20 {
+                l.step(p_aw);
+            }
+        }
+    }
+
     #[test]
     fn pressure_step_follows_first_order_solution() {
         let lung = LungParams::default();

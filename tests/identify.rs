@@ -299,3 +299,24 @@ fn the_recording_plays_the_documented_training_and_validation_breaths() {
     let end = *rec.data.t.last().unwrap();
     assert!((end - (t_train + 12.0 * period)).abs() < 1e-9, "the recording ends at {end} s");
 }
+
+/// The validation window needs two samples, the fewest a simulated
+/// trajectory can be scored on: a window holding exactly two is used (its
+/// simulation has two points), one holding a single sample is refused
+/// before the fit, naming the count.
+#[test]
+fn a_validation_window_of_two_samples_is_the_shortest_accepted() {
+    let rig = ideal_rig(truth());
+    let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    let ts = rec.data.t[1] - rec.data.t[0];
+    let t0 = rec.data.t[rec.data.t.len() - 10];
+    let two = Window::new(t0 - 0.25 * ts, t0 + 1.25 * ts);
+    let one = Window::new(t0 - 0.25 * ts, t0 + 0.25 * ts);
+    let id = identify(&c, &rec.data, Some(&rec.train), Some(&two), &FitOptions::default()).unwrap();
+    assert_eq!(id.validation.map(|v| v.t.len()), Some(2));
+    match identify(&c, &rec.data, Some(&rec.train), Some(&one), &FitOptions::default()) {
+        Err(IdentifyError::TooShort(m)) => assert!(m.contains("validation window has 1 sample"), "{m}"),
+        other => panic!("{:?}", other.map(|i| i.validation.map(|v| v.t.len()))),
+    }
+}
