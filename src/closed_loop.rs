@@ -616,7 +616,7 @@ impl ControlStep {
     }
 
     /// The direction the break-away acts in at the step `ahead` steps from
-    /// the reference's current one ([`ReferenceFeedForward::announced`]):
+    /// the reference's current one ([`ReferenceFeedForward::reversal`]):
     /// an effort onset there ([`FlowReference::onset_ahead`]) or, with
     /// `control.breakaway_reversal`, the end of the inspiratory effort
     /// ([`FlowReference::reversal_ahead`]) with the previewed flows `pv`
@@ -644,15 +644,16 @@ impl ControlStep {
     /// In ideal mode the flow error is computed against `meas` as given.
     pub fn evaluate(&self, meas: &Sensors) -> Command {
         let pv = self.preview(meas.p_aw_pa);
+        let r = self.reference.output(meas.p_aw_pa);
         // the command is for step k+L, the onset that matters the flow of k+L+1
         let (onset, extra) = match &self.ref_ff {
             Some(f) if f.breakaway_on() => {
-                let onset = self.announced(f, f.lead() + 1, pv, self.reference.output(meas.p_aw_pa).flow);
+                let onset = self.announced(f, f.lead() + 1, pv, r.flow);
                 (onset, if onset != 0.0 { self.onset_extra(f, meas, onset) } else { 0.0 })
             }
             _ => (0.0, 0.0),
         };
-        self.command(meas, self.reference.output(meas.p_aw_pa), pv, self.learning_phase(), onset, extra).0
+        self.command(meas, r, pv, self.learning_phase(), onset, extra).0
     }
 
     /// Compute the command for `meas` and advance the reference and the

@@ -291,15 +291,22 @@ fn robustness_table_is_stable_and_2dof_is_better_where_its_model_holds() {
 /// preview after its step.
 #[test]
 fn evaluate_and_step_agree() {
-    for lead in [0u32, 1, 3] {
-        let mut p = experiment::lung_model_params();
-        p.control.kind = ControllerKind::Hinf2dof;
-        p.control.ff_lead = lead;
-        let mut cl = ClosedLoop::from_params(&p).unwrap();
-        for _ in 0..5000 {
-            let e = cl.evaluate(500.0);
-            let s = cl.step(500.0);
-            assert_eq!(e.u_demand, s.u_demand, "lead {lead}");
+    // the paper's effort, and the continuous one of the library patient,
+    // whose onsets and reversals both announce the break-away (`auto`;
+    // with lead 0 the onset at a breath's step 0 is looked at from the
+    // breath itself in `step` and from the previous breath in `evaluate`)
+    for shape in ["paper", "continuous"] {
+        for lead in [0u32, 1, 3] {
+            let mut p = experiment::lung_model_params();
+            p.control.kind = ControllerKind::Hinf2dof;
+            p.control.ff_lead = lead;
+            let p = with_key(p, "effort.shape", shape);
+            let mut cl = ClosedLoop::from_params(&p).unwrap();
+            for k in 0..9000 {
+                let e = cl.evaluate(500.0);
+                let s = cl.step(500.0);
+                assert_eq!(e.u_demand, s.u_demand, "{shape}, lead {lead}, step {k}");
+            }
         }
     }
 }

@@ -556,6 +556,11 @@ pub struct Effort {
     onset_count: u64,
     last_onset_k: Option<u64>,
     k: u64,
+    /// What [`Effort::onset_ahead`] said of the current breath's step 0 from
+    /// the last step of the previous breath (so that looking 0 steps ahead
+    /// from step 0 agrees with looking 1 ahead from the step before).
+    #[serde(default)]
+    onset_now: f64,
     /// The current breath's unit wave per step (rebuilt when the timing
     /// changes; not serialized: a restored generator evaluates directly
     /// until the next breath start).
@@ -584,6 +589,7 @@ impl Effort {
             onset_count: 0,
             last_onset_k: None,
             k: 0,
+            onset_now: 0.0,
             table: None,
             table_current: false,
         };
@@ -722,9 +728,13 @@ impl Effort {
     /// effort (every shape leaves 0 right after t = 0), so the onset is the
     /// next breath's step 0 when the current breath ends at rest and the
     /// next is known to carry an effort ([`Effort::next_repeats`]).
+    /// Looked at 0 steps ahead from step 0, it is what it was 1 step ahead
+    /// from the previous breath's last step.
     #[inline]
     pub fn onset_ahead(&self, ahead: u64) -> f64 {
-        if self.j + ahead == self.n && self.wave.amp > 0.0 && self.wave.t_end < self.wave.period - self.ts && self.next_repeats() {
+        if self.j + ahead == 0 {
+            self.onset_now
+        } else if self.j + ahead == self.n && self.wave.amp > 0.0 && self.wave.t_end < self.wave.period - self.ts && self.next_repeats() {
             1.0
         } else {
             0.0
@@ -782,6 +792,7 @@ impl Effort {
         self.k += 1;
         self.j += 1;
         if self.j >= self.n {
+            self.onset_now = self.onset_ahead(0);
             let was_regular = !self.kind.2;
             if was_regular {
                 self.regular += 1;
