@@ -681,6 +681,23 @@ mod tests {
         assert_eq!(m.h_min, 0.001);
     }
 
+    /// Non-finite measured flows are counted, each one, and the first one's
+    /// time kept: three NaN/∞ readings among 2000 samples give 3 and the
+    /// first's t; a clean run 0 and none.
+    #[test]
+    fn non_finite_flow_samples_are_counted_and_the_first_is_kept() {
+        let ts = 1e-3;
+        let setup = MetricsSetup { ts, breaths: Breaths::ZeroCrossings, effort: None, h_lo: 0.002, h_hi: 0.031 };
+        let mut tr: Vec<Sample> = (0..2000).map(|i| sample(i as f64 * ts, 1e-4, 1e-4, 0.01)).collect();
+        let clean = compute(&tr, &setup);
+        assert_eq!((clean.nonfinite_samples, clean.first_nonfinite), (0, None));
+        for (i, bad) in [(700, f64::NAN), (701, f64::INFINITY), (1500, f64::NAN)] {
+            tr[i].meas.flow_m3ps = bad;
+        }
+        let m = compute(&tr, &setup);
+        assert_eq!((m.nonfinite_samples, m.first_nonfinite), (3, Some(700.0 * ts)));
+    }
+
     /// The online breaths ([`Accumulator`]) against the batch definitions:
     /// the windows between [`zero_crossing_starts`], each scored from its
     /// slice as the module doc defines (written out here independently).
