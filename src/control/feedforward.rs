@@ -384,4 +384,19 @@ mod tests {
         let no_break = ControlParams { breakaway_time: 0.0, ..c };
         assert!(!ReferenceFeedForward::new(&p, &no_break, 1e-3, 0.0166).with_reversal(true).reversal_on(), "no window, no break-away");
     }
+
+    /// Without a preview the flows V̇*(k+L), V̇*(k+L+1) are the straight
+    /// line through the last two reference flows (module doc): after a step
+    /// at 0.10 L/s, now 0.13 L/s, lead 2: 0.19 and 0.22 L/s; a preview is
+    /// taken as it is.
+    #[test]
+    fn without_a_preview_the_flows_are_extrapolated_linearly() {
+        let p = PlantParams::default();
+        let c = ControlParams { ff_lead: 2, ..ControlParams::default() };
+        let mut ff = ReferenceFeedForward::new(&p, &c, 1e-3, 0.0166);
+        ff.advance(0.0166, 0.0166, 0.10e-3, 0.0, 0.0, 0.0);
+        let (a, b) = ff.flows(None, 0.13e-3);
+        assert!((a - 0.19e-3).abs() < 1e-15 && (b - 0.22e-3).abs() < 1e-15, "{a} {b}");
+        assert_eq!(ff.flows(Some((1.0, 2.0)), 0.13e-3), (1.0, 2.0));
+    }
 }
