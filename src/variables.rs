@@ -511,12 +511,7 @@ pub static VARIABLES: &[Variable] = &[
         scope: Scope::All, access: Access::Integer { get: |p| p.rig.delay_steps as i64, set: |p, v| p.rig.delay_steps = v as u32 },
     },
     // ── controller design (fixed) ─────────────────────────────────────────
-    Variable {
-        name: "control.kind", vr: 400, causality: Causality::Parameter, variability: Variability::Fixed,
-        unit: None, min: 0.0, max: 0.0, description: "Controller: hinf-2dof (default: the paper's H∞ loop shaping + reference feed-forward and friction compensation), hinf-2dof-learn (hinf-2dof + learning across breaths), hinf (the paper's H∞ loop shaping alone, the paper experiments' headline), pi (flow PI baseline) or ideal",
-        scope: Scope::All,
-        access: Access::String { get: |p| p.control.kind.name().to_string(), set: |p, v| { p.control.kind = ControllerKind::parse(v)?; Ok(()) } },
-    },
+    string!("control.kind", 400, Fixed, "Controller: hinf-2dof (default: the paper's H∞ loop shaping + reference feed-forward and friction compensation), hinf-2dof-learn (hinf-2dof + learning across breaths), hinf (the paper's H∞ loop shaping alone, the paper experiments' headline), pi (flow PI baseline) or ideal", ControllerKind, control.kind),
     real!("control.h_scale", 401, Fixed, Some(units::MM), 1.0, 1000.0, "Scaling h_max of D_e, eq. (12) of Lohse et al.", control.h_scale),
     real!("control.flow_scale", 402, Fixed, Some(units::L_PER_S), 0.01, 100.0, "Scaling V̇_max of D_e, eq. (12) of Lohse et al.", control.flow_scale),
     real!("control.w_h_gain", 403, Fixed, Some(units::ONE), 1e-3, 1e3, "Height weight gain of W2, eq. (13) of Lohse et al.", control.w_h_gain),
@@ -531,18 +526,7 @@ pub static VARIABLES: &[Variable] = &[
         description: "Order of the reduced H∞ controller (0 = full order)",
         scope: Scope::All, access: Access::Integer { get: |p| p.control.order as i64, set: |p, v| p.control.order = v as u32 },
     },
-    Variable {
-        name: "control.reduction", vr: 410, causality: Causality::Parameter, variability: Variability::Fixed,
-        unit: None, min: 0.0, max: 0.0, description: "Reduction: matchdc (balanced residualization) or truncate",
-        scope: Scope::All,
-        access: Access::String {
-            get: |p| p.control.reduction.name().to_string(),
-            set: |p, v| {
-                p.control.reduction = ReductionMethod::parse(v)?;
-                Ok(())
-            },
-        },
-    },
+    string!("control.reduction", 410, Fixed, "Reduction: matchdc (balanced residualization) or truncate", ReductionMethod, control.reduction),
     real!("control.pi_kp", 411, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e4, "PI baseline: proportional gain on the flow error", control.pi_kp),
     real!("control.pi_ki", 412, Fixed, Some(units::PERCENT_PER_L), 0.0, 1e6, "PI baseline: integral gain on the flow error", control.pi_ki),
     boolean!("control.pressure_feedforward", 413, Fixed, "Feed-forward of the measured bellow pressure force p_bel·A", control.pressure_feedforward),
@@ -554,36 +538,13 @@ pub static VARIABLES: &[Variable] = &[
     real!("control.breakaway", 807, Fixed, None, 0.0, 2.0, "hinf-2dof: extra break-away force at an effort onset from rest, as a fraction of control.friction_comp, beyond the full compensation and the cancelled preload (control.breakaway_preload; the preview sees the onset coming)", control.breakaway),
     real!("control.breakaway_time", 808, Fixed, Some(units::SECOND), 0.0, 1.0, "hinf-2dof: break-away window after an effort onset: the extra force latched at the onset fades out linearly over it (0 = off)", control.breakaway_time),
     real!("control.breakaway_preload", 809, Fixed, None, 0.0, 1.0, "hinf-2dof: fraction of the resting plate's estimated preload (net non-friction force by the nominal model from the issued duty, measured height and pressures, clamped to ±control.friction_comp) that the break-away cancels at an effort onset; 0 = the fixed break-away alone", control.breakaway_preload),
-    Variable {
-        name: "control.breakaway_reversal", vr: 810, causality: Causality::Parameter, variability: Variability::Fixed,
-        unit: None, min: 0.0, max: 0.0,
-        description: "hinf-2dof: the break-away also at the reversal of a spontaneous breath (the first step after the end of the inspiratory effort, in the expiratory direction, unless the previewed reference is then still through the friction band upwards): auto (for effort.shape continuous and trapezoid, where it was measured to help), on or off",
-        scope: Scope::All,
-        access: Access::String {
-            get: |p| p.control.breakaway_reversal.name().to_string(),
-            set: |p, v| {
-                p.control.breakaway_reversal = BreakawayReversal::parse(v)?;
-                Ok(())
-            },
-        },
-    },
+    string!("control.breakaway_reversal", 810, Fixed, "hinf-2dof: the break-away also at the reversal of a spontaneous breath (the first step after the end of the inspiratory effort, in the expiratory direction, unless the previewed reference is then still through the friction band upwards): auto (for effort.shape continuous and trapezoid, where it was measured to help), on or off", BreakawayReversal, control.breakaway_reversal),
     // learning across breaths (hinf-2dof-learn, docs/control-learning.md)
     real!("control.learn_gain", 804, Fixed, Some(units::PERCENT_PER_LPS), 0.0, 1e5, "hinf-2dof-learn: learning gain γ of u_{j+1} = Q(u_j + γ z^n e_j) (flow error of the previous breath → duty); refused if the convergence check fails", control.learn_gain),
     integer!("control.learn_lead", 805, Fixed, 0.0, 200.0, "hinf-2dof-learn: lead n of the learning law, steps (the error of step i+n corrects the duty of step i)", control.learn_lead),
     real!("control.learn_q_sigma", 806, Fixed, Some(units::SECOND), 0.0, 0.1, "hinf-2dof-learn: standard deviation σ of the zero-phase Gaussian Q-filter (0 = none; −3 dB at √(ln 2)/(2πσ))", control.learn_q_sigma),
     // ── reference ─────────────────────────────────────────────────────────
-    Variable {
-        name: "reference.source", vr: 500, causality: Causality::Parameter, variability: Variability::Fixed,
-        unit: None, min: 0.0, max: 0.0, description: "Reference flow: lung-model or replay",
-        scope: Scope::All,
-        access: Access::String {
-            get: |p| p.reference.source.name().to_string(),
-            set: |p, v| {
-                p.reference.source = FlowSource::parse(v)?;
-                Ok(())
-            },
-        },
-    },
+    string!("reference.source", 500, Fixed, "Reference flow: lung-model or replay", FlowSource, reference.source),
     Variable {
         name: "reference.replay_file", vr: 501, causality: Causality::Parameter, variability: Variability::Fixed,
         unit: None, min: 0.0, max: 0.0,
