@@ -87,6 +87,16 @@ fn a_good_fit_stands_and_flags_correlated_residuals() {
     edge.estimates[2].value = -1e-12;
     let all = assess(&edge, &id.train).failures.join("\n");
     assert!(all.contains("mass") && all.contains("stiffness") && all.contains("physical range"), "{all}");
+    // the same fit with an information matrix that does not separate the
+    // parameters (its correlation-form condition at the limit, beyond it,
+    // or undefined) fails saying so; just below the limit it stands
+    for (cond, fails) in [(MAX_INFORMATION_COND * (1.0 - 1e-12), false), (MAX_INFORMATION_COND, true), (1e12, true), (f64::INFINITY, true), (f64::NAN, true)] {
+        let mut c = id.fit.clone();
+        c.information_cond = cond;
+        let a = assess(&c, &id.train);
+        assert_eq!(a.failures.iter().any(|f| f.contains("do not excite the parameters separately")), fails, "cond {cond}: {:?}", a.failures);
+        assert_eq!(a.ok(), !fails, "cond {cond}");
+    }
 }
 
 fn experiment_data() -> (ModelConstants, Recording) {
