@@ -659,4 +659,26 @@ mod tests {
         let h = d.freq_resp(0.7 / 1e-3).unwrap()[(0, 0)];
         assert!((h - z.powi(-2)).norm() < 1e-12);
     }
+
+    /// `scale_output(k)` is y ← k·y: its frequency response is k times the
+    /// system's at every frequency, through C and through the feedthrough D
+    /// alike (G(s) = (s + 3)/(s + 1) = 1 + 2/(s + 1), k = 2.5 and −1).
+    #[test]
+    fn scale_output_multiplies_the_response() {
+        let g = StateSpace::new(
+            DMatrix::from_element(1, 1, -1.0),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::from_element(1, 1, 2.0),
+            DMatrix::from_element(1, 1, 1.0),
+        )
+        .unwrap();
+        for k in [2.5, -1.0] {
+            let gk = g.scale_output(k);
+            for w in [0.0, 0.3, 1.0, 10.0, 1e4] {
+                let want = C64::new(k, 0.0) * (C64::new(3.0, w) / C64::new(1.0, w));
+                let got = gk.freq_resp(w).unwrap()[(0, 0)];
+                assert!((got - want).norm() < 1e-12 * want.norm(), "k {k}, w {w}: {got} vs {want}");
+            }
+        }
+    }
 }
