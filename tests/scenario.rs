@@ -95,3 +95,19 @@ fn bad_scenarios_are_refused_before_the_run_naming_event_and_key() {
     let path = format!("{}/examples/scenarios/ards_worsening.toml", env!("CARGO_MANIFEST_DIR"));
     Scenario::load(std::path::Path::new(&path), &ards).unwrap();
 }
+
+/// An event the running loop refuses (here a cough on the paper's lung,
+/// which needs the library patient: a change of the model's structure) is
+/// reported at the time of its step, and the run goes on with the patient
+/// as it was.
+#[test]
+fn a_refused_event_is_logged_at_its_time() {
+    let mut p = with_scenario("[[event]]\nt = 0.7\nset = { \"effort.cough_every\" = 2, \"effort.cough_amplitude\" = 30.0 }\n", "refused");
+    p.sim.duration = 1.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    let refused: Vec<_> = r.events.iter().filter(|(_, m)| m.contains("REFUSED")).collect();
+    assert_eq!(refused.len(), 1, "{:?}", r.events);
+    assert!((refused[0].0 - 0.7).abs() < 1e-12, "{:?}", refused[0]);
+    assert!(refused[0].1.contains("structure"), "{:?}", refused[0]);
+    assert_eq!(r.trace.len(), 1000);
+}
