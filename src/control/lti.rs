@@ -639,6 +639,13 @@ mod tests {
         let a = gp.freq_resp(30.0).unwrap()[(0, 0)];
         let b = g.freq_resp(30.0).unwrap()[(0, 0)];
         assert!((a - b).norm() < 1e-10 * b.norm());
+        // pre-warping at ω → 0 is the plain map (tan(ωT/2)/ω → T/2): ω = 0
+        // (or a negative one) gives exactly the plain Tustin, a tiny ω
+        // agrees with it to second order
+        assert_eq!(g.c2d_tustin(ts, Some(0.0)).unwrap(), gd);
+        assert_eq!(g.c2d_tustin(ts, Some(-1.0)).unwrap(), gd);
+        let tiny = g.c2d_tustin(ts, Some(1e-4)).unwrap();
+        assert!((&tiny.a - &gd.a).norm() < 1e-9 && (&tiny.b - &gd.b).norm() < 1e-9);
     }
 
     #[test]
