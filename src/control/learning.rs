@@ -615,7 +615,10 @@ mod tests {
         let l = BreathLearning::new(&c, 1e-3, 1.0, Convergence { rho: 0.5, at_hz: 0.0 });
         assert!(l.admissible(122).is_ok());
         match l.admissible(121) {
-            Err(LearningError::FilterTooWide { taps, period, .. }) => assert_eq!((taps, period), (61, 121)),
+            Err(LearningError::FilterTooWide { taps, period, rate_per_min, .. }) => {
+                assert_eq!((taps, period), (61, 121));
+                assert!((rate_per_min - 60.0 / 0.121).abs() < 1e-9, "the breath rate the message names: {rate_per_min}");
+            }
             other => panic!("{other:?}"),
         }
         let c = ControlParams { learn_lead: 5, ..c };
