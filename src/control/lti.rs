@@ -546,6 +546,12 @@ mod tests {
         assert!(g.c2d_tustin(1e-3, None).is_ok());
     }
 
+    /// The one-state system ẋ = a x + b u, y = c x + d u.
+    fn scalar(a: f64, b: f64, c: f64, d: f64) -> StateSpace {
+        let m = |v| DMatrix::from_element(1, 1, v);
+        StateSpace::new(m(a), m(b), m(c), m(d)).unwrap()
+    }
+
     fn first_order(tau: f64, k: f64) -> StateSpace {
         StateSpace::new(
             DMatrix::from_element(1, 1, -1.0 / tau),
@@ -583,13 +589,7 @@ mod tests {
     #[test]
     fn feedback_matches_closed_loop_formula() {
         let g = second_order(3.0, 0.2);
-        let k = StateSpace::new(
-            DMatrix::from_element(1, 1, -2.0),
-            DMatrix::from_element(1, 1, 1.0),
-            DMatrix::from_element(1, 1, 3.0),
-            DMatrix::from_element(1, 1, 0.5),
-        )
-        .unwrap();
+        let k = scalar(-2.0, 1.0, 3.0, 0.5);
         let cl = g.feedback(&k, true).unwrap();
         for w in [0.0, 1.0, 10.0] {
             let gv = g.freq_resp(w).unwrap()[(0, 0)];
@@ -672,13 +672,7 @@ mod tests {
     /// alike (G(s) = (s + 3)/(s + 1) = 1 + 2/(s + 1), k = 2.5 and −1).
     #[test]
     fn scale_output_multiplies_the_response() {
-        let g = StateSpace::new(
-            DMatrix::from_element(1, 1, -1.0),
-            DMatrix::from_element(1, 1, 1.0),
-            DMatrix::from_element(1, 1, 2.0),
-            DMatrix::from_element(1, 1, 1.0),
-        )
-        .unwrap();
+        let g = scalar(-1.0, 1.0, 2.0, 1.0);
         for k in [2.5, -1.0] {
             let gk = g.scale_output(k);
             for w in [0.0, 0.3, 1.0, 10.0, 1e4] {
