@@ -266,6 +266,27 @@ pub enum ClosedLoopError {
     Learning(#[from] LearningError),
 }
 
+/// What decides the kind of lung model (the paper's [`crate::lung::Lung`] or
+/// the library's [`crate::patient::Patient`], [`crate::patient::table::config_of`]),
+/// which a run cannot change: named in [`ClosedLoopError::ModelKind`].
+pub const MODEL_KIND_KEYS: &str =
+    "the patient's structure (compartments, Rohrer K2, expiratory resistance, tube, compliance model, effort shape, variability, sigh, cough, apnea)";
+
+/// Refuse the patient of `to` for a run started with that of `from` when it
+/// needs the other kind of lung model ([`MODEL_KIND_KEYS`]); what
+/// [`ControlStep::retune_patient`] refuses for that reason, checked before
+/// a run (scenarios, [`crate::scenario::Scenario::parse`]).
+pub fn same_model_kind(from: &Params, to: &Params) -> Result<(), ClosedLoopError> {
+    if from.reference.source == crate::params::FlowSource::Replay {
+        return Ok(());
+    }
+    let paper = |p: &Params| crate::patient::table::config_of(p).map(|c| c.is_none());
+    if paper(from)? != paper(to)? {
+        return Err(ClosedLoopError::ModelKind(MODEL_KIND_KEYS.into()));
+    }
+    Ok(())
+}
+
 /// The flow reference `params` describe: the lung model, starting at rest
 /// for the constant pressure `params.sim.p_aw`, or the replay file
 /// (resampled, scaled and checked against the usable stroke).
@@ -459,11 +480,7 @@ impl ControlStep {
                 }
             }
             (FlowReference::Replay(_), _) => {}
-            (FlowReference::Lung(_), Some(_)) | (FlowReference::Patient(_), None) => {
-                return Err(ClosedLoopError::ModelKind(
-                    "the patient's structure (compartments, Rohrer K2, expiratory resistance, tube, compliance model, effort shape, variability, sigh, cough, apnea)".into(),
-                ))
-            }
+            (FlowReference::Lung(_), Some(_)) | (FlowReference::Patient(_), None) => return Err(ClosedLoopError::ModelKind(MODEL_KIND_KEYS.into())),
         }
         if changed {
             self.forget_learning();
@@ -489,7 +506,7 @@ impl ControlStep {
         let onsets = self.reference.output(p_aw_meas).onset_count;
         if let Some(p) = pl.due(self.k, onsets, self.ts).cloned() {
             if let Err(e) = self.retune_patient(&p) {
-                pl.log.push((self.k as f64 * self.ts, format!("REFUSED: {e}")));
+                pl.log.push((self.k as f64 * self.ts, format!("{}: {e}", crate::scenario::REFUSED)));
             }
         }
         self.scenario = Some(pl);

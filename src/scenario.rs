@@ -14,7 +14,11 @@
 //! ([`Scenario::parse`] with the run's parameters): keys exist and are
 //! tunable, every value is in range, times (and breath indices) do not
 //! decrease, and the whole patient is consistent after every event and at
-//! every step of every ramp (T_i + T_e ≤ 1/f, …). A ramp ends before the
+//! every step of every ramp (T_i + T_e ≤ 1/f, …) and keeps the kind of lung
+//! model the run started with ([`crate::closed_loop::same_model_kind`]: a
+//! cough needs the library patient, which a run on the paper's lung cannot
+//! switch to); the rig holds the patient after every event (the volume
+//! check, [`crate::sizing::check_volume`]). A ramp ends before the
 //! next event starts. At run time an event fires on the first step k with
 //! k·Ts ≥ t (rounded to the grid: `k = round(t/Ts)`), or on the step of the
 //! onset of breath `breath`; `at = "next_breath"` waits from there for the
@@ -32,6 +36,12 @@ pub enum ScenarioError {
     #[error("cannot read scenario file {file}: {msg}")]
     Io { file: String, msg: String },
 }
+
+/// The start of a scenario log entry for an event the running loop refused
+/// (state-dependent: e.g. a sigmoid compartment the new parameters would put
+/// past its asymptote); the run goes on with the patient as it was, and
+/// `simulate` exits non-zero at the end, the FMU logs a warning.
+pub const REFUSED: &str = "REFUSED";
 
 /// When an event fires.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -151,8 +161,12 @@ impl Scenario {
                 }
             }
             // the consistent set after the event, and at every step of its ramp
-            let check = |q: &Params, at: &str| consistent(q).map_err(|e| bad(format!("event {n}{at}: {e}")));
+            let check = |q: &Params, at: &str| {
+                consistent(q).and_then(|()| crate::closed_loop::same_model_kind(p, q).map_err(|e| e.to_string())).map_err(|e| bad(format!("event {n}{at}: {e}")))
+            };
             check(&params, "")?;
+            // the rig holds the patient after the event (§12 of docs/patients.md)
+            crate::sizing::check_volume(&params).map_err(|e| bad(format!("event {n}: {e}")))?;
             let ramp = (ramp_s / ts).round() as u64;
             if ramp > 0 {
                 for j in 1..ramp {

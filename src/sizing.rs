@@ -110,16 +110,7 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
 /// `auto`, return the parameters with the start height and h* placed.
 pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
     crate::plant::check_margin(&params.rig)?;
-    let Some(need) = volume_need(params)? else { return Ok(params.clone()) };
-    if !need.fits() && params.reference.volume_check {
-        return Err(ClosedLoopError::PatientTooLarge {
-            needed_l: units::to_litre(need.needed()),
-            available_l: units::to_litre(need.available),
-            rig: params.rig_size.name(),
-            p_max_hpa: units::to_hpa(params.reference.p_aw_max.max(params.sim.p_aw)),
-            keys: key_values(params, VOLUME_KEYS),
-        });
-    }
+    let Some(need) = checked_need(params)? else { return Ok(params.clone()) };
     let mut p = params.clone();
     if params.reference.placement == Placement::Auto {
         let rig = &params.rig;
@@ -132,6 +123,30 @@ pub fn check_and_place(params: &Params) -> Result<Params, ClosedLoopError> {
         p.reference.h_schedule = vec![(0.0, h_star)];
     }
     Ok(p)
+}
+
+/// The volume check alone (module doc; nothing placed): the patient of
+/// `params` fits the rig, or `reference.volume_check` is off. Also run on
+/// every event of a scenario ([`crate::scenario::Scenario::parse`]).
+pub fn check_volume(params: &Params) -> Result<(), ClosedLoopError> {
+    checked_need(params).map(|_| ())
+}
+
+/// The excursion of `params`, refused if the rig cannot hold it.
+fn checked_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopError> {
+    let need = volume_need(params)?;
+    if let Some(need) = &need {
+        if !need.fits() && params.reference.volume_check {
+            return Err(ClosedLoopError::PatientTooLarge {
+                needed_l: units::to_litre(need.needed()),
+                available_l: units::to_litre(need.available),
+                rig: params.rig_size.name(),
+                p_max_hpa: units::to_hpa(params.reference.p_aw_max.max(params.sim.p_aw)),
+                keys: key_values(params, VOLUME_KEYS),
+            });
+        }
+    }
+    Ok(need)
 }
 
 /// The configuration keys the volume check depends on (named in its refusal).

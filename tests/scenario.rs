@@ -66,7 +66,13 @@ fn a_ramp_moves_linearly() {
 #[test]
 fn bad_scenarios_are_refused_before_the_run_naming_event_and_key() {
     let p = Params::default();
-    let cases: [(&str, &[&str]); 7] = [
+    let cases: [(&str, &[&str]); 10] = [
+        // a cough needs the library patient: a run on the paper's lung cannot switch to it
+        ("[[event]]\nt = 0.7\nset = { \"effort.cough_every\" = 2, \"effort.cough_amplitude\" = 30.0 }\n", &["event 1", "kind of lung model", "cough"]),
+        // so does Rohrer K2 > 0, at the ramp's first step already
+        ("[[event]]\nt = 1\nramp = 2\nset = { \"lung.k2\" = 4.0 }\n", &["event 1", "kind of lung model"]),
+        // four times the compliance: 2.3 L of tidal volume at the default effort, the 0.36 L rig cannot hold it
+        ("[[event]]\nt = 1\nset = { \"lung.compliance\" = 0.06 }\n", &["event 1", "rig holds", "lung.compliance = 0.06"]),
         ("[[event]]\nt = 1\nset = { \"plant.mass\" = 1.0 }\n", &["event 1", "plant.mass", "tunable"]),
         ("[[event]]\nt = 1\nset = { \"lung.complianc\" = 1.0 }\n", &["event 1", "lung.complianc"]),
         ("[[event]]\nt = 1\nset = { \"lung.compliance\" = 9.0 }\n", &["event 1", "lung.compliance", "allowed"]),
@@ -96,18 +102,29 @@ fn bad_scenarios_are_refused_before_the_run_naming_event_and_key() {
     Scenario::load(std::path::Path::new(&path), &ards).unwrap();
 }
 
-/// An event the running loop refuses (here a cough on the paper's lung,
-/// which needs the library patient: a change of the model's structure) is
-/// reported at the time of its step, and the run goes on with the patient
-/// as it was.
+/// An event the running loop refuses at its step (the checks before the
+/// run cannot see every state-dependent refusal; this scenario is built by
+/// hand, past [`Scenario::parse`], with a change of the model's kind) is
+/// logged at the time of its step, and the run goes on with the patient as
+/// it was.
 #[test]
 fn a_refused_event_is_logged_at_its_time() {
-    let mut p = with_scenario("[[event]]\nt = 0.7\nset = { \"effort.cough_every\" = 2, \"effort.cough_amplitude\" = 30.0 }\n", "refused");
-    p.sim.duration = 1.0;
-    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
-    let refused: Vec<_> = r.events.iter().filter(|(_, m)| m.contains("REFUSED")).collect();
-    assert_eq!(refused.len(), 1, "{:?}", r.events);
-    assert!((refused[0].0 - 0.7).abs() < 1e-12, "{:?}", refused[0]);
-    assert!(refused[0].1.contains("structure"), "{:?}", refused[0]);
-    assert_eq!(r.trace.len(), 1000);
+    let p = Params { sim: testlung::params::SimParams { duration: 1.0, ..Params::default().sim }, ..Params::default() };
+    let k2 = testlung::variables::VARIABLES.iter().position(|v| v.name == "lung.k2").unwrap();
+    let ev = testlung::scenario::Event { when: testlung::scenario::When::Step(700), next_breath: false, ramp: 0, reals: vec![(k2, 4.0)], others: vec![] };
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    let fresh = cl.clone();
+    cl.control_mut().set_scenario(testlung::scenario::Player::new(Scenario { events: vec![ev] }, p.clone()));
+    let mut again = fresh;
+    for k in 0..1000 {
+        let (a, b) = (cl.step(500.0), again.step(500.0));
+        // nothing changed: the trace is that of the run without the scenario
+        assert_eq!(a, b, "step {k}");
+    }
+    let log = &cl.control().scenario().unwrap().log;
+    // what was due, then its refusal, both at 0.7 s
+    assert_eq!(log.len(), 2, "{log:?}");
+    assert!(log.iter().all(|(t, _)| (t - 0.7).abs() < 1e-12), "{log:?}");
+    assert_eq!(log[0].1, "lung.k2 = 4");
+    assert!(log[1].1.starts_with(testlung::scenario::REFUSED) && log[1].1.contains("structure"), "{:?}", log[1]);
 }

@@ -393,6 +393,25 @@ fn print_written(run: &Streamed) {
     }
 }
 
+/// A non-zero exit when the running loop refused a scenario event
+/// ([`testlung::scenario::REFUSED`]): the run went on without it, so it is
+/// not the run the user asked for (the outputs are written first).
+fn refused_events(events: &[(f64, String)]) -> Result<()> {
+    let refused: Vec<String> = events
+        .iter()
+        .filter(|(_, w)| w.starts_with(testlung::scenario::REFUSED))
+        .map(|(t, w)| format!("at {} s: {w}", units::fmt_edge(*t)))
+        .collect();
+    if !refused.is_empty() {
+        bail!(
+            "{} scenario event(s) refused during the run; it went on with the patient as it was (outputs written): {}",
+            refused.len(),
+            refused.join("; ")
+        );
+    }
+    Ok(())
+}
+
 /// `testlung simulate`.
 pub fn simulate(a: &CommonArgs) -> Result<()> {
     let mut p = Params::default();
@@ -408,7 +427,7 @@ pub fn simulate(a: &CommonArgs) -> Result<()> {
         out!("scenario at {} s: {what}", units::fmt_edge(*t));
     }
     print_written(&run);
-    Ok(())
+    refused_events(&r.events)
 }
 
 /// `testlung experiment replay` options.
@@ -523,5 +542,21 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     write_atomic(&rp, report.as_bytes()).with_context(|| format!("writing {}", rp.display()))?;
     run.files.push(rp);
     print_written(&run);
-    Ok(())
+    refused_events(&run.summary.events)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fired events pass; a refused one is an error naming its time and reason.
+    #[test]
+    fn a_refused_scenario_event_fails_the_run() {
+        let fired = vec![(0.5, "effort.amplitude = 5".to_string())];
+        assert!(refused_events(&fired).is_ok());
+        let mut both = fired;
+        both.push((0.7, format!("{}: the patient's structure cannot change", testlung::scenario::REFUSED)));
+        let e = refused_events(&both).unwrap_err().to_string();
+        assert!(e.starts_with("1 scenario event(s) refused") && e.contains("at 0.7 s: REFUSED: the patient's structure"), "{e}");
+    }
 }

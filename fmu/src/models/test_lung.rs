@@ -80,6 +80,10 @@ pub struct TestLung {
     /// without evaluating the loop again after each step).
     #[serde(default)]
     onsets: u64,
+    /// Entries of the scenario's log already reported (each fired event is
+    /// logged once, a refused one as a warning).
+    #[serde(default)]
+    scenario_seen: usize,
 }
 
 /// A parameter value as set by the master (replayed on a group-key set).
@@ -387,6 +391,64 @@ plt.plot(res['time'], res['flow']); plt.show()\n</pre>\n";
     h
 }
 
+impl TestLung {
+    /// One `logStatusWarning` per breath at most: at the first step of a
+    /// breath, what the rig could not do in the breath before (touched an
+    /// end stop, saturated, lost tracking); without breaths every 5 s.
+    fn follow_warning(&mut self, env: &mut Env) -> bool {
+        let Some(lp) = self.lp.as_ref() else { return false };
+        let breath = self.onsets;
+        let k = lp.step_index();
+        let (b0, k0) = *self.warned.get_or_insert((breath, k));
+        let gap = (5.0 / lp.ts()).round() as u64;
+        if breath == b0 && !(breath == 0 && k >= k0 + gap) {
+            return false;
+        }
+        self.warned = Some((breath, k));
+        let ev = std::mem::take(&mut self.events);
+        if ev == 0 {
+            return false;
+        }
+        let mut what = Vec::new();
+        if ev & EV_STOP != 0 {
+            what.push("the plate touched an end stop");
+        }
+        if ev & EV_SATURATED != 0 {
+            what.push("the duty saturated");
+        }
+        if ev & EV_TRACKING != 0 {
+            what.push("the flow left the reference (tracking_ok false)");
+        }
+        let span = if breath == b0 { format!("{} … {} s", fmt_t(k0, lp.ts()), fmt_t(k, lp.ts())) } else { format!("breath {b0}") };
+        env.warning(format!(
+            "{span}: the test lung could not follow the patient: {} (rig {}: {} L usable; see rig.size, and when a ventilator is coupled reference.p_aw_max with reference.placement = auto: docs/patients.md §12)",
+            what.join(", "),
+            self.params.rig_size.name(),
+            units::fmt_edge(units::to_litre(self.params.rig.plant.area * (self.params.rig.h_max_safe() - self.params.rig.h_min_safe())))
+        ));
+        true
+    }
+
+    /// The scenario's events since the last step: a fired one is logged
+    /// (category `logEvents`), one the running loop refused
+    /// ([`testlung::scenario::REFUSED`]) as a warning; returns whether one was.
+    fn report_scenario(&mut self, env: &mut Env) -> bool {
+        let Some(log) = self.lp.as_ref().and_then(|l| l.control().scenario()).map(|s| &s.log) else { return false };
+        let mut warned = false;
+        for (t, what) in log.iter().skip(self.scenario_seen) {
+            let msg = format!("scenario at {} s: {what}", units::fmt_edge(*t));
+            if what.starts_with(testlung::scenario::REFUSED) {
+                env.warning(msg);
+                warned = true;
+            } else {
+                env.event(msg);
+            }
+        }
+        self.scenario_seen = log.len();
+        warned
+    }
+}
+
 impl Model for TestLung {
     const IDENTIFIER: &'static str = "TestLung";
 
@@ -424,6 +486,7 @@ impl Model for TestLung {
             events: 0,
             warned: None,
             onsets: 0,
+            scenario_seen: 0,
         })
     }
 
@@ -514,41 +577,11 @@ impl Model for TestLung {
         }
     }
 
-    /// One `logStatusWarning` per breath at most: at the first step of a
-    /// breath, what the rig could not do in the breath before (touched an
-    /// end stop, saturated, lost tracking); without breaths every 5 s.
+    /// After each step: the scenario's events ([`TestLung::report_scenario`])
+    /// and the rig's limits ([`TestLung::follow_warning`]).
     fn after_step(&mut self, env: &mut Env) -> bool {
-        let Some(lp) = self.lp.as_ref() else { return false };
-        let breath = self.onsets;
-        let k = lp.step_index();
-        let (b0, k0) = *self.warned.get_or_insert((breath, k));
-        let gap = (5.0 / lp.ts()).round() as u64;
-        if breath == b0 && !(breath == 0 && k >= k0 + gap) {
-            return false;
-        }
-        self.warned = Some((breath, k));
-        let ev = std::mem::take(&mut self.events);
-        if ev == 0 {
-            return false;
-        }
-        let mut what = Vec::new();
-        if ev & EV_STOP != 0 {
-            what.push("the plate touched an end stop");
-        }
-        if ev & EV_SATURATED != 0 {
-            what.push("the duty saturated");
-        }
-        if ev & EV_TRACKING != 0 {
-            what.push("the flow left the reference (tracking_ok false)");
-        }
-        let span = if breath == b0 { format!("{} … {} s", fmt_t(k0, lp.ts()), fmt_t(k, lp.ts())) } else { format!("breath {b0}") };
-        env.warning(format!(
-            "{span}: the test lung could not follow the patient: {} (rig {}: {} L usable; see rig.size, and when a ventilator is coupled reference.p_aw_max with reference.placement = auto: docs/patients.md §12)",
-            what.join(", "),
-            self.params.rig_size.name(),
-            units::fmt_edge(units::to_litre(self.params.rig.plant.area * (self.params.rig.h_max_safe() - self.params.rig.h_min_safe())))
-        ));
-        true
+        let refused = self.report_scenario(env);
+        self.follow_warning(env) | refused
     }
 
     fn exit_initialization(&mut self, env: &mut Env) -> Result<(), ModelError> {
@@ -749,6 +782,35 @@ mod tests {
             assert_eq!(i.model().closed_loop().unwrap().step_index(), (t / 0.01).round() as u64);
         }
         assert!((t - 86_400.0).abs() < 1e-4, "{t}");
+    }
+
+    /// A scenario's event is logged (logEvents) at the step it fires, once.
+    #[test]
+    fn scenario_events_are_logged_when_they_fire() {
+        let dir = std::env::temp_dir().join(format!("testlung-fmu-scenario-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("s.toml");
+        std::fs::write(&f, "[[event]]\nt = 0.5\nset = { \"effort.amplitude\" = 5.0 }\n").unwrap();
+        let mut i = I::new("t", true, None).unwrap();
+        assert_eq!(i.set::<String>(&[vr("scenario")], &[f.display().to_string()]), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        i.enter_initialization_mode();
+        assert_eq!(i.exit_initialization_mode(), Status::Ok, "{:?}", i.take_messages());
+        let mut fired = Vec::new();
+        for k in 0..1000u32 {
+            assert_eq!(i.do_step(k as f64 * 1e-3, 1e-3), Status::Ok);
+            for m in i.take_messages() {
+                if m.text.contains("scenario at") {
+                    fired.push((k, m.category, m.text));
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(fired.len(), 1, "{fired:?}");
+        // the step from 0.5 s (k = 500) is the one the event is due at
+        assert_eq!(fired[0].0, 500, "{fired:?}");
+        assert_eq!(fired[0].1, "logEvents");
+        assert!(fired[0].2.contains("scenario at 0.5 s: effort.amplitude = 5"), "{fired:?}");
     }
 
     #[test]
