@@ -130,7 +130,7 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
         bail!("--controller-file is not supported with --ventilator (use --controller hinf-2dof|hinf-2dof-learn|hinf|pi|ideal)");
     }
     let (p, v) = settings(mode, a)?;
-    let (_, events, written) = run_coupled(&p, v, &a.out)?;
+    let (summary, events, written) = run_coupled(&p, v, &a.out)?;
     let mut files = written.files;
     out!(
         "simulate --ventilator {}: {} s, trigger {}, PEEP {} hPa; the lung: R {} hPa.s/L, C {} L/hPa",
@@ -149,8 +149,11 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     out!("ventilator: {} breaths ({n_trig} triggered, {n_mand} mandatory)", n_trig + n_mand);
     outp!("{}", crate::breaths::table(&a.out.join("breaths.csv"), 20)?);
     outp!("{}", analyze::table(&written.breaths));
+    for (t, what) in &summary.events {
+        out!("scenario at {} s: {what}", testlung::units::fmt_edge(*t));
+    }
     for f in files {
         out!("wrote {}", f.display());
     }
-    Ok(())
+    simulate::refused_events(&summary.events)
 }

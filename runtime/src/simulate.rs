@@ -396,7 +396,7 @@ fn print_written(run: &Streamed) {
 /// A non-zero exit when the running loop refused a scenario event
 /// ([`testlung::scenario::REFUSED`]): the run went on without it, so it is
 /// not the run the user asked for (the outputs are written first).
-fn refused_events(events: &[(f64, String)]) -> Result<()> {
+pub(crate) fn refused_events(events: &[(f64, String)]) -> Result<()> {
     let refused: Vec<String> = events
         .iter()
         .filter(|(_, w)| w.starts_with(testlung::scenario::REFUSED))
