@@ -147,6 +147,8 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     let n_trig = events.iter().filter(|(_, e)| *e == Event::BreathStart { triggered: true }).count();
     let n_mand = events.iter().filter(|(_, e)| *e == Event::BreathStart { triggered: false }).count();
     out!("ventilator: {} breaths ({n_trig} triggered, {n_mand} mandatory)", n_trig + n_mand);
+    // the test lung's own metrics, with the rig's limits (end stops, saturation, tracking)
+    simulate::print_metrics(&summary.metrics);
     outp!("{}", crate::breaths::table(&a.out.join("breaths.csv"), 20)?);
     outp!("{}", analyze::table(&written.breaths));
     for (t, what) in &summary.events {
