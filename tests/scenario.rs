@@ -50,6 +50,53 @@ fn next_breath_waits_for_the_onset() {
     assert!(r.trace[1100].lung.p_mus < -900.0, "breath 1 keeps 10 hPa after t = 1 s: {}", r.trace[1100].lung.p_mus);
 }
 
+/// The onset steps of a trace (where the onset counter increments).
+fn onsets(r: &experiment::RunResult) -> Vec<usize> {
+    (1..r.trace.len()).filter(|&k| r.trace[k].lung.onset_count > r.trace[k - 1].lung.onset_count).collect()
+}
+
+/// A library patient's effort change that fires at an onset — `breath = N`
+/// or `at = "next_breath"` — times the breath that starts there (not the
+/// one after it): ards_mild breathes at 17/min (3.529 s), 30/min with T_i
+/// 0.8 s from the onset of breath 3 on, and the effort switched off at an
+/// onset leaves that breath without p_mus.
+#[test]
+fn a_library_patients_effort_changes_with_the_breath_the_event_fires_at() {
+    let preset = |text: &str, name: &str| {
+        let mut p = with_scenario(text, name);
+        testlung::config::set_override(&mut p, "patient=ards_mild").unwrap();
+        for s in ["rig.size=adult", "reference.placement=auto"] {
+            testlung::config::set_override(&mut p, s).unwrap();
+        }
+        p.sim.duration = 14.0;
+        p
+    };
+    let ts: f64 = 1e-3;
+    let n_old = (60.0f64 / 17.0 / ts).round() as usize;
+    for (text, name) in [
+        ("[[event]]\nbreath = 3\nset = { \"effort.rate\" = 30.0, \"effort.t_insp\" = 0.8, \"effort.t_exp\" = 1.0 }\n", "lib-breath"),
+        ("[[event]]\nt = 5\nat = \"next_breath\"\nset = { \"effort.rate\" = 30.0, \"effort.t_insp\" = 0.8, \"effort.t_exp\" = 1.0 }\n", "lib-next"),
+    ] {
+        let r = experiment::run(&preset(text, name), &mut |_, _| {}).unwrap();
+        let on = onsets(&r);
+        assert!(on.len() >= 5, "{name}: {on:?}");
+        assert_eq!(on[1] - on[0], n_old, "{name}: {on:?}");
+        // breath 3 starts at on[2] and is the first at 30/min (2 s)
+        assert_eq!(on[3] - on[2], 2000, "{name}: {on:?}");
+        assert_eq!(on[4] - on[3], 2000, "{name}: {on:?}");
+        assert!((r.events[0].0 - on[2] as f64 * ts).abs() < 1e-9, "{name}: fired at {} s, onset 3 at step {}", r.events[0].0, on[2]);
+        // T_i 0.8 s: p_mus relaxes from 0.8 s into breath 3 (phase 2 or 0)
+        let ph = |k: usize| r.trace[k].lung.phase;
+        assert_eq!(ph(on[2] + 700), 1, "{name}");
+        assert_ne!(ph(on[2] + 900), 1, "{name}");
+    }
+    let r = experiment::run(&preset("[[event]]\nbreath = 3\nset = { \"effort.enabled\" = false }\n", "lib-off"), &mut |_, _| {}).unwrap();
+    let k3 = (2 * n_old) as f64 * ts;
+    assert!((r.events[0].0 - k3).abs() < 1.5e-3, "fired at {} s", r.events[0].0);
+    let after: Vec<f64> = r.trace.iter().filter(|s| s.t >= r.events[0].0).map(|s| s.lung.p_mus).collect();
+    assert!(!after.is_empty() && after.iter().all(|&x| x == 0.0), "p_mus after the event: min {}", after.iter().cloned().fold(0.0, f64::min));
+}
+
 #[test]
 fn a_ramp_moves_linearly() {
     let mut p = with_scenario("[[event]]\nt = 1\nramp = 2\nset = { \"lung.compliance\" = 0.025 }\n", "ramp");

@@ -569,6 +569,14 @@ pub struct Effort {
     /// The table is the current breath's (false during an apnea).
     #[serde(skip)]
     table_current: bool,
+    /// The generator as it was at the current breath's start, before that
+    /// breath's draws, and what the start was told of the breath before it:
+    /// a configuration set before the breath's first step draws the breath
+    /// again from there ([`Effort::set_config`]).
+    #[serde(default)]
+    rng_at_start: Option<Xoshiro256PlusPlus>,
+    #[serde(default)]
+    after_regular: bool,
 }
 
 impl Effort {
@@ -592,6 +600,8 @@ impl Effort {
             onset_now: 0.0,
             table: None,
             table_current: false,
+            rng_at_start: None,
+            after_regular: false,
         };
         e.start_breath(false);
         Ok(e)
@@ -599,11 +609,30 @@ impl Effort {
     pub fn config(&self) -> &EffortConfig {
         &self.cfg
     }
-    /// Replace the configuration; applies from the next breath start (the
-    /// current breath finishes with its wave). Validated first.
+    /// Replace the configuration (validated first). It applies from the
+    /// next breath start — the current breath finishes with its wave — or,
+    /// when the current breath is at its first or second step, from the
+    /// current breath, drawn again as if the configuration had been in
+    /// force at its start (the same random draws of the variability) and
+    /// played from the current step on. The second step is where the onset
+    /// counter reports the breath's onset (its first step with p_mus ≠ 0),
+    /// so a change at an onset — a scenario's `at = "next_breath"` or
+    /// `breath = N` — shapes the breath that starts there, as a change of
+    /// the paper's lung ([`crate::lung::Lung::retune`]) does from that step.
     pub fn set_config(&mut self, cfg: EffortConfig) -> Result<(), PatientError> {
         cfg.validate(self.ts)?;
         self.cfg = cfg;
+        if self.j <= 1 {
+            let old = self.wave;
+            if let Some(r) = &self.rng_at_start {
+                self.rng = r.clone();
+            }
+            self.start_breath(self.after_regular);
+            if self.wave != old {
+                // announced one step before under the old wave; now unknown
+                self.onset_now = 0.0;
+            }
+        }
         Ok(())
     }
     /// The current breath's wave and the time of the current step in it.
@@ -622,6 +651,8 @@ impl Effort {
 
     fn start_breath(&mut self, after_regular: bool) {
         let c = self.cfg;
+        self.rng_at_start = Some(self.rng.clone());
+        self.after_regular = after_regular;
         // an apnea follows every `every`-th regular breath
         if let (Some(a), true) = (c.apnea, after_regular) {
             if self.regular % a.every as u64 == 0 && !self.kind.2 {
