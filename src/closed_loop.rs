@@ -876,7 +876,7 @@ impl ClosedLoop {
         let mut s = Sample::assemble(p_aw, meas, c, c.u, h, flow, self.area);
         s.on_stop = h <= 0.0 || h >= self.stroke;
         s.tracking_ok = self.track_run(&s) <= self.track_steps;
-        s.breath = self.monitor.outputs();
+        s.breath = self.monitor.shown();
         s
     }
 
@@ -926,6 +926,7 @@ impl ClosedLoop {
         self.track_bad = self.track_run(&s);
         if !self.breath_off {
             self.monitor.push_values(s.analysed_values(self.patient), self.patient);
+            self.monitor.show_next();
         }
         if self.ctrl.is_ideal() {
             self.ideal_h += c.flow_ref * self.ctrl.ts / self.area;

@@ -360,7 +360,7 @@ pub static VARIABLES: &[Variable] = &[
     output_bool!("rig_on_stop", 24, "The plate rests on an end stop: the rig cannot deliver the patient's flow", on_stop),
     output_bool!("tracking_ok", 25, "False while the flow error exceeds monitor.flow_error for longer than monitor.flow_error_time", tracking_ok),
     // ── per-breath outputs of the on-line analysis (docs/ventilation.md § On-line outputs) ──
-    output_int!("breath_count", 26, "Breaths the on-line analysis has made final (a breath is final at the next breath's start, a triggered one also once its effort's p_mus nadir is confirmed); the breath_* outputs below are that breath's and change only when this count does", breath.count),
+    output_int!("breath_count", 26, "Breaths the on-line analysis has made final (a breath is final at the next breath's start, a triggered one also once its effort's p_mus nadir is confirmed); the breath_* outputs below are that breath's and change only when this count does; it rises by one at a time — breaths final at the same step are shown one per step, in the FMU one per communication step", breath.count),
     output_discrete!("breath_vt_insp", 27, edge::ML, "Last final breath: inspired volume V(end of inspiration) − V(start), from the plate volume", breath.vt_insp),
     output_discrete!("breath_vt_exp", 28, edge::ML, "Last final breath: expired volume V(end of inspiration) − V(next start)", breath.vt_exp),
     output_discrete!("breath_pip", 29, units::HPA, "Last final breath: peak airway pressure over the inspiration", breath.pip),

@@ -66,6 +66,12 @@ impl BreathOutputs {
     }
 }
 
+/// Final breaths a monitor keeps ([`BreathMonitor::get`]): more than can
+/// become final at once (a triggered breath waits for its effort's nadir,
+/// and the ventilator's further breaths within that effort become final
+/// with it — a handful, not dozens).
+pub const RECENT: usize = 64;
+
 /// The analyzer and the outputs between breaths.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BreathMonitor {
@@ -76,12 +82,71 @@ pub struct BreathMonitor {
     /// The analyzer refused a sample (non-finite, time not increasing): the
     /// outputs stay as they were from then on.
     stopped: bool,
+    /// The last [`RECENT`] final breaths' outputs, breath n at (n − 1) mod RECENT.
+    #[serde(default)]
+    recent: Vec<BreathOutputs>,
+    /// The breath the loop's samples show ([`Self::shown`], [`Self::show_next`]).
+    #[serde(default)]
+    shown: u64,
 }
 
 impl BreathMonitor {
     /// A monitor with thresholds `th`.
     pub fn new(th: Thresholds) -> Result<Self, ThresholdError> {
-        Ok(Self { analyzer: Analyzer::new(th)?, out: BreathOutputs::default(), asynchronous: 0, ineffective: 0, stopped: false })
+        Ok(Self {
+            analyzer: Analyzer::new(th)?,
+            out: BreathOutputs::default(),
+            asynchronous: 0,
+            ineffective: 0,
+            stopped: false,
+            recent: vec![BreathOutputs::default(); RECENT],
+            shown: 0,
+        })
+    }
+
+    /// Keep `o` (the outputs after a final breath) for [`Self::get`].
+    #[inline]
+    fn keep(recent: &mut Vec<BreathOutputs>, o: BreathOutputs) {
+        if recent.len() != RECENT {
+            // a monitor restored from a state written before the ring existed
+            *recent = vec![BreathOutputs::default(); RECENT];
+        }
+        recent[((o.count - 1) % RECENT as u64) as usize] = o;
+    }
+
+    /// The outputs after final breath `n` (1-based), if still kept (one of
+    /// the last [`RECENT`]); `n` = 0 gives the outputs before the first.
+    pub fn get(&self, n: u64) -> Option<BreathOutputs> {
+        let last = self.out.count;
+        if n == 0 {
+            return Some(BreathOutputs::default());
+        }
+        if n > last || n + (RECENT as u64) <= last {
+            return None;
+        }
+        self.recent.get(((n - 1) % RECENT as u64) as usize).copied().filter(|o| o.count == n)
+    }
+
+    /// Move what the samples show one breath on, if a later one is final:
+    /// called once per step, so that breaths final at the same step are
+    /// shown one after the other and none is skipped (if the samples fell
+    /// [`RECENT`] breaths behind, from the oldest kept).
+    #[inline]
+    pub fn show_next(&mut self) {
+        self.shown = self.next_shown(self.shown);
+    }
+
+    /// The breath to show after breath `shown` (one on, if a later one is
+    /// final; the oldest kept if `shown` fell out of the last [`RECENT`]):
+    /// the cursor of [`Self::show_next`], for a reader that moves on at its
+    /// own pace (the FMU: one breath per communication step).
+    #[inline]
+    pub fn next_shown(&self, shown: u64) -> u64 {
+        if shown < self.out.count {
+            (shown + 1).max(self.out.count.saturating_sub(RECENT as u64 - 1))
+        } else {
+            shown
+        }
     }
 
     /// Feed one sample. A sample the analyzer refuses stops the monitor
@@ -91,11 +156,12 @@ impl BreathMonitor {
         if self.stopped {
             return;
         }
-        let Self { analyzer, out, asynchronous, ineffective, .. } = self;
+        let Self { analyzer, out, asynchronous, ineffective, recent, .. } = self;
         let r = analyzer.push(s, &mut |b| {
             *asynchronous += (b.asynchrony.0 != 0) as u64;
             *ineffective += b.ineffective_efforts as u64;
             *out = BreathOutputs::after(&b, out.count + 1, *asynchronous, *ineffective);
+            Self::keep(recent, *out);
         });
         self.stopped = r.is_err();
     }
@@ -108,11 +174,12 @@ impl BreathMonitor {
         if self.stopped {
             return;
         }
-        let Self { analyzer, out, asynchronous, ineffective, .. } = self;
+        let Self { analyzer, out, asynchronous, ineffective, recent, .. } = self;
         let r = analyzer.push_values(&s, [true, patient, patient], &mut |b| {
             *asynchronous += (b.asynchrony.0 != 0) as u64;
             *ineffective += b.ineffective_efforts as u64;
             *out = BreathOutputs::after(&b, out.count + 1, *asynchronous, *ineffective);
+            Self::keep(recent, *out);
         });
         self.stopped = r.is_err();
     }
@@ -121,6 +188,17 @@ impl BreathMonitor {
     #[inline]
     pub fn outputs(&self) -> BreathOutputs {
         self.out
+    }
+
+    /// What the loop's samples show: the breath [`Self::show_next`] has
+    /// reached (the last final one unless several became final at once).
+    #[inline]
+    pub fn shown(&self) -> BreathOutputs {
+        if self.shown == self.out.count {
+            self.out
+        } else {
+            self.get(self.shown).unwrap_or(self.out)
+        }
     }
 
     /// Whether a refused sample stopped the monitor.

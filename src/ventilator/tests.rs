@@ -290,3 +290,41 @@ fn psv_on_the_default_patient_double_triggers_and_a_slow_lung_does_not() {
     assert_eq!(dts, 0, "R·C = 225 ms: {bs} breaths, {es} efforts");
     assert!(bs + 1 >= es && bs <= es, "one cycle per effort: {bs} breaths, {es} efforts");
 }
+
+/// Breaths that become final at the same step — a triggered breath waits
+/// for its effort's p_mus nadir, and the double-triggered breaths of that
+/// effort become final with it — are shown one after the other: the
+/// samples' breath count rises by at most one per step through every value,
+/// and each breath's outputs are the ones the monitor made final for it.
+/// The default PSV on the paper's patient double-triggers in every effort
+/// (`simulate --ventilator psv`: 19 of 24 breaths in 20 s).
+#[test]
+fn breaths_final_at_the_same_step_are_each_shown() {
+    let p = Params { reference: crate::params::ReferenceParams { volume_check: false, ..Params::default().reference }, ..Params::default() };
+    let v = VentParams::default();
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    let mut vent = Ventilator::new(v).unwrap();
+    let (mut shown, mut lagged, mut seen, mut samples) = (0u64, 0u32, Vec::new(), Vec::new());
+    let n = (20.0 / p.sim.ts).round() as u64;
+    for _ in 0..n {
+        let mut one = None;
+        couple(&mut cl, &mut vent, 1, |s| one = Some(*s)).unwrap();
+        let s = one.unwrap().sample;
+        samples.push(cl.analysed(&s));
+        assert!(s.breath.count == shown || s.breath.count == shown + 1, "count {} after {shown}", s.breath.count);
+        if s.breath.count == shown + 1 {
+            seen.push(s.breath);
+        }
+        shown = s.breath.count;
+        lagged += (cl.breath_monitor().outputs().count > shown + 1) as u32;
+    }
+    assert!(lagged > 0, "no step with several breaths final at once: the case is not exercised");
+    // every breath shown is that breath of the batch analysis of the same samples
+    let th = crate::ventilation::Thresholds { segment_on: p.monitor.breath_segment, ..Default::default() };
+    let batch = crate::ventilation::analyze(&samples, &th).unwrap();
+    assert!(seen.len() >= 20 && seen.len() <= batch.breaths.len(), "{} shown, {} in the batch", seen.len(), batch.breaths.len());
+    for (i, (o, b)) in seen.iter().zip(&batch.breaths).enumerate() {
+        assert_eq!(o.count, i as u64 + 1);
+        assert_eq!((o.vt_insp, o.vt_exp, o.pip, o.peep, o.t_i, o.code), (b.vt_insp, b.vt_exp, b.pip, b.peep, b.t_i, b.asynchrony.0), "breath {}", i + 1);
+    }
+}

@@ -84,6 +84,12 @@ pub struct TestLung {
     /// logged once, a refused one as a warning).
     #[serde(default)]
     scenario_seen: usize,
+    /// The final breath the `breath_*` outputs show: one on per
+    /// communication step while later ones are final, so that breaths final
+    /// at the same step (a triggered breath waits for its effort's nadir)
+    /// are each readable ([`testlung::ventilation::BreathMonitor::next_shown`]).
+    #[serde(default)]
+    breath_shown: u64,
 }
 
 /// A parameter value as set by the master (replayed on a group-key set).
@@ -303,6 +309,8 @@ impl TestLung {
         let lp = ClosedLoop::from_params(&p).map_err(|e| ModelError::Failed(e.to_string()))?;
         env.event(format!("closed loop built ({} controller)", p.control.kind.name()));
         self.lp = Some(lp);
+        self.breath_shown = 0;
+        self.scenario_seen = 0;
         self.applied = self.params.clone();
         self.pending = false;
         self.dirty = false;
@@ -487,6 +495,7 @@ impl Model for TestLung {
             warned: None,
             onsets: 0,
             scenario_seen: 0,
+            breath_shown: 0,
         })
     }
 
@@ -517,6 +526,7 @@ impl Model for TestLung {
             k += 1;
         }
         self.events |= ev;
+        self.breath_shown = lp.breath_monitor().next_shown(self.breath_shown);
         self.sample.clear();
         if finite {
             Ok(())
@@ -534,7 +544,9 @@ impl Model for TestLung {
             self.ensure_loop(env)?;
         }
         if let Some(lp) = &self.lp {
-            self.sample.set(lp.evaluate(self.p_aw));
+            let mut s = lp.evaluate(self.p_aw);
+            s.breath = lp.breath_monitor().get(self.breath_shown).unwrap_or(s.breath);
+            self.sample.set(s);
         }
         Ok(())
     }
@@ -782,6 +794,38 @@ mod tests {
             assert_eq!(i.model().closed_loop().unwrap().step_index(), (t / 0.01).round() as u64);
         }
         assert!((t - 86_400.0).abs() < 1e-4, "{t}");
+    }
+
+    /// At a 10 ms communication step with a pressure-support ventilator
+    /// that double-triggers (several breaths final at the same step), the
+    /// `breath_*` outputs show every breath in turn: `breath_count` rises by
+    /// at most one per communication step through every value up to the
+    /// breaths the loop has made final.
+    #[test]
+    fn every_breath_is_readable_at_a_10_ms_communication_step() {
+        use testlung::ventilator::{VentParams, Ventilator};
+        let mut i = I::new("t", true, None).unwrap();
+        assert_eq!(i.set::<bool>(&[vr("reference.volume_check")], &[false]), Status::Ok);
+        assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+        i.enter_initialization_mode();
+        assert_eq!(i.exit_initialization_mode(), Status::Ok, "{:?}", i.take_messages());
+        let h = 0.01;
+        let mut vent = Ventilator::new(VentParams { ts: h, ..VentParams::default() }).unwrap();
+        let (mut last, mut flow) = (0i32, [0.0f64]);
+        let mut n = [0i32];
+        for k in 0..3000u32 {
+            assert_eq!(i.get::<f64>(&[vr("flow")], &mut flow), Status::Ok);
+            let p = vent.step(units::LITRE.to_si(flow[0])).unwrap().p_aw;
+            assert_eq!(i.set::<f64>(&[vr("p_aw")], &[units::HPA.from_si(p)]), Status::Ok);
+            assert!(matches!(i.do_step(k as f64 * h, h), Status::Ok | Status::Warning));
+            assert_eq!(i.get::<i32>(&[vr("breath_count")], &mut n), Status::Ok);
+            assert!(n[0] == last || n[0] == last + 1, "breath_count {} after {last} at t = {} s", n[0], (k + 1) as f64 * h);
+            last = n[0];
+        }
+        let done = i.model().closed_loop().unwrap().breath_monitor().outputs().count;
+        assert!(done >= 20, "{done} breaths final");
+        // the outputs may trail the last few final breaths by a step each, never more
+        assert!(last as u64 + 3 >= done, "shown {last} of {done}");
     }
 
     /// A scenario's event is logged (logEvents) at the step it fires, once.
