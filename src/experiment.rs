@@ -175,7 +175,7 @@ pub fn stream_loop<E: std::error::Error + 'static>(
         sink(&s, b.as_ref())
     })
     .map_err(StreamError::Sink)?;
-    let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    let events = cl.control().scenario().map(|s| s.outcome(cl.step_index() as f64 * cl.ts(), cl.ts())).unwrap_or_default();
     let mut metrics = acc.finish();
     if let Some(c) = &clean {
         c.apply(&mut metrics);
@@ -265,7 +265,7 @@ pub fn run_loop(params: &Params, mut cl: ClosedLoop, progress: &mut dyn FnMut(u6
         trace.iter().for_each(|s| clean.push(s));
         clean.apply(&mut metrics);
     }
-    let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    let events = cl.control().scenario().map(|s| s.outcome(cl.step_index() as f64 * cl.ts(), cl.ts())).unwrap_or_default();
     Ok(RunResult { params: params.clone(), trace, metrics, events })
 }
 

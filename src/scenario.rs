@@ -43,6 +43,11 @@ pub enum ScenarioError {
 /// `simulate` exits non-zero at the end, the FMU logs a warning.
 pub const REFUSED: &str = "REFUSED";
 
+/// The start of the entry [`Player::outcome`] adds for each event a run
+/// ended before (a time after the run's end, a breath it did not reach):
+/// the scenario was not played as written; `simulate` exits non-zero.
+pub const NOT_REACHED: &str = "NOT REACHED";
+
 /// When an event fires.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum When {
@@ -224,6 +229,35 @@ impl Player {
     /// The parameters as the scenario has set them so far.
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// What happened, for the end of a run at `t_end` (s): the log, then one
+    /// [`NOT_REACHED`] entry at `t_end` per event that never fired (and a
+    /// ramp still running, which is reported as not finished).
+    pub fn outcome(&self, t_end: f64, ts: f64) -> Vec<(f64, String)> {
+        let mut out = self.log.clone();
+        for (i, e) in self.scenario.events.iter().enumerate().skip(self.next) {
+            let when = match e.when {
+                When::Step(k) => format!("t = {} s", crate::units::fmt_edge(k as f64 * ts)),
+                When::Breath(b) => format!("breath = {b}"),
+            };
+            let wait = if e.next_breath { ", at the next breath" } else { "" };
+            out.push((t_end, format!("{NOT_REACHED}: event {} ({when}{wait}) was due after the run ended at {} s", i + 1, crate::units::fmt_edge(t_end))));
+        }
+        if let Some((i, k0, _)) = &self.ramp {
+            let e = &self.scenario.events[*i];
+            out.push((
+                t_end,
+                format!(
+                    "{NOT_REACHED}: the ramp of event {} ({} s from {} s) was still running when the run ended at {} s",
+                    i + 1,
+                    crate::units::fmt_edge(e.ramp as f64 * ts),
+                    crate::units::fmt_edge(*k0 as f64 * ts),
+                    crate::units::fmt_edge(t_end)
+                ),
+            ));
+        }
+        out
     }
     /// Before step `k` (effort onsets so far `onsets`, this step's included):
     /// the parameters to apply now, if anything changed.

@@ -175,3 +175,30 @@ fn a_refused_event_is_logged_at_its_time() {
     assert_eq!(log[0].1, "lung.k2 = 4");
     assert!(log[1].1.starts_with(testlung::scenario::REFUSED) && log[1].1.contains("structure"), "{:?}", log[1]);
 }
+
+/// An event the run ends before (a time after its end, a breath it does
+/// not reach) and a ramp still running at the end are reported as not
+/// reached, at the run's end; the events that fired are not.
+#[test]
+fn events_the_run_ends_before_are_reported_not_reached() {
+    let text = "[[event]]\nt = 1\nramp = 5\nset = { \"effort.amplitude\" = 8.0 }\n[[event]]\nt = 50\nset = { \"effort.amplitude\" = 5.0 }\n";
+    let mut p = with_scenario(text, "late");
+    p.sim.duration = 2.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    let late: Vec<_> = r.events.iter().filter(|(_, m)| m.starts_with(testlung::scenario::NOT_REACHED)).collect();
+    assert_eq!(late.len(), 2, "{:?}", r.events);
+    assert!(late.iter().all(|(t, _)| (t - 2.0).abs() < 1e-12), "{late:?}");
+    assert!(late[0].1.contains("event 2 (t = 50 s)"), "{late:?}");
+    assert!(late[1].1.contains("ramp of event 1"), "{late:?}");
+    assert!(r.events[0].1.contains("effort.amplitude = 8"), "{:?}", r.events);
+    let mut p = with_scenario("[[event]]\nbreath = 1000\nset = { \"effort.amplitude\" = 5.0 }\n", "late-breath");
+    p.sim.duration = 2.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    assert_eq!(r.events.len(), 1, "{:?}", r.events);
+    assert!(r.events[0].1.starts_with(testlung::scenario::NOT_REACHED) && r.events[0].1.contains("breath = 1000"), "{:?}", r.events);
+    // played to the end: nothing is reported
+    let mut p = with_scenario("[[event]]\nt = 1\nset = { \"effort.amplitude\" = 5.0 }\n", "in-time");
+    p.sim.duration = 2.0;
+    let r = experiment::run(&p, &mut |_, _| {}).unwrap();
+    assert_eq!(r.events.len(), 1, "{:?}", r.events);
+}

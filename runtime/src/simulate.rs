@@ -399,12 +399,12 @@ fn print_written(run: &Streamed) {
 pub(crate) fn refused_events(events: &[(f64, String)]) -> Result<()> {
     let refused: Vec<String> = events
         .iter()
-        .filter(|(_, w)| w.starts_with(testlung::scenario::REFUSED))
+        .filter(|(_, w)| w.starts_with(testlung::scenario::REFUSED) || w.starts_with(testlung::scenario::NOT_REACHED))
         .map(|(t, w)| format!("at {} s: {w}", units::fmt_edge(*t)))
         .collect();
     if !refused.is_empty() {
         bail!(
-            "{} scenario event(s) refused during the run; it went on with the patient as it was (outputs written): {}",
+            "the scenario was not played as written (outputs written): {} event(s) refused or not reached: {}",
             refused.len(),
             refused.join("; ")
         );
@@ -557,6 +557,8 @@ mod tests {
         let mut both = fired;
         both.push((0.7, format!("{}: the patient's structure cannot change", testlung::scenario::REFUSED)));
         let e = refused_events(&both).unwrap_err().to_string();
-        assert!(e.starts_with("1 scenario event(s) refused") && e.contains("at 0.7 s: REFUSED: the patient's structure"), "{e}");
+        assert!(e.contains("1 event(s) refused or not reached") && e.contains("at 0.7 s: REFUSED: the patient's structure"), "{e}");
+        let late = vec![(20.0, format!("{}: event 1 (t = 50 s) was due after the run ended at 20 s", testlung::scenario::NOT_REACHED))];
+        assert!(refused_events(&late).unwrap_err().to_string().contains("NOT REACHED: event 1"));
     }
 }

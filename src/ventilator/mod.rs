@@ -148,7 +148,7 @@ pub fn stream_coupled<E: std::error::Error + 'static>(
         sink(s, b.as_ref())
     })?
     .map_err(StreamCoupledError::Sink)?;
-    let events = cl.control().scenario().map(|s| s.log.clone()).unwrap_or_default();
+    let events = cl.control().scenario().map(|s| s.outcome(cl.step_index() as f64 * cl.ts(), cl.ts())).unwrap_or_default();
     let mut metrics = acc.finish();
     if let Some(c) = &clean {
         c.apply(&mut metrics);
