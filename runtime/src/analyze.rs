@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, bail, Context, Result};
 use testlung::units::{self, Unit};
-use testlung::ventilation::edge::{self, FLOW_UNITS, PRESSURE_UNITS};
+use testlung::ventilation::edge::{self, FLOW_UNITS, PRESSURE_UNITS, VOLUME_UNITS};
 use testlung::ventilation::trace::{ColumnMap, TraceOptions, TraceReader};
 use testlung::ventilation::{SegmentOn, Summary, Thresholds};
 
@@ -32,6 +32,9 @@ pub struct AnalyzeArgs {
     /// Unit of the pressure columns: hPa, cmH2O or kPa (default: the header's `[unit]`, else hPa).
     #[arg(long, value_name = "UNIT")]
     pub pressure_unit: Option<String>,
+    /// Unit of the volume column: L or mL (default: the header's `[unit]`, else L).
+    #[arg(long, value_name = "UNIT")]
+    pub volume_unit: Option<String>,
     /// Breath segmentation: `flow` (inspiratory flow; any trace) or `pressure` (the ventilator's pressure cycles).
     #[arg(long, value_name = "flow|pressure", default_value = "flow")]
     pub segment: String,
@@ -102,6 +105,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
         },
         flow_unit: unit_arg("--flow-unit", &a.flow_unit, &FLOW_UNITS)?,
         pressure_unit: unit_arg("--pressure-unit", &a.pressure_unit, &PRESSURE_UNITS)?,
+        volume_unit: unit_arg("--volume-unit", &a.volume_unit, &VOLUME_UNITS)?,
     };
     let mut th = thresholds_from(&a.threshold)?;
     th.segment_on =
@@ -183,6 +187,43 @@ pub fn run(a: &AnalyzeArgs) -> Result<()> {
         );
     }
     outp!("{}", table(&s));
+    for n in implausible(&s) {
+        outp!("note: {n}");
+    }
     out!("wrote {} and {}", a.out.join("breaths.csv").display(), a.out.join("summary.json").display());
+    if s.breaths == 0 {
+        bail!(
+            "no breath found in {} samples ({:.3} s) of {} (segmentation --segment {}): nothing to report; check the columns, their units and the thresholds",
+            s.samples,
+            s.duration,
+            a.trace.display(),
+            a.segment
+        );
+    }
     Ok(())
+}
+
+/// Plausibility limits of a human breath for [`implausible`]: mean Vt (m³)
+/// and mean |PIP|, |PEEP| (Pa). Well beyond any patient (an adult's Vt is
+/// < 2 L, a ventilator's pressure < 120 hPa), so a value past them is a
+/// unit mistake, not physiology.
+const PLAUSIBLE: (f64, f64) = (5e-3, 200e2);
+
+/// Notes on results no patient produces — the usual cause is a wrong unit
+/// (mL read as L, L/min as L/s): said, not refused, as the data are what they are.
+fn implausible(s: &Summary) -> Vec<String> {
+    let (vt, p) = PLAUSIBLE;
+    let mut n = Vec::new();
+    let over = |x: Option<f64>, lim: f64| x.is_some_and(|v| v.abs() > lim);
+    if over(s.vt_insp_mean, vt) || over(s.vt_exp_mean, vt) {
+        n.push(format!(
+            "the mean Vt ({} L) is above {} L, more than any patient breathes: check the volume and flow units (--volume-unit, --flow-unit, the header's [unit])",
+            units::fmt_edge(units::to_litre(s.vt_insp_mean.unwrap_or(0.0).abs().max(s.vt_exp_mean.unwrap_or(0.0).abs()))),
+            units::fmt_edge(units::to_litre(vt))
+        ));
+    }
+    if over(s.pip_mean, p) || over(s.peep_mean, p) {
+        n.push(format!("a mean PIP or PEEP is beyond ±{} hPa: check the pressure unit (--pressure-unit)", units::fmt_edge(units::to_hpa(p))));
+    }
+    n
 }

@@ -186,6 +186,58 @@ fn errors_name_the_line_and_column() {
     let e = case("map.csv", "t,p_aw,flow\n0,5,0\n", &["--columns", "flow=Q"]);
     assert!(e.contains("no column `Q` for `flow`"), "{e}");
     assert!(!out.join("breaths.csv").exists(), "no partial breaths.csv after an error");
+    // a role given twice, one column for two roles: named, not a misleading cell error
+    let e = case("twice.csv", "t,p_aw,flow,p_mus\n0,5,0,0\n", &["--columns", "t=t,t=p_mus"]);
+    assert!(e.contains("role `t` is given twice"), "{e}");
+    let e = case("shared.csv", "t,p_aw,flow\n0,5,0\n", &["--columns", "flow=p_aw"]);
+    assert!(e.contains("column `p_aw` would be both `p_aw` and `flow`"), "{e}");
+    let e = case("ok.csv", "t,p_aw,flow\n0,5,0\n", &["--volume-unit", "gal"]);
+    assert!(e.contains("--volume-unit gal") && e.contains("L|mL"), "{e}");
+    // no breath in the trace: the outputs are written, the goal (breaths) is not met
+    let e = case("header_only.csv", "t,p_aw,flow\n", &[]);
+    assert!(e.contains("no breath found in 0 samples"), "{e}");
+    let e = case("two_rows.csv", "t,p_aw,flow\n0,5,0\n0.001,5,0\n", &[]);
+    assert!(e.contains("no breath found in 2 samples"), "{e}");
+}
+
+/// A volume column in mL: read as litres by default (a unitless header),
+/// which gives an implausible Vt that the report points out; with
+/// `--volume-unit mL` the breaths equal those of the same trace in litres.
+#[test]
+fn a_volume_column_in_millilitres() {
+    let dir = tempfile::tempdir().unwrap();
+    let rc = RcSquare::standard();
+    let (mut l, mut ml) = (String::from("t,p_aw,flow,volume\n"), String::from("t,p_aw,flow,volume\n"));
+    let mut v = 0.0f64;
+    for k in 0..12_500 {
+        let t = -0.5 + k as f64 * 1e-3;
+        let x = rc.sample(t, false);
+        l += &format!("{t},{},{},{}\n", x.p_aw / 100.0, x.flow * 1e3, v * 1e3);
+        ml += &format!("{t},{},{},{}\n", x.p_aw / 100.0, x.flow * 1e3, v * 1e6);
+        v += x.flow * 1e-3;
+    }
+    let (a, b) = (dir.path().join("l.csv"), dir.path().join("ml.csv"));
+    std::fs::write(&a, l).unwrap();
+    std::fs::write(&b, ml).unwrap();
+    let oa = dir.path().join("oa");
+    let (code, stdout, stderr) = run(&["--trace", a.to_str().unwrap(), "--out", oa.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(!stdout.contains("note:"), "{stdout}");
+    let ob = dir.path().join("ob");
+    let (code, stdout, stderr) = run(&["--trace", b.to_str().unwrap(), "--out", ob.to_str().unwrap(), "--volume-unit", "mL"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(!stdout.contains("note:"), "{stdout}");
+    let (head, ra) = read_breaths(&oa);
+    let (_, rb) = read_breaths(&ob);
+    let vt = col(&head, "vt_insp");
+    assert_eq!(ra.len(), rb.len());
+    for (x, y) in ra.iter().zip(&rb) {
+        assert!((x[vt].unwrap() - y[vt].unwrap()).abs() < 1e-6, "{:?} vs {:?}", x[vt], y[vt]);
+    }
+    let oc = dir.path().join("oc");
+    let (code, stdout, _) = run(&["--trace", b.to_str().unwrap(), "--out", oc.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("note: the mean Vt") && stdout.contains("--volume-unit"), "{stdout}");
 }
 
 #[test]

@@ -40,6 +40,9 @@ impl ColumnMap {
                 item: part.to_string(),
                 reason: format!("unknown role `{}`; roles are {}", role.trim(), ROLES.join(", ")),
             })?;
+            if m.names[i].is_some() {
+                return Err(TraceError::BadMapping { item: part.to_string(), reason: format!("role `{}` is given twice", ROLES[i]) });
+            }
             m.names[i] = Some(name.trim().to_string());
         }
         Ok(m)
@@ -54,6 +57,8 @@ pub struct TraceOptions {
     pub flow_unit: Option<Unit>,
     /// Unit of every pressure column (overrides the header).
     pub pressure_unit: Option<Unit>,
+    /// Unit of the volume column (overrides the header).
+    pub volume_unit: Option<Unit>,
 }
 
 /// A trace that cannot be read. Lines are 1-based (the header is line 1).
@@ -73,6 +78,8 @@ pub enum TraceError {
     Csv { line: u64, message: String },
     #[error("the trace is empty (no header)")]
     Empty,
+    #[error("column `{column}` would be both `{first}` and `{second}`; each role needs its own column (--columns role=column)")]
+    SharedColumn { column: String, first: &'static str, second: &'static str },
 }
 
 /// The streaming reader. Rows are split at commas byte by byte (a row
@@ -176,11 +183,14 @@ impl<R: Read> TraceReader<R> {
                 }
             };
             let Some(idx) = idx else { continue };
+            if let Some(other) = cols.iter().position(|c| c.is_some_and(|(j, _)| j == idx)) {
+                return Err(TraceError::SharedColumn { column: cells[idx].0.clone(), first: ROLES[other], second: role });
+            }
             let (name, header_unit) = &cells[idx];
             let (list, explicit, default): (&[Unit], Option<Unit>, Unit) = match i {
                 0 => (&[units::SECOND], None, units::SECOND),
                 2 => (&FLOW_UNITS, opts.flow_unit, units::L_PER_S),
-                3 => (&VOLUME_UNITS, None, units::LITRE),
+                3 => (&VOLUME_UNITS, opts.volume_unit, units::LITRE),
                 _ => (&PRESSURE_UNITS, opts.pressure_unit, units::HPA),
             };
             let unit = match (explicit, header_unit) {
