@@ -302,6 +302,49 @@ fn keys_of(section: &str) -> Vec<&'static str> {
     keys
 }
 
+/// The value of parameter `v` in `p` as a configuration file writes it (its
+/// edge unit; strings quoted), `None` for an entry without a value there.
+pub fn value_text(v: &variables::Variable, p: &Params) -> Option<String> {
+    Some(match v.access {
+        Access::Real { get, .. } => match v.unit {
+            Some(u) => u.fmt_si(get(p)),
+            None => fmt_edge(get(p)),
+        },
+        Access::Integer { get, .. } => format!("{}", get(p)),
+        Access::Boolean { get, .. } => format!("{}", get(p)),
+        Access::String { get, .. } => format!("{:?}", get(p)),
+        _ => return None,
+    })
+}
+
+/// A patient preset a configuration names and then overrides: with
+/// `patient = NAME` in `table` (applied first, [`apply_table`]), the keys of
+/// `given` that the file also sets and whose values in `p` differ from the
+/// preset's, as `key = value (preset: x)`. Empty when nothing overrides the
+/// preset (or no preset is named). The trap it shows: a whole configuration
+/// (`testlung config`) with only `patient` changed runs the file's patient.
+pub fn preset_overrides(p: &Params, table: &toml::Table, given: &[String]) -> Vec<String> {
+    let Some(name) = table.get("patient").and_then(|v| v.as_str()) else { return Vec::new() };
+    let mut preset = Params::default();
+    if crate::patient::table::apply_preset(&mut preset, name).is_err() {
+        return Vec::new();
+    }
+    given
+        .iter()
+        .filter(|k| k.as_str() != "patient")
+        .filter_map(|k| variables::by_name(k))
+        .filter_map(|v| {
+            let (ours, theirs) = (value_text(v, p)?, value_text(v, &preset)?);
+            (preset_sets(v.name) && ours != theirs).then(|| format!("{} = {ours} (preset: {theirs})", v.name))
+        })
+        .collect()
+}
+
+/// Whether a preset writes the key (the patient's groups).
+fn preset_sets(name: &str) -> bool {
+    name.starts_with("lung.") || name.starts_with("effort.")
+}
+
 /// The whole configuration as TOML, every key with its current value, unit
 /// and range in a comment (`testlung config` prints the defaults this way,
 /// followed by the runtime's `[runtime…]` keys). Values are printed in the
@@ -320,16 +363,7 @@ pub fn to_toml(p: &Params) -> String {
             out += &format!("\n[{section}]\n");
             current = section;
         }
-        let value = match v.access {
-            Access::Real { get, .. } => match v.unit {
-                Some(u) => u.fmt_si(get(p)),
-                None => fmt_edge(get(p)),
-            },
-            Access::Integer { get, .. } => format!("{}", get(p)),
-            Access::Boolean { get, .. } => format!("{}", get(p)),
-            Access::String { get, .. } => format!("{:?}", get(p)),
-            _ => continue,
-        };
+        let Some(value) = value_text(v, p) else { continue };
         let range = match v.access {
             Access::Real { .. } | Access::Integer { .. } => format!(" [{} … {}]", fmt_edge(v.min), fmt_edge(v.max)),
             _ => String::new(),

@@ -86,6 +86,15 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         table.insert("patient".into(), toml::Value::String(pat.clone()));
     }
     given.0 = config::apply_table(p, &table, &name)?;
+    let over = config::preset_overrides(p, &table, &given.0);
+    if !over.is_empty() {
+        outp!(
+            "note: {name}: the preset patient = {} is overridden by {} key(s) the file sets again, whose values win: {}\n",
+            table.get("patient").map(|v| v.to_string()).unwrap_or_default(),
+            over.len(),
+            over.join(", ")
+        );
+    }
     if let Some(dir) = a.config.as_ref().and_then(|c| c.parent()) {
         config::rebase_replay_file(p, &given.0, dir);
     }

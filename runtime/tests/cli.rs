@@ -101,8 +101,21 @@ fn config_prints_a_file_that_loads_back() {
     let out = testlung().arg("config").output().expect("spawn");
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout).to_string();
-    let (code, _, err) = run_with_config(&text, &[]);
+    let (code, out, err) = run_with_config(&text, &[]);
     assert_eq!(code, 0, "{err}");
+    assert!(!out.contains("note:"), "{out}");
+    // the dump with only the preset changed runs the file's values (later
+    // keys override); the note says which, with the preset's values
+    let edited = text.replacen("patient = \"paper\"", "patient = \"normal_adult\"", 1).replacen("size = \"paper\"", "size = \"adult\"", 1);
+    assert_ne!(edited, text);
+    let (code, out, err) = run_with_config(&edited, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("note:") && out.contains("patient = \"normal_adult\" is overridden"), "{out}");
+    assert!(out.contains("lung.compliance = 0.015 (preset: 0.05)") && out.contains("lung.resistance = 1 (preset: 5)"), "{out}");
+    // a file that names the preset and sets only other keys: no note
+    let (code, out, err) = run_with_config("patient = \"normal_adult\"\n[rig]\nsize = \"adult\"\n[sim]\nts = 0.001\n", &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.contains("note:"), "{out}");
 }
 
 /// `testlung simulate | head` and `testlung run | head` (issues 14, 15): a
