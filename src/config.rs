@@ -37,8 +37,18 @@ pub enum ConfigError {
     Io { path: String, source: std::io::Error },
     #[error("config file {path} is not valid TOML: {msg}")]
     Syntax { path: String, msg: String },
-    #[error("config file {path}: {source}")]
+    #[error("{}: {source}", place(.path))]
     Key { path: String, source: KeyError },
+}
+
+/// Where a key came from, for [`ConfigError::Key`]: `config file PATH`, or a
+/// command-line option as given (a `path` starting with `--`).
+fn place(path: &str) -> String {
+    if path.starts_with("--") {
+        path.to_string()
+    } else {
+        format!("config file {path}")
+    }
 }
 
 /// A key that cannot be set; every message names the key (or section).

@@ -43,7 +43,7 @@ pub struct AnalyzeArgs {
     pub threshold: Vec<String>,
     /// Plot the first S seconds of the trace (p_aw, flow, volume, p_mus, breath and effort markers) to
     /// `breaths_window.{svg,png}`; 0: no plot. Only this window is kept in memory.
-    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 30.0)]
     pub plot_seconds: f64,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out")]
@@ -98,6 +98,9 @@ fn unit_arg(flag: &str, value: &Option<String>, list: &[Unit]) -> Result<Option<
 
 /// Run the analysis; returns the summary (the CLI prints it).
 pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
+    if !(a.plot_seconds >= 0.0 && a.plot_seconds.is_finite() && a.plot_seconds <= 3600.0) {
+        bail!("--plot-seconds {} is out of range: allowed 0 ≤ S ≤ 3600", a.plot_seconds);
+    }
     let opts = TraceOptions {
         columns: match &a.columns {
             Some(c) => ColumnMap::parse(c)?,
@@ -113,9 +116,6 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
     let file = File::open(&a.trace).with_context(|| format!("cannot open trace {}", a.trace.display()))?;
     let mut reader = TraceReader::new(file, &opts)
         .with_context(|| format!("trace {}", a.trace.display()))?;
-    if !(a.plot_seconds >= 0.0 && a.plot_seconds.is_finite() && a.plot_seconds <= 3600.0) {
-        bail!("--plot-seconds {} is out of range: allowed 0 ≤ S ≤ 3600", a.plot_seconds);
-    }
     let mut rec = Recorder::new(&a.out, th, a.plot_seconds)?;
     loop {
         let s = match reader.next().with_context(|| format!("trace {}", a.trace.display())) {

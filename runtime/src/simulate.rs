@@ -33,7 +33,7 @@ pub struct CommonArgs {
     #[arg(long, value_name = "FILE.toml")]
     pub controller_file: Option<PathBuf>,
     /// Run length in s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, allow_negative_numbers = true, value_name = "S")]
     pub duration: Option<f64>,
     /// Output directory.
     #[arg(long, value_name = "DIR", default_value = "out")]
@@ -79,7 +79,7 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
             crate::run::take_runtime(&mut table, &name)?;
             (table, name)
         }
-        None => (toml::Table::new(), "the command line".to_string()),
+        None => (toml::Table::new(), "--patient".to_string()),
     };
     if let Some(pat) = &a.patient {
         // as if the file began with `patient = "NAME"`: its keys override the preset
@@ -449,7 +449,7 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub lpm: bool,
     /// Start of the 60 s window in the recording, s.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub start: f64,
     /// Volume drift of a real recording: none (default, the paper's
     /// experiment), balance (per-breath volume balancing) or highpass=HZ (a

@@ -35,7 +35,7 @@ pub struct SynthesizeArgs {
     #[arg(long)]
     pub order: Option<u32>,
     /// γ = factor·γ_min (≥ 1; 1 is the optimal controller).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub factor: Option<f64>,
     /// Reduction method.
     #[arg(long, value_enum)]

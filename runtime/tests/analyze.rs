@@ -153,7 +153,15 @@ fn thresholds_from_the_command_line() {
     assert!(stdout.contains("delayed cycles        10"), "{stdout}");
     let (code, _, stderr) = run(&["--trace", p, "--out", out.to_str().unwrap(), "--threshold", "relax_fraction=2"]);
     assert_eq!(code, 2);
-    assert!(stderr.contains("relax_fraction") && stderr.contains("< 1"), "{stderr}");
+    assert!(stderr.contains("relax_fraction` = 2 is out of range") && stderr.contains("< 1"), "{stderr}");
+    // in the unit it is set in (L/s, hPa), not SI
+    let (code, _, stderr) = run(&["--trace", p, "--out", out.to_str().unwrap(), "--threshold", "pressure_rise=-0.5"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("`pressure_rise` = -0.5 hPa is out of range"), "{stderr}");
+    // a negative number is a value, not an option
+    let (code, _, stderr) = run(&["--trace", p, "--out", out.to_str().unwrap(), "--plot-seconds", "-1"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--plot-seconds -1 is out of range: allowed 0 ≤ S ≤ 3600"), "{stderr}");
     let (code, _, stderr) = run(&["--trace", p, "--out", out.to_str().unwrap(), "--threshold", "bogus=1"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("unknown key `bogus`"), "{stderr}");
@@ -193,6 +201,10 @@ fn errors_name_the_line_and_column() {
     assert!(e.contains("column `p_aw` would be both `p_aw` and `flow`"), "{e}");
     let e = case("ok.csv", "t,p_aw,flow\n0,5,0\n", &["--volume-unit", "gal"]);
     assert!(e.contains("--volume-unit gal") && e.contains("L|mL"), "{e}");
+    let e = case("semicolon.csv", "t;p_aw;flow\n0;5;0\n", &[]);
+    assert!(e.contains("no comma but `;`"), "{e}");
+    let e = case("tabs.csv", "t\tp_aw\tflow\n0\t5\t0\n", &[]);
+    assert!(e.contains("no comma but tabs"), "{e}");
     // no breath in the trace: the outputs are written, the goal (breaths) is not met
     let e = case("header_only.csv", "t,p_aw,flow\n", &[]);
     assert!(e.contains("no breath found in 0 samples"), "{e}");

@@ -96,6 +96,19 @@ fn simulate_writes_trace_metrics_and_plots() {
     assert_eq!(trace.lines().count(), 8001);
 }
 
+/// A negative number is read as the option's value and refused with its
+/// range (not as an unknown option); an unknown preset names `--patient`.
+#[test]
+fn negative_values_and_presets_on_the_command_line() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let o = testlung().args(["simulate", "--duration", "-1", "--out"]).arg(dir.path()).output().expect("spawn");
+    assert_clean_failure(o.status.code().unwrap_or(-1), &String::from_utf8_lossy(&o.stderr), &["--duration -1 is out of range: allowed 0 < S ≤ 1e7 s"]);
+    let o = testlung().args(["simulate", "--patient", "Normal_Adult", "--out"]).arg(dir.path()).output().expect("spawn");
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert_clean_failure(o.status.code().unwrap_or(-1), &err, &["--patient: patient: unknown patient preset `Normal_Adult`", "normal_adult"]);
+    assert!(!err.contains("config file"), "{err}");
+}
+
 #[test]
 fn config_prints_a_file_that_loads_back() {
     let out = testlung().arg("config").output().expect("spawn");

@@ -89,11 +89,14 @@ impl Default for Thresholds {
     }
 }
 
-/// A threshold outside its allowed range: the field, its value (SI) and the range.
+/// A threshold outside its allowed range: the field, its value in the unit
+/// it is set in (`--threshold`, docs/ventilation.md: L/s, hPa, s, or a
+/// plain fraction) and the range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("ventilation threshold `{field}` = {value} {unit} is out of range: allowed {allowed}")]
+#[error("ventilation threshold `{field}` = {}{} is out of range: allowed {allowed}", crate::units::fmt_edge(*.value), if .unit.is_empty() { String::new() } else { format!(" {}", .unit) })]
 pub struct ThresholdError {
     pub field: &'static str,
+    /// In `unit`.
     pub value: f64,
     pub unit: &'static str,
     pub allowed: &'static str,
@@ -102,31 +105,34 @@ pub struct ThresholdError {
 impl Thresholds {
     /// Check every field is finite and inside its range.
     pub fn validate(&self) -> Result<(), ThresholdError> {
-        let check = |field, value: f64, unit, ok: bool, allowed| {
+        use crate::units::{Unit, HPA, L_PER_S, ONE, SECOND};
+        let check = |field, value: f64, unit: Unit, ok: bool, allowed| {
             if value.is_finite() && ok {
                 Ok(())
             } else {
-                Err(ThresholdError { field, value, unit, allowed })
+                // a fraction is written bare
+                let symbol = if unit == ONE { "" } else { unit.symbol };
+                Err(ThresholdError { field, value: unit.from_si(value), unit: symbol, allowed })
             }
         };
-        check("flow_on", self.flow_on, "m3/s", self.flow_on > 0.0, "0 < flow_on")?;
-        check("flow_off", self.flow_off, "m3/s", self.flow_off >= 0.0, "0 ≤ flow_off")?;
-        check("min_insp_time", self.min_insp_time, "s", self.min_insp_time >= 0.0, "0 ≤ min_insp_time")?;
-        check("min_exp_time", self.min_exp_time, "s", self.min_exp_time >= 0.0, "0 ≤ min_exp_time")?;
-        check("pressure_rise", self.pressure_rise, "Pa", self.pressure_rise > 0.0, "0 < pressure_rise")?;
-        check("effort_onset", self.effort_onset, "Pa", self.effort_onset >= 0.0, "0 ≤ effort_onset")?;
+        check("flow_on", self.flow_on, L_PER_S, self.flow_on > 0.0, "0 < flow_on")?;
+        check("flow_off", self.flow_off, L_PER_S, self.flow_off >= 0.0, "0 ≤ flow_off")?;
+        check("min_insp_time", self.min_insp_time, SECOND, self.min_insp_time >= 0.0, "0 ≤ min_insp_time")?;
+        check("min_exp_time", self.min_exp_time, SECOND, self.min_exp_time >= 0.0, "0 ≤ min_exp_time")?;
+        check("pressure_rise", self.pressure_rise, HPA, self.pressure_rise > 0.0, "0 < pressure_rise")?;
+        check("effort_onset", self.effort_onset, HPA, self.effort_onset >= 0.0, "0 ≤ effort_onset")?;
         let frac = |x: f64| x > 0.0 && x < 1.0;
-        check("nadir_fraction", self.nadir_fraction, "1", frac(self.nadir_fraction), "0 < nadir_fraction < 1")?;
-        check("relax_fraction", self.relax_fraction, "1", frac(self.relax_fraction), "0 < relax_fraction < 1")?;
+        check("nadir_fraction", self.nadir_fraction, ONE, frac(self.nadir_fraction), "0 < nadir_fraction < 1")?;
+        check("relax_fraction", self.relax_fraction, ONE, frac(self.relax_fraction), "0 < relax_fraction < 1")?;
         check(
             "double_trigger_te_fraction",
             self.double_trigger_te_fraction,
-            "1",
+            ONE,
             self.double_trigger_te_fraction >= 0.0,
             "0 ≤ double_trigger_te_fraction",
         )?;
-        check("cycle_early", self.cycle_early, "s", self.cycle_early >= 0.0, "0 ≤ cycle_early")?;
-        check("cycle_late", self.cycle_late, "s", self.cycle_late >= 0.0, "0 ≤ cycle_late")?;
+        check("cycle_early", self.cycle_early, SECOND, self.cycle_early >= 0.0, "0 ≤ cycle_early")?;
+        check("cycle_late", self.cycle_late, SECOND, self.cycle_late >= 0.0, "0 ≤ cycle_late")?;
         Ok(())
     }
 }

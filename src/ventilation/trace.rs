@@ -78,6 +78,8 @@ pub enum TraceError {
     Csv { line: u64, message: String },
     #[error("the trace is empty (no header)")]
     Empty,
+    #[error("the header has no comma but {sep}: the trace must be comma-separated (CSV, decimal point); export it so, or convert the separators")]
+    NotCommaSeparated { sep: &'static str },
     #[error("column `{column}` would be both `{first}` and `{second}`; each role needs its own column (--columns role=column)")]
     SharedColumn { column: String, first: &'static str, second: &'static str },
 }
@@ -149,6 +151,11 @@ impl<R: Read> TraceReader<R> {
             .into_iter()
             .map(|c| String::from_utf8(c).map_err(|e| TraceError::Csv { line: 1, message: format!("the header is not UTF-8: {e}") }))
             .collect::<Result<_, _>>()?;
+        if let [only] = head.as_slice() {
+            if let Some(sep) = [';', '\t'].into_iter().find(|c| only.contains(*c)) {
+                return Err(TraceError::NotCommaSeparated { sep: if sep == ';' { "`;`" } else { "tabs" } });
+            }
+        }
         let cells: Vec<(String, Option<String>)> =
             head.iter().map(|c| split_header(c)).map(|(n, u)| (n.to_string(), u.map(str::to_string))).collect();
         let available = cells.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ");

@@ -467,7 +467,7 @@ impl<M: Model> Instance<M> {
                 None => CallError::ReadOnly { func: T::SET, name: v.name },
                 Some(Ok(())) => {
                     if v.variability == Variability::Tunable && self.state == State::StepComplete {
-                        let text = format!("tunable parameter {} changed at t = {} s", v.name, self.sim.time);
+                        let text = format!("tunable parameter {} set at t = {} s, for the next fmi2DoStep", v.name, self.sim.time);
                         self.log.event(text);
                     }
                     continue;

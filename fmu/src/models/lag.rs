@@ -217,7 +217,7 @@ mod tests {
         }
         let y0 = y(&mut i);
         assert_eq!(i.set::<f64>(&[vr("tau")], &[2.0]), Status::Ok);
-        assert!(i.take_messages().iter().any(|m| m.text.contains("tunable parameter tau changed")));
+        assert!(i.take_messages().iter().any(|m| m.text.contains("tunable parameter tau set")));
         i.do_step(0.1, 0.01);
         let a = (-0.01f64 / 2.0).exp();
         assert!((y(&mut i) - (a * y0 + (1.0 - a) * 3.0)).abs() < 1e-14);

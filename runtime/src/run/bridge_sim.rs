@@ -64,16 +64,16 @@ pub struct BridgeSimArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Step rate, Hz (must equal the runtime's `--rate`).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1000.0)]
     pub rate: f64,
     /// Probability of not answering a command (0 … 1).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub drop: f64,
     /// Delay of every answer, ms.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub delay_ms: f64,
     /// Probability of corrupting an answer (one bit flipped after the CRC).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub corrupt: f64,
     /// Channel (p_aw, p_bel, flow, h) that sticks at its value from `--fault-at` on.
     #[arg(long)]
@@ -82,16 +82,16 @@ pub struct BridgeSimArgs {
     #[arg(long)]
     pub nan: Option<String>,
     /// The height reading jumps to this value (mm) from `--fault-at` on.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub height_excursion_mm: Option<f64>,
     /// Number of answers lost in a row from `--fault-at` on.
     #[arg(long, default_value_t = 0)]
     pub lose_frames: u64,
     /// Rig time (s) at which the stuck/NaN/excursion/lost-frame fault starts.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub fault_at: f64,
     /// Output to zero when no command arrived for this long, ms (0 = off).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 100.0)]
     pub watchdog_ms: f64,
     /// Seed of the fault injection.
     #[arg(long, default_value_t = 1)]
@@ -104,7 +104,7 @@ pub struct BridgeSimArgs {
     pub insecure: bool,
     /// At `--fault-at` the bridge stops serving for this long, ms (its
     /// watchdog fires when longer than `--watchdog-ms`).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub stall_ms: f64,
     /// At `--fault-at` the bridge goes to its safe state on its own (an
     /// emergency-stop button): status SAFE, output off.
@@ -120,7 +120,7 @@ pub struct BridgeSimArgs {
     /// At `--fault-at` one answer reports this height (mm) and is held back
     /// and sent right before the next answer (network jitter: two frames
     /// arrive in one cycle, the glitch first).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub glitch_h_mm: Option<f64>,
 }
 

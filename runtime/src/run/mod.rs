@@ -119,10 +119,10 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub backend: Option<BackendKind>,
     /// Loop rate, Hz (default `[runtime].rate`, else 1000; allowed 100 … 10000).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub rate: Option<f64>,
     /// Run length, s (default `[runtime].duration`, else `sim.duration`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Experiment (default: the configured reference source).
     #[arg(long, value_enum)]
