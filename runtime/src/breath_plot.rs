@@ -107,8 +107,8 @@ impl Window {
         panels.push(Panel {
             y_label: "markers".into(),
             series: vec![
-                series("inspiration (rises at the breath start)", plot::MEASURED, &insp),
-                series("effort onset → breath start (trigger)", plot::REFERENCE, &trig),
+                series("inspiration", plot::MEASURED, &insp),
+                series("onset → start", plot::REFERENCE, &trig),
             ],
         });
         let span = self.t[self.t.len() - 1] - self.t[0];
