@@ -382,11 +382,14 @@ have none (they are the rig's state), so coupling with a ventilator forms no alg
 cycling, 8 delayed cycling, 16 reverse trigger), <code>breath_asynchrony_index</code> and <code>breath_triggered</code> are the \
 on-line breath analysis of the FMU's own p_aw, flow, volume and p_mus (segmentation <code>monitor.breath_segment</code>): the \
 values of the last breath made final, updated when the next breath starts (a triggered breath also waits for its effort's \
-p_mus nadir); 0 where not computable. They equal that breath's row of <code>testlung analyze</code> on the same trace \
-(docs/ventilation.md).</li>\n";
+p_mus nadir; breaths made final at the same step, e.g. a double-triggering ventilator's, are shown one per communication \
+step, so <code>breath_count</code> rises by one at a time and none is skipped); 0 where not computable. They equal that \
+breath's row of <code>testlung analyze</code> on the same trace (docs/ventilation.md).</li>\n";
     h += "<li><b>Parameters.</b> <em>Fixed</em> parameters (design model, rig, controller, reference, Ts) are set before \
 <code>fmi2ExitInitializationMode</code>, where the closed loop is rebuilt and the H∞ controller re-synthesized. \
-<em>Tunable</em> parameters (lung mechanics and effort) may change during the run; the next control step uses them. \
+<em>Tunable</em> parameters (lung mechanics and effort) may change during the run; the next control step uses them \
+(set together, checked together at the next <code>fmi2DoStep</code>; an effort change applies from the next breath start, or \
+from the breath starting at that step). A <code>scenario</code> file's events are logged (logEvents) as they fire. \
 Setting a fixed parameter after initialization returns fmi2Error with a message naming it. \
 <code>reference.replay_file</code> may be absolute or relative to the FMU's <code>resources/</code>.</li>\n\
 <li>FMU states can be stored, restored and serialized (e.g. for rollback); a serialized state is checked \
