@@ -300,6 +300,23 @@ impl ReferenceFeedForward {
 mod tests {
     use super::*;
 
+    /// A set-point step Δh moves the inverse's model height with it: at rest
+    /// (zero flows) the force that holds the plate is the spring's k·h, so
+    /// after h* steps by Δh it is k·Δh more, and the model height it leads
+    /// to is shifted by Δh (the plate held there stays there).
+    #[test]
+    fn a_set_point_step_moves_the_model_height_with_it() {
+        let p = PlantParams::default();
+        let c = ControlParams { friction_comp: 0.0, ..ControlParams::default() };
+        let (h0, dh) = (0.0166, -0.0046);
+        let ff = ReferenceFeedForward::new(&p, &c, 1e-3, h0);
+        let (f0, n0) = ff.force((0.0, 0.0), h0, 0.0, 0.0);
+        let (f1, n1) = ff.force((0.0, 0.0), h0 + dh, 0.0, 0.0);
+        assert!((f0 - p.stiffness * h0).abs() < 1e-9 * f0.abs(), "rest at h*: k·h = {} vs {f0}", p.stiffness * h0);
+        assert!((f1 - f0 - p.stiffness * dh).abs() < 1e-9, "k·Δh = {} vs {}", p.stiffness * dh, f1 - f0);
+        assert!((n0 - h0).abs() < 1e-12 && (n1 - (h0 + dh)).abs() < 1e-12, "held: {n0}, {n1}");
+    }
+
     /// The inverse's force against the continuous form m·v̇ + d·v + k·h for a
     /// slow ramp (first order in Ts), and the friction band.
     #[test]
