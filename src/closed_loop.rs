@@ -505,8 +505,12 @@ impl ControlStep {
         let Some(mut pl) = self.scenario.take() else { return };
         let onsets = self.reference.output(p_aw_meas).onset_count;
         if let Some(p) = pl.due(self.k, onsets, self.ts).cloned() {
-            if let Err(e) = self.retune_patient(&p) {
-                pl.log.push((self.k as f64 * self.ts, format!("{}: {e}", crate::scenario::REFUSED)));
+            match self.retune_patient(&p) {
+                Ok(()) => pl.accepted(),
+                Err(e) => {
+                    pl.log.push((self.k as f64 * self.ts, format!("{}: {e}", crate::scenario::REFUSED)));
+                    pl.refused();
+                }
             }
         }
         self.scenario = Some(pl);

@@ -220,11 +220,30 @@ pub struct Player {
     ramp: Option<(usize, u64, Params)>,
     /// What fired, for the report: (time s, text).
     pub log: Vec<(f64, String)>,
+    /// The parameters the running loop last took, the run's own at the
+    /// start ([`Player::refused`] returns to them; `None` only in a state
+    /// written before this field existed).
+    #[serde(default)]
+    applied: Option<Params>,
 }
 
 impl Player {
     pub fn new(scenario: Scenario, params: Params) -> Self {
-        Self { scenario, params, next: 0, waiting: None, ramp: None, log: Vec::new() }
+        Self { applied: Some(params.clone()), scenario, params, next: 0, waiting: None, ramp: None, log: Vec::new() }
+    }
+
+    /// The loop took the parameters [`Player::due`] gave.
+    pub fn accepted(&mut self) {
+        self.applied = Some(self.params.clone());
+    }
+
+    /// The loop refused them: the scenario goes on from the parameters it
+    /// last took, so that a refused change does not ride along with (and
+    /// refuse) every later event.
+    pub fn refused(&mut self) {
+        if let Some(a) = &self.applied {
+            self.params = a.clone();
+        }
     }
     /// The parameters as the scenario has set them so far.
     pub fn params(&self) -> &Params {

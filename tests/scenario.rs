@@ -169,7 +169,8 @@ fn a_refused_event_is_logged_at_its_time() {
         assert_eq!(a, b, "step {k}");
     }
     let log = &cl.control().scenario().unwrap().log;
-    // what was due, then its refusal, both at 0.7 s
+    // what was due, then its refusal, both at 0.7 s (the loop as it was: see
+    // `a_refused_event_does_not_ride_along` for the events after it)
     assert_eq!(log.len(), 2, "{log:?}");
     assert!(log.iter().all(|(t, _)| (t - 0.7).abs() < 1e-12), "{log:?}");
     assert_eq!(log[0].1, "lung.k2 = 4");
@@ -201,4 +202,25 @@ fn events_the_run_ends_before_are_reported_not_reached() {
     p.sim.duration = 2.0;
     let r = experiment::run(&p, &mut |_, _| {}).unwrap();
     assert_eq!(r.events.len(), 1, "{:?}", r.events);
+}
+
+/// After a refused event the scenario goes on from what the loop last
+/// took: a later, valid event is applied, not refused again because the
+/// refused change rides along with it.
+#[test]
+fn a_refused_event_does_not_ride_along() {
+    let p = Params { sim: testlung::params::SimParams { duration: 1.0, ..Params::default().sim }, ..Params::default() };
+    let idx = |n: &str| testlung::variables::VARIABLES.iter().position(|v| v.name == n).unwrap();
+    let at = |k: u64, key: &str, x: f64| testlung::scenario::Event { when: testlung::scenario::When::Step(k), next_breath: false, ramp: 0, reals: vec![(idx(key), x)], others: vec![] };
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    cl.control_mut().set_scenario(testlung::scenario::Player::new(Scenario { events: vec![at(300, "lung.k2", 4.0), at(500, "effort.amplitude", 5.0)] }, p.clone()));
+    let trace: Vec<_> = (0..1000).map(|_| cl.step(500.0)).collect();
+    let log = &cl.control().scenario().unwrap().log;
+    let refused: Vec<_> = log.iter().filter(|(_, m)| m.starts_with(testlung::scenario::REFUSED)).collect();
+    assert_eq!(refused.len(), 1, "{log:?}");
+    assert!((refused[0].0 - 0.3).abs() < 1e-12, "{log:?}");
+    // the paper's p_mus (15) at 10 hPa up to step 499, at 5 hPa from step 500
+    let pm = |t: f64, a: f64| -a * (1.0 - (-5.0 * t / 1.3f64).exp());
+    assert!((trace[499].lung.p_mus - pm(0.499, 1000.0)).abs() < 1e-6, "{}", trace[499].lung.p_mus);
+    assert!((trace[600].lung.p_mus - pm(0.600, 500.0)).abs() < 1e-6, "{}", trace[600].lung.p_mus);
 }
