@@ -78,3 +78,17 @@ mod tests {
         assert_eq!(error_line(&io), "writing a.png: No space left on device");
     }
 }
+
+/// A file-size limit (RLIMIT_FSIZE) must be a write error, not a kill:
+/// with SIGXFSZ ignored, a write past the limit fails with EFBIG, which
+/// every writer reports (`testlung run` stops safely as `log_write` with
+/// only complete rows; `simulate` removes its temporary files) instead of
+/// the process dying mid-row with the actuator at its last duty. Called by
+/// `main` and again by [`run::run`] (idempotent).
+pub fn ignore_file_size_signal() {
+    // SAFETY: setting a signal's disposition to SIG_IGN has no memory
+    // effects and no handler runs.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}

@@ -54,6 +54,7 @@ enum ExperimentCmd {
 }
 
 fn main() -> ExitCode {
+    testlung_runtime::ignore_file_size_signal();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Simulate(a) => couple::simulate(a),

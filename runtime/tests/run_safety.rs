@@ -340,7 +340,8 @@ fn a_full_disk_mid_run_is_a_safe_stop_with_the_report_printed() {
         c.pre_exec(|| {
             let lim = libc::rlimit { rlim_cur: 300_000, rlim_max: 300_000 };
             libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
-            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            // SIGXFSZ at its default (terminate): the binary must ignore it itself
+            libc::signal(libc::SIGXFSZ, libc::SIG_DFL);
             Ok(())
         });
     }

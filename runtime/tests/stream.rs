@@ -123,7 +123,8 @@ fn a_full_disk_leaves_no_truncated_plot_or_trace() {
             c.pre_exec(move || {
                 let lim = libc::rlimit { rlim_cur: limit, rlim_max: limit };
                 libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
-                libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+                // SIGXFSZ at its default (terminate): the binary must ignore it itself
+                libc::signal(libc::SIGXFSZ, libc::SIG_DFL);
                 Ok(())
             });
         }

@@ -621,6 +621,7 @@ pub fn print_report(r: &RunReport, backend: &str) {
 
 /// `testlung run`.
 pub fn run(args: &RunArgs) -> Result<()> {
+    crate::ignore_file_size_signal();
     let p = prepare(args)?;
     for n in &p.notes {
         eprintln!("note: {n}");
