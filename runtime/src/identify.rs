@@ -170,9 +170,7 @@ pub fn run_identify(args: &IdentifyArgs) -> Result<()> {
     let id = identify(&c, &rec, Some(&train), val.as_ref(), &opts).map_err(|e| fit_error(&args.data, e))?;
     let elapsed = started.elapsed();
     let src = format!("recording `{}`", args.data.display());
-    write_outputs(&args.out, &id, &c, &train, val.as_ref(), &src, elapsed, &params)?;
-    print_summary(&id, &c, &args.out, elapsed);
-    verdict(&id, &args.out)
+    report_fit(&args.out, &id, &c, &train, val.as_ref(), &src, elapsed, &params)
 }
 
 /// A failed fit ([`testlung::identify::checks::assess`]) is an error of the
@@ -187,6 +185,28 @@ fn verdict(id: &Identification, out: &Path) -> Result<()> {
         a.failures.join("; "),
         out.display()
     )
+}
+
+/// The outputs, the printed summary and the verdict of a fit — the one
+/// ending of `identify`, `experiment identification` and `run
+/// --experiment identification`: `params.toml` (only for a fit that passes
+/// its checks), report.md, fit.json and the plots in `out`; the estimates
+/// with their intervals, warnings and failures printed; a failed fit an
+/// error (exit ≠ 0).
+#[allow(clippy::too_many_arguments)]
+pub fn report_fit(
+    out: &Path,
+    id: &Identification,
+    c: &ModelConstants,
+    train: &Window,
+    val: Option<&Window>,
+    src: &str,
+    elapsed: std::time::Duration,
+    params: &Params,
+) -> Result<()> {
+    write_outputs(out, id, c, train, val, src, elapsed, params)?;
+    print_summary(id, c, out, elapsed);
+    verdict(id, out)
 }
 
 fn fit_error(data: &Path, e: IdentifyError) -> anyhow::Error {
@@ -226,9 +246,7 @@ pub fn run_experiment(args: &IdentificationExperimentArgs) -> Result<()> {
         units::to_hpa(rig.noise_p),
         rig.seed
     );
-    write_outputs(&args.out, &id, &c, &rec.train, Some(&rec.validation), &src, elapsed, &params)?;
-    print_summary(&id, &c, &args.out, elapsed);
-    verdict(&id, &args.out)
+    report_fit(&args.out, &id, &c, &rec.train, Some(&rec.validation), &src, elapsed, &params)
 }
 
 fn pct(c: &ModelConstants, m: f64) -> f64 {

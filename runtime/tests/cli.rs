@@ -223,3 +223,25 @@ fn run_rate_outside_100_to_10000_hz_is_refused_with_the_reason() {
         }
     }
 }
+
+/// `run --experiment identification` ends like `testlung identify` on its
+/// log: a fit that fails its checks (here: 2 s, far too short for the
+/// protocol) is an error naming the failed check, the attempt is in the
+/// report, and no params.toml is written (the whole protocol passes:
+/// `run_identification.rs`).
+#[test]
+fn a_failed_identification_run_is_an_error_without_params() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("id.csv");
+    let o = testlung()
+        .args(["run", "--backend", "sim", "--experiment", "identification", "--duration", "2", "--no-rt", "--no-plots", "--log"])
+        .arg(&log)
+        .output()
+        .expect("spawn");
+    let (out, err) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert_clean_failure(o.status.code().unwrap_or(-1), &err, &["the fit failed", "outside the physical range", "no params.toml was written"]);
+    assert!(out.contains("FAILED:") && out.contains("Levenberg"), "{out}");
+    let report = dir.path().join("id_report");
+    assert!(report.join("report.md").exists() && report.join("fit.json").exists());
+    assert!(!report.join("params.toml").exists());
+}

@@ -40,7 +40,9 @@ fn identification_runs_the_whole_protocol_and_fits_like_the_core_experiment() {
     let (r, cycles, path, params) = run_protocol(None, dir.path());
     assert_eq!(cycles, 49_750);
     assert_eq!(r.reason, run::supervisor::StopReason::Completed, "stopped after {} of {cycles} cycles: {}", r.cycles, r.reason_text);
-    let fit = run::identification_fit(&path, &params, r.armed_after as usize, testlung::identify::Hold::Zoh).unwrap();
+    let (fit, ..) = run::identification_fit(&path, &params, r.armed_after as usize, testlung::identify::Hold::Zoh).unwrap();
+    // the whole protocol gives a fit that passes the checks `testlung identify` applies
+    assert!(fit.assessment.ok(), "{:?}", fit.assessment.failures);
     let m = fit.fit.params;
 
     use testlung::identify::protocol::IdentificationExperiment;

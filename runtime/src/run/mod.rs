@@ -664,12 +664,23 @@ pub fn run(args: &RunArgs) -> Result<()> {
         bail!("safe stop: {} — PWM 0, enable off; the log {} is complete", report.reason_text, report.log.path.display());
     }
     if experiment == Experiment::Identification {
-        let id = identification_fit(&report.log.path, &params, report.armed_after as usize, hold)?;
+        let started = std::time::Instant::now();
+        let (id, train, val) = identification_fit(&report.log.path, &params, report.armed_after as usize, hold)?;
+        let elapsed = started.elapsed();
         let c = testlung::identify::model::ModelConstants::identification(&params.rig);
         out!("identification fit of the run (model (5); first half training, second half validation):");
-        outp!("{}", crate::identify::table_one(&id, &c));
+        let src = format!("the run log `{}` ({backend_name} backend)", report.log.path.display());
+        // as `testlung identify` on the log: params.toml only for a fit that passes its checks, else exit ≠ 0
+        crate::identify::report_fit(&report_dir(&report.log.path), &id, &c, &train, Some(&val), &src, elapsed, &params)?;
     }
     Ok(())
+}
+
+/// `<log stem>_report/`, where a run's metrics, plots and fit are written.
+fn report_dir(log: &Path) -> PathBuf {
+    let mut dir = log.with_extension("").into_os_string();
+    dir.push("_report");
+    PathBuf::from(dir)
 }
 
 /// The identification fit over a finished identification run's log (from
@@ -683,7 +694,7 @@ pub fn identification_fit(
     params: &Params,
     skip: usize,
     hold: testlung::identify::Hold,
-) -> Result<testlung::identify::Identification> {
+) -> Result<(testlung::identify::Identification, testlung::identify::Window, testlung::identify::Window)> {
     use testlung::identify::model::ModelConstants;
     use testlung::identify::{FitOptions, Recording, Window};
     let text = std::fs::read_to_string(log).with_context(|| format!("reading the log {}", log.display()))?;
@@ -711,8 +722,10 @@ pub fn identification_fit(
         offset: 0.0,
     };
     let opts = FitOptions { initial, hold, ..Default::default() };
-    testlung::identify::identify(&c, &rec, Some(&Window::new(t0, mid)), Some(&Window::new(mid, t1)), &opts)
-        .map_err(|e| anyhow!("identification fit of the run {}: {e}", log.display()))
+    let (train, val) = (Window::new(t0, mid), Window::new(mid, t1));
+    let id = testlung::identify::identify(&c, &rec, Some(&train), Some(&val), &opts)
+        .map_err(|e| anyhow!("identification fit of the run {}: {e}", log.display()))?;
+    Ok((id, train, val))
 }
 
 /// Metrics and `simulate`'s plots over a finished run log, from the end of
@@ -730,9 +743,7 @@ fn after_run_metrics(log: &Path, params: &Params, skip: usize) -> Result<()> {
     let metrics = testlung::metrics::compute(&trace, &testlung::experiment::metrics_setup(params));
     let result = testlung::experiment::RunResult { params: params.clone(), trace, metrics, events: Vec::new() };
     crate::simulate::print_metrics(&result.metrics);
-    let mut dir = log.with_extension("").into_os_string();
-    dir.push("_report");
-    let dir = PathBuf::from(dir);
+    let dir = report_dir(log);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let json = serde_json::to_string_pretty(&result.metrics.to_json())?;
     testlung::files::write_atomic(&dir.join("metrics.json"), json.as_bytes())?;
