@@ -219,6 +219,20 @@ pub struct RunSummary {
     pub asynchrony_counts: Option<[u64; 4]>,
 }
 
+/// Build what [`execute`] builds for `plan`, and drop it: the closed loop
+/// (the rig's volume check, the controller's synthesis, a scenario) and the
+/// ventilator.
+pub fn check(plan: &Plan) -> Result<()> {
+    match plan {
+        Plan::Lung(p) => ClosedLoop::from_params(p).map(|_| ())?,
+        Plan::Ventilated(p, v) => {
+            ClosedLoop::from_params(p)?;
+            testlung::ventilator::Ventilator::new(*v)?;
+        }
+    }
+    Ok(())
+}
+
 /// Run one checked plan, streaming (memory does not grow with the run);
 /// with `trace` its trace.csv is written there as the run goes.
 pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
@@ -323,6 +337,18 @@ fn csv_cell(s: &str) -> String {
 
 /// `summary.csv`: one row per run, the varied keys, then the metrics in
 /// edge units at full precision (empty where not computable), then the status.
+/// A row's status: `ok`; `rig limited` when the run completed but the rig
+/// could not follow the patient (time on an end stop, saturated, or with
+/// tracking lost: its numbers include the rig's limits, as `simulate`'s
+/// "rig CANNOT FOLLOW"); or the failure.
+fn status(r: &Result<RunSummary, String>) -> String {
+    match r {
+        Err(e) => e.clone(),
+        Ok(s) if s.stop_time > 0.0 || s.saturation_time > 0.0 || s.tracking_lost_time > 0.0 => "rig limited".into(),
+        Ok(_) => "ok".into(),
+    }
+}
+
 pub fn summary_csv(grid: &Grid, results: &[Result<RunSummary, String>]) -> String {
     let mut s = String::from("run");
     for k in &grid.varied {
@@ -341,7 +367,7 @@ pub fn summary_csv(grid: &Grid, results: &[Result<RunSummary, String>]) -> Strin
             let cell = r.as_ref().ok().and_then(f).map(|x| x.to_string()).unwrap_or_default();
             s += &format!(",{cell}");
         }
-        s += &format!(",{}\n", csv_cell(r.as_ref().err().map_or("ok", |e| e.as_str())));
+        s += &format!(",{}\n", csv_cell(&status(r)));
     }
     s
 }
@@ -371,7 +397,7 @@ pub fn summary_md(grid: &Grid, results: &[Result<RunSummary, String>]) -> String
                 None => s += " – |",
             }
         }
-        s += &format!(" {} |\n", r.as_ref().err().map_or("ok", |e| e.as_str()).replace('|', "/"));
+        s += &format!(" {} |\n", status(r).replace('|', "/"));
     }
     s
 }
@@ -397,6 +423,17 @@ pub fn run(a: &SweepArgs) -> Result<()> {
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs).build().context("starting the worker threads")?;
+    // ... and built (the rig's volume check, the controller, a scenario), in
+    // parallel, so that a run the loop would refuse stops the sweep before
+    // any has run
+    pool.install(|| {
+        plans.par_iter().enumerate().try_for_each(|(i, p)| {
+            check(p).map_err(|e| {
+                let what = grid.runs[i].sets.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ");
+                anyhow!("{name}: run {i} ({what}): {}", crate::error_line(&e))
+            })
+        })
+    })?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
     let bar = ProgressBar::new(plans.len() as u64);
     bar.set_style(

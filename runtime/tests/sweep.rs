@@ -111,4 +111,30 @@ fn a_bad_run_is_refused_before_any_run_starts() {
     let o = bin().args(["sweep", "--grid"]).arg(&grid).arg("--out").arg(&out).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("ventilator keys need ventilator.mode"), "{}", stderr(&o));
+    // a run the loop refuses when built (a patient the paper rig cannot hold):
+    // refused before the first run starts, as `simulate` refuses it
+    std::fs::write(&grid, "[grid]\npatient = [\"neonate_term\", \"normal_adult\"]\n").unwrap();
+    let o = bin().args(["sweep", "--grid"]).arg(&grid).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("run 1 (patient=normal_adult)") && e.contains("rig holds"), "{e}");
+    assert!(!out.join("summary.csv").exists(), "nothing runs when a run is refused");
+}
+
+/// A run that completes while the rig cannot follow (the adult patient on
+/// the paper rig with the volume check off: end stops) is `rig limited`,
+/// one that follows is `ok`.
+#[test]
+fn a_run_the_rig_cannot_follow_is_marked() {
+    let dir = tempfile::tempdir().unwrap();
+    let grid = dir.path().join("grid.toml");
+    std::fs::write(&grid, "[base]\n\"sim.duration\" = 8.0\n\"reference.volume_check\" = false\n[grid]\npatient = [\"paper\", \"normal_adult\"]\n").unwrap();
+    let out = dir.path().join("o");
+    let o = bin().args(["sweep", "--grid"]).arg(&grid).arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (head, rows) = csv_rows(&out.join("summary.csv"));
+    let st = head.iter().position(|h| h == "status").unwrap();
+    assert_eq!(rows[0][st], "ok", "{rows:?}");
+    assert!(cell(&head, &rows[1], "end_stop_time [s]") > 0.0, "{rows:?}");
+    assert_eq!(rows[1][st], "rig limited", "{rows:?}");
 }
