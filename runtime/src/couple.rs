@@ -146,7 +146,10 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     files.push(ev);
     let n_trig = events.iter().filter(|(_, e)| *e == Event::BreathStart { triggered: true }).count();
     let n_mand = events.iter().filter(|(_, e)| *e == Event::BreathStart { triggered: false }).count();
-    out!("ventilator: {} breaths ({n_trig} triggered, {n_mand} mandatory)", n_trig + n_mand);
+    out!(
+        "ventilator: {} breath starts ({n_trig} triggered, {n_mand} mandatory; the analysis below counts the breaths it made final, the last one still open at the end is not)",
+        n_trig + n_mand
+    );
     // the test lung's own metrics, with the rig's limits (end stops, saturation, tracking)
     simulate::print_metrics(&summary.metrics);
     outp!("{}", crate::breaths::table(&a.out.join("breaths.csv"), 20)?);

@@ -22,7 +22,7 @@ fn pcv_controlled_breaths_are_where_the_settings_put_them() {
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(stdout.contains("ventilator: 3 breaths (0 triggered, 3 mandatory)"), "{stdout}");
+    assert!(stdout.contains("ventilator: 3 breath starts (0 triggered, 3 mandatory;"), "{stdout}");
     let ev = std::fs::read_to_string(dir.path().join("ventilator_events.csv")).unwrap();
     let rows: Vec<&str> = ev.lines().skip(1).collect();
     assert_eq!(

@@ -121,13 +121,13 @@ pub struct RunArgs {
     /// Loop rate, Hz (default `[runtime].rate`, else 1000; allowed 100 … 10000).
     #[arg(long, allow_negative_numbers = true)]
     pub rate: Option<f64>,
-    /// Run length, s (default `[runtime].duration`, else `sim.duration`).
+    /// Run length, s, the arming ramp included (default `[runtime].duration`, else `sim.duration`).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Experiment (default: the configured reference source).
     #[arg(long, value_enum)]
     pub experiment: Option<Experiment>,
-    /// CSV log (written as FILE.partial, renamed when complete).
+    /// CSV log (written to a temporary FILE.<pid>-<ns>-<n>.partial beside it, renamed to FILE when complete).
     #[arg(long, default_value = "testlung-run.csv")]
     pub log: PathBuf,
     /// Do not ask for SCHED_FIFO (and do not warn about it).
