@@ -244,7 +244,9 @@ pub fn assess(fit: &FitReport, train: &WindowSim) -> Assessment {
         a.warnings.push(format!(
             "the 95 % intervals are unreliable: the residuals are not white (lag-1 autocorrelation ρ₁ = {:.3}, white \
              residuals would give |ρ₁| < {:.3}), so the nominal intervals are too narrow; the AR(1)-corrected standard \
-             errors are the more honest figures",
+             errors are wider but still assume the model is right, and correlated residuals usually mean it is not \
+             (friction, a hold, a sensor's dynamics): neither bounds that error — compare the estimates from other \
+             windows (e.g. --train and --validate swapped)",
             fit.residual_rho1, white
         ));
     }

@@ -26,7 +26,7 @@
 //! far too narrow; [`FitReport`] also gives the lag-1 autocorrelation ρ of the
 //! residuals and standard errors inflated by √((1+ρ)/(1−ρ)) (an AR(1)
 //! effective-sample-size correction), which are the more honest numbers for
-//! real data.
+//! real data — though they too ignore model error, which then dominates.
 //!
 //! **Plausibility** ([`checks`]): [`identify`] refuses data with a column
 //! outside its plausible range or an isolated outlier before fitting, and

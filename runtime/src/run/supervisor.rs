@@ -457,7 +457,8 @@ pub struct StopFlag {
 
 impl StopFlag {
     /// Install the handlers. The first signal sets the flag; a second one
-    /// zeroes the emergency files and exits with status 130 at once.
+    /// zeroes the emergency files, says so on stderr and exits with status
+    /// 130 at once.
     pub fn install() -> std::io::Result<Self> {
         let flag = Arc::new(AtomicBool::new(false));
         let mut ids = Vec::new();
@@ -484,6 +485,10 @@ impl StopFlag {
                                 libc::pwrite(fd, b"0\n".as_ptr().cast(), 2, 0);
                             }
                         }
+                        // say what happened (write(2) is async-signal-safe): no report follows
+                        const MSG: &[u8] = b"testlung: a second signal during the safe stop: outputs zeroed, exiting at once (130); \
+the log is the .partial file, without a stop row\n";
+                        libc::write(2, MSG.as_ptr().cast(), MSG.len());
                         libc::_exit(130);
                     }
                 })
