@@ -671,9 +671,29 @@ impl UdpBackend {
             }
             std::thread::sleep(Duration::from_millis(1));
         }
+        // what did arrive says why: frames the key did not authenticate, a
+        // protocol mismatch (CRC/size), or nothing at all
+        let st = &self.stats;
+        let why = if st.dropped_auth > 0 {
+            format!("; {} frame(s) arrived but failed authentication: the pre-shared keys differ (runtime.udp.key_file and the bridge's)", st.dropped_auth)
+        } else if st.dropped_crc + st.dropped_malformed > 0 {
+            format!(
+                "; {} frame(s) arrived but did not decode (bad CRC or size): a protocol mismatch (v1 `insecure` on one side only?)",
+                st.dropped_crc + st.dropped_malformed
+            )
+        } else {
+            "; nothing arrived: is the bridge running at that address, and with the same pre-shared key (a v2 bridge \
+             ignores a HELLO it cannot authenticate) and protocol version?"
+                .to_string()
+        };
         Err(BackendError::owned(
             ErrorKind::Timeout,
-            format!("no valid frame (protocol v{}) from the bridge {} within {} s", self.link.version(), self.cfg.bridge, self.cfg.handshake_timeout),
+            format!(
+                "no valid frame (protocol v{}) from the bridge {} within {} s{why}",
+                self.link.version(),
+                self.cfg.bridge,
+                self.cfg.handshake_timeout
+            ),
         ))
     }
 }
