@@ -187,28 +187,6 @@ fn verdict(id: &Identification, out: &Path) -> Result<()> {
     )
 }
 
-/// The outputs, the printed summary and the verdict of a fit — the one
-/// ending of `identify`, `experiment identification` and `run
-/// --experiment identification`: `params.toml` (only for a fit that passes
-/// its checks), report.md, fit.json and the plots in `out`; the estimates
-/// with their intervals, warnings and failures printed; a failed fit an
-/// error (exit ≠ 0).
-#[allow(clippy::too_many_arguments)]
-pub fn report_fit(
-    out: &Path,
-    id: &Identification,
-    c: &ModelConstants,
-    train: &Window,
-    val: Option<&Window>,
-    src: &str,
-    elapsed: std::time::Duration,
-    params: &Params,
-) -> Result<()> {
-    write_outputs(out, id, c, train, val, src, elapsed, params)?;
-    print_summary(id, c, out, elapsed);
-    verdict(id, out)
-}
-
 fn fit_error(data: &Path, e: IdentifyError) -> anyhow::Error {
     anyhow!("{}: {e}", data.display())
 }
@@ -334,8 +312,14 @@ pub fn params_toml(id: &Identification, src: &str) -> String {
     s
 }
 
+/// The outputs, the printed summary and the verdict of a fit — the one
+/// ending of `identify`, `experiment identification` and `run
+/// --experiment identification`: `params.toml` (only for a fit that passes
+/// its checks), report.md, fit.json and the plots in `out`; the estimates
+/// with their intervals, warnings and failures printed; a failed fit an
+/// error (exit ≠ 0).
 #[allow(clippy::too_many_arguments)]
-fn write_outputs(
+pub fn report_fit(
     out: &Path,
     id: &Identification,
     c: &ModelConstants,
@@ -388,7 +372,8 @@ fn write_outputs(
     if let Some(v) = &id.validation {
         plot(out, "fig8_validation", "Fig. 8 — measured vs simulated height during validation", "h / mm", &v.t, &height_series(v))?;
     }
-    Ok(())
+    print_summary(id, c, out, elapsed);
+    verdict(id, out)
 }
 
 fn height_series(w: &WindowSim) -> Vec<Series> {
