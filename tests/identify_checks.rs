@@ -74,6 +74,10 @@ fn a_good_fit_stands_and_flags_correlated_residuals() {
     let all = a.failures.join("\n");
     assert!(all.contains("mass = 2e-8 kg is outside the physical range 0.01 … 100 kg (of plant.mass)"), "{all}");
     assert!(all.contains("stiffness = -5 N/m is outside the physical range 0 … 100000 N/m (of plant.stiffness)"), "{all}");
+    // an estimate is printed to six significant digits, not in its 17-digit round-trip form
+    bad.estimates[0].value = 8.36828629228867e-8;
+    let a = assess(&bad, &id.train);
+    assert!(a.failures.iter().any(|f| f.contains("mass = 8.36829e-8 kg is outside")), "{:?}", a.failures);
     assert!(!all.contains("params.toml"), "{all}");
     // the range is closed: estimates exactly on its bounds (mass 100 kg,
     // stiffness 0 N/m, the documented range of the keys) are inside

@@ -201,7 +201,8 @@ pub fn assess(fit: &FitReport, train: &WindowSim) -> Assessment {
                 a.failures.push(format!(
                     "the estimate {} = {} {unit} is outside the physical range {} … {} {unit} (of {key})",
                     e.name,
-                    fmt_edge(e.value),
+                    // six significant digits: an estimate, not a value to load back
+                    crate::units::fmt_sig(e.value, 6),
                     fmt_edge(lo),
                     fmt_edge(hi)
                 ));
