@@ -48,6 +48,12 @@ pub const REFUSED: &str = "REFUSED";
 /// the scenario was not played as written; `simulate` exits non-zero.
 pub const NOT_REACHED: &str = "NOT REACHED";
 
+/// How a log entry (time s, text) of [`Player::log`] / [`Player::outcome`]
+/// is shown: by `simulate`, `simulate --ventilator` and the FMU's log.
+pub fn entry_text(t: f64, what: &str) -> String {
+    format!("scenario at {} s: {what}", crate::units::fmt_edge(t))
+}
+
 /// When an event fires.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum When {

@@ -154,9 +154,7 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     simulate::print_metrics(&summary.metrics);
     outp!("{}", crate::breaths::table(&a.out.join("breaths.csv"), 20)?);
     outp!("{}", analyze::table(&written.breaths));
-    for (t, what) in &summary.events {
-        out!("scenario at {} s: {what}", testlung::units::fmt_edge(*t));
-    }
+    simulate::print_events(&summary.events);
     for f in files {
         out!("wrote {}", f.display());
     }

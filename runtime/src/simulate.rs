@@ -402,6 +402,13 @@ fn print_written(run: &Streamed) {
     }
 }
 
+/// The scenario's log, one line per entry.
+pub(crate) fn print_events(events: &[(f64, String)]) {
+    for (t, what) in events {
+        out!("{}", testlung::scenario::entry_text(*t, what));
+    }
+}
+
 /// A non-zero exit when the running loop refused a scenario event
 /// ([`testlung::scenario::REFUSED`]): the run went on without it, so it is
 /// not the run the user asked for (the outputs are written first).
@@ -432,9 +439,7 @@ pub fn simulate(a: &CommonArgs) -> Result<()> {
     let r = &run.summary;
     out!("simulate: {} s, {}", units::fmt_edge(p.sim.duration), controller_note(&p, a.controller_file.as_deref()));
     print_metrics(&r.metrics);
-    for (t, what) in &r.events {
-        out!("scenario at {} s: {what}", units::fmt_edge(*t));
-    }
+    print_events(&r.events);
     print_written(&run);
     refused_events(&r.events)
 }

@@ -72,6 +72,11 @@ impl BreathOutputs {
 /// with it — a handful, not dozens).
 pub const RECENT: usize = 64;
 
+/// An empty ring of [`RECENT`] outputs (also for a state written before it existed).
+fn ring() -> Vec<BreathOutputs> {
+    vec![BreathOutputs::default(); RECENT]
+}
+
 /// The analyzer and the outputs between breaths.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BreathMonitor {
@@ -83,7 +88,7 @@ pub struct BreathMonitor {
     /// outputs stay as they were from then on.
     stopped: bool,
     /// The last [`RECENT`] final breaths' outputs, breath n at (n − 1) mod RECENT.
-    #[serde(default)]
+    #[serde(default = "ring")]
     recent: Vec<BreathOutputs>,
     /// The breath the loop's samples show ([`Self::shown`], [`Self::show_next`]).
     #[serde(default)]
@@ -99,18 +104,14 @@ impl BreathMonitor {
             asynchronous: 0,
             ineffective: 0,
             stopped: false,
-            recent: vec![BreathOutputs::default(); RECENT],
+            recent: ring(),
             shown: 0,
         })
     }
 
     /// Keep `o` (the outputs after a final breath) for [`Self::get`].
     #[inline]
-    fn keep(recent: &mut Vec<BreathOutputs>, o: BreathOutputs) {
-        if recent.len() != RECENT {
-            // a monitor restored from a state written before the ring existed
-            *recent = vec![BreathOutputs::default(); RECENT];
-        }
+    fn keep(recent: &mut [BreathOutputs], o: BreathOutputs) {
         recent[((o.count - 1) % RECENT as u64) as usize] = o;
     }
 

@@ -447,7 +447,7 @@ impl TestLung {
         let Some(log) = self.lp.as_ref().and_then(|l| l.control().scenario()).map(|s| &s.log) else { return false };
         let mut warned = false;
         for (t, what) in log.iter().skip(self.scenario_seen) {
-            let msg = format!("scenario at {} s: {what}", units::fmt_edge(*t));
+            let msg = testlung::scenario::entry_text(*t, what);
             if what.starts_with(testlung::scenario::REFUSED) {
                 env.warning(msg);
                 warned = true;
