@@ -116,7 +116,10 @@ def run(binary, mode, extra, duration):
         cmd = [binary, "simulate", "--ventilator", mode, "--duration", str(duration), "--out", str(out),
                "--set", "reference.volume_check=false"] + extra
         r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
+        # exit 2 with only the rig's limits named is a completed run (the
+        # default patient overflows the paper rig: what this study measures)
+        rig_only = r.returncode == 2 and "could not follow its reference" in r.stderr and "not played as written" not in r.stderr
+        if r.returncode != 0 and not rig_only:
             sys.exit(f"{' '.join(cmd)}: {r.stderr}")
         s = json.loads((out / "summary.json").read_text())
         m = json.loads((out / "metrics.json").read_text())

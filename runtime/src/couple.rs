@@ -158,5 +158,5 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     for f in files {
         out!("wrote {}", f.display());
     }
-    simulate::refused_events(&summary.events)
+    simulate::outcome(&summary.events, &summary.metrics.rig)
 }

@@ -318,11 +318,7 @@ pub fn metrics_text(m: &Metrics) -> String {
     if g.clean() {
         let _ = writeln!(s, "rig                  followed the reference throughout (no end stop, no saturation, tracking ok)");
     } else {
-        let _ = writeln!(
-            s,
-            "rig CANNOT FOLLOW    end stop {} times ({:.3} s), duty saturated {} times ({:.3} s), tracking lost {} times ({:.3} s)",
-            g.stop_episodes, g.stop_time, g.saturation_episodes, g.saturation_time, g.tracking_lost_episodes, g.tracking_lost_time
-        );
+        let _ = writeln!(s, "rig CANNOT FOLLOW    {}", rig_limits_text(g));
     }
     s
 }
@@ -409,23 +405,45 @@ pub(crate) fn print_events(events: &[(f64, String)]) {
     }
 }
 
-/// A non-zero exit when the running loop refused a scenario event
-/// ([`testlung::scenario::REFUSED`]): the run went on without it, so it is
-/// not the run the user asked for (the outputs are written first).
-pub(crate) fn refused_events(events: &[(f64, String)]) -> Result<()> {
+/// How the run ended against what the user asked for: an error (exit 2,
+/// after the outputs are written) when the running loop refused a scenario
+/// event or the run ended before one ([`testlung::scenario::REFUSED`],
+/// [`testlung::scenario::NOT_REACHED`]: not the scenario as written), or
+/// when the simulated test lung could not follow its reference (end stop,
+/// duty saturation, tracking lost: the delivered flow is then not the
+/// patient's, [`metrics::RigEvents`]). Each cause is named.
+pub(crate) fn outcome(events: &[(f64, String)], rig: &metrics::RigEvents) -> Result<()> {
     let refused: Vec<String> = events
         .iter()
         .filter(|(_, w)| w.starts_with(testlung::scenario::REFUSED) || w.starts_with(testlung::scenario::NOT_REACHED))
         .map(|(t, w)| format!("at {} s: {w}", units::fmt_edge(*t)))
         .collect();
+    let mut failed = Vec::new();
     if !refused.is_empty() {
-        bail!(
-            "the scenario was not played as written (outputs written): {} event(s) refused or not reached: {}",
+        failed.push(format!(
+            "the scenario was not played as written: {} event(s) refused or not reached: {}",
             refused.len(),
             refused.join("; ")
-        );
+        ));
+    }
+    if !rig.clean() {
+        failed.push(format!(
+            "the test lung could not follow its reference (its flow is not the patient's there): {}",
+            rig_limits_text(rig)
+        ));
+    }
+    if !failed.is_empty() {
+        bail!("{} (outputs written)", failed.join("; and "));
     }
     Ok(())
+}
+
+/// The rig's limits of a run, as printed after "rig CANNOT FOLLOW".
+fn rig_limits_text(g: &metrics::RigEvents) -> String {
+    format!(
+        "end stop {} times ({:.3} s), duty saturated {} times ({:.3} s), tracking lost {} times ({:.3} s)",
+        g.stop_episodes, g.stop_time, g.saturation_episodes, g.saturation_time, g.tracking_lost_episodes, g.tracking_lost_time
+    )
 }
 
 /// `testlung simulate`.
@@ -441,7 +459,7 @@ pub fn simulate(a: &CommonArgs) -> Result<()> {
     print_metrics(&r.metrics);
     print_events(&r.events);
     print_written(&run);
-    refused_events(&r.events)
+    outcome(&r.events, &r.metrics.rig)
 }
 
 /// `testlung experiment replay` options.
@@ -556,23 +574,49 @@ pub fn experiment(exp: Experiment, a: &CommonArgs, replay: Option<&ReplayArgs>) 
     write_atomic(&rp, report.as_bytes()).with_context(|| format!("writing {}", rp.display()))?;
     run.files.push(rp);
     print_written(&run);
-    refused_events(&run.summary.events)
+    outcome(&run.summary.events, &run.summary.metrics.rig)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Fired events pass; a refused one is an error naming its time and reason.
+    /// Fired events on a rig that followed pass; a refused one is an error
+    /// naming its time and reason.
     #[test]
     fn a_refused_scenario_event_fails_the_run() {
+        let clean = metrics::RigEvents::default();
         let fired = vec![(0.5, "effort.amplitude = 5".to_string())];
-        assert!(refused_events(&fired).is_ok());
+        assert!(outcome(&fired, &clean).is_ok());
         let mut both = fired;
         both.push((0.7, format!("{}: the patient's structure cannot change", testlung::scenario::REFUSED)));
-        let e = refused_events(&both).unwrap_err().to_string();
+        let e = outcome(&both, &clean).unwrap_err().to_string();
         assert!(e.contains("1 event(s) refused or not reached") && e.contains("at 0.7 s: REFUSED: the patient's structure"), "{e}");
+        assert!(e.ends_with("(outputs written)") && !e.contains("could not follow"), "{e}");
         let late = vec![(20.0, format!("{}: event 1 (t = 50 s) was due after the run ended at 20 s", testlung::scenario::NOT_REACHED))];
-        assert!(refused_events(&late).unwrap_err().to_string().contains("NOT REACHED: event 1"));
+        assert!(outcome(&late, &clean).unwrap_err().to_string().contains("NOT REACHED: event 1"));
+    }
+
+    /// Any episode of each of the rig's limits fails the run, naming it
+    /// with its count and time; both causes are named when both occur.
+    #[test]
+    fn a_rig_that_could_not_follow_fails_the_run() {
+        let one = |f: fn(&mut metrics::RigEvents)| {
+            let mut g = metrics::RigEvents::default();
+            f(&mut g);
+            g
+        };
+        let cases = [
+            (one(|g| (g.stop_episodes, g.stop_time) = (2, 0.25)), "end stop 2 times (0.250 s)"),
+            (one(|g| (g.saturation_episodes, g.saturation_time) = (1, 0.002)), "duty saturated 1 times (0.002 s)"),
+            (one(|g| (g.tracking_lost_episodes, g.tracking_lost_time) = (3, 1.5)), "tracking lost 3 times (1.500 s)"),
+        ];
+        for (g, said) in cases {
+            let e = outcome(&[], &g).unwrap_err().to_string();
+            assert!(e.contains("could not follow its reference") && e.contains(said), "{e}");
+        }
+        let refused = vec![(1.0, format!("{}: x", testlung::scenario::REFUSED))];
+        let e = outcome(&refused, &one(|g| (g.stop_episodes, g.stop_time) = (1, 0.001))).unwrap_err().to_string();
+        assert!(e.contains("REFUSED: x") && e.contains("could not follow"), "{e}");
     }
 }

@@ -448,8 +448,10 @@ fn toml_text(v: &Variable, x: f64) -> String {
     }
 }
 
-/// `testlung simulate` of 1 s with `key = value`: exit 0, or exit 2 with the
-/// key named in the message; never a panic (101) or an abort (134).
+/// `testlung simulate` of 1 s with `key = value`: exit 0, exit 2 with the
+/// key named in the message, or exit 2 after a complete run whose rig could
+/// not follow (an extreme rig or patient: the run ran and says so); never a
+/// panic (101) or an abort (134).
 fn simulate_with(v: &Variable, value: &str) -> Result<(), String> {
     let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
     let mut c = testlung();
@@ -465,6 +467,7 @@ fn simulate_with(v: &Variable, value: &str) -> Result<(), String> {
     match o.status.code() {
         Some(0) => Ok(()),
         Some(2) if err.contains(v.name) && !err.contains("panicked") => Ok(()),
+        Some(2) if err.contains("could not follow its reference") && err.contains("(outputs written)") && !err.contains("panicked") => Ok(()),
         code => Err(format!("{} = {value}: exit {code:?}: {err}", v.name)),
     }
 }

@@ -82,7 +82,12 @@ fn each_row_equals_the_run_made_alone_on_one_or_two_threads() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", stderr(&o));
+    // PSV on the paper's lung reaches the rig's end stops: alone, that run
+    // completes and exits 2 naming the limits; in the sweep its row says so
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("could not follow its reference") && stderr(&o).contains("(outputs written)"), "{}", stderr(&o));
+    let st = h.iter().position(|c| c == "status").unwrap();
+    assert_eq!(rows[4][st], "rig limited");
     let m = json(&out.join("metrics.json"));
     same(cell(&h, &rows[4], "flow_rmse [L/s]"), m["flow_rmse_lps"].as_f64().unwrap(), "ventilated flow RMSE");
     let s = json(&out.join("summary.json"));

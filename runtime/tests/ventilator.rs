@@ -21,7 +21,12 @@ fn pcv_controlled_breaths_are_where_the_settings_put_them() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // a pressure step with no rise time asks the paper's lung (R 1 hPa·s/L)
+    // for ≈ 8 L/s at each breath start: the rig saturates there for a few
+    // ms, so the run completes, writes everything and exits 2 saying so
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("could not follow its reference") && stderr.contains("duty saturated 3 times"), "{stderr}");
     assert!(stdout.contains("ventilator: 3 breath starts (0 triggered, 3 mandatory;"), "{stdout}");
     let ev = std::fs::read_to_string(dir.path().join("ventilator_events.csv")).unwrap();
     let rows: Vec<&str> = ev.lines().skip(1).collect();

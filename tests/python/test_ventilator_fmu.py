@@ -94,7 +94,11 @@ def test_in_process_ventilator_agrees_with_the_two_fmu_run(tmp_path):
     r = subprocess.run([str(cli_path()), "simulate", "--ventilator", "psv", "--duration", "20", "--out", str(tmp_path),
                         "--set", "reference.volume_check=false"],
                        capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
+    # the default patient under support overflows the paper's rig (the volume
+    # check is off to compare the coupling anyway): the run completes, writes
+    # its outputs and exits 2 naming the rig's limits
+    assert r.returncode == 2 and "the test lung could not follow its reference" in r.stderr, r.stderr
+    assert "(outputs written)" in r.stderr and "end stop" in r.stdout, r.stderr
     tr = read_trace(tmp_path / "trace.csv")
     t, p, q, vol, p_mus = (np.array(c) for c in zip(*rows))
     assert len(tr["t"]) == len(t)
