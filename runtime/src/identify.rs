@@ -204,8 +204,9 @@ pub fn run_experiment(args: &IdentificationExperimentArgs) -> Result<()> {
     let rec = exp.run().map_err(|e| anyhow!("identification experiment: {e}"))?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let csv_path = args.out.join("identification.csv");
-    let f = std::fs::File::create(&csv_path).with_context(|| format!("cannot write {}", csv_path.display()))?;
-    rec.data.write_csv(std::io::BufWriter::new(f)).map_err(|e| anyhow!("{}: {e}", csv_path.display()))?;
+    let mut f = testlung::files::AtomicFile::create(&csv_path).with_context(|| format!("cannot write {}", csv_path.display()))?;
+    rec.data.write_csv(&mut f).map_err(|e| anyhow!("{}: {e}", csv_path.display()))?;
+    f.commit().with_context(|| format!("cannot write {}", csv_path.display()))?;
     let c = ModelConstants::identification(&rig);
     // the virtual rig holds its pressure input over each step
     let opts = FitOptions { free, initial: initial_from(&params), hold: Hold::Zoh, ..Default::default() };
@@ -332,7 +333,7 @@ pub fn report_fit(
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let write = |name: &str, text: &str| -> Result<()> {
         let p = out.join(name);
-        std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))
+        testlung::files::write_atomic(&p, text.as_bytes()).with_context(|| format!("cannot write {}", p.display()))
     };
     if id.assessment.ok() {
         let toml_text = params_toml(id, src);

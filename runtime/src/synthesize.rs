@@ -89,8 +89,8 @@ pub fn run(args: &SynthesizeArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let toml = controller_toml(&s, &params.plant, &params.control)?;
     let file = args.out.join("controller.toml");
-    std::fs::write(&file, toml).with_context(|| format!("writing {}", file.display()))?;
-    std::fs::write(args.out.join("report.txt"), &text).with_context(|| "writing report.txt")?;
+    testlung::files::write_atomic(&file, toml.as_bytes()).with_context(|| format!("writing {}", file.display()))?;
+    testlung::files::write_atomic(&args.out.join("report.txt"), text.as_bytes()).with_context(|| "writing report.txt")?;
     eprintln!("wrote {}", file.display());
     if !args.no_plot {
         let svg = args.out.join("bode.svg");
