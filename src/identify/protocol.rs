@@ -99,13 +99,22 @@ impl VentilatorProfile {
         let tau = tb - i as f64 * self.period;
         let amp = p_i - self.peep;
         if tau < self.t_insp {
-            let frac = if self.rise_time > 0.0 { (tau / self.rise_time).min(1.0) } else { 1.0 };
-            self.peep + amp * frac
+            self.peep + amp * ramp(tau, self.rise_time)
         } else {
-            let te = tau - self.t_insp;
-            let frac = if self.fall_time > 0.0 { (te / self.fall_time).min(1.0) } else { 1.0 };
-            p_i - amp * frac
+            p_i - amp * ramp(tau - self.t_insp, self.fall_time)
         }
+    }
+}
+
+/// The fraction done of a linear ramp of `duration` s, `x` s after its
+/// start: x/duration, at most 1. A zero duration is a step: 1 from the
+/// start on, also at x = 0 and at the rounding-negative x (−1 ulp) that
+/// `t − i·period` gives just before some breath starts.
+fn ramp(x: f64, duration: f64) -> f64 {
+    if duration > 0.0 {
+        (x / duration).min(1.0)
+    } else {
+        1.0
     }
 }
 
@@ -203,6 +212,32 @@ mod tests {
         assert_eq!(p.pressure(1000.0), units::hpa(6.0));
         // rise halfway
         assert!((p.pressure(1.0 + 0.075) - units::hpa(8.0)).abs() < 1e-9);
+    }
+
+    /// The profile is a pressure between PEEP and its inspiratory levels at
+    /// every instant, with zero rise and fall times (steps) too, also one
+    /// ulp either side of each breath start, where `t − i·period` can come
+    /// out at −1 ulp (here at 7/min: period 60/7 s, e.g. breath 3).
+    #[test]
+    fn a_step_profile_stays_between_peep_and_its_levels_at_every_breath_start() {
+        let levels = [10.0, 14.0, 18.0, 22.0, 20.0, 16.0, 12.0];
+        for lead_in in [0.0, 1.0] {
+            let p = VentilatorProfile { period: 60.0 / 7.0, t_insp: 2.0, rise_time: 0.0, fall_time: 0.0, ..VentilatorProfile::with_levels_hpa(&levels, lead_in) };
+            p.validate().unwrap();
+            let (lo, hi) = (units::hpa(6.0), units::hpa(22.0));
+            let mut negative_tau = 0;
+            for n in 1..levels.len() {
+                let x = lead_in + n as f64 * p.period;
+                for t in [x.next_down(), x, x.next_up()] {
+                    let tb = t - lead_in;
+                    negative_tau += (tb - (tb / p.period).floor() * p.period < 0.0) as u32;
+                    let v = p.pressure(t);
+                    assert!((lo..=hi).contains(&v), "t = {t:?}: {v} Pa outside PEEP … the highest level");
+                }
+            }
+            // the case this test is for occurs
+            assert!(negative_tau > 0, "no breath start with t − i·period < 0 at lead-in {lead_in}");
+        }
     }
 
     #[test]
