@@ -119,6 +119,45 @@ fn friction_in_the_rig_fits_and_the_friction_flag_lowers_validation_error() {
     assert!(lin.fit.residual_rho1 > 0.5);
 }
 
+/// The window-to-window check: with unmodelled friction (the linear model
+/// on a 2 N rig) the validation window's own fit moves the estimates by
+/// far more than the nominal intervals, and the report says so with the
+/// differences; the numbers are those of a separate fit on that window
+/// (an independent call with the validation window as training). With the
+/// model exact and white noise the two windows agree within the intervals
+/// and nothing is said.
+#[test]
+fn the_validation_windows_own_fit_measures_the_model_error() {
+    let mut rig = ideal_rig(truth());
+    rig.friction = 2.0;
+    rig.noise_h = 0.02e-3;
+    let rec = IdentificationExperiment { rig, ..Default::default() }.run().unwrap();
+    let c = ModelConstants::identification(&rig);
+    let id = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &FitOptions::default()).unwrap();
+    let v = id.validation_fit.as_ref().expect("a validation window").as_ref().expect("the validation window fits");
+    let alone = identify(&c, &rec.data, Some(&rec.validation), None, &FitOptions { initial: id.fit.params, ..Default::default() }).unwrap();
+    assert!(alone.validation_fit.is_none());
+    for (a, b) in v.estimates.iter().zip(&alone.fit.estimates) {
+        assert!(rel(a.value, b.value) < 1e-9, "{}: {} vs alone {}", a.name, a.value, b.value);
+    }
+    let moved = id.fit.estimates.iter().zip(&v.estimates).any(|(t, w)| (w.value - t.value).abs() > 3.0 * t.std_error.hypot(w.std_error));
+    assert!(moved, "friction should move the estimates between windows beyond the nominal intervals");
+    let w = id.assessment.warnings.iter().find(|w| w.starts_with("the validation window alone gives")).expect("the spread warning");
+    assert!(w.contains(&format!("damping {}", &format!("{:.4}", v.params.damping)[..3])), "{w}");
+    assert!(w.contains("take the differences between the windows as the uncertainty"), "{w}");
+    // exact model, white noise: the windows agree, no warning (seeds 1 … 8)
+    for seed in 1..=8 {
+        let mut clean = ideal_rig(truth());
+        clean.noise_h = 0.1e-3;
+        clean.seed = seed;
+        let rec = IdentificationExperiment { rig: clean, ..Default::default() }.run().unwrap();
+        let c = ModelConstants::identification(&clean);
+        let id = identify(&c, &rec.data, Some(&rec.train), Some(&rec.validation), &FitOptions { initial: far_guess(), ..Default::default() }).unwrap();
+        assert!(matches!(id.validation_fit, Some(Ok(_))));
+        assert!(!id.assessment.warnings.iter().any(|w| w.contains("validation window alone")), "seed {seed}: {:?}", id.assessment.warnings);
+    }
+}
+
 #[test]
 fn offset_flag_fits_an_offset_force() {
     let rig = ideal_rig(truth());

@@ -424,6 +424,12 @@ fn fit_json(id: &Identification, c: &ModelConstants, elapsed: std::time::Duratio
         "pressure_hold": f.hold.name(),
         "training": stats(&id.train.stats),
         "validation": id.validation.as_ref().map(|v| stats(&v.stats)),
+        // the same fit on the validation window alone (the window-to-window spread)
+        "validation_window_fit": match &id.validation_fit {
+            Some(Ok(v)) => serde_json::json!(v.estimates.iter().map(|e| (e.name, e.value)).collect::<std::collections::BTreeMap<_, _>>()),
+            Some(Err(e)) => serde_json::json!({ "error": e }),
+            None => serde_json::Value::Null,
+        },
     })
 }
 
@@ -489,16 +495,31 @@ fn report_md(
         100.0 * a.r_squared
     );
     let _ = writeln!(s, "## Estimates\n");
-    let _ = writeln!(s, "| Parameter | Estimate | SE (white residuals) | 95 % interval | SE (AR(1)-corrected) | Paper | Initial guess |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    let val_fit = match &id.validation_fit {
+        Some(Ok(v)) => Some(v),
+        _ => None,
+    };
+    let _ = writeln!(
+        s,
+        "| Parameter | Estimate | SE (white residuals) | 95 % interval | SE (AR(1)-corrected) | Validation window alone | Paper | Initial guess |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for (i, e) in f.estimates.iter().enumerate() {
         let paper = PAPER_ESTIMATES.get(i).map(|v| format!("{v}")).unwrap_or_else(|| "—".into());
         let init = f.free.to_vec(&f.initial).get(i).copied().unwrap_or(f64::NAN);
+        let alone = match val_fit.and_then(|v| v.estimates.get(i)) {
+            Some(v) if e.value != 0.0 => format!("{:.5} ({:+.2} %)", v.value, 100.0 * (v.value - e.value) / e.value.abs()),
+            Some(v) => format!("{:.5}", v.value),
+            None => "—".into(),
+        };
         let _ = writeln!(
             s,
-            "| {} ({}) | {:.5} | {:.3e} | {:.5} … {:.5} | {:.3e} | {} | {} |",
-            e.name, e.unit, e.value, e.std_error, e.ci95.0, e.ci95.1, e.std_error_ar1, paper, init
+            "| {} ({}) | {:.5} | {:.3e} | {:.5} … {:.5} | {:.3e} | {} | {} | {} |",
+            e.name, e.unit, e.value, e.std_error, e.ci95.0, e.ci95.1, e.std_error_ar1, alone, paper, init
         );
+    }
+    if let Some(Err(e)) = &id.validation_fit {
+        let _ = writeln!(s, "\nThe validation window alone could not be fitted: {e}.");
     }
     let _ = writeln!(
         s,

@@ -254,6 +254,61 @@ pub fn assess(fit: &FitReport, train: &WindowSim) -> Assessment {
     a
 }
 
+/// How many combined standard errors two windows' estimates may differ by
+/// before [`window_spread`] speaks: 3 (for independent white-noise
+/// estimates a false alarm in 0.27 % of the parameters).
+pub const WINDOW_SPREAD_SIGMAS: f64 = 3.0;
+
+/// The window-to-window spread of the estimates: a warning when the fit on
+/// the validation window alone (`val`, started from the training estimate)
+/// differs from the training fit in m, d or k by more than
+/// [`WINDOW_SPREAD_SIGMAS`] combined standard errors of white residuals,
+/// √(SE₁² + SE₂²) (two independent estimates of the same value), or that it
+/// could not be made. The intervals then understate the uncertainty; the
+/// differences, listed for every free parameter with whether they also
+/// exceed the AR(1)-corrected standard errors combined the same way, are
+/// the data's own measure of it. `None`: the windows agree.
+pub fn window_spread(train: &FitReport, val: &Result<FitReport, String>) -> Option<String> {
+    let v = match val {
+        Ok(v) => v,
+        Err(e) => {
+            return Some(format!(
+                "the validation window alone could not be fitted ({e}), so there is no window-to-window check of the \
+                 estimates' uncertainty"
+            ))
+        }
+    };
+    let k = WINDOW_SPREAD_SIGMAS;
+    let mut beyond_white = false;
+    let mut beyond_ar1 = Vec::new();
+    let mut parts = Vec::new();
+    for (a, b) in train.estimates.iter().zip(&v.estimates) {
+        let d = b.value - a.value;
+        if matches!(a.name, "mass" | "damping" | "stiffness") {
+            beyond_white |= !(d.abs() <= k * a.std_error.hypot(b.std_error));
+        }
+        if !(d.abs() <= k * a.std_error_ar1.hypot(b.std_error_ar1)) {
+            beyond_ar1.push(a.name);
+        }
+        let rel = if a.value != 0.0 { format!(" ({:+.2} %)", 100.0 * d / a.value.abs()) } else { String::new() };
+        parts.push(format!("{} {} {}{rel}", a.name, sig4(b.value), a.unit));
+    }
+    if !beyond_white {
+        return None;
+    }
+    Some(format!(
+        "the validation window alone gives {} against the training estimate: more than {k} combined standard errors \
+         of white residuals allow{}, so the intervals understate the uncertainty (model error: friction, a hold, the \
+         sensors); take the differences between the windows as the uncertainty of the estimate",
+        parts.join(", "),
+        if beyond_ar1.is_empty() {
+            String::from(" (within the AR(1)-corrected ones)")
+        } else {
+            format!(", and for {} also more than the AR(1)-corrected ones", beyond_ar1.join(", "))
+        }
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

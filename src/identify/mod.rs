@@ -595,6 +595,13 @@ pub struct Identification {
     /// Whether the data support the fit ([`checks::assess`]): failures make
     /// the estimate unusable, warnings qualify its intervals.
     pub assessment: checks::Assessment,
+    /// The same fit on the validation window alone, started from the
+    /// training estimate (`Err`: why it could not be made; `None`: no
+    /// validation window). The difference between the two windows'
+    /// estimates is what the data say about the estimate's uncertainty
+    /// when the model is not exact, which the intervals do not bound
+    /// ([`checks::window_spread`]). Not used for the estimate itself.
+    pub validation_fit: Option<Result<FitReport, String>>,
 }
 
 /// Fit on `train_w` of `rec` and validate on `val_w` (if given).
@@ -618,7 +625,14 @@ pub fn identify(
     }
     let fit = fit(c, &train, opts)?;
     let train_sim = train.evaluate(c, &fit.params);
+    let mut assessment = checks::assess(&fit, &train_sim);
+    let validation_fit = val.as_ref().map(|v| {
+        let again = FitOptions { initial: fit.params, ..opts.clone() };
+        self::fit(c, v, &again).map_err(|e| e.to_string())
+    });
+    if let Some(w) = validation_fit.as_ref().and_then(|v| checks::window_spread(&fit, v)) {
+        assessment.warnings.push(w);
+    }
     let validation = val.map(|v| v.evaluate(c, &fit.params));
-    let assessment = checks::assess(&fit, &train_sim);
-    Ok(Identification { fit, train: train_sim, validation, assessment })
+    Ok(Identification { fit, train: train_sim, validation, assessment, validation_fit })
 }
