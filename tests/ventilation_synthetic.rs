@@ -392,3 +392,150 @@ fn the_loop_path_equals_the_sample_path() {
         assert!(breaths >= 8, "the scenario's breaths were analysed: {breaths}");
     }
 }
+
+/// An RC lung with muscles, integrated finely (RK4, 100 sub-steps per
+/// sample): q = (p_aw − V/C − p_mus)/R (the lung's recoil V/C above a
+/// relaxation pressure of 0; p_alv = V/C + p_mus), sampled at `dt` from 0
+/// to `t_end`, starting from V = C·p_aw(0) (at rest).
+fn rc_lung(r: f64, c: f64, p_aw: impl Fn(f64) -> f64, p_mus: impl Fn(f64) -> f64, t_end: f64, dt: f64) -> Vec<VentSample> {
+    let f = |t: f64, v: f64| (p_aw(t) - v / c - p_mus(t)) / r;
+    let n = (t_end / dt).round() as usize;
+    let h = dt / 100.0;
+    let mut v = c * p_aw(0.0);
+    let mut out = Vec::with_capacity(n + 1);
+    for k in 0..=n {
+        let t = k as f64 * dt;
+        let q = f(t, v);
+        out.push(VentSample { t, p_aw: p_aw(t), flow: q, volume: Some(v), p_mus: Some(p_mus(t)), p_alv: Some(v / c + p_mus(t)) });
+        for j in 0..100 {
+            let s = t + j as f64 * h;
+            let k1 = f(s, v);
+            let k2 = f(s + h / 2.0, v + h / 2.0 * k1);
+            let k3 = f(s + h / 2.0, v + h / 2.0 * k2);
+            let k4 = f(s + h, v + h * k3);
+            v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+    }
+    out
+}
+
+/// Intrinsic PEEP (docs § Metrics of a triggered breath) is the elastic
+/// recoil above the airway pressure at the end-expiratory sample PEEP is
+/// taken from: V/C − PEEP there. Pressure control with a 100 ms ramp and an
+/// expiration too short to empty the lung (τ = 0.6 s, T_e 1.2 s), passive:
+/// the breath starts on the ramp (pressure rule: 0.5 hPa up it), and the
+/// recoil minus p_aw at the sample before would read the ramp's rise as a
+/// negative intrinsic PEEP. Then a spontaneous effort at CPAP: the recoil at
+/// the last sample at rest before the onset, not the alveolar pressure
+/// with the effort in it. Expected values from the integrated volume.
+#[test]
+fn intrinsic_peep_is_the_recoil_above_peep_at_end_expiration() {
+    let (r, c) = (20.0 * HPA / LPS, 0.03 * LPS / HPA); // τ = 0.6 s
+    let (period, t_i, ramp) = (2.4, 1.2, 0.1);
+    let pcv = |t: f64| {
+        let ph = t - (t / period).floor() * period;
+        let up = if ph < ramp { ph / ramp } else if ph < t_i { 1.0 } else { 0.0 };
+        PEEP + 15.0 * HPA * up
+    };
+    // start in expiration: shift by half a period
+    let shifted = |t: f64| pcv(t + 1.5);
+    let tr = rc_lung(r, c, shifted, |_| 0.0, 12.0, 1e-3);
+    for seg in ["pressure", "flow"] {
+        let th = Thresholds { segment_on: testlung::ventilation::SegmentOn::parse(seg).unwrap(), ..Thresholds::default() };
+        let a = analyze(&tr, &th).unwrap();
+        assert!(a.breaths.len() >= 3, "{seg}: {} breaths", a.breaths.len());
+        for (n, b) in a.breaths.iter().enumerate() {
+            // the PEEP sample: the last sample at PEEP before the ramp
+            let k = tr.iter().rposition(|s| s.t < b.t_start && s.p_aw <= PEEP).unwrap();
+            let want = tr[k].volume.unwrap() / c - PEEP;
+            // (the run starts at rest: the first breath has none)
+            assert!(n == 0 || want > 1.0 * HPA, "the lung does not empty: {want} Pa");
+            close(b.peep, PEEP, 1e-9, "PEEP");
+            close(b.peep_intrinsic.unwrap(), want, 1e-9, &format!("{seg}: intrinsic PEEP of the breath at {}", b.t_start));
+        }
+    }
+    // spontaneous breathing at CPAP 5 hPa, efforts every 2 s (incomplete expiration)
+    let eff = |t: f64| {
+        let x = t - (t / 2.0).floor() * 2.0 - 0.5;
+        if x > 0.0 && x < 0.8 {
+            -4.0 * HPA * (std::f64::consts::PI * x / 0.8).sin()
+        } else {
+            0.0
+        }
+    };
+    let tr = rc_lung(r, c, |_| PEEP, eff, 12.0, 1e-3);
+    let a = analyze(&tr, &Thresholds::default()).unwrap();
+    assert!(a.breaths.len() >= 4, "{} breaths", a.breaths.len());
+    for (n, b) in a.breaths.iter().enumerate() {
+        assert_eq!(b.triggered, Some(true));
+        let onset = b.effort_onset.unwrap();
+        let k = tr.iter().rposition(|s| s.t < onset).unwrap(); // the last sample at rest
+        let want = tr[k].volume.unwrap() / c - PEEP;
+        assert!(n == 0 || want > 0.1 * HPA, "the lung does not empty between efforts: {want} Pa");
+        close(b.peep_intrinsic.unwrap(), want, 1e-9, &format!("intrinsic PEEP of the breath at {}", b.t_start));
+    }
+}
+
+/// The trigger metrics of a breath that starts after its effort's nadir
+/// (a late trigger): the pressure rise after the start still counts
+/// (docs: t_rise = the first sample at or after the onset with p_aw >
+/// baseline + pressure_rise). The breath starts at 10.0 s (flow rule), the
+/// pressure rises at 10.001 s, the effort began at 9.7995 s (first sample
+/// 9.8) with its nadir at 9.95 s: delay 0.201 s, drop 1 hPa.
+#[test]
+fn a_late_trigger_after_the_nadir_keeps_its_trigger_metrics() {
+    let sc = Scenario {
+        breaths: vec![vb(2.1, 3.1), vb(10.0, 11.0), vb(14.1, 15.1)],
+        efforts: vec![Effort::new(2.0, 1.0, 1.0), Effort { onset: 9.7995, t_n: 0.1505, t_r: 0.8, amp: 5.0 * HPA }, Effort::new(14.0, 1.0, 1.0)],
+        t_end: 16.0,
+        dt: 1e-3,
+    };
+    let mut tr = sc.samples();
+    // the ventilator's pressure rises one sample after the flow starts
+    for s in tr.iter_mut().filter(|s| (s.t - 10.0).abs() < 1e-9) {
+        s.p_aw = PEEP - DIP;
+    }
+    let a = analyze(&tr, &Thresholds::default()).unwrap();
+    let b = a.breaths.iter().find(|b| (b.t_start - 10.0).abs() < 1e-9).expect("the breath at 10 s");
+    assert_eq!(b.triggered, Some(true));
+    close(b.trigger_delay_pressure.expect("trigger delay to pressure"), 10.001 - 9.8, 1e-9, "trigger delay (pressure)");
+    close(b.trigger_delay_flow.unwrap(), 10.0 - 9.8, 1e-9, "trigger delay (flow)");
+    close(b.trigger_pressure_drop.expect("trigger pressure drop"), DIP, 1e-9, "pressure drop");
+    assert!(b.ptp_trigger.unwrap() > 0.0);
+}
+
+/// A trace that begins inside an effort: its onset is not in the trace
+/// (no sample at rest before it), so it gives no trigger metrics, is not
+/// counted as an effort, and is not an ineffective effort when it triggers
+/// nothing — as a breath in progress at the start is not reported.
+#[test]
+fn an_effort_in_progress_at_the_first_sample_is_not_an_onset() {
+    let sc = synchronous_scenario();
+    let full = sc.samples();
+    // cut 30 ms into the effort at 5.0 s, before the breath it triggers (5.1 s)
+    let cut: Vec<VentSample> = full.iter().copied().filter(|s| s.t >= 5.03 - 1e-9).collect();
+    let a = analyze(&full, &Thresholds::default()).unwrap();
+    let c = analyze(&cut, &Thresholds::default()).unwrap();
+    assert_eq!(c.summary.efforts, a.summary.efforts - 2, "the efforts at 1 s and 5 s are not in the cut trace");
+    assert_eq!(c.summary.ineffective_efforts, 0);
+    // the breath at 5.1 s is triggered by the effort in progress at the
+    // start: triggered (not an auto-trigger), without trigger metrics; every
+    // later breath is as in the full trace
+    let first = &c.breaths[0];
+    close(first.t_start, 5.1, 1e-9, "first breath of the cut trace");
+    assert_eq!(first.triggered, Some(true));
+    assert!(!first.asynchrony.has(Asynchrony::AUTO_TRIGGER), "{first:?}");
+    assert_eq!((first.trigger_delay_flow, first.trigger_delay_pressure, first.effort_onset), (None, None, None));
+    assert!(first.cycling_delay.is_some(), "its nadir is in the trace");
+    for b in &c.breaths[1..] {
+        let f = a.breaths.iter().find(|x| (x.t_start - b.t_start).abs() < 1e-9).unwrap();
+        assert_eq!(b.trigger_delay_flow, f.trigger_delay_flow, "breath at {}", b.t_start);
+        assert_eq!(b.effort_onset, f.effort_onset);
+    }
+    // cut inside an effort that triggers nothing: not ineffective
+    let mut quiet = synchronous_scenario();
+    quiet.breaths.retain(|b| b.start > 6.0);
+    let tr: Vec<VentSample> = quiet.samples().into_iter().filter(|s| s.t >= 5.2 - 1e-9).collect();
+    let q = analyze(&tr, &Thresholds::default()).unwrap();
+    assert_eq!(q.summary.ineffective_efforts, 0, "{:?}", q.summary);
+}

@@ -3,7 +3,7 @@
 //! test lung ([`testlung::ventilator::couple`]), for fast studies. Writes the
 //! usual outputs of `simulate` (trace.csv, metrics.json, plots), the
 //! ventilator's events (`ventilator_events.csv`) and the breath analysis
-//! of [`crate::breaths`] with pressure segmentation (`monitor.breath_segment`;
+//! of [`crate::breaths`] with pressure segmentation (flow for CPAP; `monitor.breath_segment`;
 //! breaths.csv, summary.json, the breath plots), and prints the per-breath
 //! table and the summary. Glue only.
 
@@ -64,8 +64,13 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
         p.sim.p_aw = v.peep;
     }
     if !given.has("monitor.breath_segment") {
-        // the ventilator's cycles (double triggering is a ventilator cycle)
-        p.monitor.breath_segment = testlung::ventilation::SegmentOn::Pressure;
+        // the ventilator's cycles (double triggering is a ventilator cycle);
+        // CPAP has none (a constant pressure): the patient's breaths by flow
+        p.monitor.breath_segment = if v.mode == testlung::ventilator::Mode::Cpap {
+            testlung::ventilation::SegmentOn::Flow
+        } else {
+            testlung::ventilation::SegmentOn::Pressure
+        };
     }
     if !given.has("reference.p_aw_max") {
         // the volume check before the run uses the pressure this ventilator will apply

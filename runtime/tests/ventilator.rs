@@ -72,3 +72,32 @@ fn bad_ventilator_settings_are_refused_with_the_key() {
     assert_eq!(c, Some(2));
     assert!(e.contains("differs from the lung's sim.ts"), "{e}");
 }
+
+/// CPAP has no ventilator cycles (a constant pressure): the analysis takes
+/// the patient's breaths by flow. normal_adult breathes at 15/min: in 30 s 7
+/// complete breaths 4 s apart, each triggered by its effort, none flagged
+/// (pressure segmentation found none and called all 7 efforts ineffective).
+#[test]
+fn cpap_breaths_are_the_patients_breaths() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = testlung()
+        .args(["simulate", "--ventilator", "cpap", "--patient", "normal_adult", "--set", "rig.size=adult", "--set", "reference.placement=auto"])
+        .args(["--duration", "30", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["breaths"].as_u64(), Some(7), "{s}");
+    assert_eq!(s["asynchrony"]["ineffective_efforts"].as_u64(), Some(0), "{s}");
+    assert_eq!(s["asynchrony"]["index_percent"].as_f64(), Some(0.0), "{s}");
+    let breaths = std::fs::read_to_string(dir.path().join("breaths.csv")).unwrap();
+    let header: Vec<&str> = breaths.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| h.split(" [").next() == Some(name)).unwrap();
+    for (n, l) in breaths.lines().skip(1).enumerate() {
+        let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+        assert!((c[col("t_start")] - 4.0 * n as f64).abs() < 0.02, "{l}");
+        assert_eq!(c[col("triggered")], 1.0, "{l}");
+        assert!((c[col("vt_insp")] - 380.0).abs() < 20.0, "Vt {l}");
+    }
+}

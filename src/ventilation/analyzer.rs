@@ -126,7 +126,8 @@ pub struct Breath {
     pub cycling_delay: Option<f64>,
     /// Patient work −∫_insp p_mus dV, J (positive: the muscles inflate).
     pub work_patient: Option<f64>,
-    /// Intrinsic PEEP p_alv − p_aw at the end-expiratory sample before t_start, Pa.
+    /// Intrinsic PEEP, Pa: the elastic recoil (p_alv − p_mus) minus p_aw at
+    /// the end-expiratory sample the breath's PEEP is taken from.
     pub peep_intrinsic: Option<f64>,
     /// Ineffective efforts whose onset fell inside this breath.
     pub ineffective_efforts: u32,
@@ -230,6 +231,13 @@ struct Effort {
     id: u64,
     onset: f64,
     baseline: f64,
+    /// p_alv − p_mus at the baseline sample (the last at rest), Pa.
+    #[serde(default)]
+    baseline_recoil: f64,
+    /// In progress at the trace's first sample (onset before the trace):
+    /// no trigger metrics, not counted as an effort or an ineffective one.
+    #[serde(default)]
+    partial: bool,
     p_min: f64,
     t_min: f64,
     nadir_confirmed: bool,
@@ -317,11 +325,20 @@ pub struct Analyzer {
     exp_p_max: f64,
     /// p_aw of the last non-rising sample (p_k ≤ p_{k−1}) of the expiration, Pa.
     exp_p_last: f64,
+    /// The elastic recoil p_alv − p_mus of that sample (0 without p_alv), Pa.
+    #[serde(default)]
+    exp_recoil_last: f64,
+    /// p_alv − p_mus of the sample being processed, Pa.
+    #[serde(default)]
+    recoil_now: f64,
     open: Option<Open>,
     next_index: u64,
     effort_state: EffortState,
     effort: Option<Effort>,
     efforts: u64,
+    /// Of them, the one in progress at the first sample (0 or 1).
+    #[serde(default)]
+    efforts_partial: u64,
     queue: [Pending; QUEUE],
     q_head: usize,
     q_len: usize,
@@ -364,11 +381,14 @@ impl Analyzer {
             exp_p_max: f64::NEG_INFINITY,
             // (set when the analyzer arms, before any breath can start)
             exp_p_last: 0.0,
+            exp_recoil_last: 0.0,
+            recoil_now: 0.0,
             open: None,
             next_index: 0,
             effort_state: EffortState::Rest,
             effort: None,
             efforts: 0,
+            efforts_partial: 0,
             queue: [Pending::default(); QUEUE],
             q_head: 0,
             q_len: 0,
@@ -428,6 +448,7 @@ impl Analyzer {
         self.has_p_mus = s.p_mus.is_some();
         self.has_p_alv = s.p_alv.is_some();
         self.v = v_in;
+        self.recoil_now = palv - pmus;
         if self.has_p_mus {
             // the baseline of the trigger metrics is this sample (no sample
             // at rest before it)
@@ -492,6 +513,7 @@ impl Analyzer {
                 o.int_pmus_dv_insp += 0.5 * (pmus + self.pmus_prev) * dv;
             }
         }
+        self.recoil_now = palv - pmus;
         if self.has_p_mus {
             // The baseline of the trigger metrics is the last sample at rest.
             self.effort_step(t, p, q, self.p_prev, pmus, dt, out);
@@ -603,7 +625,7 @@ impl Analyzer {
         }
         if relaxed {
             self.effort_state = if pmus >= -self.th.effort_onset { EffortState::Rest } else { EffortState::Relaxed };
-            if e.breaths_started == 0 && !e.reverse && e.onset_in_exp {
+            if e.breaths_started == 0 && !e.reverse && e.onset_in_exp && !e.partial {
                 self.summary.ineffective_efforts += 1;
                 if let Some(o) = &mut self.open {
                     o.b.ineffective_efforts += 1;
@@ -623,10 +645,22 @@ impl Analyzer {
                 o.b.asynchrony.0 |= Asynchrony::REVERSE_TRIGGER;
             }
         }
+        if let (Some(old), Some(o)) = (self.effort, &mut self.open) {
+            if o.effort_id == Some(old.id) {
+                // the open breath keeps its effort's final state
+                o.snapshot = Some(old);
+            }
+        }
+        // an effort already in progress at the trace's first sample: its
+        // onset is not in the trace (no sample at rest before it)
+        let partial = self.n == 0;
+        self.efforts_partial += partial as u64;
         self.effort = Some(Effort {
             id: self.efforts,
             onset: t,
             baseline,
+            baseline_recoil: if partial { self.recoil_now } else { self.palv_prev - self.pmus_prev },
+            partial,
             p_min: pmus,
             t_min: t,
             nadir_confirmed: false,
@@ -674,6 +708,7 @@ impl Analyzer {
                         self.t_last_insp_end = t;
                         self.exp_p_max = f64::NEG_INFINITY;
                         self.exp_p_last = p;
+                        self.exp_recoil_last = self.recoil_now;
                         self.non_rising(p);
                     } else {
                         o.b.pip = o.b.pip.max(p);
@@ -687,6 +722,7 @@ impl Analyzer {
                     self.p_ref = p;
                     self.exp_p_max = p;
                     self.exp_p_last = p;
+                    self.exp_recoil_last = self.recoil_now;
                 }
             }
         }
@@ -699,6 +735,7 @@ impl Analyzer {
         if p <= self.p_prev {
             self.exp_p_max = self.exp_p_max.max(p);
             self.exp_p_last = p;
+            self.exp_recoil_last = self.recoil_now;
         }
     }
 
@@ -722,9 +759,9 @@ impl Analyzer {
         if self.exp_p_max.is_finite() {
             self.p_ref = self.exp_p_max;
         }
-        if self.has_p_alv {
-            b.peep_intrinsic = Some(self.palv_prev - self.p_prev);
-        }
+        // intrinsic PEEP: the elastic recoil above p_aw at the sample PEEP is
+        // taken from (replaced below by the trigger's baseline sample)
+        let mut ipeep = self.exp_recoil_last - self.exp_p_last;
         let mut effort_id = None;
         // A breath that starts after its effort's nadir was confirmed keeps
         // the effort as it is now: a later onset replaces `self.effort`
@@ -737,13 +774,14 @@ impl Analyzer {
                     if e.onset > self.t_last_insp_end {
                         // PEEP before the trigger dip: the last sample at rest.
                         b.peep = e.baseline;
+                        ipeep = e.baseline_recoil - e.baseline;
                     }
                     if e.breaths_started > 0 {
                         b.asynchrony.0 |= Asynchrony::DOUBLE_TRIGGER;
                     }
                     e.breaths_started += 1;
                     b.triggered = Some(true);
-                    b.effort_onset = Some(e.onset);
+                    b.effort_onset = (!e.partial).then_some(e.onset);
                     effort_id = Some(e.id);
                     snapshot = e.nadir_confirmed.then_some(*e);
                 }
@@ -756,6 +794,9 @@ impl Analyzer {
             if self.ti_n > 0 && te < self.th.double_trigger_te_fraction * self.ti_sum / self.ti_n as f64 {
                 b.asynchrony.0 |= Asynchrony::DOUBLE_TRIGGER;
             }
+        }
+        if self.has_p_alv {
+            b.peep_intrinsic = Some(ipeep);
         }
         self.phase = Phase::Insp;
         self.open = Some(Open { b, v_start: self.v, effort_id, snapshot, ..Open::default() });
@@ -783,8 +824,11 @@ impl Analyzer {
         }
         self.ti_sum += b.t_i;
         self.ti_n += 1;
-        // Effort-derived fields known now (the snapshot survives a new onset).
-        let eff = o.snapshot.or(self.effort.filter(|e| Some(e.id) == o.effort_id));
+        // Effort-derived fields known now: the effort as it stands if it is
+        // still the current one (its pressure rise may come after the
+        // breath started and after its nadir), else its last state (the
+        // snapshot, refreshed when a new onset replaced it).
+        let eff = self.effort.filter(|e| Some(e.id) == o.effort_id).or(o.snapshot);
         if let (Some(_), Some(e)) = (o.effort_id, eff) {
             fill_from_effort(&mut b, &e, &self.th);
         }
@@ -871,7 +915,7 @@ impl Analyzer {
         s.has_volume = self.has_volume;
         s.has_p_mus = self.has_p_mus;
         s.has_p_alv = self.has_p_alv;
-        s.efforts = self.efforts;
+        s.efforts = self.efforts - self.efforts_partial;
         let denom = s.breaths + s.ineffective_efforts;
         s.asynchrony_index = (denom > 0).then(|| 100.0 * s.events() as f64 / denom as f64);
         s.vt_insp_mean = self.m_vti.get();
@@ -890,7 +934,7 @@ impl Analyzer {
 /// Copy the effort's trigger and neural-timing results into a breath it
 /// triggered (the first breath of the effort gets the trigger metrics).
 fn fill_from_effort(b: &mut Breath, e: &Effort, th: &Thresholds) {
-    if !b.asynchrony.has(Asynchrony::DOUBLE_TRIGGER) {
+    if !b.asynchrony.has(Asynchrony::DOUBLE_TRIGGER) && !e.partial {
         if let Some(tf) = e.t_flow {
             b.trigger_delay_flow = Some(tf - e.onset);
         }

@@ -135,7 +135,7 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
                 earlier = [j for j in range(i) if trig_of[j] is e]
                 if earlier:
                     b["flags"].add("double_trigger")
-                else:
+                elif e["onset"] > 0:  # an effort in progress at sample 0 has no onset in the trace
                     k0 = e["onset"]
                     rise = np.nonzero(p[k0:] > e["baseline"] + th["pressure_rise"])[0]
                     flow = np.nonzero(q[k0:] > th["flow_on"])[0]
@@ -161,14 +161,14 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
         k = x["onset"]
         starts_in = [s for s in starts if in_progress(x, s)]
         insp_before = k > 0 and phase_insp_at(k - 1)
-        if x["relax"] is not None and not starts_in and not insp_before:
+        if x["relax"] is not None and not starts_in and not insp_before and k > 0:
             ineffective += 1
     counts = {f: sum(f in b["flags"] for b in breaths) for f in
               ["double_trigger", "auto_trigger", "premature_cycle", "delayed_cycle", "reverse_trigger"]}
     counts["ineffective_efforts"] = ineffective
     events = ineffective + sum(1 for b in breaths if b["flags"])
     ai = 100.0 * events / (len(breaths) + ineffective) if breaths or ineffective else None
-    return breaths, counts, ai, len(effs)
+    return breaths, counts, ai, sum(1 for x in effs if x["onset"] > 0)
 
 
 # ---------------------------------------------------------------- helpers
