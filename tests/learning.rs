@@ -170,6 +170,25 @@ fn the_check_refuses_a_gain_beyond_its_condition() {
     assert!(msg.contains(&format!("{rho:.6}")), "the computed margin in {msg}");
 }
 
+/// The condition's boundary: with γ = 0 and no Q-filter (σ = 0) the update
+/// is u_{j+1} = u_j, so ρ = |1 − 0| = 1 exactly at every frequency — the
+/// error is neither reduced nor amplified, which the strict condition ρ < 1
+/// of the module doc does not admit (refused, naming ρ = 1); any Q-filter
+/// (|Q| < 1 off θ = 0) brings ρ below 1.
+#[test]
+fn a_zero_gain_without_a_filter_sits_on_the_boundary_and_is_refused() {
+    let mut p = params(ControllerKind::Hinf2dofLearn);
+    let AnyController::Hinf(k) = build_controller(&p).unwrap() else { panic!("hinf") };
+    p.control.learn_gain = 0.0;
+    p.control.learn_q_sigma = 0.0;
+    let e = check(&p.plant, &p.control, &k).unwrap_err();
+    let LearningError::Diverges { rho, .. } = e else { panic!("{e}") };
+    assert_eq!(rho, 1.0);
+    p.control.learn_q_sigma = 0.002;
+    let c = check(&p.plant, &p.control, &k).unwrap();
+    assert!(c.rho < 1.0 && c.rho > 0.99, "{}", c.rho);
+}
+
 /// A breath longer than the layer's memory is refused at build, naming the key.
 #[test]
 fn a_breath_longer_than_the_memory_is_refused() {
