@@ -393,21 +393,21 @@ fn the_loop_path_equals_the_sample_path() {
     }
 }
 
-/// An RC lung with muscles, integrated finely (RK4, 100 sub-steps per
+/// An RC lung with muscles, integrated finely (RK4, 20 sub-steps per
 /// sample): q = (p_aw − V/C − p_mus)/R (the lung's recoil V/C above a
 /// relaxation pressure of 0; p_alv = V/C + p_mus), sampled at `dt` from 0
 /// to `t_end`, starting from V = C·p_aw(0) (at rest).
 fn rc_lung(r: f64, c: f64, p_aw: impl Fn(f64) -> f64, p_mus: impl Fn(f64) -> f64, t_end: f64, dt: f64) -> Vec<VentSample> {
     let f = |t: f64, v: f64| (p_aw(t) - v / c - p_mus(t)) / r;
     let n = (t_end / dt).round() as usize;
-    let h = dt / 100.0;
+    let h = dt / 20.0;
     let mut v = c * p_aw(0.0);
     let mut out = Vec::with_capacity(n + 1);
     for k in 0..=n {
         let t = k as f64 * dt;
         let q = f(t, v);
         out.push(VentSample { t, p_aw: p_aw(t), flow: q, volume: Some(v), p_mus: Some(p_mus(t)), p_alv: Some(v / c + p_mus(t)) });
-        for j in 0..100 {
+        for j in 0..20 {
             let s = t + j as f64 * h;
             let k1 = f(s, v);
             let k2 = f(s + h / 2.0, v + h / 2.0 * k1);
@@ -538,4 +538,100 @@ fn an_effort_in_progress_at_the_first_sample_is_not_an_onset() {
     let tr: Vec<VentSample> = quiet.samples().into_iter().filter(|s| s.t >= 5.2 - 1e-9).collect();
     let q = analyze(&tr, &Thresholds::default()).unwrap();
     assert_eq!(q.summary.ineffective_efforts, 0, "{:?}", q.summary);
+}
+
+fn pressure_rule() -> Thresholds {
+    Thresholds { segment_on: testlung::ventilation::SegmentOn::parse("pressure").unwrap(), ..Thresholds::default() }
+}
+
+/// The pressure rule's reference PEEP on a ventilator whose pressure rises
+/// and falls exponentially (τ = 40 ms, as real ventilators release it):
+/// the expiration begins at p_ref + pressure_rise on the way down, so a
+/// reference taken as the expiration's maximum climbed by up to 0.5 hPa per
+/// breath and lost breaths (39 of 74 in 300 s); the expiration's
+/// time-weighted median stays at PEEP. PCV 15/min, T_i 1.3 s, 5 → 20 hPa, RC
+/// lung R 10 hPa·s/L, C 50 mL/hPa; every breath found, 4 s apart, with the
+/// same T_i and Vt, and PEEP 5 hPa.
+#[test]
+fn an_exponential_pressure_release_keeps_the_reference_at_peep() {
+    let (r, c, tau, t_i, period, dp) = (10.0 * HPA / LPS, 0.05 * LPS / HPA, 0.04, 1.3, 4.0, 15.0 * HPA);
+    let p_aw = move |t: f64| {
+        let ph = t + 2.0 - ((t + 2.0) / period).floor() * period; // the trace starts mid-expiration
+        if ph < t_i {
+            PEEP + dp * (1.0 - (-ph / tau).exp())
+        } else {
+            PEEP + dp * (1.0 - (-t_i / tau).exp()) * (-(ph - t_i) / tau).exp()
+        }
+    };
+    let tr = rc_lung(r, c, p_aw, |_| 0.0, 300.0, 1e-3);
+    let a = analyze(&tr, &pressure_rule()).unwrap();
+    assert_eq!(a.breaths.len(), 74, "breaths at 2, 6, …, 294 s are complete");
+    // (the run starts at rest: from breath 1 on the lung is periodic)
+    let b0 = &a.breaths[1];
+    for (n, b) in a.breaths.iter().enumerate() {
+        close(b.t_start, 2.0 + 4.0 * n as f64, 0.005, "t_start");
+        close(b.t_i, b0.t_i, 2e-3, "T_i");
+        if n > 0 {
+            close(b.vt_insp, b0.vt_insp, 1e-3 * b0.vt_insp, "Vt_insp");
+        }
+        close(b.peep, PEEP, 1e-3 * HPA, "PEEP");
+    }
+    // the inspiration ends where the release crosses PEEP + 0.5 hPa (+ half a bin)
+    let want_ti = t_i + tau * (dp / (0.5 * HPA)).ln();
+    close(b0.t_i, want_ti, 0.01, "T_i to the documented end");
+}
+
+/// After a double trigger with a short expiration below PEEP (a dip of
+/// 0.81 hPa between the two cycles), the pressure's recovery to PEEP later
+/// in the expiration is not a breath: the reference follows a short
+/// expiration down by at most one pressure_rise per breath.
+#[test]
+fn a_dip_between_two_cycles_does_not_make_a_breath_of_the_recovery() {
+    let dip = 4.19 * HPA;
+    let p_of = |t: f64| {
+        let inside = |a: f64, b: f64| t >= a - 1e-9 && t < b - 1e-9;
+        if inside(1.1, 1.4) || inside(1.5, 2.0) || inside(5.1, 6.1) || inside(9.1, 10.1) {
+            PINSP
+        } else if inside(1.4, 1.5) || inside(2.0, 2.3) {
+            dip
+        } else {
+            PEEP
+        }
+    };
+    let tr: Vec<VentSample> = (0..=11_000)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            let p = p_of(t);
+            let q = if p == PINSP { 0.5 * LPS } else if p == dip { -0.2 * LPS } else { 0.0 };
+            VentSample { t, p_aw: p, flow: q, volume: None, p_mus: None, p_alv: None }
+        })
+        .collect();
+    let a = analyze(&tr, &pressure_rule()).unwrap();
+    let starts: Vec<f64> = a.breaths.iter().map(|b| b.t_start).collect();
+    assert_eq!(starts.len(), 3, "{starts:?}");
+    for (s, want) in starts.iter().zip([1.1, 1.5, 5.1]) {
+        close(*s, want, 1e-9, "breath start");
+    }
+    assert!(a.breaths[1].asynchrony.has(Asynchrony::DOUBLE_TRIGGER), "{:?}", a.breaths[1]);
+}
+
+/// A trace armed on an inspiratory plateau (the flow has decayed to 0 at a
+/// flow resolution of 0.01 L/s before the cycle-off): the reference follows
+/// the expiration's level until the first breath, so the breaths are found
+/// (a reference fixed at the arming sample's 15 hPa found none).
+#[test]
+fn a_trace_armed_on_an_inspiratory_plateau_finds_its_breaths() {
+    let rc = RcSquare { r: 4.0 * HPA / LPS, c: 0.05 * LPS / HPA, peep: PEEP, dp: 10.0 * HPA, t_i: 1.5, t_e: 2.0 };
+    let tr: Vec<VentSample> = rc
+        .regular(1.45, 21.5, 1e-3, false)
+        .into_iter()
+        .map(|s| VentSample { flow: (s.flow / (0.01 * LPS)).round() * 0.01 * LPS, ..s })
+        .collect();
+    assert!(tr[0].flow == 0.0 && tr[0].p_aw == PEEP + 10.0 * HPA, "starts on the plateau with zero flow");
+    let a = analyze(&tr, &pressure_rule()).unwrap();
+    assert_eq!(a.breaths.len(), 5, "breaths at 3.5, 7, …, 17.5 s are complete");
+    for (n, b) in a.breaths.iter().enumerate() {
+        close(b.t_start, 3.5 * (n + 1) as f64, 1e-9, "t_start");
+        close(b.t_i, 1.5, 1e-9, "T_i");
+    }
 }

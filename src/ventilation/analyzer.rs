@@ -295,6 +295,84 @@ impl Mean {
     }
 }
 
+/// The level of one expiration's airway pressure, for the reference PEEP
+/// of pressure segmentation (docs/ventilation.md § Breaths): the time each
+/// p_aw spent in bins of width δ = `pressure_rise`/[`LEVEL_BINS_PER_RISE`]
+/// (bin ⌊p/δ⌋; each interval [t_{k−1}, t_k] of the expiration counts at
+/// p_aw,k−1), and their time-weighted median: the time-weighted mean of
+/// p_aw in the bin where half the expiration's time is reached (exact for a
+/// flat PEEP). Robust to the start of the
+/// expiration (a ventilator's slow release reaches p_ref + pressure_rise
+/// only on its way down) and to a trigger dip at its end; bounded memory:
+/// at most [`LEVEL_MAX_BINS`] bins (pressures beyond that span around the
+/// first count at its edge).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ExpLevel {
+    lo: i64,
+    /// Time (s) and time × p_aw (Pa·s) per bin.
+    time: Vec<f64>,
+    p_time: Vec<f64>,
+    total: f64,
+}
+
+/// Bins per `pressure_rise` of [`ExpLevel`] (0.05 hPa at the default 0.5).
+pub const LEVEL_BINS_PER_RISE: f64 = 10.0;
+/// The most bins [`ExpLevel`] keeps (5000 hPa at 0.05 hPa).
+pub const LEVEL_MAX_BINS: usize = 100_000;
+
+impl ExpLevel {
+    fn width(rise: f64) -> f64 {
+        rise / LEVEL_BINS_PER_RISE
+    }
+    /// Count `dt` s at pressure `p` (Pa); `rise` = the `pressure_rise` threshold, Pa.
+    #[inline]
+    pub fn add(&mut self, p: f64, dt: f64, rise: f64) {
+        let b = (p / Self::width(rise)).floor() as i64;
+        if self.time.is_empty() {
+            self.lo = b;
+            self.time.push(0.0);
+            self.p_time.push(0.0);
+        }
+        let mut i = b.saturating_sub(self.lo);
+        if i < 0 {
+            let grow = (-i).min((LEVEL_MAX_BINS - self.time.len().min(LEVEL_MAX_BINS)) as i64) as usize;
+            self.time.splice(0..0, std::iter::repeat(0.0).take(grow));
+            self.p_time.splice(0..0, std::iter::repeat(0.0).take(grow));
+            self.lo = self.lo.saturating_sub(grow as i64);
+            i = b.saturating_sub(self.lo).max(0);
+        } else if i as usize >= self.time.len() {
+            let want = (i as usize + 1).min(LEVEL_MAX_BINS).max(self.time.len());
+            self.time.resize(want, 0.0);
+            self.p_time.resize(want, 0.0);
+            i = i.min(self.time.len() as i64 - 1);
+        }
+        self.time[i as usize] += dt;
+        self.p_time[i as usize] += p * dt;
+        self.total += dt;
+    }
+    /// The time-weighted median, Pa (None before any interval).
+    pub fn median(&self) -> Option<f64> {
+        if !(self.total > 0.0) {
+            return None;
+        }
+        let half = 0.5 * self.total;
+        let mut acc = 0.0;
+        for (t, pt) in self.time.iter().zip(&self.p_time) {
+            acc += t;
+            if acc >= half && *t > 0.0 {
+                return Some(pt / t);
+            }
+        }
+        None
+    }
+    /// Start a new expiration.
+    pub fn clear(&mut self) {
+        self.time.clear();
+        self.p_time.clear();
+        self.total = 0.0;
+    }
+}
+
 /// The streaming analyzer. Feed samples with [`Analyzer::push`]; each
 /// completed breath is handed to the callback once its metrics are final;
 /// [`Analyzer::finish`] flushes and returns the summary.
@@ -318,11 +396,12 @@ pub struct Analyzer {
     v: f64,
     phase: Phase,
     t_last_insp_end: f64,
-    /// Reference PEEP of pressure segmentation: p_aw where the trace was
-    /// armed, then the maximum p_aw over each expiration (trigger dips are
-    /// below it), Pa.
+    /// Reference PEEP of pressure segmentation ([`ExpLevel`]), Pa.
     p_ref: f64,
-    exp_p_max: f64,
+    /// The time-weighted median of p_aw over the current expiration
+    /// (pressure segmentation only).
+    #[serde(default)]
+    exp_level: ExpLevel,
     /// p_aw of the last non-rising sample (p_k ≤ p_{k−1}) of the expiration, Pa.
     exp_p_last: f64,
     /// The elastic recoil p_alv − p_mus of that sample (0 without p_alv), Pa.
@@ -378,7 +457,7 @@ impl Analyzer {
             phase: Phase::Unarmed,
             t_last_insp_end: f64::NEG_INFINITY,
             p_ref: 0.0,
-            exp_p_max: f64::NEG_INFINITY,
+            exp_level: ExpLevel::default(),
             // (set when the analyzer arms, before any breath can start)
             exp_p_last: 0.0,
             exp_recoil_last: 0.0,
@@ -505,6 +584,13 @@ impl Analyzer {
         let dv = if self.has_volume { v_in - self.v_given_prev } else { 0.5 * (q + self.q_prev) * dt };
         self.v += dv;
         let p_avg = 0.5 * (p + self.p_prev);
+        if self.phase == Phase::Exp && self.th.segment_on == SegmentOn::Pressure {
+            self.exp_level.add(self.p_prev, dt, self.th.pressure_rise);
+            if self.next_index == 0 {
+                // before the first breath the reference follows the expiration so far
+                self.p_ref = self.exp_level.median().unwrap_or(self.p_ref);
+            }
+        }
         if let Some(o) = &mut self.open {
             o.int_p_dt += p_avg * dt;
             if self.phase == Phase::Insp {
@@ -706,7 +792,7 @@ impl Analyzer {
                         o.v_insp_end = self.v;
                         o.b.flow_exp_peak = q;
                         self.t_last_insp_end = t;
-                        self.exp_p_max = f64::NEG_INFINITY;
+                        self.exp_level.clear();
                         self.exp_p_last = p;
                         self.exp_recoil_last = self.recoil_now;
                         self.non_rising(p);
@@ -720,7 +806,7 @@ impl Analyzer {
                 if q <= 0.0 {
                     self.phase = Phase::Exp;
                     self.p_ref = p;
-                    self.exp_p_max = p;
+                    self.exp_level.clear();
                     self.exp_p_last = p;
                     self.exp_recoil_last = self.recoil_now;
                 }
@@ -733,7 +819,6 @@ impl Analyzer {
     #[inline]
     fn non_rising(&mut self, p: f64) {
         if p <= self.p_prev {
-            self.exp_p_max = self.exp_p_max.max(p);
             self.exp_p_last = p;
             self.exp_recoil_last = self.recoil_now;
         }
@@ -756,8 +841,12 @@ impl Analyzer {
             ..Breath::default()
         };
         self.next_index += 1;
-        if self.exp_p_max.is_finite() {
-            self.p_ref = self.exp_p_max;
+        if let Some(m) = self.exp_level.median() {
+            // the expiration's level; a short one (a dip between two cycles
+            // of a double trigger) lowers the reference by at most half a
+            // pressure_rise per breath, so the pressure's recovery to PEEP
+            // stays below the start threshold
+            self.p_ref = m.max(self.p_ref - 0.5 * self.th.pressure_rise);
         }
         // intrinsic PEEP: the elastic recoil above p_aw at the sample PEEP is
         // taken from (replaced below by the trigger's baseline sample)

@@ -39,6 +39,20 @@ def volume_of(t, q, v=None):
     return np.concatenate([[0.0], np.cumsum(dv)])
 
 
+def level_median(time, ptime):
+    """The expiration's level (docs § Breaths): the time-weighted mean of p_aw
+    in the bin where half the expiration's time is reached (bins ascending)."""
+    total = sum(time.values())
+    if not total > 0:
+        return None
+    acc = 0.0
+    for b in sorted(time):
+        acc += time[b]
+        if acc >= 0.5 * total and time[b] > 0:
+            return ptime[b] / time[b]
+    return None
+
+
 def segment(t, p, q, rule="flow", th=TH):
     """Breath starts and inspiration ends (sample indices), and the arming sample."""
     n = len(t)
@@ -49,28 +63,35 @@ def segment(t, p, q, rule="flow", th=TH):
     starts, ends = [], []
     insp = False
     t_last_end = -np.inf
+    rise = th["pressure_rise"]
+    width = rise / 10.0
     p_ref = p[arm]
-    exp_max = p[arm]
+    time, ptime = {}, {}  # the current expiration's time and time·p per bin
     for k in range(arm + 1, n):
+        if not insp and rule == "pressure":
+            b = int(np.floor(p[k - 1] / width))
+            dt = t[k] - t[k - 1]
+            time[b] = time.get(b, 0.0) + dt
+            ptime[b] = ptime.get(b, 0.0) + p[k - 1] * dt
+            if not starts:
+                m = level_median(time, ptime)
+                p_ref = m if m is not None else p_ref
         if not insp:
-            up = p[k] > p_ref + th["pressure_rise"] if rule == "pressure" else q[k] > th["flow_on"]
+            up = p[k] > p_ref + rise if rule == "pressure" else q[k] > th["flow_on"]
             if up and t[k] - t_last_end >= th["min_exp_time"]:
-                if starts and np.isfinite(exp_max):
-                    p_ref = exp_max
-                elif not starts:
-                    p_ref = exp_max
+                m = level_median(time, ptime)
+                if m is not None:
+                    p_ref = max(m, p_ref - 0.5 * rise)
                 starts.append(k)
                 insp = True
                 continue
-            if p[k] <= p[k - 1]:
-                exp_max = max(exp_max, p[k])
         else:
-            down = p[k] <= p_ref + th["pressure_rise"] if rule == "pressure" else q[k] < -th["flow_off"]
+            down = p[k] <= p_ref + rise if rule == "pressure" else q[k] < -th["flow_off"]
             if t[k] - t[starts[-1]] >= th["min_insp_time"] and down:
                 ends.append(k)
                 insp = False
                 t_last_end = t[k]
-                exp_max = p[k] if p[k] <= p[k - 1] else -np.inf
+                time, ptime = {}, {}
     return starts, ends, arm
 
 
