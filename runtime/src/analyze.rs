@@ -26,6 +26,9 @@ pub struct AnalyzeArgs {
     /// (default: t or time, p_aw, flow, volume, p_mus, p_alv).
     #[arg(long, value_name = "t=…,flow=…,p_aw=…")]
     pub columns: Option<String>,
+    /// Unit of the time column: s or ms (default: the header's `[unit]`, else s).
+    #[arg(long, value_name = "UNIT")]
+    pub time_unit: Option<String>,
     /// Unit of the flow column: L/s, L/min or mL/s (default: the header's `[unit]`, else L/s).
     #[arg(long, value_name = "UNIT")]
     pub flow_unit: Option<String>,
@@ -106,6 +109,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
             Some(c) => ColumnMap::parse(c)?,
             None => ColumnMap::default(),
         },
+        time_unit: unit_arg("--time-unit", &a.time_unit, &edge::TIME_UNITS)?,
         flow_unit: unit_arg("--flow-unit", &a.flow_unit, &FLOW_UNITS)?,
         pressure_unit: unit_arg("--pressure-unit", &a.pressure_unit, &PRESSURE_UNITS)?,
         volume_unit: unit_arg("--volume-unit", &a.volume_unit, &VOLUME_UNITS)?,
@@ -113,6 +117,13 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
     let mut th = thresholds_from(&a.threshold)?;
     th.segment_on =
         SegmentOn::parse(&a.segment).ok_or_else(|| anyhow!("--segment {}: allowed values are flow, pressure", a.segment))?;
+    // an earlier run's results must not survive a run that fails
+    for stale in ["breaths.csv", "summary.json"] {
+        let f = a.out.join(stale);
+        if f.exists() {
+            std::fs::remove_file(&f).with_context(|| format!("cannot remove the earlier {}", f.display()))?;
+        }
+    }
     let file = File::open(&a.trace).with_context(|| format!("cannot open trace {}", a.trace.display()))?;
     let mut reader = TraceReader::new(file, &opts)
         .with_context(|| format!("trace {}", a.trace.display()))?;
@@ -162,9 +173,13 @@ pub fn table(s: &Summary) -> String {
     t += &format!("delayed cycles        {}\n", p(s.delayed_cycles));
     t += &format!("reverse triggers      {}\n", p(s.reverse_triggers));
     t += &format!(
-        "asynchrony index      {} %\n",
-        s.asynchrony_index.map(|x| format!("{x:.1}")).unwrap_or_else(|| "n/a".into())
+        "asynchrony index      {} %{}\n",
+        s.asynchrony_index.map(|x| format!("{x:.1}")).unwrap_or_else(|| "n/a".into()),
+        if s.has_p_mus { "" } else { " (double triggers only: the other types need p_mus)" }
     );
+    if s.unresolved_cycling > 0 {
+        t += &format!("unresolved cycling    {} breath(s) without a cycling delay (their effort's nadir came too late or not at all)\n", s.unresolved_cycling);
+    }
     t += &format!(
         "computable            ventilator side: {}; patient side: {}; volume: {}; intrinsic PEEP: {}\n",
         if s.breaths > 0 { "yes" } else { "no breaths" },

@@ -112,6 +112,90 @@ fn units_and_formats_agree_with_the_closed_form() {
     assert!(summary["asynchrony"]["ineffective_efforts"].is_null());
 }
 
+/// The spellings exports use: a UTF-8 byte-order mark before the header,
+/// `mbar` (= hPa), `cm H2O`, `l/min`, and a time column in milliseconds
+/// (`[ms]` in the header, or `--time-unit ms`) all give the numbers of the
+/// project's own spelling.
+#[test]
+fn export_spellings_of_units_and_a_bom_are_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    write_trace(&a, "t [s],p_aw [hPa],flow [L/s]", 1e-3, 100.0, false);
+    let oa = analyze_to(&dir, "oa", &a, &[]);
+    let (head, want) = read_breaths(&oa);
+    let text = std::fs::read_to_string(&a).unwrap();
+    // time in ms: the same rows with t × 1000
+    let ms: String = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let (t, rest) = l.split_once(',').unwrap();
+            format!("{},{rest}\n", t.parse::<f64>().unwrap() * 1e3)
+        })
+        .collect();
+    // cm H₂O and l/min: the same samples converted
+    let conv: String = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            format!("{},{},{}\n", c[0], c[1] * 100.0 / 98.0665, c[2] * 60.0)
+        })
+        .collect();
+    let cases: [(&str, String, Vec<&str>); 5] = [
+        ("bom", format!("\u{feff}{text}"), vec![]),
+        ("mbar", text.replacen("p_aw [hPa]", "p_aw [mbar]", 1), vec![]),
+        ("cmh2o_lmin", format!("t [sec],p_aw [cm H₂O],flow [l/min]\n{conv}"), vec![]),
+        ("time_ms", format!("Time [ms],Paw [mbar],Flow [L/S]\n{ms}"), vec!["--columns", "t=Time,p_aw=Paw,flow=Flow"]),
+        ("time_ms_flag", format!("time,p_aw,flow\n{ms}"), vec!["--time-unit", "ms"]),
+    ];
+    for (name, body, extra) in cases {
+        let f = dir.path().join(format!("{name}.csv"));
+        std::fs::write(&f, body).unwrap();
+        let o = analyze_to(&dir, name, &f, &extra);
+        let (h, rows) = read_breaths(&o);
+        assert_eq!(h, head, "{name}");
+        assert_eq!(rows.len(), want.len(), "{name}");
+        for (x, y) in rows.iter().zip(&want) {
+            for (p, q) in x.iter().zip(y) {
+                match (p, q) {
+                    (Some(p), Some(q)) => assert!((p - q).abs() <= 1e-7 * q.abs().max(1.0), "{name}: {p} vs {q}"),
+                    (None, None) => {}
+                    _ => panic!("{name}: {x:?} vs {y:?}"),
+                }
+            }
+        }
+    }
+    // an unknown time unit is refused with the allowed ones
+    let (code, _, err) = run(&["--trace", a.to_str().unwrap(), "--time-unit", "h", "--out", dir.path().join("x").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--time-unit h") && err.contains("s|ms"), "{err}");
+}
+
+/// A failed analysis leaves no results behind, not even an earlier run's
+/// in the same directory (docs/ventilation.md § `testlung analyze`).
+#[test]
+fn a_failed_run_removes_the_earlier_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    write_trace(&a, "t [s],p_aw [hPa],flow [L/s]", 1e-3, 100.0, false);
+    let out = analyze_to(&dir, "o", &a, &[]);
+    assert!(out.join("breaths.csv").exists() && out.join("summary.json").exists());
+    let bad = dir.path().join("bad.csv");
+    let mut text = std::fs::read_to_string(&a).unwrap();
+    text.push_str("12.5,5,nan\n");
+    std::fs::write(&bad, text).unwrap();
+    let (code, _, err) = run(&["--trace", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(!out.join("breaths.csv").exists() && !out.join("summary.json").exists(), "stale results left in {}", out.display());
+    // a header error too (before any sample)
+    let out2 = analyze_to(&dir, "o2", &a, &[]);
+    std::fs::write(&bad, "x,y\n1,2\n").unwrap();
+    let (code, _, _) = run(&["--trace", bad.to_str().unwrap(), "--out", out2.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(!out2.join("breaths.csv").exists());
+}
+
 #[test]
 fn patient_side_from_a_p_mus_column() {
     let dir = tempfile::tempdir().unwrap();

@@ -35,9 +35,31 @@ pub const PRESSURE_UNITS: [Unit; 3] = [units::HPA, CMH2O, KPA];
 /// Volume units of a volume column.
 pub const VOLUME_UNITS: [Unit; 2] = [units::LITRE, ML];
 
-/// Look a unit up by symbol in one of the lists above.
+/// Millisecond, for a time column exported in ms.
+pub const MS: Unit = Unit { symbol: "ms", factor: 1e-3, base: BaseUnit { kg: 0, m: 0, s: 1, a: 0, rad: 0 } };
+/// Time units of the time column (`analyze --time-unit`).
+pub const TIME_UNITS: [Unit; 2] = [units::SECOND, MS];
+
+/// Other spellings of the symbols above that exports use: `mbar` is hPa
+/// (1 mbar = 1 hPa, the Dräger unit), `lpm` is L/min, `sec` is s, `msec` is ms.
+const ALIASES: [(&str, &str); 4] = [("mbar", "hpa"), ("lpm", "l/min"), ("sec", "s"), ("msec", "ms")];
+
+/// A symbol as compared: lower case, no spaces, `₂` as `2`, `·` as `.`
+/// (`cm H₂O`, `CMH2O` and `cmH2O` are one unit; so are `L/min` and `l/min`).
+fn normalized(symbol: &str) -> String {
+    let s: String = symbol.chars().filter(|c| !c.is_whitespace()).map(|c| match c {
+        '₂' => '2',
+        '·' => '.',
+        c => c,
+    }).collect::<String>().to_lowercase();
+    ALIASES.iter().find(|(a, _)| *a == s).map(|(_, b)| b.to_string()).unwrap_or(s)
+}
+
+/// Look a unit up by symbol in one of the lists above (case, spaces, `₂`
+/// and the [`ALIASES`] do not matter).
 pub fn find(list: &[Unit], symbol: &str) -> Option<Unit> {
-    list.iter().copied().find(|u| u.symbol == symbol)
+    let want = normalized(symbol);
+    list.iter().copied().find(|u| normalized(u.symbol) == want)
 }
 
 /// Symbols of a list, for messages (`L/s|L/min|mL/s`).

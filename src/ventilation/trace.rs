@@ -8,7 +8,10 @@
 //! `p_aw` ← `p_aw`, `flow` ← `flow`, optional `volume` ← `volume`, `p_mus` ←
 //! `p_mus`, `p_alv` ← `p_alv` or `p_alv_1`. A header cell's name is its text before ` [`.
 //! Units: an explicit option (flow/pressure) wins, else the header's
-//! `[unit]`, else L/s, hPa, L; time is in s.
+//! `[unit]`, else L/s, hPa, L; time in s (or ms: `[ms]`, `--time-unit ms`).
+//! Unit symbols are matched without regard to case, spaces or `₂`, with
+//! `mbar` = hPa and `lpm` = L/min ([`edge::find`]); a UTF-8 byte-order mark
+//! before the header is skipped.
 
 use std::io::{BufRead, BufReader, Read};
 
@@ -53,6 +56,8 @@ impl ColumnMap {
 #[derive(Debug, Clone, Default)]
 pub struct TraceOptions {
     pub columns: ColumnMap,
+    /// Unit of the time column (overrides the header; default s).
+    pub time_unit: Option<Unit>,
     /// Unit of the flow column (overrides the header).
     pub flow_unit: Option<Unit>,
     /// Unit of every pressure column (overrides the header).
@@ -147,7 +152,10 @@ impl<R: Read> TraceReader<R> {
         if n == 0 {
             return Err(TraceError::Empty);
         }
-        let head: Vec<String> = split_quoted(chomp(&line))
+        // a UTF-8 byte-order mark (spreadsheet exports) is not part of the first name
+        let first = chomp(&line);
+        let first = first.strip_prefix("\u{feff}".as_bytes()).unwrap_or(first);
+        let head: Vec<String> = split_quoted(first)
             .into_iter()
             .map(|c| String::from_utf8(c).map_err(|e| TraceError::Csv { line: 1, message: format!("the header is not UTF-8: {e}") }))
             .collect::<Result<_, _>>()?;
@@ -195,7 +203,7 @@ impl<R: Read> TraceReader<R> {
             }
             let (name, header_unit) = &cells[idx];
             let (list, explicit, default): (&[Unit], Option<Unit>, Unit) = match i {
-                0 => (&[units::SECOND], None, units::SECOND),
+                0 => (&edge::TIME_UNITS, opts.time_unit, units::SECOND),
                 2 => (&FLOW_UNITS, opts.flow_unit, units::L_PER_S),
                 3 => (&VOLUME_UNITS, opts.volume_unit, units::LITRE),
                 _ => (&PRESSURE_UNITS, opts.pressure_unit, units::HPA),
