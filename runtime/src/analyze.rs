@@ -99,8 +99,9 @@ fn unit_arg(flag: &str, value: &Option<String>, list: &[Unit]) -> Result<Option<
     }
 }
 
-/// Run the analysis; returns the summary (the CLI prints it).
-pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
+/// Run the analysis; returns the summary (the CLI prints it) and notes on
+/// the recording (gaps).
+pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
     if !(a.plot_seconds >= 0.0 && a.plot_seconds.is_finite() && a.plot_seconds <= 3600.0) {
         bail!("--plot-seconds {} is out of range: allowed 0 ≤ S ≤ 3600", a.plot_seconds);
     }
@@ -128,6 +129,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
     let mut reader = TraceReader::new(file, &opts)
         .with_context(|| format!("trace {}", a.trace.display()))?;
     let mut rec = Recorder::new(&a.out, th, a.plot_seconds)?;
+    let mut gaps = Gaps::default();
     loop {
         let s = match reader.next().with_context(|| format!("trace {}", a.trace.display())) {
             Ok(Some(s)) => s,
@@ -137,12 +139,83 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<Summary> {
                 return Err(e);
             }
         };
+        gaps.push(s.t);
         if let Err(e) = rec.push(&s) {
             rec.abort();
             bail!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1);
         }
     }
-    Ok(rec.finish()?.summary)
+    let notes = gaps.note().into_iter().collect();
+    Ok((rec.finish()?.summary, notes))
+}
+
+/// A gap in a recording: an interval longer than [`GAP_FACTOR`] times the
+/// typical one (the median of the first [`GAP_TYPICAL_OF`] intervals). The
+/// analysis bridges it (the trapezoid integrals run straight across it), so
+/// the breaths around it are not what the patient did: said, not refused.
+const GAP_FACTOR: f64 = 10.0;
+const GAP_TYPICAL_OF: usize = 101;
+
+#[derive(Default)]
+struct Gaps {
+    t_prev: Option<f64>,
+    first: Vec<f64>,
+    /// The first intervals with their end time, until the typical one is known.
+    early: Vec<(f64, f64)>,
+    typical: Option<f64>,
+    count: u64,
+    longest: (f64, f64),
+}
+
+impl Gaps {
+    fn push(&mut self, t: f64) {
+        if let Some(p) = self.t_prev.replace(t) {
+            let dt = t - p;
+            match self.typical {
+                Some(typ) => self.check(dt, t, typ),
+                None => {
+                    self.first.push(dt);
+                    self.early.push((dt, t));
+                    if self.first.len() == GAP_TYPICAL_OF {
+                        self.settle();
+                    }
+                }
+            }
+        }
+    }
+    fn settle(&mut self) {
+        let mut f = std::mem::take(&mut self.first);
+        f.sort_by(f64::total_cmp);
+        let typ = f.get(f.len() / 2).copied().unwrap_or(0.0);
+        self.typical = Some(typ);
+        for (dt, t) in std::mem::take(&mut self.early) {
+            self.check(dt, t, typ);
+        }
+    }
+    fn check(&mut self, dt: f64, t: f64, typ: f64) {
+        if dt > GAP_FACTOR * typ {
+            self.count += 1;
+            if dt > self.longest.0 {
+                self.longest = (dt, t - dt);
+            }
+        }
+    }
+    fn note(&mut self) -> Option<String> {
+        if self.typical.is_none() && !self.first.is_empty() {
+            self.settle();
+        }
+        let typ = self.typical?;
+        (self.count > 0).then(|| {
+            format!(
+                "the trace has {} gap(s) longer than {GAP_FACTOR} × its typical sample interval ({} ms); the longest is {} s at t = {} s. \
+                 The analysis bridges a gap (straight across it): the breaths around one are not what was recorded",
+                self.count,
+                units::fmt_sig(1e3 * typ, 4),
+                units::fmt_sig(self.longest.0, 4),
+                units::fmt_sig(self.longest.1, 6)
+            )
+        })
+    }
 }
 
 /// The printed summary table (clinical units; `n/a` where not computable).
@@ -192,7 +265,7 @@ pub fn table(s: &Summary) -> String {
 
 /// The subcommand.
 pub fn run(a: &AnalyzeArgs) -> Result<()> {
-    let s = analyze_file(a)?;
+    let (s, notes) = analyze_file(a)?;
     if a.trace.extension().is_some_and(|e| e == "partial") {
         // a `testlung run` log left by a run that did not finish (killed,
         // crashed): its rows are complete, but it ends where the run ended
@@ -202,7 +275,7 @@ pub fn run(a: &AnalyzeArgs) -> Result<()> {
         );
     }
     outp!("{}", table(&s));
-    for n in implausible(&s) {
+    for n in implausible(&s).into_iter().chain(notes) {
         outp!("note: {n}");
     }
     out!("wrote {} and {}", a.out.join("breaths.csv").display(), a.out.join("summary.json").display());

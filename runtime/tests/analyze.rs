@@ -172,6 +172,32 @@ fn export_spellings_of_units_and_a_bom_are_read() {
     assert!(err.contains("--time-unit h") && err.contains("s|ms"), "{err}");
 }
 
+/// A gap in the recording (here 2.5 s of the 1 ms trace missing, from 4.0 s)
+/// is bridged by the integrals and said: count, length and where; a trace
+/// without one says nothing (jittered stamps, ±0.2 ms, are no gap).
+#[test]
+fn a_gap_in_the_recording_is_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    write_trace(&a, "t [s],p_aw [hPa],flow [L/s]", 1e-3, 100.0, true);
+    let (code, stdout, _) = run(&["--trace", a.to_str().unwrap(), "--out", dir.path().join("o").to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(!stdout.contains("gap"), "{stdout}");
+    let text = std::fs::read_to_string(&a).unwrap();
+    let cut: String = text
+        .lines()
+        .enumerate()
+        .filter(|(i, l)| *i == 0 || !(4.0..6.5).contains(&l.split(',').next().unwrap().parse::<f64>().unwrap()))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    let g = dir.path().join("gap.csv");
+    std::fs::write(&g, cut).unwrap();
+    let (code, stdout, stderr) = run(&["--trace", g.to_str().unwrap(), "--out", dir.path().join("g").to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let line = stdout.lines().find(|l| l.contains("gap(s)")).unwrap_or_else(|| panic!("no gap note: {stdout}"));
+    assert!(line.contains("1 gap(s)") && line.contains("the longest is 2.5") && line.contains("at t = 3.99"), "{line}");
+}
+
 /// A failed analysis leaves no results behind, not even an earlier run's
 /// in the same directory (docs/ventilation.md § `testlung analyze`).
 #[test]
