@@ -255,9 +255,9 @@ pub enum ClosedLoopError {
     Patient(#[from] crate::patient::PatientError),
     #[error(
         "the patient needs {needed_l:.3} L of plate volume under the expected airway pressure (up to {p_max_hpa} hPa) but the {rig} rig holds {available_l:.3} L; \
-         with {keys}; ways out: rig.size = \"adult\" (a larger virtual rig), a smaller effort, compliance or pressure, or reference.volume_check = false to run anyway and see the end stops (docs/patients.md §12)"
+         with {keys}; ways out: {larger}a smaller effort, compliance or pressure (a ventilator's pressure, or reference.p_aw_max when it is below what the check assumes), reference.placement = \"auto\" (the plate placed for this patient), or reference.volume_check = false to run anyway and see the end stops (docs/patients.md §12)"
     )]
-    PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64, keys: String },
+    PatientTooLarge { needed_l: f64, available_l: f64, rig: &'static str, p_max_hpa: f64, keys: String, larger: &'static str },
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
     #[error("{0} cannot change during a run (it changes the kind of lung model); set it before the run")]

@@ -143,6 +143,11 @@ fn checked_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopError> 
                 rig: params.rig_size.name(),
                 p_max_hpa: units::to_hpa(params.reference.p_aw_max.max(params.sim.p_aw)),
                 keys: key_values(params, VOLUME_KEYS),
+                // the larger rig is a way out only where it is not in use
+                larger: match params.rig_size {
+                    crate::params::RigSize::Paper => "rig.size = \"adult\" (a larger virtual rig), ",
+                    crate::params::RigSize::Adult => "",
+                },
             });
         }
     }
