@@ -71,6 +71,10 @@ pub enum KeyError {
     NotConfigurable { key: String, what: &'static str },
     #[error("{key} must be {expected}, found {found}")]
     WrongType { key: String, expected: &'static str, found: &'static str },
+    /// A choice key given a value of another type (a number for a choice
+    /// of words, a boolean, a list, …).
+    #[error("{key} must be one of {} (a string{}), found {found}", .allowed.join(", "), if *.numbers { " or a number" } else { "" })]
+    NotAChoice { key: String, allowed: Vec<&'static str>, numbers: bool, found: &'static str },
     #[error(transparent)]
     Value(#[from] VariableError),
     #[error("reference.h_schedule: {0}")]
@@ -211,7 +215,20 @@ pub fn set_value(p: &mut Params, full: &str, v: &toml::Value) -> Result<(), KeyE
         },
         Access::String { .. } => match v {
             toml::Value::String(s) => Ok(var.set_string(p, s)?),
-            _ => Err(want("a string")),
+            // a choice whose words are numbers (`lung.tube = 7.0`, `--set lung.tube=7`)
+            toml::Value::Integer(_) | toml::Value::Float(_) if var.has_numeric_choices() => {
+                let (x, text) = match v {
+                    toml::Value::Integer(i) => (*i as f64, i.to_string()),
+                    toml::Value::Float(f) => (*f, f.to_string()),
+                    _ => unreachable!("matched as a number above"),
+                };
+                // a number that is none of the words is refused by the entry, listing them
+                Ok(var.set_string(p, var.numeric_choice(x).unwrap_or(&text))?)
+            }
+            _ => match var.choices() {
+                Some(allowed) => Err(KeyError::NotAChoice { key: full.into(), allowed, numbers: var.has_numeric_choices(), found: v.type_str() }),
+                None => Err(want("a string")),
+            },
         },
         Access::Input { .. } | Access::Output { .. } | Access::OutputBool { .. } | Access::OutputInt { .. } => Err(KeyError::NotConfigurable {
             key: full.into(),
@@ -355,6 +372,15 @@ fn preset_sets(name: &str) -> bool {
     name.starts_with("lung.") || name.starts_with("effort.")
 }
 
+/// ` [one of "a", "b"]` for a choice key, each word as the file writes it
+/// (quoted: `lung.tube = "7.0"`, which reads back as written), "" otherwise.
+fn choices_text(v: &variables::Variable) -> String {
+    match v.choices() {
+        Some(words) => format!(" [one of {}]", words.iter().map(|w| format!("{w:?}")).collect::<Vec<_>>().join(", ")),
+        None => String::new(),
+    }
+}
+
 /// The whole configuration as TOML, every key with its current value, unit
 /// and range in a comment (`testlung config` prints the defaults this way,
 /// followed by the runtime's `[runtime…]` keys). Values are printed in the
@@ -363,7 +389,7 @@ pub fn to_toml(p: &Params) -> String {
     let mut out = String::from("# testlung configuration: every key, in the unit given beside it.\n");
     for v in variables::VARIABLES.iter().filter(|v| top_level_keys().contains(&v.name)) {
         if let Access::String { get, .. } = v.access {
-            out += &format!("{} = {:?}  # {}\n", v.name, get(p), v.description);
+            out += &format!("{} = {:?}  # {}{}\n", v.name, get(p), v.description, choices_text(v));
         }
     }
     let mut current = "";
@@ -376,7 +402,7 @@ pub fn to_toml(p: &Params) -> String {
         let Some(value) = value_text(v, p) else { continue };
         let range = match v.access {
             Access::Real { .. } | Access::Integer { .. } => format!(" [{} … {}]", fmt_edge(v.min), fmt_edge(v.max)),
-            _ => String::new(),
+            _ => choices_text(v),
         };
         out += &format!("{key} = {value}  # {} {}{range}\n", v.unit_symbol(), v.description);
         if v.name == "reference.replay_loop" {
@@ -498,6 +524,60 @@ mod tests {
         p.control.flow_scale = 1.0;
         apply_toml(&mut p, &text, "defaults").unwrap();
         assert_eq!(p, d);
+    }
+
+    /// `lung.tube`'s words are diameters: `--set lung.tube=7.0` was refused
+    /// ("must be a string, found float"), only `'lung.tube="7.0"'` worked.
+    /// Every obvious spelling of an offered diameter names it; anything else
+    /// is refused with the list of allowed values.
+    #[test]
+    fn a_tube_is_set_by_any_spelling_of_its_diameter() {
+        for spec in ["lung.tube=7.0", "lung.tube=7", "lung.tube=\"7.0\"", "lung.tube=\"7\"", "lung.tube = 7.00", "lung.tube='7'"] {
+            let mut p = Params::default();
+            set_override(&mut p, spec).unwrap_or_else(|e| panic!("{spec}: {e}"));
+            assert_eq!(crate::patient::tube_name(p.patient.tube_id), "7.0", "{spec}");
+        }
+        for (text, want) in [("[lung]\ntube = 6.5\n", "6.5"), ("[lung]\ntube = 8\n", "8.0"), ("[lung]\ntube = \"6\"\n", "6.0"), ("[lung]\ntube = \"none\"\n", "none")] {
+            let mut p = Params::default();
+            apply_toml(&mut p, text, "t.toml").unwrap_or_else(|e| panic!("{text}: {e}"));
+            assert_eq!(crate::patient::tube_name(p.patient.tube_id), want, "{text}");
+        }
+        let mut p = Params::default();
+        for spec in ["lung.tube=7.2", "lung.tube=\"7.2\"", "lung.tube=true", "lung.tube=[7]", "lung.tube=7mm", "lung.tube=-7", "lung.tube=inf", "lung.tube=\" 7.0\"", "lung.tube=7.", "lung.tube=\"+7\""] {
+            let e = set_override(&mut p, spec).unwrap_err().to_string();
+            assert!(e.contains("lung.tube") && e.contains("none, 6.0, 6.5, 7.0, 7.5, 8.0"), "{spec}: {e}");
+        }
+        assert_eq!(p, Params::default(), "a refused tube changes nothing");
+        // a choice of words given a number says what it takes
+        let e = set_override(&mut p, "control.kind=3").unwrap_err().to_string();
+        assert_eq!(e, "control.kind must be one of hinf, hinf-2dof, hinf-2dof-learn, pi, ideal (a string), found integer");
+        let e = set_override(&mut p, "lung.tube=false").unwrap_err().to_string();
+        assert_eq!(e, "lung.tube must be one of none, 6.0, 6.5, 7.0, 7.5, 8.0 (a string or a number), found boolean");
+    }
+
+    /// `testlung config` printed the tube's options as bare numbers: every
+    /// choice key now lists its words quoted, and each of them, written as
+    /// the dump writes it, loads back to that word.
+    #[test]
+    fn the_dump_lists_every_choice_in_a_form_that_reads_back() {
+        let text = to_toml(&Params::default());
+        assert!(text.contains("\ntube = \"none\" ") && text.contains(" [one of \"none\", \"6.0\", \"6.5\", \"7.0\", \"7.5\", \"8.0\"]\n"), "{text}");
+        let mut n = 0;
+        for v in variables::VARIABLES.iter().filter(|v| v.scope != Scope::FmuOnly) {
+            let (Some(words), Access::String { get, .. }) = (v.choices(), v.access) else { continue };
+            assert!(text.contains(&choices_text(v)), "{}", v.name);
+            for w in words {
+                let doc = match v.name.split_once('.') {
+                    Some((section, key)) => format!("[{section}]\n{key} = {w:?}\n"),
+                    None => format!("{} = {w:?}\n", v.name),
+                };
+                let mut p = Params::default();
+                apply_toml(&mut p, &doc, "dump").unwrap_or_else(|e| panic!("{doc}: {e}"));
+                assert_eq!(get(&p), w, "{doc}");
+                n += 1;
+            }
+        }
+        assert!(n > 30, "{n} words");
     }
 
     #[test]

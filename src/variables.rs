@@ -50,6 +50,19 @@ pub fn check_range(name: &'static str, unit: &'static str, min: f64, max: f64, v
     Ok(())
 }
 
+/// Digits with an optional decimal part (`7`, `7.0`, `6.50`): the
+/// spellings of a number that a numeric choice accepts (no sign, exponent,
+/// blanks or `inf`).
+fn is_plain_decimal(s: &str) -> bool {
+    let (int, frac) = s.split_once('.').unwrap_or((s, "0"));
+    !int.is_empty() && !frac.is_empty() && int.bytes().all(|b| b.is_ascii_digit()) && frac.bytes().all(|b| b.is_ascii_digit())
+}
+
+/// The word of `words` that is a plain decimal equal to `x`.
+fn numeric_word(words: &[&'static str], x: f64) -> Option<&'static str> {
+    words.iter().copied().find(|w| is_plain_decimal(w) && w.parse::<f64>().is_ok_and(|y| y == x))
+}
+
 /// FMI causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
@@ -89,7 +102,11 @@ pub enum Access {
     Integer { get: fn(&Params) -> i64, set: fn(&mut Params, i64) },
     Boolean { get: fn(&Params) -> bool, set: fn(&mut Params, bool) },
     /// A string parameter; `set` validates and says what is allowed.
-    String { get: fn(&Params) -> String, set: fn(&mut Params, &str) -> Result<(), UnknownName> },
+    /// `choices`: the words a choice key allows (`None` for free text such
+    /// as a file name); a choice whose words are numbers (`lung.tube`:
+    /// `6.0` … `8.0`) is also set from a number, or from the same number
+    /// spelled otherwise (`7`, `7.0`, `"7"`): [`Variable::set_string`].
+    String { get: fn(&Params) -> String, set: fn(&mut Params, &str) -> Result<(), UnknownName>, choices: Option<fn() -> Vec<&'static str>> },
     /// The FMU input (its start value is read from `Params`).
     Input { get: fn(&Params) -> f64 },
     /// A Real output read from (and, for reading logs back, written to) the
@@ -204,12 +221,39 @@ impl Variable {
             _ => Err(VariableError::WrongKind { name: self.name, kind: "a Boolean" }),
         }
     }
-    /// Set a String parameter (validated by the entry).
+    /// Set a String parameter (validated by the entry). A choice key whose
+    /// words are numbers takes the same number spelled as digits with an
+    /// optional decimal part too (`lung.tube`: `7`, `7.00` for `7.0`).
     pub fn set_string(&self, p: &mut Params, v: &str) -> Result<(), VariableError> {
         match self.access {
-            Access::String { set, .. } => set(p, v).map_err(|source| VariableError::Value { name: self.name, source }),
+            Access::String { set, choices, .. } => {
+                let word = match choices.map(|c| c()) {
+                    Some(words) if !words.contains(&v) && is_plain_decimal(v) => {
+                        v.parse::<f64>().ok().and_then(|x| numeric_word(&words, x)).unwrap_or(v)
+                    }
+                    _ => v,
+                };
+                set(p, word).map_err(|source| VariableError::Value { name: self.name, source })
+            }
             _ => Err(VariableError::WrongKind { name: self.name, kind: "a String" }),
         }
+    }
+    /// The words a choice key allows (`None`: free text, or not a String).
+    pub fn choices(&self) -> Option<Vec<&'static str>> {
+        match self.access {
+            Access::String { choices: Some(c), .. } => Some(c()),
+            _ => None,
+        }
+    }
+    /// Whether some word of this choice key is a number (then a number
+    /// sets it: [`Variable::numeric_choice`]).
+    pub fn has_numeric_choices(&self) -> bool {
+        self.choices().is_some_and(|w| w.iter().any(|c| is_plain_decimal(c)))
+    }
+    /// The word of this choice key that is the number `x` (`lung.tube`:
+    /// 7 → `7.0`), if any.
+    pub fn numeric_choice(&self, x: f64) -> Option<&'static str> {
+        numeric_word(&self.choices()?, x)
     }
     /// Read any output of a sample as a number at the edge (Booleans 0/1).
     #[inline]
@@ -277,6 +321,7 @@ macro_rules! string {
                     p.$($field).+ = <$ty>::parse(v)?;
                     Ok(())
                 },
+                choices: Some(|| <$ty>::ALL.iter().map(|x| x.1).collect()),
             },
         }
     };
@@ -384,6 +429,7 @@ pub static VARIABLES: &[Variable] = &[
                 value: v.to_string(),
                 allowed: crate::patient::PRESETS.iter().map(|x| x.name).collect(),
             }),
+            choices: Some(|| crate::patient::PRESETS.iter().map(|x| x.name).collect()),
         },
     },
     Variable {
@@ -391,7 +437,7 @@ pub static VARIABLES: &[Variable] = &[
         unit: None, min: 0.0, max: 0.0,
         description: "Scenario file (TOML timeline of parameter changes, docs/patients.md §9); absolute, or relative to the FMU resources / the config file",
         scope: Scope::All,
-        access: Access::String { get: |p| p.scenario.clone(), set: |p, v| { p.scenario = v.to_string(); Ok(()) } },
+        access: Access::String { get: |p| p.scenario.clone(), set: |p, v| { p.scenario = v.to_string(); Ok(()) }, choices: None },
     },
     // ── lung mechanics and effort (tunable) ───────────────────────────────
     real!("lung.resistance", 100, Tunable, Some(units::HPA_S_PER_L), 0.01, 100.0, "Airway resistance R of the lung model, eq. (14) of Lohse et al.", lung.resistance),
@@ -410,6 +456,7 @@ pub static VARIABLES: &[Variable] = &[
                 p.patient.tube_id = crate::patient::parse_tube(v)?;
                 Ok(())
             },
+            choices: Some(|| crate::patient::TUBE_NAMES.to_vec()),
         },
     },
     string!("lung.compliance_model", 106, Fixed, "Elastic law of compartment 1: linear (lung.compliance) or sigmoid (Venegas et al. 1998)", crate::params::ComplianceModel, patient.compliance_model),
@@ -456,6 +503,7 @@ pub static VARIABLES: &[Variable] = &[
                     .ok_or_else(|| UnknownName { what: "breath segmentation", value: v.to_string(), allowed: vec!["flow", "pressure"] })?;
                 Ok(())
             },
+            choices: Some(|| vec!["flow", "pressure"]),
         },
     },
     // ── nominal design model (fixed) ──────────────────────────────────────
@@ -478,6 +526,7 @@ pub static VARIABLES: &[Variable] = &[
                 crate::params::RigSize::parse(v)?.apply(p);
                 Ok(())
             },
+            choices: Some(|| crate::params::RigSize::ALL.iter().map(|x| x.1).collect()),
         },
     },
     real!("rig.mass", 300, Fixed, Some(units::KG), 0.01, 100.0, "Virtual rig: true moving mass", rig.plant.mass),
@@ -550,7 +599,7 @@ pub static VARIABLES: &[Variable] = &[
         unit: None, min: 0.0, max: 0.0,
         description: "Recorded flow CSV (time s, flow); absolute, or relative to the FMU resources / the config file",
         scope: Scope::All,
-        access: Access::String { get: |p| p.reference.replay_file.clone(), set: |p, v| { p.reference.replay_file = v.to_string(); Ok(()) } },
+        access: Access::String { get: |p| p.reference.replay_file.clone(), set: |p, v| { p.reference.replay_file = v.to_string(); Ok(()) }, choices: None },
     },
     boolean!("reference.replay_lpm", 502, Fixed, "The replay file's flow column is in L/min (else L/s)", reference.replay_lpm),
     real!("reference.replay_scale", 503, Fixed, Some(units::ONE), 1e-3, 100.0, "Scale applied to the recorded flow (paper: 1/3)", reference.replay_scale),
@@ -725,6 +774,42 @@ mod tests {
         );
         let r = by_name("control.reduction").unwrap();
         assert_eq!(r.set_string(&mut p, "match-dc").unwrap_err().to_string(), "control.reduction: unknown reduction `match-dc`: allowed are matchdc, truncate");
+    }
+
+    /// The words a choice key lists are the words its parser allows (one
+    /// truth for `testlung config`, the numeric spellings and the errors);
+    /// free-text keys list none.
+    #[test]
+    fn choices_are_the_words_the_parser_allows() {
+        let mut n = 0;
+        for v in VARIABLES.iter().filter(|v| matches!(v.access, Access::String { .. })) {
+            let mut p = Params::default();
+            match v.choices() {
+                Some(words) => match v.set_string(&mut p, "no-such-word") {
+                    Err(VariableError::Value { source, .. }) => {
+                        assert_eq!(source.allowed, words, "{}", v.name);
+                        n += 1;
+                    }
+                    other => panic!("{}: {other:?}", v.name),
+                },
+                None => assert!(v.set_string(&mut p, "free text.toml").is_ok(), "{}", v.name),
+            }
+        }
+        assert!(n >= 10, "{n}");
+        // the tube's words are numbers: spelled as digits with or without decimals they name it, otherwise not
+        let tube = by_name("lung.tube").unwrap();
+        assert!(tube.has_numeric_choices() && !by_name("control.kind").unwrap().has_numeric_choices());
+        for (s, id) in [("7", "7.0"), ("7.0", "7.0"), ("7.00", "7.0"), ("06.5", "6.5"), ("8", "8.0"), ("none", "none")] {
+            let mut p = Params::default();
+            tube.set_string(&mut p, s).unwrap_or_else(|e| panic!("{s}: {e}"));
+            assert_eq!(crate::patient::tube_name(p.patient.tube_id), id, "{s}");
+        }
+        for s in ["+7", "7.", ".5", "7e0", " 7", "7 mm", "7,0", "", "NaN", "6.25"] {
+            let e = tube.set_string(&mut Params::default(), s).unwrap_err().to_string();
+            assert!(e.contains("allowed are none, 6.0, 6.5, 7.0, 7.5, 8.0"), "{s}: {e}");
+        }
+        assert_eq!(tube.numeric_choice(7.5), Some("7.5"));
+        assert_eq!(tube.numeric_choice(7.25), None);
     }
 
     #[test]

@@ -29,7 +29,7 @@ pub use compliance::Compliance;
 pub use effort::{Apnea, BreathWave, Cough, Effort, EffortConfig, EffortSample, EffortShape, Sigh, StepEffort, Variability};
 pub use mechanics::{Compartment, Continuity, Lungs, Mechanics};
 pub use presets::{Preset, PRESETS};
-pub use resistance::{parse_tube, tube_name, Airway, Ett, Rohrer};
+pub use resistance::{parse_tube, tube_name, Airway, Ett, Rohrer, TUBE_NAMES};
 
 use serde::{Deserialize, Serialize};
 

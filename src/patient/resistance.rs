@@ -168,15 +168,19 @@ pub fn tube_name(id: f64) -> String {
     }
 }
 
+/// The words of `lung.tube`: no tube, or the inner diameter in mm as
+/// [`tube_name`] spells it (the variable table also takes the same numbers
+/// spelled `7` or given as TOML numbers, [`crate::variables::Variable::set_string`]).
+pub const TUBE_NAMES: [&str; 6] = ["none", "6.0", "6.5", "7.0", "7.5", "8.0"];
+
 /// The inner diameter (m) of a tube named as in [`tube_name`].
 pub fn parse_tube(s: &str) -> Result<f64, crate::params::UnknownName> {
-    const NAMES: [&str; 6] = ["none", "6.0", "6.5", "7.0", "7.5", "8.0"];
     if s == "none" {
         return Ok(0.0);
     }
     match FUTAGAWA_DP30_PA.iter().find(|(_, d, _)| format!("{d:.1}") == s) {
         Some((_, d, _)) => Ok(units::mm(*d)),
-        None => Err(crate::params::UnknownName { what: "tube", value: s.into(), allowed: NAMES.to_vec() }),
+        None => Err(crate::params::UnknownName { what: "tube", value: s.into(), allowed: TUBE_NAMES.to_vec() }),
     }
 }
 
