@@ -432,7 +432,10 @@ pub fn report_markdown(exp: Experiment, r: &dyn RunRecord, controller_note: &str
         rig.delay_steps,
         if rig.virtual_enabled { "on" } else { "off" }
     );
-    if exp == Experiment::LungModel {
+    if exp == Experiment::LungModel && crate::patient::table::config_of(p).ok().flatten().is_some() {
+        // a library patient (--patient, Rohrer, sigmoid, …): the laws that run, not R and C alone
+        s += &format!("Lung: {}.\n", crate::patient::table::describe(p));
+    } else if exp == Experiment::LungModel {
         s += &format!(
             "Lung: R = {:.4} hPa·s/L, C = {:.5} L/hPa, p̂_mus = {:.3} hPa, f_mus = {:.3} /min, T_i = {} s, T_e = {} s.\n",
             units::HPA_S_PER_L.from_si(p.lung.resistance),

@@ -113,6 +113,8 @@ impl Scenario {
         let mut params = p.clone();
         let mut last: Option<When> = None;
         let mut ramp_end_s = 0.0f64;
+        // the parameters after each event and the keys it sets (for the keys without effect, below)
+        let (mut states, mut event_keys): (Vec<Params>, Vec<Vec<&'static str>>) = (Vec::new(), Vec::new());
         for (n, e) in list.iter().enumerate() {
             let n = n + 1;
             let t = e.as_table().ok_or_else(|| bad(format!("event {n} must be a table")))?;
@@ -186,10 +188,45 @@ impl Scenario {
                     check(&q, &format!(" (ramp step {j} of {ramp})"))?;
                 }
             }
+            event_keys.push(reals.iter().map(|r| r.0).chain(others.iter().map(|o| o.0)).map(|i| variables::VARIABLES[i].name).collect());
+            states.push(params.clone());
             events.push(Event { when, next_breath, ramp, reals, others });
+        }
+        // a key an event sets that has no effect from then on (the linear
+        // compliance of a sigmoid lung, …: crate::patient::unused) is refused
+        for (i, keys) in event_keys.iter().enumerate() {
+            let unused = crate::patient::unused::unused_throughout(&states[i..]);
+            if let Some(u) = unused.iter().find(|u| keys.contains(&u.key)) {
+                let origin = |c: &str| match (0..=i).rev().find(|j| event_keys[*j].contains(&c)) {
+                    Some(j) => format!("set by event {}", j + 1),
+                    None => "the run's value".to_string(),
+                };
+                return Err(bad(format!("event {}: {}", i + 1, u.message(&states[i], &origin))));
+            }
         }
         Ok(Scenario { events })
     }
+}
+
+/// The parameters after each event of the scenario file `path` played over
+/// `p`, as far as the file can be read: nothing is validated and what
+/// cannot be read or set is skipped ([`Scenario::load`] refuses it with the
+/// reason). For the keys without effect before the run: a key the run's
+/// parameters leave unused may be put to use by a later event
+/// ([`crate::patient::unused::unused_throughout`]).
+pub fn planned_states(path: &std::path::Path, p: &Params) -> Vec<Params> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
+    let Ok(doc) = text.parse::<toml::Table>() else { return Vec::new() };
+    let Some(toml::Value::Array(list)) = doc.get("event") else { return Vec::new() };
+    let mut q = p.clone();
+    let mut out = Vec::new();
+    for set in list.iter().filter_map(|e| e.get("set").and_then(|s| s.as_table())) {
+        for (key, v) in set {
+            let _ = crate::config::set_value(&mut q, key, v);
+        }
+        out.push(q.clone());
+    }
+    out
 }
 
 /// Whether the patient of `p` is consistent (the checks of the run's start).

@@ -6,7 +6,8 @@
 //! longer, under the airway pressure the run expects: the constant
 //! `sim.p_aw`, or, when `reference.p_aw_max` declares the highest pressure a
 //! ventilator will apply, a synchronous square wave — `p_aw_max` from each
-//! effort onset for the patient's inspiratory time T_i, `sim.p_aw` (PEEP)
+//! effort onset for the patient's inspiratory time T_i (the end of neural
+//! inspiration of its effort shape), `sim.p_aw` (PEEP)
 //! otherwise (every 1/f when the patient does not breathe). The lung volume's
 //! range over that run (lo, hi, relative to the start at rest) is the
 //! excursion the plate must hold: `needed = hi − lo` against the rig's
@@ -74,11 +75,16 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
     let mut r = build_reference(params)?;
     let ts = params.sim.ts;
     let e = &params.effort;
-    let period = if e.enabled && e.amplitude > 0.0 { 1.0 / e.rate } else { 4.0 };
+    // the shape's own amplitude and end of neural inspiration (a fresnel
+    // effort's amplitude is P0.1's, its T_i = T/3; a trapezoid's inspiration
+    // ends after rise + hold), not effort.amplitude and effort.t_insp
+    let wave = crate::patient::table::effort_of(e, &params.patient).nominal_wave();
+    let breathes = wave.amp > 0.0;
+    let period = if breathes { 1.0 / e.rate } else { 4.0 };
     let n = ((PRE_RUN_S.max(4.0 * period)) / ts).round() as u64;
     let (peep, pmax) = (params.sim.p_aw, params.reference.p_aw_max);
     let swing = pmax > peep;
-    let t_insp = e.t_insp.min(period);
+    let t_insp = wave.t_end_insp.min(period);
     let passive_steps = ((period / ts).round() as u64).max(1);
     let (mut v, mut lo, mut hi, mut sum) = (0.0f64, 0.0f64, 0.0f64, 0.0);
     let (mut onsets, mut k_onset) = (0u64, None::<u64>);
@@ -91,7 +97,7 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
         }
         let since = match k_onset {
             Some(k0) => k - k0,
-            None if !(e.enabled && e.amplitude > 0.0) => k % passive_steps,
+            None if !breathes => k % passive_steps,
             None => u64::MAX,
         };
         let p = if swing && (since as f64) * ts < t_insp { pmax } else { peep };

@@ -113,7 +113,14 @@ fn a_ramp_moves_linearly() {
 #[test]
 fn bad_scenarios_are_refused_before_the_run_naming_event_and_key() {
     let p = Params::default();
-    let cases: [(&str, &[&str]); 10] = [
+    let cases: [(&str, &[&str]); 12] = [
+        // a key without effect from the event on (the paper's effort has no trapezoid), naming its cause
+        ("[[event]]\nt = 1\nset = { \"effort.rise\" = 30.0 }\n", &["event 1: effort.rise has no effect", "effort.shape = \"paper\", the run's value", "trapezoid"]),
+        // a sigh factor that a later event does not put to use either (only the cough is switched on by then)
+        (
+            "[[event]]\nt = 1\nset = { \"effort.sigh_factor\" = 2.0 }\n[[event]]\nt = 2\nset = { \"effort.apnea_every\" = 0 }\n",
+            &["event 1: effort.sigh_factor has no effect", "effort.sigh_every = 0, the run's value"],
+        ),
         // a cough needs the library patient: a run on the paper's lung cannot switch to it
         ("[[event]]\nt = 0.7\nset = { \"effort.cough_every\" = 2, \"effort.cough_amplitude\" = 30.0 }\n", &["event 1", "kind of lung model", "cough"]),
         // so does Rohrer K2 > 0, at the ramp's first step already
@@ -147,6 +154,18 @@ fn bad_scenarios_are_refused_before_the_run_naming_event_and_key() {
     testlung::config::set_override(&mut ards, "patient=ards_mild").unwrap();
     let path = format!("{}/examples/scenarios/ards_worsening.toml", env!("CARGO_MANIFEST_DIR"));
     Scenario::load(std::path::Path::new(&path), &ards).unwrap();
+    // a key an event sets that a later event puts to use is kept (a library patient: sighs may start mid-run)
+    let mut adult = Params::default();
+    testlung::config::set_override(&mut adult, "patient=normal_adult").unwrap();
+    testlung::config::set_override(&mut adult, "rig.size=adult").unwrap();
+    let text = "[[event]]\nt = 1\nset = { \"effort.sigh_factor\" = 2.0 }\n[[event]]\nt = 2\nset = { \"effort.sigh_every\" = 4 }\n";
+    Scenario::parse(text, "s.toml", &adult).unwrap();
+    // the same key on a sigmoid lung: the linear compliance is refused
+    let mut severe = adult.clone();
+    testlung::config::set_override(&mut severe, "patient=ards_severe").unwrap();
+    let e = Scenario::parse("[[event]]\nt = 1\nset = { \"lung.compliance\" = 0.03 }\n", "s.toml", &severe).unwrap_err().to_string();
+    assert!(e.contains("event 1: lung.compliance has no effect") && e.contains("lung.compliance_model = \"sigmoid\", the run's value"), "{e}");
+    Scenario::parse("[[event]]\nt = 1\nset = { \"lung.sigmoid_b\" = 1.0 }\n", "s.toml", &severe).unwrap();
 }
 
 /// An event the running loop refuses at its step (the checks before the

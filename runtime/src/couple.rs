@@ -133,14 +133,14 @@ pub fn run(mode: &str, a: &CommonArgs) -> Result<()> {
     let (summary, events, written) = run_coupled(&p, v, &a.out)?;
     let mut files = written.files;
     out!(
-        "simulate --ventilator {}: {} s, trigger {}, PEEP {} hPa; the lung: R {} hPa.s/L, C {} L/hPa",
+        "simulate --ventilator {}: {} s, trigger {}, PEEP {} hPa",
         v.mode.name(),
         p.sim.duration,
         v.trigger.name(),
-        testlung::units::fmt_edge(testlung::units::to_hpa(v.peep)),
-        testlung::units::HPA_S_PER_L.fmt_si(p.lung.resistance),
-        testlung::units::L_PER_HPA.fmt_si(p.lung.compliance)
+        testlung::units::fmt_edge(testlung::units::to_hpa(v.peep))
     );
+    // the lung as it runs: its laws, compartments, tube and effort (never a key the model ignores)
+    out!("lung: {}", testlung::patient::table::describe(&p));
     let ev = a.out.join("ventilator_events.csv");
     write_atomic(&ev, events_csv(&events).as_bytes()).with_context(|| format!("writing {}", ev.display()))?;
     files.push(ev);

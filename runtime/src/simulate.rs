@@ -53,16 +53,106 @@ pub struct CommonArgs {
     pub scenario: Option<PathBuf>,
 }
 
-/// Which keys the user gave (configuration file or `--set`), by their full
-/// names: decided from the parsed documents, never from the text or from a
-/// value that happens to equal the default.
+/// Which keys the user gave (configuration file, `--patient` or `--set`),
+/// by their full names, and where each came from: decided from the parsed
+/// documents, never from the text or from a value that happens to equal
+/// the default.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Given(Vec<String>);
+pub struct Given(Vec<GivenKey>);
+
+/// One key the user gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GivenKey {
+    pub key: String,
+    /// Where: `--set lung.compliance=0.1`, `--patient copd`, `config file c.toml`.
+    pub from: String,
+    /// On the command line (`--set`, `--patient`): the user asked for this
+    /// key. A configuration file's key may be a whole `testlung config`
+    /// dump's restatement of a default ([`refuse_unused`] tells them apart).
+    pub command_line: bool,
+}
 
 impl Given {
     /// Whether `key` (e.g. `reference.h_schedule`) was given.
     pub fn has(&self, key: &str) -> bool {
-        self.0.iter().any(|k| k == key)
+        self.0.iter().any(|k| k.key == key)
+    }
+    /// The keys a configuration file `name` set ([`config::apply_table`]).
+    pub fn from_file(keys: &[String], name: &str) -> Self {
+        Self(keys.iter().map(|k| GivenKey { key: k.clone(), from: format!("config file {name}"), command_line: false }).collect())
+    }
+    /// Where `key` was given last (the value that won), if it was.
+    pub fn last(&self, key: &str) -> Option<&GivenKey> {
+        self.0.iter().rev().find(|k| k.key == key)
+    }
+}
+
+/// `start` with only the keys of `table` that rewrite groups of others
+/// (`patient`, `rig.size`) applied: what each other key of the file would be
+/// had the file not set it (the baseline of [`refuse_unused`]).
+pub fn without_file_keys(mut start: Params, table: &toml::Table, name: &str) -> Result<Params> {
+    let mut groups = toml::Table::new();
+    if let Some(v) = table.get("patient") {
+        groups.insert("patient".into(), v.clone());
+    }
+    if let Some(v) = table.get("rig").and_then(|r| r.get("size")) {
+        groups.insert("rig".into(), toml::Value::Table([("size".to_string(), v.clone())].into_iter().collect()));
+    }
+    config::apply_table(&mut start, &groups, name)?;
+    Ok(start)
+}
+
+/// Refuse before the run the patient keys the user gave that have no effect
+/// on it given the other keys' values ([`testlung::patient::unused`]: the
+/// linear `lung.compliance` under the sigmoid law, the second compartment's
+/// keys with one compartment, …), naming each key, the key and value that
+/// make it so and where that value came from, and what to set instead. A
+/// key a scenario event later puts to use is kept. Command-line keys count
+/// whatever their value; a configuration file's key counts when its value
+/// differs from `base` (the command's defaults with the file's preset and
+/// rig size: what the key would be had the file not set it), so that a
+/// `testlung config` dump, which restates every default, loads. Preset
+/// values and defaults never trip it.
+pub fn refuse_unused(p: &Params, base: &Params, given: &Given) -> Result<()> {
+    let mut states = vec![p.clone()];
+    if !p.scenario.is_empty() {
+        states.extend(testlung::scenario::planned_states(Path::new(&p.scenario), p));
+    }
+    let text = |key: &str, q: &Params| testlung::variables::by_name(key).and_then(|v| config::value_text(v, q));
+    let preset = given.last("patient");
+    let origin = |cause: &str| -> String {
+        if let Some(g) = given.last(cause) {
+            return format!("from {}", g.from);
+        }
+        if let (Some(g), true) = (preset, cause.starts_with("lung.") || cause.starts_with("effort.")) {
+            return match g.command_line {
+                true => format!("from {}", g.from),
+                false => format!("from patient = {:?} in {}", p.patient.preset, g.from),
+            };
+        }
+        if text(cause, p) == text(cause, &Params::default()) {
+            "the default".into()
+        } else {
+            "this command's default".into()
+        }
+    };
+    let refused: Vec<String> = testlung::patient::unused::unused_throughout(&states)
+        .iter()
+        .filter_map(|u| {
+            let g = given.last(u.key)?;
+            if !g.command_line && text(u.key, p) == text(u.key, base) {
+                return None;
+            }
+            Some(format!("{} ({}) has no effect: {}", u.key, g.from, u.reason(p, &origin)))
+        })
+        .collect();
+    match refused.len() {
+        0 => Ok(()),
+        1 => bail!("refused before the run: {}", refused[0]),
+        n => bail!(
+            "refused before the run: {n} keys given have no effect: {}",
+            refused.iter().enumerate().map(|(i, r)| format!("[{}] {r}", i + 1)).collect::<Vec<_>>().join(" ")
+        ),
     }
 }
 
@@ -71,6 +161,7 @@ impl Given {
 /// like `testlung run` checks it, and otherwise ignored.
 pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
     let mut given = Given::default();
+    let start = p.clone();
     let (mut table, name) = match &a.config {
         Some(c) => {
             let name = c.display().to_string();
@@ -85,8 +176,8 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         // as if the file began with `patient = "NAME"`: its keys override the preset
         table.insert("patient".into(), toml::Value::String(pat.clone()));
     }
-    given.0 = config::apply_table(p, &table, &name)?;
-    let over = config::preset_overrides(p, &table, &given.0);
+    let file_keys = config::apply_table(p, &table, &name)?;
+    let over = config::preset_overrides(p, &table, &file_keys);
     if !over.is_empty() {
         outp!(
             "note: {name}: the preset patient = {} is overridden by {} key(s) the file sets again, whose values win: {}\n",
@@ -96,7 +187,17 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         );
     }
     if let Some(dir) = a.config.as_ref().and_then(|c| c.parent()) {
-        config::rebase_replay_file(p, &given.0, dir);
+        config::rebase_replay_file(p, &file_keys, dir);
+    }
+    // what each key of the file would be had the file not set it: the
+    // command's defaults with the preset and the rig size (applied first)
+    let base = without_file_keys(start, &table, &name)?;
+    for key in file_keys {
+        let (from, command_line) = match (&a.patient, key.as_str()) {
+            (Some(pat), "patient") => (format!("--patient {pat}"), true),
+            _ => (format!("config file {name}"), false),
+        };
+        given.0.push(GivenKey { key, from, command_line });
     }
     if let Some(sc) = &a.scenario {
         p.scenario = sc.display().to_string();
@@ -105,8 +206,28 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         p.rig = testlung::params::RigParams::ideal();
     }
     for s in &a.set {
+        let before = p.clone();
         let key = config::set_override(p, s).map_err(|e| anyhow::anyhow!("--set {s}: {e}"))?;
-        given.0.push(key.to_string());
+        if key == "patient" {
+            // the preset rewrote every lung.* and effort.* key: a value given before it is gone
+            let text = |k: &str, q: &Params| testlung::variables::by_name(k).and_then(|v| config::value_text(v, q));
+            let lost: Vec<String> = given
+                .0
+                .iter()
+                .filter(|g| g.key.starts_with("lung.") || g.key.starts_with("effort."))
+                .filter(|g| g.command_line || text(&g.key, &before) != text(&g.key, &base))
+                .map(|g| format!("{} ({})", g.key, g.from))
+                .collect();
+            if !lost.is_empty() {
+                bail!(
+                    "--set {s}: the preset rewrites every lung.* and effort.* key, so {} given before it would have no effect; \
+                     give the preset first (--patient NAME, or --set patient=NAME before the keys that change it)",
+                    lost.join(", ")
+                );
+            }
+            given.0.retain(|g| !(g.key.starts_with("lung.") || g.key.starts_with("effort.")));
+        }
+        given.0.push(GivenKey { key: key.to_string(), from: format!("--set {}", s.trim()), command_line: true });
     }
     if let Some(k) = &a.controller {
         p.control.kind = ControllerKind::parse(k).map_err(|e| anyhow::anyhow!("--controller: {e}"))?;
@@ -126,6 +247,7 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
             units::fmt_edge(p.sim.ts)
         );
     }
+    refuse_unused(p, &base, &given)?;
     Ok(given)
 }
 
@@ -456,6 +578,7 @@ pub fn simulate(a: &CommonArgs) -> Result<()> {
     let run = run_streamed(&p, a.controller_file.as_deref(), &a.out)?;
     let r = &run.summary;
     out!("simulate: {} s, {}", units::fmt_edge(p.sim.duration), controller_note(&p, a.controller_file.as_deref()));
+    out!("lung: {}", testlung::patient::table::describe(&p));
     print_metrics(&r.metrics);
     print_events(&r.events);
     print_written(&run);

@@ -238,6 +238,14 @@ impl EffortConfig {
         Ok(())
     }
 
+    /// The wave of a regular breath at the set rate and timing (no
+    /// variability, sigh or cough): its amplitude (0 when the effort is off),
+    /// the end of neural inspiration `t_end_insp` and of the effort, as the
+    /// shape makes them (a trapezoid's from rise + hold, a fresnel's T/3).
+    pub fn nominal_wave(&self) -> BreathWave {
+        self.unit_wave(self.t_insp, self.t_exp, 1.0 / self.rate, 1.0)
+    }
+
     /// The wave of a breath of period `period` (s), timings `ti`, `te` and
     /// amplitude factor `gain` (1 nominal; sighs and variability scale it).
     fn unit_wave(&self, ti: f64, te: f64, period: f64, gain: f64) -> BreathWave {

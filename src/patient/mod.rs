@@ -7,7 +7,8 @@
 //! - [`compliance`]: linear or Venegas sigmoid;
 //! - [`mechanics`]: one or two compartments and their integration;
 //! - [`effort`]: p_mus waveforms, breath sequence, events;
-//! - [`presets`]: named patients with sources.
+//! - [`presets`]: named patients with sources;
+//! - [`unused`]: keys of the table without effect given the others.
 //!
 //! Signs and units: SI inside; positive flow into the lung; p_mus ≤ 0
 //! during an inspiratory effort (a cough is positive); the equation of
@@ -24,6 +25,7 @@ pub mod mechanics;
 pub mod presets;
 pub mod resistance;
 pub mod table;
+pub mod unused;
 
 pub use compliance::Compliance;
 pub use effort::{Apnea, BreathWave, Cough, Effort, EffortConfig, EffortSample, EffortShape, Sigh, StepEffort, Variability};

@@ -171,3 +171,166 @@ pub fn apply_config(p: &mut Params, cfg: &PatientConfig) -> Result<(), PatientEr
     p.effort = effort;
     Ok(())
 }
+
+/// The lung `p` simulates, in one line (the header of `simulate` and
+/// `simulate --ventilator`): the preset it came from (and whether given
+/// keys changed it), the airway law with K1/K2 per direction, the
+/// compliance law, the compartments, the tube and the effort — each from the
+/// fields the run uses ([`structured`]), never a key the model ignores
+/// (the linear C under the sigmoid law, [`super::unused`]).
+pub fn describe(p: &Params) -> String {
+    use crate::units::{self, HPA_S2_PER_L2, HPA_S_PER_L, LITRE, L_PER_HPA};
+    if p.reference.source == crate::params::FlowSource::Replay {
+        return format!(
+            "no lung model: the reference flow is replayed from {} (scale {})",
+            p.reference.replay_file,
+            units::fmt_edge(p.reference.replay_scale)
+        );
+    }
+    let r = |x: f64| format!("{} {}", HPA_S_PER_L.fmt_si(x), HPA_S_PER_L.symbol);
+    let k2 = |x: f64| format!("{} {}", HPA_S2_PER_L2.fmt_si(x), HPA_S2_PER_L2.symbol);
+    let c = |x: f64| format!("{} {}", L_PER_HPA.fmt_si(x), L_PER_HPA.symbol);
+    let law = |k1: f64, kk2: f64| if kk2 > 0.0 { format!("K1 {} + K2 {}", r(k1), k2(kk2)) } else { format!("R {}", r(k1)) };
+    let x = &p.patient;
+    let cfg = structured(p).ok();
+    let mut parts = Vec::new();
+    // where it came from
+    let paper = cfg.as_ref().is_some_and(is_paper);
+    let mut from = Params::default();
+    let name = x.preset.as_str();
+    let head = if !name.is_empty() && apply_preset(&mut from, name).is_ok() {
+        let same = cfg.is_some() && structured(&from).ok() == cfg;
+        format!("patient {name}{}", if same { "" } else { " (changed by the given keys)" })
+    } else {
+        "patient (custom)".to_string()
+    };
+    parts.push(format!("{head}{}", if paper { ", the paper's lung model (14)–(17)" } else { "" }));
+    // airway
+    let insp = law(p.lung.resistance, x.k2);
+    parts.push(if x.resistance_exp > 0.0 {
+        format!("airway inspiration {insp}, expiration {}", law(x.resistance_exp, x.k2_exp))
+    } else if x.k2 > 0.0 {
+        format!("airway Rohrer {insp} both ways")
+    } else {
+        format!("airway {insp}")
+    });
+    // compartment 1's elastic law
+    let c1 = match x.compliance_model {
+        ComplianceModel::Linear => format!("C {}", c(p.lung.compliance)),
+        ComplianceModel::Sigmoid => format!(
+            "sigmoid compliance a {} L, b {} L, c {} hPa, d {} hPa",
+            LITRE.fmt_si(x.sigmoid_a),
+            LITRE.fmt_si(x.sigmoid_b),
+            units::HPA.fmt_si(x.sigmoid_c),
+            units::HPA.fmt_si(x.sigmoid_d)
+        ),
+    };
+    if x.compartments >= 2 {
+        parts.push(format!(
+            "two compartments: 1 R {}, {c1}; 2 R {}, C {}",
+            r(x.resistance_1),
+            r(x.resistance_2),
+            c(x.compliance_2)
+        ));
+    } else if x.resistance_1 > 0.0 {
+        parts.push(format!("{c1}, R₁ {} in series", r(x.resistance_1)));
+    } else {
+        parts.push(c1);
+    }
+    parts.push(if x.tube_id > 0.0 {
+        match Ett::from_id_mm(units::to_mm(x.tube_id)) {
+            Ok(t) => {
+                let k = t.coefficients();
+                format!("tube {} mm in series (K1 {} + K2 {})", super::tube_name(x.tube_id), r(k.k1), k2(k.k2))
+            }
+            Err(_) => format!("tube {} mm", super::tube_name(x.tube_id)),
+        }
+    } else {
+        "no tube".to_string()
+    });
+    // effort
+    let e = &p.effort;
+    let hpa = |v: f64| units::HPA.fmt_si(v);
+    let rate = units::fmt_edge(e.rate * 60.0);
+    let pct = |v: f64| units::fmt_edge(100.0 * v);
+    let shape = x.shape.name();
+    let effort = if !e.enabled {
+        "no effort (passive lung)".to_string()
+    } else {
+        match x.shape {
+            ShapeKind::Paper | ShapeKind::Continuous => format!(
+                "effort {shape} {} hPa, {rate} /min, T_i {} s, T_e {} s",
+                hpa(e.amplitude),
+                units::fmt_edge(e.t_insp),
+                units::fmt_edge(e.t_exp)
+            ),
+            ShapeKind::HalfSine => format!("effort {shape} {} hPa, {rate} /min, T_i {} s", hpa(e.amplitude), units::fmt_edge(e.t_insp)),
+            ShapeKind::Trapezoid => format!(
+                "effort {shape} {} hPa, {rate} /min, rise {} %, hold {} %, release {} %",
+                hpa(e.amplitude),
+                pct(x.rise),
+                pct(x.hold),
+                pct(x.release)
+            ),
+            ShapeKind::Fresnel => format!("effort {shape} P0.1 {} hPa, {rate} /min (T_i = T/3)", hpa(x.p01)),
+        }
+    };
+    let mut extras = Vec::new();
+    if x.cv_rate > 0.0 || x.cv_amplitude > 0.0 {
+        extras.push(format!("CV rate {} %, amplitude {} % (seed {})", pct(x.cv_rate), pct(x.cv_amplitude), x.variability_seed));
+    }
+    if x.sigh_every > 0 && e.enabled {
+        extras.push(format!("a sigh every {} breaths (×{})", x.sigh_every, units::fmt_edge(x.sigh_factor)));
+    }
+    if x.cough_every > 0 {
+        extras.push(format!("a cough every {} breaths ({} hPa, {} s)", x.cough_every, hpa(x.cough_amplitude), units::fmt_edge(x.cough_duration)));
+    }
+    if x.apnea_every > 0 {
+        extras.push(format!("an apnea after every {} breaths ({} s)", x.apnea_every, units::fmt_edge(x.apnea_duration)));
+    }
+    parts.push(if extras.is_empty() { effort } else { format!("{effort}, {}", extras.join(", ")) });
+    parts.join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn preset(name: &str) -> Params {
+        let mut p = Params::default();
+        apply_preset(&mut p, name).unwrap();
+        p
+    }
+
+    /// The header says the law the run uses: the sigmoid (not the linear C
+    /// it ignores), Rohrer K1/K2 per direction, both compartments, the tube.
+    #[test]
+    fn describe_names_the_lung_that_runs() {
+        let d = describe(&Params::default());
+        assert_eq!(
+            d,
+            "patient paper, the paper's lung model (14)–(17); airway R 1 hPa.s/L; C 0.015 L/hPa; no tube; effort paper 10 hPa, 15 /min, T_i 1.3 s, T_e 1.5 s"
+        );
+        let mut p = preset("ards_severe");
+        p.lung.compliance = units_c(0.1);
+        let d = describe(&p);
+        assert!(d.starts_with("patient ards_severe; airway R 15 hPa.s/L; sigmoid compliance a -0.04 L, b 1.2 L, c 20 hPa, d 6 hPa;"), "{d}");
+        assert!(!d.contains("0.1 L/hPa") && !d.contains("changed"), "{d}");
+        let d = describe(&preset("copd"));
+        assert!(d.contains("airway inspiration K1 8 hPa.s/L + K2 4 hPa.s2/L2, expiration K1 14 hPa.s/L + K2 8 hPa.s2/L2; C 0.06 L/hPa"), "{d}");
+        let d = describe(&preset("two_compartment"));
+        assert!(d.contains("airway R 5 hPa.s/L; two compartments: 1 R 2 hPa.s/L, C 0.03 L/hPa; 2 R 20 hPa.s/L, C 0.02 L/hPa; no tube"), "{d}");
+        let mut p = preset("normal_adult");
+        p.patient.tube_id = crate::units::mm(7.0);
+        let d = describe(&p);
+        assert!(d.contains("patient normal_adult (changed by the given keys)") && d.contains("tube 7.0 mm in series (K1 1.9"), "{d}");
+        p.patient.k2 = crate::units::HPA_S2_PER_L2.to_si(3.0);
+        assert!(describe(&p).contains("airway Rohrer K1 5 hPa.s/L + K2 3 hPa.s2/L2 both ways"), "{}", describe(&p));
+        let d = describe(&preset("child_1y"));
+        assert!(d.contains("effort half-sine 7 hPa, 30 /min, T_i 0.8 s") && !d.contains("T_e"), "{d}");
+    }
+
+    fn units_c(l_per_hpa: f64) -> f64 {
+        crate::units::L_PER_HPA.to_si(l_per_hpa)
+    }
+}

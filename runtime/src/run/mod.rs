@@ -233,6 +233,10 @@ pub fn parse_config(text: &str, name: &str, dir: Option<&Path>) -> Result<(Param
     let mut rt = take_runtime(&mut table, name)?;
     let mut p = Params::default();
     let given = testlung::config::apply_table(&mut p, &table, name)?;
+    // patient keys without effect on this run are refused as `simulate` refuses them
+    // (what a key would be without the file's setting: the defaults, the preset, the rig size)
+    let base = crate::simulate::without_file_keys(Params::default(), &table, name)?;
+    let keys = crate::simulate::Given::from_file(&given, name);
     if let Some(dir) = dir {
         testlung::config::rebase_replay_file(&mut p, &given, dir);
         rt.linux.resolve_relative(dir);
@@ -240,6 +244,7 @@ pub fn parse_config(text: &str, name: &str, dir: Option<&Path>) -> Result<(Param
             rt.udp.key_file = dir.join(&rt.udp.key_file).display().to_string();
         }
     }
+    crate::simulate::refuse_unused(&p, &base, &keys)?;
     Ok((p, rt))
 }
 
