@@ -292,12 +292,9 @@ impl TestLung {
         Ok(p)
     }
 
-    /// Resolve the replay file against the resources directory and build
-    /// the closed loop if the parameters changed.
-    fn ensure_loop(&mut self, env: &mut Env) -> Result<(), ModelError> {
-        if !self.dirty && self.lp.is_some() {
-            return Ok(());
-        }
+    /// The staged parameters with the replay and scenario files resolved
+    /// against the resources directory.
+    fn resolved(&self, env: &Env) -> Params {
         let mut p = self.params.clone();
         for f in [&mut p.reference.replay_file, &mut p.scenario] {
             if !f.is_empty() && Path::new(f.as_str()).is_relative() {
@@ -306,6 +303,61 @@ impl TestLung {
                 }
             }
         }
+        p
+    }
+
+    /// The patient keys the master set before the run that have no effect
+    /// on it given the other keys ([`testlung::patient::unused`]; a key a
+    /// scenario event later puts to use is kept), as warning texts. A key
+    /// set to the value it has anyway (its start value, or the preset's) is
+    /// not listed: a master may set every start value. `simulate` refuses
+    /// such keys; the FMU cannot tell a master's restatement from a request
+    /// and warns (docs/patients.md §11).
+    fn unused_warnings(&self, env: &Env) -> Vec<String> {
+        let p = self.resolved(env);
+        let mut states = vec![p.clone()];
+        if !p.scenario.is_empty() {
+            states.extend(testlung::scenario::planned_states(Path::new(&p.scenario), &p));
+        }
+        let mut base = Params::default();
+        for g in GROUP_KEYS {
+            for (k, x) in self.explicit.iter().filter(|(k, _)| entry(*k).name == g) {
+                let _ = x.apply(entry(*k), &mut base);
+            }
+        }
+        let set = |name: &str| self.explicit.iter().any(|(k, _)| entry(*k).name == name);
+        let origin = |cause: &str| -> String {
+            if set(cause) {
+                "set by the master".into()
+            } else if set("patient") && (cause.starts_with("lung.") || cause.starts_with("effort.")) {
+                format!("from patient = \"{}\"", self.params.patient.preset)
+            } else {
+                "the start value".into()
+            }
+        };
+        testlung::patient::unused::unused_throughout(&states)
+            .iter()
+            .filter_map(|u| {
+                let v = core::by_name(u.key)?;
+                (set(u.key) && differs(v, &self.params, &base)).then(|| {
+                    format!(
+                        "fmi2ExitInitializationMode: {} = {} has no effect on this run and is not used: {}",
+                        u.key,
+                        show(v, &self.params),
+                        u.reason(&self.params, &origin)
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// Resolve the replay file against the resources directory and build
+    /// the closed loop if the parameters changed.
+    fn ensure_loop(&mut self, env: &mut Env) -> Result<(), ModelError> {
+        if !self.dirty && self.lp.is_some() {
+            return Ok(());
+        }
+        let p = self.resolved(env);
         let lp = ClosedLoop::from_params(&p).map_err(|e| ModelError::Failed(e.to_string()))?;
         env.event(format!("closed loop built ({} controller)", p.control.kind.name()));
         self.lp = Some(lp);
@@ -391,6 +443,11 @@ breath's row of <code>testlung analyze</code> on the same trace (docs/ventilatio
 (set together, checked together at the next <code>fmi2DoStep</code>; an effort change applies from the next breath start, or \
 from the breath starting at that step). A <code>scenario</code> file's events are logged (logEvents) as they fire. \
 Setting a fixed parameter after initialization returns fmi2Error with a message naming it. \
+A patient key set to a value that cannot act given the other keys (e.g. <code>lung.compliance</code> under \
+<code>lung.compliance_model = \"sigmoid\"</code>, <code>lung.resistance_2</code> with one compartment) is kept but unused: \
+<code>fmi2ExitInitializationMode</code> logs a warning (logStatusWarning) naming it, the key that makes it so and what to set \
+instead, for keys set to another value than their start or preset value; set during the run, <code>fmi2DoStep</code> warns \
+and returns fmi2Warning; a scenario event setting one is refused (docs/patients.md §11). \
 <code>reference.replay_file</code> may be absolute or relative to the FMU's <code>resources/</code>.</li>\n\
 <li>FMU states can be stored, restored and serialized (e.g. for rollback); a serialized state is checked \
 (marker, interface GUID, length, checksum) before it is used.</li>\n</ul>\n";
@@ -573,8 +630,17 @@ impl Model for TestLung {
                     .map(|v| v.name)
                     .collect();
                 env.event(format!("applied {}", changed.join(", ")));
+                // a changed key the patient does not use now (the linear C of a sigmoid lung, …): said, not silent
+                let unused: Vec<String> = testlung::patient::unused::unused_keys(&self.params)
+                    .iter()
+                    .filter(|u| changed.contains(&u.key))
+                    .map(|u| u.message(&self.params, &|_| "its current value".into()))
+                    .collect();
+                for w in &unused {
+                    env.warning(format!("fmi2DoStep: {w} (the value is kept; it has no effect now)"));
+                }
                 self.applied = self.params.clone();
-                Ok(false)
+                Ok(!unused.is_empty())
             }
             Err(e) => {
                 let keys: Vec<String> = core::VARIABLES
@@ -601,6 +667,9 @@ impl Model for TestLung {
 
     fn exit_initialization(&mut self, env: &mut Env) -> Result<(), ModelError> {
         self.ensure_loop(env)?;
+        for w in self.unused_warnings(env) {
+            env.warning(w);
+        }
         self.running = true;
         Ok(())
     }
@@ -858,6 +927,49 @@ mod tests {
         assert_eq!(fired[0].0, 500, "{fired:?}");
         assert_eq!(fired[0].1, "logEvents");
         assert!(fired[0].2.contains("scenario at 0.5 s: effort.amplitude = 5"), "{fired:?}");
+    }
+
+    /// The FMU cannot refuse a key without effect as `simulate` does (a
+    /// master may set every start value): one set to another value than the
+    /// one it has anyway is warned at ExitInitializationMode, naming its
+    /// cause; set during the run, the step warns (fmi2Warning).
+    #[test]
+    fn a_key_without_effect_is_warned_not_silent() {
+        let start = |sets: &[(&str, f64)]| {
+            let mut i = I::new("t", true, None).unwrap();
+            assert_eq!(i.set::<String>(&[vr("rig.size")], &["adult".to_string()]), Status::Ok);
+            assert_eq!(i.set::<String>(&[vr("patient")], &["ards_severe".to_string()]), Status::Ok);
+            for (k, x) in sets {
+                assert_eq!(i.set::<f64>(&[vr(k)], &[*x]), Status::Ok, "{k}");
+            }
+            assert_eq!(i.setup_experiment(0.0, None), Status::Ok);
+            i.enter_initialization_mode();
+            assert_eq!(i.exit_initialization_mode(), Status::Ok, "{:?}", i.take_messages());
+            let w: Vec<String> = i.take_messages().into_iter().filter(|m| m.category == "logStatusWarning").map(|m| m.text).collect();
+            (i, w)
+        };
+        let (_, w) = start(&[("lung.compliance", 0.1), ("effort.rise", 35.0)]);
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].contains("lung.compliance = 0.1 has no effect on this run and is not used: the compliance law of compartment 1 is the sigmoid"), "{w:?}");
+        assert!(w[0].contains("(lung.compliance_model = \"sigmoid\", from patient = \"ards_severe\")") && w[0].contains("lung.sigmoid_a"), "{w:?}");
+        assert!(w[1].contains("effort.rise = 35 has no effect") && w[1].contains("effort.shape = \"continuous\", from patient = \"ards_severe\""), "{w:?}");
+        // a master that sets every tunable patient key to its start value: nothing unused is warned
+        let restated: Vec<(&str, f64)> = core::VARIABLES
+            .iter()
+            .filter(|v| v.variability == core::Variability::Tunable && matches!(v.access, core::Access::Real { .. }))
+            .filter(|v| v.name.starts_with("lung.") || v.name.starts_with("effort."))
+            .filter(|v| !["lung.resistance", "effort.amplitude", "effort.rate", "effort.t_insp", "effort.t_exp"].contains(&v.name))
+            .map(|v| (v.name, v.start_real(&Params::default()).unwrap()))
+            .collect();
+        assert!(restated.len() > 15, "{restated:?}");
+        let (mut i, w) = start(&restated);
+        assert!(w.is_empty(), "{w:?}");
+        // set during the run: the step says so
+        assert_eq!(i.set::<f64>(&[vr("lung.compliance")], &[0.03]), Status::Ok);
+        assert_eq!(i.do_step(0.0, 1e-3), Status::Warning);
+        let m: Vec<String> = i.take_messages().into_iter().filter(|m| m.category == "logStatusWarning").map(|m| m.text).collect();
+        assert!(m.iter().any(|t| t.contains("fmi2DoStep: lung.compliance has no effect") && t.contains("it has no effect now")), "{m:?}");
+        assert_eq!(i.do_step(1e-3, 1e-3), Status::Ok);
     }
 
     #[test]
