@@ -48,6 +48,19 @@ fn read_breaths(dir: &Path) -> (Vec<String>, Vec<Vec<Option<f64>>>) {
     (head, rows)
 }
 
+/// Two breaths.csv tables agree cell by cell to `rel` (empty where the other is empty).
+fn same_rows(a: &[Vec<Option<f64>>], b: &[Vec<Option<f64>>], rel: f64, what: &str) {
+    for (x, y) in a.iter().zip(b) {
+        for (p, q) in x.iter().zip(y) {
+            match (p, q) {
+                (Some(p), Some(q)) => assert!((p - q).abs() <= rel * q.abs().max(1.0), "{what}: {p} vs {q}"),
+                (None, None) => {}
+                _ => panic!("{what}: {x:?} vs {y:?}"),
+            }
+        }
+    }
+}
+
 fn col(head: &[String], name: &str) -> usize {
     head.iter().position(|h| h.starts_with(&format!("{name} ["))).unwrap_or_else(|| panic!("no {name} in {head:?}"))
 }
@@ -97,15 +110,7 @@ fn units_and_formats_agree_with_the_closed_form() {
         }
     }
     // The same samples in other units give the same numbers (to rounding).
-    for (x, y) in ra.iter().zip(&rb) {
-        for (p, q) in x.iter().zip(y) {
-            match (p, q) {
-                (Some(p), Some(q)) => assert!((p - q).abs() <= 1e-9 * p.abs().max(1.0), "{p} vs {q}"),
-                (None, None) => {}
-                _ => panic!("{x:?} vs {y:?}"),
-            }
-        }
-    }
+    same_rows(&ra, &rb, 1e-9, "L/min and cmH2O");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(oa.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["breaths"], 4);
     assert_eq!(summary["computable"]["patient_side"], false);
@@ -156,15 +161,7 @@ fn export_spellings_of_units_and_a_bom_are_read() {
         let (h, rows) = read_breaths(&o);
         assert_eq!(h, head, "{name}");
         assert_eq!(rows.len(), want.len(), "{name}");
-        for (x, y) in rows.iter().zip(&want) {
-            for (p, q) in x.iter().zip(y) {
-                match (p, q) {
-                    (Some(p), Some(q)) => assert!((p - q).abs() <= 1e-7 * q.abs().max(1.0), "{name}: {p} vs {q}"),
-                    (None, None) => {}
-                    _ => panic!("{name}: {x:?} vs {y:?}"),
-                }
-            }
-        }
+        same_rows(&rows, &want, 1e-7, name);
     }
     // an unknown time unit is refused with the allowed ones
     let (code, _, err) = run(&["--trace", a.to_str().unwrap(), "--time-unit", "h", "--out", dir.path().join("x").to_str().unwrap()]);

@@ -333,7 +333,10 @@ fn a_full_disk_mid_run_is_a_safe_stop_with_the_report_printed() {
     use std::os::unix::process::CommandExt;
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("full.csv");
-    let mut c = common::testlung(&format!("run --backend sim --duration 30 --no-plots --no-rt --log {}", log.display()));
+    // about the disk, not timing: a loaded test machine must not stop it first (deadline_late)
+    let cfg = dir.path().join("tolerant.toml");
+    std::fs::write(&cfg, "[runtime]\ndeadline_late = 2000\n").unwrap();
+    let mut c = common::testlung(&format!("run --backend sim --duration 30 --no-plots --no-rt --config {} --log {}", cfg.display(), log.display()));
     c.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
