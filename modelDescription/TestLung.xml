@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{eec5a817-b751-10c8-a91f-25bb692576df}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{c9b2f3fe-23fc-fe67-bb66-65496a1c2b66}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
@@ -295,7 +295,7 @@
     <ScalarVariable name="effort.cough_every" valueReference="130" description="A cough every N breaths (0 = none)" causality="parameter" variability="tunable">
       <Integer min="0" max="1000" start="0"/>
     </ScalarVariable>
-    <ScalarVariable name="effort.cough_amplitude" valueReference="131" description="Cough: peak of the positive (expiratory) p_mus pulse" causality="parameter" variability="tunable">
+    <ScalarVariable name="effort.cough_amplitude" valueReference="131" description="Cough: peak of the positive (expiratory) half-sine pulse added to p_mus from the end of neural inspiration (added to the relaxing effort, so p_mus itself peaks lower: 24.6 hPa for 30 on normal_adult)" causality="parameter" variability="tunable">
       <Real unit="hPa" min="0" max="150" start="50"/>
     </ScalarVariable>
     <ScalarVariable name="effort.cough_duration" valueReference="132" description="Cough: duration of the pulse" causality="parameter" variability="tunable">

@@ -484,7 +484,7 @@ pub static VARIABLES: &[Variable] = &[
     integer!("effort.sigh_every", 128, Tunable, 0.0, 1000.0, "A sigh every N breaths (0 = none)", patient.sigh_every),
     real!("effort.sigh_factor", 129, Tunable, Some(units::ONE), 1.0, 5.0, "Amplitude factor of a sigh", patient.sigh_factor),
     integer!("effort.cough_every", 130, Tunable, 0.0, 1000.0, "A cough every N breaths (0 = none)", patient.cough_every),
-    real!("effort.cough_amplitude", 131, Tunable, Some(units::HPA), 0.0, 150.0, "Cough: peak of the positive (expiratory) p_mus pulse", patient.cough_amplitude),
+    real!("effort.cough_amplitude", 131, Tunable, Some(units::HPA), 0.0, 150.0, "Cough: peak of the positive (expiratory) half-sine pulse added to p_mus from the end of neural inspiration (added to the relaxing effort, so p_mus itself peaks lower: 24.6 hPa for 30 on normal_adult)", patient.cough_amplitude),
     real!("effort.cough_duration", 132, Tunable, Some(units::SECOND), 0.0, 2.0, "Cough: duration of the pulse", patient.cough_duration),
     integer!("effort.apnea_every", 133, Tunable, 0.0, 1000.0, "An apnea after every N breaths (0 = none)", patient.apnea_every),
     real!("effort.apnea_duration", 134, Tunable, Some(units::SECOND), 0.0, 120.0, "Duration of an apnea", patient.apnea_duration),
