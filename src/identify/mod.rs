@@ -424,6 +424,15 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
     }
 }
 
+/// The normal-equation summary at the problem's current parameters (the
+/// estimate, after the LM run): the cached one of the last residual
+/// evaluation when that was at these parameters, else a fresh sensitivity
+/// pass (the last evaluation may have been a rejected trial point).
+fn gram_at_estimate(problem: &Problem) -> Gram {
+    let cached = problem.cache.borrow().clone().filter(|g| g.x == problem.x);
+    cached.unwrap_or_else(|| problem.gram())
+}
+
 /// Fit the model to the training data `train` (already prepared).
 pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<FitReport, IdentifyError> {
     let free = opts.free;
@@ -494,8 +503,7 @@ pub fn fit(c: &ModelConstants, train: &Prepared, opts: &FitOptions) -> Result<Fi
     let theta = problem.theta();
     // Statistics at the estimate, in physical units: cov = σ² (JᵀJ)⁻¹ with
     // JᵀJ = S⁻¹ RᵀR S⁻¹ from the scaled Cholesky factor R (S = diag(θ₀)).
-    let cached = problem.cache.borrow().clone().filter(|g| g.x == problem.x);
-    let gram = cached.unwrap_or_else(|| problem.gram());
+    let gram = gram_at_estimate(&problem);
     let r = gram.r.ok_or_else(|| {
         IdentifyError::NotIdentifiable("JᵀJ is singular at the estimate (the data do not excite all parameters)".into())
     })?;
@@ -635,4 +643,49 @@ pub fn identify(
     }
     let validation = val.map(|v| v.evaluate(c, &fit.params));
     Ok(Identification { fit, train: train_sim, validation, assessment, validation_fit })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The statistics are taken at the estimate even when the cache holds
+    /// another point (the last residual evaluation of an LM run can be a
+    /// rejected trial): with the cache filled at x₁ and the parameters moved
+    /// to x₂, the summary is x₂'s (its factor equals a fresh pass at x₂ and
+    /// differs from x₁'s); with the cache at x₂ it is the cached one.
+    #[test]
+    fn the_statistics_use_the_gram_matrix_of_the_estimate() {
+        let exp = protocol::IdentificationExperiment::default();
+        let rec = exp.run().unwrap();
+        let c = ModelConstants::identification(&exp.rig);
+        let train = Prepared::with_hold(&c, &rec.data, Some(&rec.train), model::Hold::Zoh).unwrap();
+        let opts = FitOptions::default();
+        let scale: Vec<f64> = opts.free.to_vec(&opts.initial).iter().map(|v| v.abs()).collect();
+        let np = scale.len();
+        let problem = |x: DVector<f64>| Problem {
+            c: &c,
+            data: &train,
+            base: opts.initial,
+            free: opts.free,
+            scale: scale.clone(),
+            x,
+            cache: std::cell::RefCell::new(None),
+            jac_evals: std::cell::Cell::new(0),
+            singular: std::cell::Cell::new(false),
+        };
+        let (x1, x2) = (DVector::from_element(np, 1.0), DVector::from_element(np, 1.1));
+        let mut p = problem(x1.clone());
+        assert!(p.residuals().is_some());
+        let at_x1 = p.cache.borrow().clone().unwrap().r.unwrap();
+        p.set_params(&x2);
+        let fresh = problem(x2.clone()).gram().r.unwrap();
+        assert!((&fresh - &at_x1).norm() > 1e-6 * fresh.norm(), "x₁ and x₂ must differ for the test to mean anything");
+        let g = gram_at_estimate(&p);
+        assert_eq!(g.x, x2);
+        assert_eq!(g.r.unwrap(), fresh, "the stale cache of x₁ was used");
+        // cache current: the cached summary, same values
+        assert!(p.residuals().is_some());
+        assert_eq!(gram_at_estimate(&p).r.unwrap(), fresh);
+    }
 }
