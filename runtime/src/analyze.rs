@@ -159,7 +159,6 @@ const GAP_TYPICAL_OF: usize = 101;
 #[derive(Default)]
 struct Gaps {
     t_prev: Option<f64>,
-    first: Vec<f64>,
     /// The first intervals with their end time, until the typical one is known.
     early: Vec<(f64, f64)>,
     typical: Option<f64>,
@@ -174,9 +173,8 @@ impl Gaps {
             match self.typical {
                 Some(typ) => self.check(dt, t, typ),
                 None => {
-                    self.first.push(dt);
                     self.early.push((dt, t));
-                    if self.first.len() == GAP_TYPICAL_OF {
+                    if self.early.len() == GAP_TYPICAL_OF {
                         self.settle();
                     }
                 }
@@ -184,7 +182,7 @@ impl Gaps {
         }
     }
     fn settle(&mut self) {
-        let mut f = std::mem::take(&mut self.first);
+        let mut f: Vec<f64> = self.early.iter().map(|(dt, _)| *dt).collect();
         f.sort_by(f64::total_cmp);
         let typ = f.get(f.len() / 2).copied().unwrap_or(0.0);
         self.typical = Some(typ);
@@ -201,7 +199,7 @@ impl Gaps {
         }
     }
     fn note(&mut self) -> Option<String> {
-        if self.typical.is_none() && !self.first.is_empty() {
+        if self.typical.is_none() && !self.early.is_empty() {
             self.settle();
         }
         let typ = self.typical?;

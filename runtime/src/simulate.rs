@@ -102,6 +102,12 @@ pub fn without_file_keys(mut start: Params, table: &toml::Table, name: &str) -> 
     Ok(start)
 }
 
+/// The value of the table's key `key` in `p` as the configuration writes it
+/// (None for an unknown key): how two parameter sets are compared key by key.
+fn key_text(key: &str, p: &Params) -> Option<String> {
+    testlung::variables::by_name(key).and_then(|v| config::value_text(v, p))
+}
+
 /// Refuse before the run the patient keys the user gave that have no effect
 /// on it given the other keys' values ([`testlung::patient::unused`]: the
 /// linear `lung.compliance` under the sigmoid law, the second compartment's
@@ -118,7 +124,7 @@ pub fn refuse_unused(p: &Params, base: &Params, given: &Given) -> Result<()> {
     if !p.scenario.is_empty() {
         states.extend(testlung::scenario::planned_states(Path::new(&p.scenario), p));
     }
-    let text = |key: &str, q: &Params| testlung::variables::by_name(key).and_then(|v| config::value_text(v, q));
+    let text = key_text;
     let preset = given.last("patient");
     let origin = |cause: &str| -> String {
         if let Some(g) = given.last(cause) {
@@ -210,7 +216,7 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         let key = config::set_override(p, s).map_err(|e| anyhow::anyhow!("--set {s}: {e}"))?;
         if key == "patient" {
             // the preset rewrote every lung.* and effort.* key: a value given before it is gone
-            let text = |k: &str, q: &Params| testlung::variables::by_name(k).and_then(|v| config::value_text(v, q));
+            let text = key_text;
             let lost: Vec<String> = given
                 .0
                 .iter()
