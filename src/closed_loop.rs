@@ -42,6 +42,7 @@ use crate::units;
 use crate::plant::{saturate_duty, RigError, Sensors, VirtualTerms};
 use crate::sim_rig::SimulatedRig;
 use crate::ventilation::{BreathMonitor, BreathOutputs, LoopSample, ThresholdError, Thresholds, VentSample};
+use crate::volume_follow::VolumeFollow;
 use crate::reference::{FlowReference, HeightSchedule, PatientReference};
 use crate::patient::{Continuity, Patient};
 
@@ -170,6 +171,18 @@ pub struct Sample {
     /// False while the flow error has exceeded `monitor.flow_error` for
     /// longer than `monitor.flow_error_time` ([`ClosedLoop`]).
     pub tracking_ok: bool,
+    /// False when the last reference cycle's tidal volume was not delivered
+    /// within `monitor.volume_error` ([`crate::volume_follow`], as of the
+    /// samples before this one; true before the first scored cycle and
+    /// where nothing scores, e.g. a `testlung run` log).
+    #[serde(default)]
+    pub volume_ok: bool,
+    /// That cycle's (ΔV − ΔV*)/ΔV*, fraction (0 before the first).
+    #[serde(default)]
+    pub volume_error: f64,
+    /// Reference cycles scored so far (the count changes at each new result).
+    #[serde(default)]
+    pub volume_cycles: u64,
     /// The on-line analysis' outputs of the last final breath, as of the
     /// samples before this one ([`crate::ventilation::online`]; 0 where no
     /// loop analyses, e.g. a `testlung run` log).
@@ -227,6 +240,9 @@ impl Sample {
             saturated: c.saturated,
             on_stop: false,
             tracking_ok: true,
+            volume_ok: true,
+            volume_error: 0.0,
+            volume_cycles: 0,
             breath: BreathOutputs::default(),
         }
     }
@@ -762,6 +778,8 @@ pub struct ClosedLoop {
     track_steps: u64,
     #[serde(default)]
     track_bad: u64,
+    /// The tidal-volume comparison of the delivered and the reference flow.
+    volume: VolumeFollow,
     /// The on-line breath analysis of the loop's own samples.
     monitor: BreathMonitor,
     /// Whether the reference is a patient model (p_mus and p_alv are
@@ -790,7 +808,8 @@ impl ClosedLoop {
             track_limit: m.flow_error,
             track_steps: (m.flow_error_time / params.sim.ts).round() as u64,
             track_bad: 0,
-            monitor: BreathMonitor::new(Thresholds { segment_on: m.breath_segment, ..Thresholds::default() })
+            volume: VolumeFollow::new(m.volume_error, m.volume_floor, params.sim.ts),
+            monitor: BreathMonitor::new(Thresholds { segment_on: m.breath_segment, backup_rate: m.backup_rate, ..Thresholds::default() })
 ?,
             patient,
             breath_off: false,
@@ -880,6 +899,9 @@ impl ClosedLoop {
         let mut s = Sample::assemble(p_aw, meas, c, c.u, h, flow, self.area);
         s.on_stop = h <= 0.0 || h >= self.stroke;
         s.tracking_ok = self.track_run(&s) <= self.track_steps;
+        s.volume_ok = self.volume.ok();
+        s.volume_error = self.volume.last_error();
+        s.volume_cycles = self.volume.cycles();
         s.breath = self.monitor.shown();
         s
     }
@@ -928,6 +950,7 @@ impl ClosedLoop {
         let c = self.ctrl.step(&meas);
         let s = self.sample(p_aw, meas, &c);
         self.track_bad = self.track_run(&s);
+        self.volume.push(s.flow_ref, s.flow);
         if !self.breath_off {
             self.monitor.push_values(s.analysed_values(self.patient), self.patient);
             self.monitor.show_next();

@@ -512,6 +512,12 @@ pub fn report_markdown(exp: Experiment, r: &dyn RunRecord, controller_note: &str
     let g = &m.rig;
     row(&mut s, "end stop: episodes, time (s)", format!("{}, {:.3}", g.stop_episodes, g.stop_time), "–");
     row(&mut s, "tracking lost: episodes, time (s)", format!("{}, {:.3}", g.tracking_lost_episodes, g.tracking_lost_time), "–");
+    row(
+        &mut s,
+        "tidal volume missed: cycles of scored, worst (%)",
+        format!("{} of {}, {:+.1}", g.volume_missed, g.volume_cycles, 100.0 * g.volume_worst),
+        "–",
+    );
     if !r.events().is_empty() {
         s += "\n## Scenario events\n\n| t (s) | set |\n|---|---|\n";
         for (t, what) in r.events() {

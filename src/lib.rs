@@ -30,3 +30,4 @@ pub mod units;
 pub mod variables;
 pub mod ventilation;
 pub mod ventilator;
+pub mod volume_follow;

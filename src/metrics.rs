@@ -90,7 +90,9 @@ pub struct Metrics {
 }
 
 /// Episodes (rising edges) and total time of each "cannot follow" flag of
-/// the samples (`on_stop`, `saturated`, `!tracking_ok`).
+/// the samples (`on_stop`, `saturated`, `!tracking_ok`), and the reference
+/// cycles whose tidal volume the rig did not deliver ([`crate::volume_follow`]:
+/// counted when a sample shows a new cycle result, `volume_cycles`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct RigEvents {
     pub stop_episodes: u64,
@@ -99,34 +101,63 @@ pub struct RigEvents {
     pub saturation_time: f64,
     pub tracking_lost_episodes: u64,
     pub tracking_lost_time: f64,
+    /// Reference cycles scored, and of them those outside the tolerance.
+    pub volume_cycles: u64,
+    pub volume_missed: u64,
+    /// The missed cycles' (ΔV − ΔV*)/ΔV* of largest magnitude, fraction
+    /// (0 when none was missed; a passed cycle's error can be larger in
+    /// relative terms when its excursion is small and the absolute floor
+    /// governs, so it is not a candidate).
+    pub volume_worst: f64,
+}
+
+/// The flags of the previous sample, for [`RigEvents::add`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RigFlags {
+    on_stop: bool,
+    saturated: bool,
+    lost: bool,
+    volume_cycles: u64,
 }
 
 impl RigEvents {
     /// Count the flags of `trace` (step `ts`).
     pub fn of(trace: &[Sample], ts: f64) -> Self {
         let mut r = RigEvents::default();
-        let mut prev = (false, false, false);
+        let mut prev = RigFlags::default();
         for s in trace {
             r.add(&mut prev, s, ts);
         }
         r
     }
     /// Count the flags of the next sample `s`; `prev` holds the previous
-    /// sample's flags (all false before the first).
+    /// sample's flags (all false and no cycle before the first).
     #[inline]
-    pub fn add(&mut self, prev: &mut (bool, bool, bool), s: &Sample, ts: f64) {
-        let now = (s.on_stop, s.saturated, !s.tracking_ok);
-        self.stop_episodes += (now.0 && !prev.0) as u64;
-        self.saturation_episodes += (now.1 && !prev.1) as u64;
-        self.tracking_lost_episodes += (now.2 && !prev.2) as u64;
-        self.stop_time += now.0 as u8 as f64 * ts;
-        self.saturation_time += now.1 as u8 as f64 * ts;
-        self.tracking_lost_time += now.2 as u8 as f64 * ts;
+    pub fn add(&mut self, prev: &mut RigFlags, s: &Sample, ts: f64) {
+        let now = RigFlags { on_stop: s.on_stop, saturated: s.saturated, lost: !s.tracking_ok, volume_cycles: s.volume_cycles };
+        self.stop_episodes += (now.on_stop && !prev.on_stop) as u64;
+        self.saturation_episodes += (now.saturated && !prev.saturated) as u64;
+        self.tracking_lost_episodes += (now.lost && !prev.lost) as u64;
+        self.stop_time += now.on_stop as u8 as f64 * ts;
+        self.saturation_time += now.saturated as u8 as f64 * ts;
+        self.tracking_lost_time += now.lost as u8 as f64 * ts;
+        if now.volume_cycles != prev.volume_cycles {
+            self.volume_result(s);
+        }
         *prev = now;
+    }
+    /// A sample that shows a new cycle result.
+    #[cold]
+    fn volume_result(&mut self, s: &Sample) {
+        self.volume_cycles += 1;
+        self.volume_missed += !s.volume_ok as u64;
+        if !s.volume_ok && s.volume_error.abs() > self.volume_worst.abs() {
+            self.volume_worst = s.volume_error;
+        }
     }
     /// Whether the rig followed the reference throughout.
     pub fn clean(&self) -> bool {
-        self.stop_episodes == 0 && self.saturation_episodes == 0 && self.tracking_lost_episodes == 0
+        self.stop_episodes == 0 && self.saturation_episodes == 0 && self.tracking_lost_episodes == 0 && self.volume_missed == 0
     }
 }
 
@@ -309,7 +340,7 @@ pub struct Accumulator {
     outside: usize,
     sat: usize,
     rig: RigEvents,
-    prev_flags: (bool, bool, bool),
+    prev_flags: RigFlags,
     nonfinite: u64,
     first_nonfinite: Option<f64>,
     /// The open breath (None before the first start).
@@ -358,7 +389,7 @@ impl Accumulator {
             outside: 0,
             sat: 0,
             rig: RigEvents::default(),
-            prev_flags: (false, false, false),
+            prev_flags: RigFlags::default(),
             nonfinite: 0,
             first_nonfinite: None,
             open,
@@ -583,6 +614,9 @@ impl Metrics {
             "rig_saturation_time_s": self.rig.saturation_time,
             "rig_tracking_lost_episodes": self.rig.tracking_lost_episodes,
             "rig_tracking_lost_time_s": self.rig.tracking_lost_time,
+            "rig_volume_cycles": self.rig.volume_cycles,
+            "rig_volume_missed": self.rig.volume_missed,
+            "rig_volume_worst_pct": 100.0 * self.rig.volume_worst,
             "per_breath": self.breaths.iter().map(BreathMetrics::to_json).collect::<Vec<_>>(),
         })
     }
@@ -590,24 +624,50 @@ impl Metrics {
 
 #[cfg(test)]
 mod tests {
-    /// A run is clean exactly when none of the three kinds of episode
+    /// A run is clean exactly when none of the four kinds of event
     /// happened: a run with none is, a run with any one of them is not.
     #[test]
     fn a_run_is_clean_only_without_any_episode() {
         use super::{RigEvents, Sample};
         let ts = 1e-3;
-        let quiet = vec![Sample { tracking_ok: true, ..Sample::default() }; 5];
+        let quiet = vec![Sample { tracking_ok: true, volume_ok: true, ..Sample::default() }; 5];
         assert!(RigEvents::of(&quiet, ts).clean());
-        for kind in 0..3 {
+        for kind in 0..4 {
             let mut t = quiet.clone();
             match kind {
                 0 => t[2].on_stop = true,
                 1 => t[2].saturated = true,
-                _ => t[2].tracking_ok = false,
+                2 => t[2].tracking_ok = false,
+                _ => {
+                    // a missed cycle shown from sample 2 on
+                    for s in &mut t[2..] {
+                        (s.volume_ok, s.volume_error, s.volume_cycles) = (false, -0.2, 1);
+                    }
+                }
             }
             let e = RigEvents::of(&t, ts);
             assert!(!e.clean(), "kind {kind}: {e:?}");
         }
+    }
+
+    /// A cycle result counts once, at the sample that first shows it; the
+    /// worst error is a missed cycle's and keeps its sign; a passed cycle
+    /// counts as scored only (its larger error, 0.3 under the floor, is
+    /// not the worst).
+    #[test]
+    fn each_volume_result_counts_once_and_the_worst_keeps_its_sign() {
+        use super::{RigEvents, Sample};
+        let mut t = vec![Sample { tracking_ok: true, volume_ok: true, ..Sample::default() }; 9];
+        let results = [(3, true, 0.3), (5, false, -0.15), (7, false, 0.12)];
+        for (n, (from, ok, err)) in results.iter().enumerate() {
+            for s in &mut t[*from..] {
+                (s.volume_ok, s.volume_error, s.volume_cycles) = (*ok, *err, n as u64 + 1);
+            }
+        }
+        let e = RigEvents::of(&t, 1e-3);
+        assert_eq!((e.volume_cycles, e.volume_missed), (3, 2));
+        assert_eq!(e.volume_worst, -0.15);
+        assert!(!e.clean());
     }
 
     use super::*;

@@ -541,6 +541,11 @@ pub struct ReferenceParams {
     /// constant `sim.p_aw`), for the volume check before a run.
     #[serde(default)]
     pub p_aw_max: f64,
+    /// A volume-controlled ventilator's set tidal volume, m³ (0: the
+    /// ventilator is pressure-controlled, or none): the volume check applies
+    /// the pressure that delivers it, at most `p_aw_max` ([`crate::sizing`]).
+    #[serde(default)]
+    pub vt_set: f64,
     /// Refuse a patient the rig cannot hold before the run (off: run and
     /// let the rig report its end stops).
     #[serde(default = "yes")]
@@ -570,6 +575,7 @@ impl Default for ReferenceParams {
             replay_loop: true,
             h_schedule: vec![(0.0, 16.6e-3)],
             p_aw_max: 0.0,
+            vt_set: 0.0,
             volume_check: true,
             placement: crate::sizing::Placement::Fixed,
         }
@@ -775,11 +781,41 @@ pub struct MonitorParams {
     /// pressure (the ventilator's cycles).
     #[serde(default)]
     pub breath_segment: crate::ventilation::SegmentOn,
+    /// Tidal volume error per reference cycle above which the rig did not
+    /// deliver the patient's volume ([`crate::volume_follow`]), fraction.
+    /// Default 0.10.
+    #[serde(default = "default_volume_error")]
+    pub volume_error: f64,
+    /// The absolute floor of that criterion, m³: a cycle fails only when its
+    /// volume misses by more than this too, and a cycle whose reference
+    /// excursion is below it is not scored. Default 0.5 mL.
+    #[serde(default = "default_volume_floor")]
+    pub volume_floor: f64,
+    /// The coupled ventilator's set or backup rate for the on-line analysis,
+    /// 1/s (0: not known; `simulate --ventilator` sets it from
+    /// `ventilator.rate`): an untriggered breath at that interval is
+    /// mandatory, not an auto-trigger (docs/ventilation.md § Asynchrony).
+    #[serde(default)]
+    pub backup_rate: f64,
+}
+
+fn default_volume_error() -> f64 {
+    0.10
+}
+fn default_volume_floor() -> f64 {
+    0.5e-6
 }
 
 impl Default for MonitorParams {
     fn default() -> Self {
-        Self { flow_error: 0.1e-3, flow_error_time: 0.05, breath_segment: crate::ventilation::SegmentOn::Flow }
+        Self {
+            flow_error: 0.1e-3,
+            flow_error_time: 0.05,
+            breath_segment: crate::ventilation::SegmentOn::Flow,
+            volume_error: default_volume_error(),
+            volume_floor: default_volume_floor(),
+            backup_rate: 0.0,
+        }
     }
 }
 

@@ -14,6 +14,14 @@
 //! usable volume `A·(h_max − h_min)`. A patient that needs more is refused
 //! with both numbers and the ways out (docs/patients.md §12).
 //!
+//! A volume-controlled ventilator (`reference.vt_set` > 0, its set tidal
+//! volume; `simulate --ventilator vcv` sets it) does not apply `p_aw_max`
+//! (its pressure limit): it applies the pressure that delivers its volume.
+//! The square wave's pressure is then the one whose excursion equals
+//! `vt_set`, found by bisection between `sim.p_aw` and `p_aw_max` (the
+//! excursion grows with the pressure); PEEP alone if the patient's own
+//! effort already moves that much, `p_aw_max` if even it moves less.
+//!
 //! **Placement** (`reference.placement = "auto"`): the rest volume is put
 //! where the whole excursion fits with equal slack at both ends,
 //! `h_start = h_min + (slack/2 − lo)/A`, `slack = usable − needed`, and the
@@ -39,6 +47,8 @@ pub struct VolumeNeed {
     pub mean: f64,
     /// The rig's usable volume A·(h_max − h_min).
     pub available: f64,
+    /// The square wave's pressure, Pa (PEEP when constant).
+    pub pressure: f64,
 }
 
 impl VolumeNeed {
@@ -72,6 +82,41 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
     if params.reference.source != crate::params::FlowSource::LungModel {
         return Ok(None);
     }
+    let (peep, pmax) = (params.sim.p_aw, params.reference.p_aw_max);
+    let vt = params.reference.vt_set;
+    if vt <= 0.0 || pmax <= peep {
+        return need_at(params, pmax).map(Some);
+    }
+    // volume control: the pressure that delivers vt (module doc)
+    let at_peep = need_at(params, peep)?;
+    if at_peep.needed() >= vt {
+        return Ok(Some(at_peep));
+    }
+    let at_max = need_at(params, pmax)?;
+    if at_max.needed() <= vt {
+        return Ok(Some(at_max));
+    }
+    let (mut lo, mut hi) = (peep, pmax);
+    let mut best = at_max;
+    for _ in 0..VC_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        let n = need_at(params, mid)?;
+        if n.needed() < vt {
+            lo = mid;
+        } else {
+            (hi, best) = (mid, n);
+        }
+    }
+    Ok(Some(best))
+}
+
+/// Bisection steps of the volume-controlled case: (p_aw_max − PEEP)/2^20,
+/// below 0.001 hPa for any allowed p_aw_max.
+const VC_BISECTIONS: u32 = 20;
+
+/// The excursion under the square wave of pressure `pmax` (Pa; the
+/// constant PEEP `sim.p_aw` when `pmax` ≤ it) — module doc.
+fn need_at(params: &Params, pmax: f64) -> Result<VolumeNeed, ClosedLoopError> {
     let mut r = build_reference(params)?;
     let ts = params.sim.ts;
     let e = &params.effort;
@@ -82,7 +127,7 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
     let breathes = wave.amp > 0.0;
     let period = if breathes { 1.0 / e.rate } else { 4.0 };
     let n = ((PRE_RUN_S.max(4.0 * period)) / ts).round() as u64;
-    let (peep, pmax) = (params.sim.p_aw, params.reference.p_aw_max);
+    let peep = params.sim.p_aw;
     let swing = pmax > peep;
     let t_insp = wave.t_end_insp.min(period);
     let passive_steps = ((period / ts).round() as u64).max(1);
@@ -108,7 +153,13 @@ pub fn volume_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopErro
         sum += v;
     }
     let rig = &params.rig;
-    Ok(Some(VolumeNeed { lo, hi, mean: sum / n.max(1) as f64, available: rig.plant.area * (rig.h_max_safe() - rig.h_min_safe()) }))
+    Ok(VolumeNeed {
+        lo,
+        hi,
+        mean: sum / n.max(1) as f64,
+        available: rig.plant.area * (rig.h_max_safe() - rig.h_min_safe()),
+        pressure: if swing { pmax } else { peep },
+    })
 }
 
 /// Refuse a patient the rig cannot hold (module doc; unless
@@ -147,7 +198,7 @@ fn checked_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopError> 
                 needed_l: units::to_litre(need.needed()),
                 available_l: units::to_litre(need.available),
                 rig: params.rig_size.name(),
-                p_max_hpa: units::to_hpa(params.reference.p_aw_max.max(params.sim.p_aw)),
+                p_max_hpa: units::to_hpa(need.pressure),
                 keys: key_values(params, VOLUME_KEYS),
                 // the larger rig is a way out only where it is not in use
                 larger: match params.rig_size {
@@ -162,7 +213,7 @@ fn checked_need(params: &Params) -> Result<Option<VolumeNeed>, ClosedLoopError> 
 
 /// The configuration keys the volume check depends on (named in its refusal).
 pub const VOLUME_KEYS: &[&str] =
-    &["lung.compliance", "effort.amplitude", "sim.p_aw", "reference.p_aw_max", "rig.area", "rig.stroke", "rig.margin"];
+    &["lung.compliance", "effort.amplitude", "sim.p_aw", "reference.p_aw_max", "reference.vt_set", "rig.area", "rig.stroke", "rig.margin"];
 
 /// `key = value unit, …` of `keys` in `params` (clinical units, as printed by `testlung config`).
 pub fn key_values(params: &Params, keys: &[&str]) -> String {

@@ -404,6 +404,9 @@ pub static VARIABLES: &[Variable] = &[
     output!("time_since_onset", 23, units::SECOND, "Time since the last effort onset (0 before the first)", lung.time_since_onset),
     output_bool!("rig_on_stop", 24, "The plate rests on an end stop: the rig cannot deliver the patient's flow", on_stop),
     output_bool!("tracking_ok", 25, "False while the flow error exceeds monitor.flow_error for longer than monitor.flow_error_time", tracking_ok),
+    output_bool!("rig_volume_ok", 37, "False while the last reference cycle's tidal volume was not delivered: the true plate volume's excursion over the cycle missed the reference's by more than monitor.volume_error and monitor.volume_floor (true before the first scored cycle; docs/patients.md §12)", volume_ok),
+    output_discrete!("rig_volume_error", 38, units::PERCENT, "Last scored reference cycle: (delivered − reference) tidal excursion / reference, negative = the rig delivered less (0 before the first)", volume_error),
+    output_int!("rig_volume_cycles", 39, "Reference cycles scored by the tidal-volume criterion so far (rig_volume_ok and rig_volume_error change when this does)", volume_cycles),
     // ── per-breath outputs of the on-line analysis (docs/ventilation.md § On-line outputs) ──
     output_int!("breath_count", 26, "Breaths the on-line analysis has made final (a breath is final at the next breath's start, a triggered one also once its effort's p_mus nadir is confirmed); the breath_* outputs below are that breath's and change only when this count does; it rises by one at a time — breaths final at the same step are shown one per step, in the FMU one per communication step", breath.count),
     output_discrete!("breath_vt_insp", 27, edge::ML, "Last final breath: inspired volume V(end of inspiration) − V(start), from the plate volume", breath.vt_insp),
@@ -491,6 +494,9 @@ pub static VARIABLES: &[Variable] = &[
     // ── rig monitor (fixed) ───────────────────────────────────────────────
     real!("monitor.flow_error", 700, Fixed, Some(units::L_PER_S), 0.001, 10.0, "Flow error |V̇* − V̇| above which the rig is not tracking", monitor.flow_error),
     real!("monitor.flow_error_time", 701, Fixed, Some(units::SECOND), 0.001, 10.0, "How long the flow error must last before tracking_ok turns false", monitor.flow_error_time),
+    real!("monitor.volume_error", 703, Fixed, Some(units::PERCENT), 1.0, 100.0, "Tidal volume error per reference cycle (|delivered − reference| excursion / reference) above which rig_volume_ok turns false", monitor.volume_error),
+    real!("monitor.backup_rate", 705, Fixed, Some(units::PER_MIN), 0.0, 60.0, "The coupled ventilator's set (PCV, VC-AC) or backup (PSV) rate, for the on-line analysis: an untriggered breath at least 95 % of that interval after the previous start is mandatory, not an auto-trigger (0 = not known: every untriggered breath is an auto-trigger)", monitor.backup_rate),
+    real!("monitor.volume_floor", 704, Fixed, Some(edge::ML), 0.0, 1000.0, "Absolute floor of the tidal-volume criterion: a cycle fails only if it misses by more than this too; a cycle whose reference excursion is below it is not scored", monitor.volume_floor),
     Variable {
         name: "monitor.breath_segment", vr: 702, causality: Causality::Parameter, variability: Variability::Fixed,
         unit: None, min: 0.0, max: 0.0,
@@ -616,6 +622,7 @@ pub static VARIABLES: &[Variable] = &[
         },
     },
     real!("reference.p_aw_max", 508, Fixed, Some(units::HPA), 0.0, 200.0, "Highest airway pressure the ventilator will apply, for the volume check before the run (0 = only sim.p_aw)", reference.p_aw_max),
+    real!("reference.vt_set", 511, Fixed, Some(units::LITRE), 0.0, 5.0, "A volume-controlled ventilator's set tidal volume, for the volume check before the run: it applies the pressure (at most reference.p_aw_max) that delivers this volume (0 = pressure-controlled or none)", reference.vt_set),
     boolean!("reference.volume_check", 510, Fixed, "Refuse before the run a patient whose volume excursion exceeds the rig's (off: run, and the rig reports its end stops)", reference.volume_check),
     string!("reference.placement", 509, Fixed, "Plate placement: fixed (sim.h_start, h_schedule) or auto (start height and h* from the expected excursion)", crate::sizing::Placement, reference.placement),
     boolean!("reference.replay_loop", 506, Fixed, "Start the replay again at the end of the window", reference.replay_loop),

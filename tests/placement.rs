@@ -119,3 +119,35 @@ fn pcv_12_hpa_auto_placement_keeps_the_plate_off_the_stops() {
     assert!(pf < 0.9 * mf, "fixed delivered {pf} of {mf} m³");
     assert!((pa_ / ma - 1.0).abs() < 0.05, "auto delivered {pa_} of {ma} m³");
 }
+
+/// A volume-controlled ventilator applies the pressure that delivers its
+/// set volume, not its pressure limit (src/sizing.rs): on the paper's lung
+/// without effort (R, C linear), a square wave of ΔP above PEEP for T_i from
+/// rest moves C·ΔP·(1 − e^(−T_i/RC)), so the check's pressure is
+/// PEEP + vt/(C·(1 − e^(−T_i/RC))) and its excursion vt. With the pressure
+/// limit alone (vt_set = 0), the excursion is the limit's.
+#[test]
+fn a_volume_controlled_ventilator_is_checked_at_the_pressure_of_its_volume() {
+    let mut p = Params::default();
+    for s in ["effort.amplitude=0", "sim.p_aw=5", "reference.p_aw_max=60", "reference.vt_set=0.25"] {
+        set_override(&mut p, s).unwrap();
+    }
+    let need = sizing::volume_need(&p).unwrap().unwrap();
+    let (r, c) = (p.lung.resistance, p.lung.compliance);
+    // passive: a breath every 4 s, inspiration for the effort shape's T_i
+    let t_i = p.effort.t_insp;
+    let dp = 0.25e-3 / (c * (1.0 - (-t_i / (r * c)).exp()));
+    assert!((need.needed() - 0.25e-3).abs() < 1e-3 * 0.25e-3, "excursion {} L", need.needed() * 1e3);
+    assert!((need.pressure - (500.0 + dp)).abs() < 0.05 * 100.0, "pressure {} hPa vs {} hPa", need.pressure / 100.0, (500.0 + dp) / 100.0);
+    assert!(sizing::check_volume(&p).is_ok(), "0.25 L fits the paper rig");
+    // the limit alone: 55 hPa above PEEP on C — far beyond the rig
+    set_override(&mut p, "reference.vt_set=0").unwrap();
+    let limit = sizing::volume_need(&p).unwrap().unwrap();
+    assert!((limit.needed() - c * 5500.0 * (1.0 - (-t_i / (r * c)).exp())).abs() < 1e-3 * limit.needed());
+    let e = sizing::check_volume(&p).unwrap_err().to_string();
+    assert!(e.contains("60 hPa") && e.contains("reference.vt_set = 0 L"), "{e}");
+    // a volume the limit cannot deliver: checked at the limit
+    set_override(&mut p, "reference.vt_set=5").unwrap();
+    let capped = sizing::volume_need(&p).unwrap().unwrap();
+    assert_eq!(capped.pressure, 6000.0);
+}

@@ -635,3 +635,59 @@ fn a_trace_armed_on_an_inspiratory_plateau_finds_its_breaths() {
         close(b.t_i, 1.5, 1e-9, "T_i");
     }
 }
+
+/// Time-triggered breaths of a controlled mode are not auto-triggers when
+/// the ventilator's rate is known (docs § Asynchrony, `backup_rate`): PCV
+/// at 15/min (a breath every 4 s: 10 hPa above PEEP 5 for 1 s) on a passive
+/// RC lung, plus one extra untriggered breath 1.5 s after the breath at
+/// 18 s (an auto-trigger: no effort, earlier than the set interval). The
+/// ventilator's timer restarts at each breath start, so the breath after
+/// the extra one comes 4 s after it. The first breath (2 s into the trace:
+/// the breath before it is not in the trace) cannot be timed. Unknown
+/// rate: every untriggered breath is an auto-trigger, as before.
+#[test]
+fn mandatory_breaths_at_the_set_rate_are_not_auto_triggers() {
+    let starts = [2.0, 6.0, 10.0, 14.0, 18.0, 19.5, 23.5, 27.5, 31.5, 35.5];
+    let p_aw = move |t: f64| {
+        let on = starts.iter().any(|s| t >= *s && t < s + 1.0);
+        if on {
+            1500.0
+        } else {
+            500.0
+        }
+    };
+    let tr = rc_lung(1000.0e3, 0.5e-6, p_aw, |_| 0.0, 37.0, 1e-3);
+    let known = Thresholds { backup_rate: 15.0 / 60.0, ..Thresholds::default() };
+    let a = analyze(&tr, &known).unwrap();
+    let b = &a.breaths;
+    // ten starts: breaths 0 … 8 are complete (the last start closes breath 8)
+    assert_eq!(b.len(), 9, "{:?}", b.iter().map(|b| b.t_start).collect::<Vec<_>>());
+    for (i, br) in b.iter().enumerate() {
+        assert!((br.t_start - starts[i]).abs() < 0.01, "breath {i} at {} s", br.t_start);
+        assert_eq!(br.triggered, Some(false), "breath {i}: no effort");
+        let expect = match i {
+            0 => None,
+            5 => Some(false),
+            _ => Some(true),
+        };
+        assert_eq!(br.mandatory, expect, "breath {i} at {} s", br.t_start);
+        assert_eq!(br.asynchrony.has(Asynchrony::AUTO_TRIGGER), i == 5, "breath {i} at {} s", br.t_start);
+    }
+    assert_eq!((a.summary.auto_triggers, a.summary.mandatory_breaths), (1, 7));
+    assert!((a.summary.asynchrony_index.unwrap() - 100.0 / 9.0).abs() < 1e-9);
+    // the rate not known: every one of them is an auto-trigger
+    let a = analyze(&tr, &Thresholds::default()).unwrap();
+    assert_eq!((a.summary.auto_triggers, a.summary.mandatory_breaths), (9, 0));
+    assert!(a.breaths.iter().all(|b| b.mandatory == Some(false)));
+    // a rate set too high (20/min, 3 s) makes the 4 s breaths mandatory
+    // and the 1.5 s one still not; too low (12/min, 5 s): none is
+    let fast = Thresholds { backup_rate: 20.0 / 60.0, ..Thresholds::default() };
+    assert_eq!(analyze(&tr, &fast).unwrap().summary.auto_triggers, 1);
+    let slow = Thresholds { backup_rate: 12.0 / 60.0, ..Thresholds::default() };
+    assert_eq!(analyze(&tr, &slow).unwrap().summary.auto_triggers, 8);
+    // the thresholds are checked
+    let bad = Thresholds { mandatory_tolerance: 1.0, ..known };
+    assert!(analyze(&tr, &bad).unwrap_err().to_string().contains("mandatory_tolerance"));
+    let bad = Thresholds { backup_rate: -1.0, ..known };
+    assert!(analyze(&tr, &bad).unwrap_err().to_string().contains("backup_rate"));
+}

@@ -194,3 +194,65 @@ fn the_rig_says_when_it_cannot_follow_and_not_in_the_paper_experiment() {
     i.get::<i32>(&[vr("onset_count")], &mut n);
     assert!(warned_steps >= 3 && warned_steps <= n[0] + 1, "{warned_steps} warnings for {} breaths (at most one per breath)", n[0]);
 }
+
+/// A preterm breathing on its own at constant pressure on the paper's rig
+/// (the rig its preset names): the plate sticks at each flow reversal and a
+/// fifth of every 5 mL breath is lost, with the flow error always under the
+/// 0.1 L/s of `tracking_ok`. The tidal-volume criterion says so: the
+/// outputs show the missed cycles with their error, and the warning names
+/// the volume (docs/patients.md §12). The expected error is recomputed here
+/// from the FMU's own flows: the excursion of ∫flow_true over each cycle
+/// between two valleys of ∫flow_ref.
+#[test]
+fn a_small_patient_whose_volume_the_rig_misses_is_warned() {
+    let preterm = PRESETS.iter().find(|p| p.name == "preterm").expect("the preterm preset");
+    let mut i = start(&[("patient", "preterm"), ("rig.size", preterm.rig.name()), ("reference.placement", "auto")], &[]);
+    let (mut volume_warnings, mut missed, mut cycles_seen) = (0, 0, 0);
+    let mut last_cycles = 0;
+    let (mut v_ref, mut v_true) = (0.0f64, 0.0f64);
+    let mut vr_hist = Vec::new();
+    let mut vt_hist = Vec::new();
+    let mut errors = Vec::new();
+    for k in 0..30_000 {
+        let (q_ref, q_true) = (get(&mut i, "flow_ref"), get(&mut i, "flow_true"));
+        v_ref += q_ref * 1e-3;
+        v_true += q_true * 1e-3;
+        vr_hist.push(v_ref);
+        vt_hist.push(v_true);
+        let s = i.do_step(k as f64 * 1e-3, 1e-3);
+        assert!(s == Status::Ok || s == Status::Warning);
+        let w = warnings(&mut i);
+        volume_warnings += w.iter().filter(|m| m.contains("tidal volume was missed")).count();
+        let mut c = [0i32];
+        i.get::<i32>(&[vr("rig_volume_cycles")], &mut c);
+        if c[0] != last_cycles {
+            last_cycles = c[0];
+            cycles_seen += 1;
+            let mut ok = [true];
+            i.get::<bool>(&[vr("rig_volume_ok")], &mut ok);
+            missed += !ok[0] as u32;
+            errors.push(get(&mut i, "rig_volume_error"));
+        }
+    }
+    assert!(cycles_seen >= 25, "{cycles_seen} cycles scored in 30 s at 60/min");
+    assert!(missed as f64 >= 0.8 * cycles_seen as f64, "{missed} of {cycles_seen} missed");
+    assert!(volume_warnings >= 5, "{volume_warnings} volume warnings");
+    // independent: one breath per second (60/min), so one valley of V* in
+    // each second; the excursion ratio over the breaths between the
+    // valleys of 10 … 29 s, from the FMU's flows
+    let exc = |v: &[f64], a: usize, b: usize| {
+        let w = &v[a..b];
+        w.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - w.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    let valley = |s: usize| (s * 1000..(s + 1) * 1000).min_by(|a, b| vr_hist[*a].total_cmp(&vr_hist[*b])).unwrap_or(s * 1000);
+    let valleys: Vec<usize> = (10..30).map(valley).collect();
+    let (mut want, mut got) = (0.0, 0.0);
+    for w in valleys.windows(2) {
+        want += exc(&vr_hist, w[0], w[1]);
+        got += exc(&vt_hist, w[0], w[1]);
+    }
+    let ratio_pct = 100.0 * (got / want - 1.0);
+    let mean_reported = errors[errors.len() / 3..].iter().sum::<f64>() / (errors.len() - errors.len() / 3) as f64;
+    assert!(ratio_pct < -10.0, "the rig loses more than 10 % of the preterm's breath: {ratio_pct:.1} %");
+    assert!((mean_reported - ratio_pct).abs() < 3.0, "reported mean {mean_reported:.1} % vs the FMU's own flows {ratio_pct:.1} %");
+}

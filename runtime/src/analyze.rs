@@ -57,7 +57,7 @@ pub struct AnalyzeArgs {
 type Key = (&'static str, Unit, fn(&mut Thresholds) -> &mut f64);
 
 /// The thresholds settable from the command line.
-fn threshold_keys() -> [Key; 11] {
+fn threshold_keys() -> [Key; 13] {
     [
         ("flow_on", units::L_PER_S, |t| &mut t.flow_on),
         ("flow_off", units::L_PER_S, |t| &mut t.flow_off),
@@ -70,6 +70,8 @@ fn threshold_keys() -> [Key; 11] {
         ("double_trigger_te_fraction", units::ONE, |t| &mut t.double_trigger_te_fraction),
         ("cycle_early", units::SECOND, |t| &mut t.cycle_early),
         ("cycle_late", units::SECOND, |t| &mut t.cycle_late),
+        ("backup_rate", units::PER_MIN, |t| &mut t.backup_rate),
+        ("mandatory_tolerance", units::ONE, |t| &mut t.mandatory_tolerance),
     ]
 }
 
@@ -240,6 +242,7 @@ pub fn table(s: &Summary) -> String {
     t += &format!("ineffective efforts   {}\n", p(s.ineffective_efforts));
     t += &format!("double triggers       {}\n", s.double_triggers);
     t += &format!("auto-triggers         {}\n", p(s.auto_triggers));
+    t += &format!("mandatory breaths     {}\n", p(s.mandatory_breaths));
     t += &format!("premature cycles      {}\n", p(s.premature_cycles));
     t += &format!("delayed cycles        {}\n", p(s.delayed_cycles));
     t += &format!("reverse triggers      {}\n", p(s.reverse_triggers));

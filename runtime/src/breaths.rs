@@ -116,9 +116,10 @@ impl Recorder {
 }
 
 /// The thresholds of a run: the defaults with the run's segmentation
-/// (`monitor.breath_segment`, the on-line analysis' too).
+/// (`monitor.breath_segment`) and the ventilator's mandatory rate
+/// (`monitor.backup_rate`), as the on-line analysis uses them.
 pub fn run_thresholds(p: &testlung::params::Params) -> Thresholds {
-    Thresholds { segment_on: p.monitor.breath_segment, ..Thresholds::default() }
+    Thresholds { segment_on: p.monitor.breath_segment, backup_rate: p.monitor.backup_rate, ..Thresholds::default() }
 }
 
 /// Whether a run's samples carry a patient (p_mus, p_alv): not for a replay.

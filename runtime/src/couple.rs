@@ -72,6 +72,16 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
             testlung::ventilation::SegmentOn::Pressure
         };
     }
+    if !given.has("monitor.backup_rate") {
+        // the ventilator's mandatory interval: its untriggered breaths there
+        // are time-triggered, not auto-triggers (CPAP has none)
+        p.monitor.backup_rate = if v.mode == testlung::ventilator::Mode::Cpap { 0.0 } else { v.rate };
+    }
+    if v.mode == testlung::ventilator::Mode::VcAc && !given.has("reference.vt_set") {
+        // volume control: the check applies the pressure that delivers vt,
+        // not the pressure limit p_max
+        p.reference.vt_set = v.vt;
+    }
     if !given.has("reference.p_aw_max") {
         // the volume check before the run uses the pressure this ventilator will apply
         p.reference.p_aw_max = v.peak_pressure();

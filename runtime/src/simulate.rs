@@ -444,7 +444,7 @@ pub fn metrics_text(m: &Metrics) -> String {
     let _ = writeln!(s, "PWM saturation       {:.3} s", m.saturation_time);
     let g = &m.rig;
     if g.clean() {
-        let _ = writeln!(s, "rig                  followed the reference throughout (no end stop, no saturation, tracking ok)");
+        let _ = writeln!(s, "rig                  followed the reference throughout (no end stop, no saturation, tracking ok, {})", volume_text(g));
     } else {
         let _ = writeln!(s, "rig CANNOT FOLLOW    {}", rig_limits_text(g));
     }
@@ -569,8 +569,31 @@ pub(crate) fn outcome(events: &[(f64, String)], rig: &metrics::RigEvents) -> Res
 /// The rig's limits of a run, as printed after "rig CANNOT FOLLOW".
 fn rig_limits_text(g: &metrics::RigEvents) -> String {
     format!(
-        "end stop {} times ({:.3} s), duty saturated {} times ({:.3} s), tracking lost {} times ({:.3} s)",
-        g.stop_episodes, g.stop_time, g.saturation_episodes, g.saturation_time, g.tracking_lost_episodes, g.tracking_lost_time
+        "end stop {} times ({:.3} s), duty saturated {} times ({:.3} s), tracking lost {} times ({:.3} s), {}",
+        g.stop_episodes,
+        g.stop_time,
+        g.saturation_episodes,
+        g.saturation_time,
+        g.tracking_lost_episodes,
+        g.tracking_lost_time,
+        volume_text(g)
+    )
+}
+
+/// The tidal-volume criterion of a run ([`testlung::volume_follow`]): how
+/// many reference cycles missed the tolerance, of how many, and the worst.
+fn volume_text(g: &metrics::RigEvents) -> String {
+    if g.volume_cycles == 0 {
+        return "tidal volume: no cycle scored".into();
+    }
+    if g.volume_missed == 0 {
+        return format!("tidal volume within tolerance in all {} cycles", g.volume_cycles);
+    }
+    format!(
+        "tidal volume missed in {} of {} cycles (worst {:+.1} %)",
+        g.volume_missed,
+        g.volume_cycles,
+        100.0 * g.volume_worst
     )
 }
 
@@ -739,6 +762,10 @@ mod tests {
             (one(|g| (g.stop_episodes, g.stop_time) = (2, 0.25)), "end stop 2 times (0.250 s)"),
             (one(|g| (g.saturation_episodes, g.saturation_time) = (1, 0.002)), "duty saturated 1 times (0.002 s)"),
             (one(|g| (g.tracking_lost_episodes, g.tracking_lost_time) = (3, 1.5)), "tracking lost 3 times (1.500 s)"),
+            (
+                one(|g| (g.volume_cycles, g.volume_missed, g.volume_worst) = (20, 17, -0.213)),
+                "tidal volume missed in 17 of 20 cycles (worst -21.3 %)",
+            ),
         ];
         for (g, said) in cases {
             let e = outcome(&[], &g).unwrap_err().to_string();

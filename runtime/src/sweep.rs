@@ -35,7 +35,7 @@ use testlung::experiment::{self, TraceWriter};
 use testlung::files::{write_atomic, AtomicFile};
 use testlung::params::Params;
 use testlung::units;
-use testlung::ventilation::{self, Analyzer, SegmentOn, Thresholds};
+use testlung::ventilation::{self, Analyzer};
 use testlung::ventilator::VentParams;
 
 use crate::couple;
@@ -209,6 +209,10 @@ pub struct RunSummary {
     pub stop_time: f64,
     pub saturation_time: f64,
     pub tracking_lost_time: f64,
+    /// Reference cycles whose tidal volume the rig missed, and the worst
+    /// error of a scored cycle (fraction; `testlung::volume_follow`).
+    pub volume_missed: u64,
+    pub volume_worst: f64,
     /// Ventilated runs: breaths, mean Vt_insp (m³), mean trigger delay to
     /// the pressure rise (s), asynchrony index (%).
     pub breaths: Option<u64>,
@@ -258,7 +262,8 @@ pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
         }
         Plan::Ventilated(p, v) => {
             // as `simulate --ventilator` analyses its trace.csv: with the test lung's volume column
-            let th = Thresholds { segment_on: SegmentOn::Pressure, ..Thresholds::default() };
+            // and the thresholds of the run's monitor keys (set from the ventilator by couple::settings)
+            let th = crate::breaths::run_thresholds(p);
             let mut an = Analyzer::new(th).map_err(|e| anyhow!("breath analysis: {e}"))?;
             let mut failed: Option<String> = None;
             let r = testlung::ventilator::stream_coupled(p, *v, &mut |s, _| {
@@ -292,6 +297,8 @@ pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
         stop_time: m.rig.stop_time,
         saturation_time: m.rig.saturation_time,
         tracking_lost_time: m.rig.tracking_lost_time,
+        volume_missed: m.rig.volume_missed,
+        volume_worst: m.rig.volume_worst,
         breaths: vent.as_ref().map(|s| s.breaths),
         vt_insp: vent.as_ref().and_then(|s| s.vt_insp_mean),
         trigger_delay: vent.as_ref().and_then(|s| s.trigger_delay_pressure_mean),
@@ -303,7 +310,7 @@ pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
 /// The summary's metric columns: (CSV header with unit, Markdown header, value in edge units).
 type Column = (&'static str, &'static str, fn(&RunSummary) -> Option<f64>);
 
-const COLUMNS: [Column; 15] = [
+const COLUMNS: [Column; 17] = [
     ("flow_rmse [L/s]", "flow RMSE L/s", |s| Some(units::to_lps(s.flow_rmse))),
     ("flow_max_error [L/s]", "max error L/s", |s| Some(units::to_lps(s.flow_max_error))),
     ("compliance_error [%]", "C error %", |s| s.compliance_rel_error.map(|e| 100.0 * e)),
@@ -311,6 +318,8 @@ const COLUMNS: [Column; 15] = [
     ("end_stop_time [s]", "on stop s", |s| Some(s.stop_time)),
     ("saturation_time [s]", "saturated s", |s| Some(s.saturation_time)),
     ("tracking_lost_time [s]", "tracking lost s", |s| Some(s.tracking_lost_time)),
+    ("volume_missed [1]", "Vt missed", |s| Some(s.volume_missed as f64)),
+    ("volume_worst [%]", "worst Vt error %", |s| Some(100.0 * s.volume_worst)),
     ("breaths [1]", "breaths", |s| s.breaths.map(|b| b as f64)),
     ("vt_insp [mL]", "Vt insp mL", |s| s.vt_insp.map(|v| 1e6 * v)),
     ("trigger_delay [ms]", "trigger delay ms", |s| s.trigger_delay.map(|d| 1e3 * d)),
@@ -338,13 +347,15 @@ fn csv_cell(s: &str) -> String {
 /// `summary.csv`: one row per run, the varied keys, then the metrics in
 /// edge units at full precision (empty where not computable), then the status.
 /// A row's status: `ok`; `rig limited` when the run completed but the rig
-/// could not follow the patient (time on an end stop, saturated, or with
-/// tracking lost: its numbers include the rig's limits, as `simulate`'s
-/// "rig CANNOT FOLLOW"); or the failure.
+/// could not follow the patient (time on an end stop, saturated, with
+/// tracking lost, or a cycle's tidal volume missed: its numbers include the
+/// rig's limits, as `simulate`'s "rig CANNOT FOLLOW"); or the failure.
 fn status(r: &Result<RunSummary, String>) -> String {
     match r {
         Err(e) => e.clone(),
-        Ok(s) if s.stop_time > 0.0 || s.saturation_time > 0.0 || s.tracking_lost_time > 0.0 => "rig limited".into(),
+        Ok(s) if s.stop_time > 0.0 || s.saturation_time > 0.0 || s.tracking_lost_time > 0.0 || s.volume_missed > 0 => {
+            "rig limited".into()
+        }
         Ok(_) => "ok".into(),
     }
 }

@@ -110,6 +110,13 @@ pub struct Breath {
     pub work_vent_per_volume: f64,
     /// Whether an effort was in progress at t_start (None without p_mus).
     pub triggered: Option<bool>,
+    /// An untriggered breath at the ventilator's set or backup interval
+    /// after the previous start (`Thresholds::backup_rate`): time-triggered,
+    /// not an auto-trigger. None without p_mus, for a triggered breath, and
+    /// for a first breath sooner than the interval after the trace's start
+    /// (its previous start is not in the trace: not judged).
+    #[serde(default)]
+    pub mandatory: Option<bool>,
     /// Onset of the effort that triggered this breath, s.
     pub effort_onset: Option<f64>,
     /// Effort onset → ventilator pressure rise, s.
@@ -149,6 +156,9 @@ pub struct Summary {
     pub ineffective_efforts: u64,
     pub double_triggers: u64,
     pub auto_triggers: u64,
+    /// Untriggered breaths at the set or backup interval (not asynchrony).
+    #[serde(default)]
+    pub mandatory_breaths: u64,
     pub premature_cycles: u64,
     pub delayed_cycles: u64,
     pub reverse_triggers: u64,
@@ -826,8 +836,11 @@ impl Analyzer {
 
     #[cold]
     fn start_breath(&mut self, t: f64, p: f64, q: f64, out: &mut impl FnMut(Breath)) {
-        // Thille's waveform rule needs the expiratory time before this start.
+        // Thille's waveform rule needs the expiratory time before this start,
+        // the mandatory rule the time since the previous start.
         let te_before = self.open.map(|o| t - o.b.t_insp_end);
+        let since_start = t - self.open.map_or(self.t0, |o| o.b.t_start);
+        let previous = self.open.is_some();
         if let Some(o) = self.open.take() {
             self.close_breath(o, t, out);
         }
@@ -876,6 +889,18 @@ impl Analyzer {
                 }
                 _ => {
                     b.triggered = Some(false);
+                    let th = &self.th;
+                    // at least the set interval after the previous start:
+                    // time-triggered; the first breath's previous start is
+                    // before the trace, so a shorter time cannot be judged
+                    let timed = since_start * th.backup_rate >= 1.0 - th.mandatory_tolerance;
+                    b.mandatory = if th.backup_rate == 0.0 {
+                        Some(false)
+                    } else if timed || previous {
+                        Some(timed)
+                    } else {
+                        None
+                    };
                 }
             }
         } else if let Some(te) = te_before {
@@ -907,7 +932,7 @@ impl Analyzer {
         b.work_vent_per_volume = b.work_vent / b.vt_insp;
         if self.has_p_mus {
             b.work_patient = Some(-o.int_pmus_dv_insp);
-            if b.triggered == Some(false) && !b.asynchrony.has(Asynchrony::REVERSE_TRIGGER) {
+            if b.triggered == Some(false) && b.mandatory == Some(false) && !b.asynchrony.has(Asynchrony::REVERSE_TRIGGER) {
                 b.asynchrony.0 |= Asynchrony::AUTO_TRIGGER;
             }
         }
@@ -975,6 +1000,7 @@ impl Analyzer {
         let a = b.asynchrony;
         s.double_triggers += a.has(Asynchrony::DOUBLE_TRIGGER) as u64;
         s.auto_triggers += a.has(Asynchrony::AUTO_TRIGGER) as u64;
+        s.mandatory_breaths += (b.mandatory == Some(true)) as u64;
         s.premature_cycles += a.has(Asynchrony::PREMATURE_CYCLE) as u64;
         s.delayed_cycles += a.has(Asynchrony::DELAYED_CYCLE) as u64;
         s.reverse_triggers += a.has(Asynchrony::REVERSE_TRIGGER) as u64;

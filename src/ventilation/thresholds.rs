@@ -68,6 +68,16 @@ pub struct Thresholds {
     pub cycle_early: f64,
     /// Delayed cycling: cycling delay > cycle_late, s (default 0.3).
     pub cycle_late: f64,
+    /// The ventilator's set (PCV, VC-AC) or backup (PSV) rate, 1/s (default
+    /// 0: not known). An untriggered breath that starts at least
+    /// (1 − mandatory_tolerance)/backup_rate after the previous breath's
+    /// start (or the trace's first sample) is a mandatory, time-triggered
+    /// breath, not an auto-trigger.
+    pub backup_rate: f64,
+    /// The tolerance of that interval, fraction (default 0.05: the breath
+    /// starts as the segmentation sees them lag the ventilator's by a few
+    /// samples, not always equally).
+    pub mandatory_tolerance: f64,
 }
 
 impl Default for Thresholds {
@@ -85,6 +95,8 @@ impl Default for Thresholds {
             double_trigger_te_fraction: 0.5,
             cycle_early: 0.3,
             cycle_late: 0.3,
+            backup_rate: 0.0,
+            mandatory_tolerance: 0.05,
         }
     }
 }
@@ -133,6 +145,14 @@ impl Thresholds {
         )?;
         check("cycle_early", self.cycle_early, SECOND, self.cycle_early >= 0.0, "0 ≤ cycle_early")?;
         check("cycle_late", self.cycle_late, SECOND, self.cycle_late >= 0.0, "0 ≤ cycle_late")?;
+        check("backup_rate", self.backup_rate, crate::units::PER_MIN, self.backup_rate >= 0.0, "0 ≤ backup_rate (0: not known)")?;
+        check(
+            "mandatory_tolerance",
+            self.mandatory_tolerance,
+            ONE,
+            (0.0..1.0).contains(&self.mandatory_tolerance),
+            "0 ≤ mandatory_tolerance < 1",
+        )?;
         Ok(())
     }
 }

@@ -263,7 +263,7 @@ fn rig_events_count_episodes_and_time_of_each_flag() {
     // (on_stop, saturated, tracking_ok) per sample
     let pattern = [(0, 0, 1), (1, 0, 1), (1, 1, 0), (0, 1, 0), (0, 0, 0), (1, 0, 1), (0, 1, 1), (0, 0, 0), (0, 0, 1)];
     let mut ev = RigEvents::default();
-    let mut prev = (false, false, false);
+    let mut prev = testlung::metrics::RigFlags::default();
     for (k, (stop, sat, ok)) in pattern.iter().enumerate() {
         let s = Sample { t: k as f64 * ts, on_stop: *stop == 1, saturated: *sat == 1, tracking_ok: *ok == 1, ..Sample::default() };
         ev.add(&mut prev, &s, ts);

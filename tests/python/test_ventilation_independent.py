@@ -26,7 +26,7 @@ from pressure_support import PressureSupport  # noqa: E402
 # Defaults of docs/ventilation.md § Thresholds, in the files' units.
 TH = dict(flow_on=0.05, flow_off=0.05, min_insp_time=0.02, min_exp_time=0.02, pressure_rise=0.5,
           effort_onset=0.0, nadir_fraction=0.02, relax_fraction=0.1, double_trigger_te_fraction=0.5,
-          cycle_early=0.3, cycle_late=0.3)
+          cycle_early=0.3, cycle_late=0.3, backup_rate=0.0, mandatory_tolerance=0.05)
 
 
 # ---------------------------------------------------------------- the reference implementation
@@ -170,8 +170,19 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
                     elif d > th["cycle_late"]:
                         b["flags"].add("delayed_cycle")
             else:
+                # untriggered: mandatory when the ventilator's set interval has
+                # passed since the previous start (docs § Asynchrony); the
+                # first breath, sooner than that after the trace's start, is
+                # not judged
                 rev = any(s < x["onset"] <= ie for x in effs)
-                b["flags"].add("reverse_trigger" if rev else "auto_trigger")
+                rate = th["backup_rate"] / 60.0
+                since = t[s] - (t[starts[i - 1]] if i > 0 else t[0])
+                timed = bool(rate > 0 and since * rate >= 1.0 - th["mandatory_tolerance"])
+                b["mandatory"] = timed if rate > 0 and (timed or i > 0) else (False if rate == 0 else None)
+                if rev:
+                    b["flags"].add("reverse_trigger")
+                elif b["mandatory"] is False:
+                    b["flags"].add("auto_trigger")
         elif i > 0:
             mean_ti = np.mean([t[ends[j]] - t[starts[j]] for j in range(i)])
             if t[s] - t[ends[i - 1]] < th["double_trigger_te_fraction"] * mean_ti:
@@ -187,6 +198,7 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
     counts = {f: sum(f in b["flags"] for b in breaths) for f in
               ["double_trigger", "auto_trigger", "premature_cycle", "delayed_cycle", "reverse_trigger"]}
     counts["ineffective_efforts"] = ineffective
+    counts["mandatory"] = sum(1 for b in breaths if b.get("mandatory") is True)
     events = ineffective + sum(1 for b in breaths if b["flags"])
     ai = 100.0 * events / (len(breaths) + ineffective) if breaths or ineffective else None
     return breaths, counts, ai, sum(1 for x in effs if x["onset"] > 0)
@@ -222,6 +234,9 @@ def compare(recs, summary, ref, with_patient):
         assert num(r["peep"]) == pytest.approx(b["peep"], abs=1e-9)
         flags = set(filter(None, r["asynchrony"].split("+")))
         assert flags == b["flags"], (r, b)
+        if with_patient and "mandatory" in b:
+            m = num(r["mandatory"])
+            assert (None if m is None else m == 1.0) == b["mandatory"], (r, b)
         if with_patient:
             for k in ["trigger_delay_pressure", "trigger_delay_flow", "cycling_delay"]:
                 want = b.get(k)
@@ -232,7 +247,7 @@ def compare(recs, summary, ref, with_patient):
     a = summary["asynchrony"]
     key = {"double_trigger": "double_triggers", "auto_trigger": "auto_triggers", "premature_cycle": "premature_cycles",
            "delayed_cycle": "delayed_cycles", "reverse_trigger": "reverse_triggers",
-           "ineffective_efforts": "ineffective_efforts"}
+           "ineffective_efforts": "ineffective_efforts", "mandatory": "mandatory_breaths"}
     for k, v in counts.items():
         if with_patient or k == "double_trigger":
             assert a[key[k]] == v, (k, a, counts)
@@ -258,11 +273,12 @@ def read_trace(path):
 
 # ---------------------------------------------------------------- traces
 
-def numpy_psv(t_end=60.0, dt=1e-3, refractory=0.3, cycle=0.25, backup=6.0):
+def numpy_psv(t_end=60.0, dt=1e-3, refractory=0.3, cycle=0.25, backup=6.0, apnea=None):
     """An RC lung (R 1 hPa·s/L, C 0.015 L/hPa: τ = 15 ms) with the paper's effort shape
     (every 4 s, Ti 1.3 s, Te 1.5 s, 6 hPa; every third effort weak, 0.4 hPa),
     ventilated by the pressure-support model of the ventilator tests with a
-    backup breath when 6 s pass without one. Explicit Euler; only a trace."""
+    backup breath when 6 s pass without one; `apnea` = (t0, t1): no effort
+    in that window (backup breaths only). Explicit Euler; only a trace."""
     R, C = 1.0, 0.015
     vent = PressureSupport(peep=5.0, support=6.0, trigger_flow=0.1, cycle_fraction=cycle, min_insp=0.0,
                            refractory=refractory)
@@ -272,6 +288,8 @@ def numpy_psv(t_end=60.0, dt=1e-3, refractory=0.3, cycle=0.25, backup=6.0):
     for k in range(n):
         j, ph = divmod(t[k] + 3.0, 4.0)
         amp = 0.4 if int(j) % 3 == 2 else 6.0
+        if apnea is not None and apnea[0] <= t[k] < apnea[1]:
+            amp = 0.0
         if 0 < ph <= 1.3:
             pm[k] = -amp * (1 - np.exp(-5 * ph / 1.3))
         elif 1.3 < ph <= 2.8:
@@ -287,6 +305,25 @@ def numpy_psv(t_end=60.0, dt=1e-3, refractory=0.3, cycle=0.25, backup=6.0):
         vent.update(t[k], q[k])
         v += q[k] * dt
     return t, p, q, pm
+
+
+def numpy_pcv(starts, t_end=40.0, dt=1e-3):
+    """A passive RC lung (R 10 hPa·s/L, C 0.05 L/hPa: τ = 0.5 s) under a
+    pressure square wave: 15 hPa for 1.2 s from each start, else PEEP 5;
+    p_mus = 0 throughout. Exact step of the linear lung (p constant in a step)."""
+    R, C = 10.0, 0.05
+    n = int(round(t_end / dt))
+    t = np.arange(n) * dt
+    p = np.where(np.any([(t >= s) & (t < s + 1.2) for s in starts], axis=0), 15.0, 5.0)
+    q = np.zeros(n)
+    v = 0.0  # above the volume at PEEP 5
+    a = np.exp(-dt / (R * C))
+    for k in range(n):
+        v_inf = C * (p[k] - 5.0)
+        v_next = v_inf + (v - v_inf) * a
+        q[k] = (v_next - v) / dt
+        v = v_next
+    return t, p, q, np.zeros(n)
 
 
 # ---------------------------------------------------------------- tests
@@ -323,6 +360,22 @@ def test_synthetic_pressure_support_agrees(tmp_path, segment):
     recs2, summary2 = run_analyze(path2, tmp_path / "an2", "--segment", segment)
     compare(recs2, summary2, reference(t, p, q, rule=segment), with_patient=False)
     assert summary2["computable"]["patient_side"] is False
+    # Pressure control at 12/min (5 s; 10 hPa above PEEP 5 for 1.2 s) on a
+    # passive RC lung, with one extra breath 2 s after the one at 21 s (no
+    # effort: an auto-trigger) after which the timer restarts. Once the
+    # ventilator's rate is given the timed breaths are mandatory, not
+    # auto-triggers; the first breath (1 s into the trace) is not judged.
+    t, p, q, pm = numpy_pcv([1.0, 6.0, 11.0, 16.0, 21.0, 23.0, 28.0, 33.0, 38.0])
+    path3 = tmp_path / "pcv.csv"
+    write_csv(path3, ["time", "p_aw", "flow", "p_mus"], [t, p, q, pm])
+    plain = reference(t, p, q, pm=pm, rule=segment)
+    compare(*run_analyze(path3, tmp_path / "an3", "--segment", segment), plain, with_patient=True)
+    th = dict(TH, backup_rate=12.0)
+    recs4, summary4 = run_analyze(path3, tmp_path / "an4", "--segment", segment, "--threshold", "backup_rate=12")
+    ref4 = reference(t, p, q, pm=pm, rule=segment, th=th)
+    compare(recs4, summary4, ref4, with_patient=True)
+    assert (ref4[1]["mandatory"], ref4[1]["auto_trigger"]) == (6, 1), ref4[1]
+    assert plain[1]["auto_trigger"] == 8, plain[1]
 
 
 def fmu_psv(cycle, min_insp, refractory, t_end=40.0, dt=1e-3):

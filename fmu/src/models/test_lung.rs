@@ -90,6 +90,12 @@ pub struct TestLung {
     /// are each readable ([`testlung::ventilation::BreathMonitor::next_shown`]).
     #[serde(default)]
     breath_shown: u64,
+    /// Tidal-volume cycles scored as of the last tick stepped, and the
+    /// error of the last missed one (fraction), for the warning.
+    #[serde(default)]
+    volume_seen: u64,
+    #[serde(default)]
+    volume_missed_error: f64,
 }
 
 /// A parameter value as set by the master (replayed on a group-key set).
@@ -116,6 +122,7 @@ impl SetValue {
 const EV_STOP: u8 = 1;
 const EV_SATURATED: u8 = 2;
 const EV_TRACKING: u8 = 4;
+const EV_VOLUME: u8 = 8;
 
 /// Keys that rewrite a group of others, in the order they are applied.
 const GROUP_KEYS: [&str; 2] = ["rig.size", "patient"];
@@ -362,6 +369,7 @@ impl TestLung {
         env.event(format!("closed loop built ({} controller)", p.control.kind.name()));
         self.lp = Some(lp);
         self.breath_shown = 0;
+        self.volume_seen = 0;
         self.scenario_seen = 0;
         self.applied = self.params.clone();
         self.pending = false;
@@ -479,13 +487,20 @@ impl TestLung {
         }
         let mut what = Vec::new();
         if ev & EV_STOP != 0 {
-            what.push("the plate touched an end stop");
+            what.push("the plate touched an end stop".to_string());
         }
         if ev & EV_SATURATED != 0 {
-            what.push("the duty saturated");
+            what.push("the duty saturated".to_string());
         }
         if ev & EV_TRACKING != 0 {
-            what.push("the flow left the reference (tracking_ok false)");
+            what.push("the flow left the reference (tracking_ok false)".to_string());
+        }
+        if ev & EV_VOLUME != 0 {
+            what.push(format!(
+                "a cycle's tidal volume was missed by {:+.1} % (rig_volume_ok false; tolerance monitor.volume_error = {} %)",
+                100.0 * self.volume_missed_error,
+                units::fmt_edge(100.0 * self.params.monitor.volume_error)
+            ));
         }
         let span = if breath == b0 { format!("{} … {} s", fmt_t(k0, lp.ts()), fmt_t(k, lp.ts())) } else { format!("breath {b0}") };
         env.warning(format!(
@@ -556,6 +571,8 @@ impl Model for TestLung {
             onsets: 0,
             scenario_seen: 0,
             breath_shown: 0,
+            volume_seen: 0,
+            volume_missed_error: 0.0,
         })
     }
 
@@ -582,6 +599,13 @@ impl Model for TestLung {
             let s = lp.step(p_now);
             finite &= s.meas.h_m.is_finite() & s.meas.flow_m3ps.is_finite() & s.u.is_finite();
             ev |= (s.on_stop as u8 * EV_STOP) | (s.saturated as u8 * EV_SATURATED) | (!s.tracking_ok as u8 * EV_TRACKING);
+            if s.volume_cycles != self.volume_seen {
+                self.volume_seen = s.volume_cycles;
+                if !s.volume_ok {
+                    ev |= EV_VOLUME;
+                    self.volume_missed_error = s.volume_error;
+                }
+            }
             self.onsets = s.lung.onset_count;
             k += 1;
         }
