@@ -52,16 +52,37 @@ struct Span {
     rig_max: f64,
 }
 
+/// The smaller and the larger of two volumes as one compare-and-select
+/// each (`f64::min`/`max` also order NaN, several instructions more per
+/// call; the integrated volumes are finite while the loop's flows are,
+/// and a non-finite flow already fails the run).
+#[inline(always)]
+fn lower(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+#[inline(always)]
+fn higher(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
 impl Span {
     fn at(v_ref: f64, v_rig: f64) -> Self {
         Self { ref_min: v_ref, ref_max: v_ref, rig_min: v_rig, rig_max: v_rig }
     }
     #[inline]
     fn add(&mut self, v_ref: f64, v_rig: f64) {
-        self.ref_min = self.ref_min.min(v_ref);
-        self.ref_max = self.ref_max.max(v_ref);
-        self.rig_min = self.rig_min.min(v_rig);
-        self.rig_max = self.rig_max.max(v_rig);
+        self.ref_min = lower(self.ref_min, v_ref);
+        self.ref_max = higher(self.ref_max, v_ref);
+        self.rig_min = lower(self.rig_min, v_rig);
+        self.rig_max = higher(self.rig_max, v_rig);
     }
     fn merge(&mut self, o: &Span) {
         self.add(o.ref_min, o.rig_min);
@@ -148,7 +169,7 @@ impl VolumeFollow {
         self.age += 1;
         if !self.falling {
             self.cur.add(vr, vg);
-            self.peak = self.peak.max(vr);
+            self.peak = higher(self.peak, vr);
             if vr < self.peak - self.h {
                 self.falling = true;
                 (self.cand, self.cand_age, self.tail) = (vr, self.age, Span::at(vr, vg));
