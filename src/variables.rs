@@ -418,6 +418,7 @@ pub static VARIABLES: &[Variable] = &[
     output_discrete!("breath_cycling_delay", 33, units::SECOND, "Last final breath: end of inspiration − end of the effort's neural inspiration (p_mus nadir), negative = premature; 0 when not computable (untriggered breath)", breath.cycling_delay),
     output_int!("breath_asynchrony", 34, "Last final breath: asynchrony bit set, 0 synchronous; 1 double trigger, 2 auto-trigger, 4 premature cycling, 8 delayed cycling, 16 reverse trigger (docs/ventilation.md § Asynchrony)", breath.code),
     output_discrete!("breath_asynchrony_index", 35, units::PERCENT, "Running asynchrony index over the final breaths: 100·(asynchronous breaths + their ineffective efforts)/(breaths + their ineffective efforts)", breath.asynchrony_index),
+    output_bool!("breath_mandatory", 40, "Last final breath: untriggered and at the ventilator's set or backup interval after the previous start (monitor.backup_rate): time-triggered, not an auto-trigger; false when the rate is not set", breath.mandatory),
     output_bool!("breath_triggered", 36, "Last final breath: an effort was in progress at its start (patient-triggered)", breath.triggered),
     // ── patient preset ────────────────────────────────────────────────────
     Variable {

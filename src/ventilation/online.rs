@@ -38,6 +38,10 @@ pub struct BreathOutputs {
     pub cycling_delay: f64,
     /// Whether an effort was in progress at the breath's start.
     pub triggered: bool,
+    /// Whether it was a mandatory (time-triggered) breath at the
+    /// ventilator's rate (`monitor.backup_rate`; [`super::Breath::mandatory`]).
+    #[serde(default)]
+    pub mandatory: bool,
     /// The asynchrony bit set ([`super::Asynchrony`]: 1 double trigger,
     /// 2 auto-trigger, 4 premature cycle, 8 delayed cycle, 16 reverse trigger).
     pub code: u8,
@@ -60,6 +64,7 @@ impl BreathOutputs {
             trigger_delay: b.trigger_delay_pressure.unwrap_or(0.0),
             cycling_delay: b.cycling_delay.unwrap_or(0.0),
             triggered: b.triggered.unwrap_or(false),
+            mandatory: b.mandatory.unwrap_or(false),
             code: b.asynchrony.0,
             asynchrony_index: (asynchronous + ineffective) as f64 / (count + ineffective) as f64,
         }

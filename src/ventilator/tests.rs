@@ -161,6 +161,35 @@ fn backup_rate_gives_mandatory_breaths_in_apnea() {
     assert_eq!(n_cycles, 4);
 }
 
+/// The on-line outputs (`breath_mandatory`, `breath_asynchrony`) of the
+/// same apnea on PSV with the ventilator's rate given to the analysis
+/// (`monitor.backup_rate`, docs/ventilation.md § Asynchrony): the backup
+/// breaths at 5, 10, 15 s are mandatory and no auto-trigger (the first is
+/// 5 s after the trace's start: at the interval, so judged); without the
+/// rate every one is an auto-trigger (code 2) and none mandatory.
+#[test]
+fn backup_breaths_are_shown_mandatory_when_the_rate_is_known() {
+    for known in [true, false] {
+        let mut p = passive_lung(1.0, 0.015, 5.0);
+        p.monitor.backup_rate = if known { 12.0 / 60.0 } else { 0.0 };
+        let tr = run(&p, VentParams { rate: 12.0 / 60.0, ..VentParams::default() }, 21.0);
+        let mut shown = Vec::new();
+        let mut count = 0;
+        for s in &tr {
+            let b = s.sample.breath;
+            if b.count != count {
+                count = b.count;
+                shown.push((b.mandatory, b.code));
+            }
+        }
+        // breaths from 5 and 10 s are final at the starts at 10 and 15 s
+        // (the one from 15 s at 20 s)
+        assert_eq!(shown.len(), 3, "known {known}: {shown:?}");
+        let want = if known { (true, 0) } else { (false, crate::ventilation::Asynchrony::AUTO_TRIGGER) };
+        assert!(shown.iter().all(|x| *x == want), "known {known}: {shown:?}");
+    }
+}
+
 /// VC-AC on a passive RC lung: the flow settles at the set flow and the
 /// breath is volume-cycled at V_t (to one sample's volume q·Ts).
 #[test]
