@@ -568,6 +568,36 @@ mod tests {
         assert!((prof2.at(1300)[1] - fine2).abs() <= 1e-6 * fine2.abs(), "{} vs {fine2}", prof2.at(1300)[1]);
     }
 
+    /// The onset of `MuscleProfile` (doc of the field and of `onset`): the
+    /// first step carrying effort after a step without, with the direction of
+    /// the flow it drives, and `u64::MAX` when the reference never leaves
+    /// rest. The paper's effort starts at t = 0 after a pause (p_mus = 0 from
+    /// 3.5 s to the 4 s period): onset at phase 0, an inspiratory (negative)
+    /// p_mus drives flow into the lung, +1. Without effort (amplitude 0) and
+    /// with an effort that fills the whole period (T_i + T_e = 1/f_mus, no
+    /// step at rest) there is no onset: `u64::MAX`, and `onset_ahead` is 0
+    /// at every step of a breath.
+    #[test]
+    fn an_effort_without_rest_or_without_amplitude_has_no_onset() {
+        let lung = LungParams::default();
+        let e = EffortParams::default();
+        assert_eq!(MuscleProfile::new(&e, &lung, 1e-3).onset(), (0, 1.0));
+        let period = 1.0 / e.rate;
+        for none in [EffortParams { amplitude: 0.0, ..e }, EffortParams { t_exp: period - e.t_insp, ..e }] {
+            validate_effort(&none, 1e-3).unwrap();
+            let prof = MuscleProfile::new(&none, &lung, 1e-3);
+            if none.amplitude != 0.0 {
+                assert!((0..prof.period_steps()).all(|j| prof.at(j)[1] != 0.0), "the effort must fill every step");
+            }
+            assert_eq!(prof.onset().0, u64::MAX, "{none:?}");
+            let mut l = Lung::new(lung, none, 1e-3, 0.0).unwrap();
+            for _ in 0..prof.period_steps() {
+                assert_eq!(l.onset_ahead(0), 0.0);
+                l.step(0.0);
+            }
+        }
+    }
+
     #[test]
     fn validation_names_parameter_and_range() {
         let bad = LungParams { compliance: -1e-7, ..LungParams::default() };

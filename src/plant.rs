@@ -360,6 +360,21 @@ mod tests {
         hs * (1.0 + (s2 * (s1 * t).exp() - s1 * (s2 * t).exp()) / (s1 - s2))
     }
 
+    /// The working range between the margins must not be empty (doc of
+    /// `check_margin`: `2 · rig.margin < rig.stroke`, strict). A 40 mm stroke
+    /// with the largest margin of the key, 20 mm, leaves nothing between the
+    /// margins (40 − 20 = 20 exactly in binary: 0.04 = 2 · 0.02): refused, by
+    /// `check_margin` and by `Rig::new`; 1 µm less margin leaves 2 µm: accepted.
+    #[test]
+    fn a_margin_of_half_the_stroke_leaves_no_working_range() {
+        let at = |margin: f64| RigParams { stroke: 0.04, margin, ..RigParams::default() };
+        assert_eq!(at(0.02).h_max_safe(), at(0.02).h_min_safe(), "the case is the exact boundary");
+        assert!(matches!(check_margin(&at(0.02)), Err(RigError::Range { name: "rig.margin", .. })));
+        assert!(Rig::new(at(0.02), 1e-3, 0.02).is_err());
+        assert!(check_margin(&at(0.02 - 1e-6)).is_ok());
+        assert!(Rig::new(at(0.02 - 1e-6), 1e-3, 0.02).is_ok());
+    }
+
     #[test]
     fn step_response_matches_analytic_solution() {
         let mut rig = ideal(1e-3);

@@ -101,6 +101,19 @@ fn a_good_fit_stands_and_flags_correlated_residuals() {
         assert_eq!(a.failures.iter().any(|f| f.contains("do not excite the parameters separately")), fails, "cond {cond}: {:?}", a.failures);
         assert_eq!(a.ok(), !fails, "cond {cond}");
     }
+    // the module doc's whiteness rule: residuals whose lag-1 autocorrelation
+    // lies inside the 99.7 % band of white noise, |ρ₁| ≤ 3/√N, leave the
+    // nominal intervals reliable and warn about nothing; just outside the
+    // band (either sign) they are flagged unreliable with a warning
+    let band = 3.0 / (id.fit.n as f64).sqrt();
+    for (rho1, reliable) in [(0.0, true), (0.999 * band, true), (-0.999 * band, true), (1.001 * band, false), (-1.001 * band, false)] {
+        let mut w = id.fit.clone();
+        w.residual_rho1 = rho1;
+        let a = assess(&w, &id.train);
+        assert_eq!(a.ci_reliable, reliable, "ρ₁ = {rho1}, band {band}");
+        assert_eq!(a.warnings.iter().any(|s| s.contains("unreliable")), !reliable, "ρ₁ = {rho1}: {:?}", a.warnings);
+        assert!(a.ok(), "ρ₁ = {rho1}: {:?}", a.failures);
+    }
 }
 
 fn experiment_data() -> (ModelConstants, Recording) {
