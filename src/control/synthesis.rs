@@ -713,6 +713,12 @@ mod tests {
         // design inputs: the configuration's key and range
         let e = edit("mass = 0.95", "mass = -1.0");
         assert!(e.to_string().contains("plant.mass") && e.to_string().contains("allowed"), "{e}");
+        // … in the control design inputs as in the plant's: a γ factor below
+        // the key's range 1 … 10 (a γ under γ_min has no stabilizing controller)
+        let gf = line("control_design_si", "gamma_factor");
+        assert_eq!(text.matches(&gf).count(), 1, "{gf}");
+        let e = edit(&gf, "gamma_factor = 0.5");
+        assert!(e.to_string().contains("control.gamma_factor") && e.to_string().contains("allowed"), "{e}");
         let e = edit("gamma = 2.", "gamma = nan\ngamma_x = 2.");
         assert!(matches!(e, ControllerFileError::Parse(_)), "{e}");
         let e = edit("method = \"tustin\"", "method = \"zoh\"");
