@@ -231,9 +231,46 @@ impl VolumeFollow {
     }
 }
 
+/// The criterion over a recorded trace (a `testlung run` log, whose loop
+/// does not score it during the control cycle): fills each sample's
+/// `volume_ok`, `volume_error` and `volume_cycles` as [`crate::closed_loop::ClosedLoop`]
+/// does on-line (as of the samples before it), from its `flow_ref` and
+/// `flow` (the log's flow: the true flow of a simulated rig, else the
+/// measured one), with `monitor`'s tolerance and floor and the step `ts` (s).
+pub fn annotate(trace: &mut [crate::closed_loop::Sample], monitor: &crate::params::MonitorParams, ts: f64) {
+    let mut f = VolumeFollow::new(monitor.volume_error, monitor.volume_floor, ts);
+    for s in trace.iter_mut() {
+        (s.volume_ok, s.volume_error, s.volume_cycles) = (f.ok, f.last_error, f.cycles);
+        f.push(s.flow_ref, s.flow);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A recorded trace annotated after the fact carries the same results
+    /// as the monitor fed on-line, and RigEvents counts them.
+    #[test]
+    fn a_recorded_trace_is_annotated_as_the_loop_would() {
+        use crate::closed_loop::Sample;
+        let mut trace: Vec<Sample> = (0..6_000)
+            .map(|k| {
+                let q = sine(0.13e-3, 1.0, k);
+                Sample { t: k as f64 * TS, flow_ref: q, flow: 0.8 * q, tracking_ok: true, volume_ok: true, ..Sample::default() }
+            })
+            .collect();
+        annotate(&mut trace, &crate::params::MonitorParams::default(), TS);
+        let mut online = VolumeFollow::new(0.10, 0.5e-6, TS);
+        for s in &trace {
+            assert_eq!((s.volume_ok, s.volume_error, s.volume_cycles), (online.ok(), online.last_error(), online.cycles()));
+            online.push(s.flow_ref, s.flow);
+        }
+        let e = crate::metrics::RigEvents::of(&trace, TS);
+        // valleys at 0 … 5 s: cycles 1–2 … 4–5 s scored, each 20 % short
+        assert_eq!((e.volume_cycles, e.volume_missed), (4, 4));
+        assert!((e.volume_worst + 0.2).abs() < 1e-3 && !e.clean());
+    }
 
     const TS: f64 = 1e-3;
 

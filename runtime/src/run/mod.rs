@@ -745,6 +745,8 @@ fn after_run_metrics(log: &Path, params: &Params, skip: usize) -> Result<()> {
     if trace.is_empty() {
         return Ok(());
     }
+    // the tidal-volume criterion is scored here, off the control cycle
+    testlung::volume_follow::annotate(&mut trace, &params.monitor, params.sim.ts);
     let metrics = testlung::metrics::compute(&trace, &testlung::experiment::metrics_setup(params));
     let result = testlung::experiment::RunResult { params: params.clone(), trace, metrics, events: Vec::new() };
     crate::simulate::print_metrics(&result.metrics);
