@@ -899,9 +899,7 @@ impl ClosedLoop {
         let mut s = Sample::assemble(p_aw, meas, c, c.u, h, flow, self.area);
         s.on_stop = h <= 0.0 || h >= self.stroke;
         s.tracking_ok = self.track_run(&s) <= self.track_steps;
-        s.volume_ok = self.volume.ok();
-        s.volume_error = self.volume.last_error();
-        s.volume_cycles = self.volume.cycles();
+        self.volume.show(&mut s);
         s.breath = self.monitor.shown();
         s
     }

@@ -229,6 +229,13 @@ impl VolumeFollow {
     pub fn cycles(&self) -> u64 {
         self.cycles
     }
+
+    /// Show the results so far in the sample `s` (`volume_ok`,
+    /// `volume_error`, `volume_cycles`: as of the samples before it).
+    #[inline]
+    pub fn show(&self, s: &mut crate::closed_loop::Sample) {
+        (s.volume_ok, s.volume_error, s.volume_cycles) = (self.ok, self.last_error, self.cycles);
+    }
 }
 
 /// The criterion over a recorded trace (a `testlung run` log, whose loop
@@ -240,7 +247,7 @@ impl VolumeFollow {
 pub fn annotate(trace: &mut [crate::closed_loop::Sample], monitor: &crate::params::MonitorParams, ts: f64) {
     let mut f = VolumeFollow::new(monitor.volume_error, monitor.volume_floor, ts);
     for s in trace.iter_mut() {
-        (s.volume_ok, s.volume_error, s.volume_cycles) = (f.ok, f.last_error, f.cycles);
+        f.show(s);
         f.push(s.flow_ref, s.flow);
     }
 }
