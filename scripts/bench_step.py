@@ -247,6 +247,31 @@ def build(ctrl, noise=True):
     return [v[n] for n in NAMES], table, 1 + 1  # delay_steps = 1 -> a line of 2
 
 
+# ── the start at rest ───────────────────────────────────────────────────────
+# The plate rests at h0, held there by the coil before t = 0 (ClosedLoop's
+# bumpless start): the delay line holds the duty of the force balance at rest,
+# K u = k_eff h0 - p_aw A - F_const (F_const = -m g + virtual force), clamped
+# to the limit; the controller state is the rest state of the loop: no flow
+# error, a constant height error eps holding x = A x + B_h eps still, i.e.
+# x = (I - A)^-1 B_h eps, with eps such that C x plus the feed-forward of the
+# first measurements (h_m, pb_m) is the holding duty.
+
+def start_state(h0, p_aw, area, force_const, fpd, k_eff, lim, ff, a00, a01, a02, a10, a11, a12, a20, a21, a22,
+                b00, b10, b20, c0, c1, c2):
+    u_hold = (k_eff * h0 - p_aw * area - force_const) / fpd
+    u_hold = lim if u_hold > lim else (-lim if u_hold < -lim else u_hold)
+    # M = I - A; w = M^-1 B_h by Cramer's rule
+    m00, m01, m02 = 1.0 - a00, -a01, -a02
+    m10, m11, m12 = -a10, 1.0 - a11, -a12
+    m20, m21, m22 = -a20, -a21, 1.0 - a22
+    det = m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20)
+    w0 = (b00 * (m11 * m22 - m12 * m21) - m01 * (b10 * m22 - m12 * b20) + m02 * (b10 * m21 - m11 * b20)) / det
+    w1 = (m00 * (b10 * m22 - m12 * b20) - b00 * (m10 * m22 - m12 * m20) + m02 * (m10 * b20 - b10 * m20)) / det
+    w2 = (m00 * (m11 * b20 - b10 * m21) - m01 * (m10 * b20 - b10 * m20) + b00 * (m10 * m21 - m11 * m20)) / det
+    g = (u_hold - ff) / (c0 * w0 + c1 * w1 + c2 * w2)
+    return w0 * g, w1 * g, w2 * g, u_hold
+
+
 # ── the step, plain Python ───────────────────────────────────────────────────
 # One function, the whole loop, state in locals. `block` > 0 draws the noise
 # in blocks of `block` steps (4 draws per step, drawing time included);
@@ -285,6 +310,9 @@ def run_python(n, P, table, delay_len, rng, rec_flow, rec_h, block):
     if noisy:
         z0, z1, z2, z3 = draw4()
         n_pa, n_pb, n_f, n_h = s_p * z0, s_p * z1, f_off + s_f * z2, s_h * z3
+    x0, x1, x2, u_hold = start_state(h, p_aw, area, force_const, fpd, k_eff, lim, ff_const + ff_h * (h + n_h) + ff_p * (p_aw + n_pb),
+                                     a00, a01, a02, a10, a11, a12, a20, a21, a22, b00, b10, b20, c0, c1, c2)
+    delay = [u_hold] * delay_len
     for i in range(n):
         # 1. sensors
         pa_m = p_aw + n_pa
@@ -363,6 +391,8 @@ def make_numba():
     import numba
     import numpy as np
 
+    start = numba.njit(start_state)
+
     @numba.njit(error_model="numpy", boundscheck=False)
     def run_numba(n, P, table, delay_len, rng, rec_flow, rec_h):
         ts = P[0]; p_aw = P[1]; phi_m1 = P[2]; beta = P[3]; vol = P[4]; h = P[5]; h_ref = P[6]
@@ -390,6 +420,9 @@ def make_numba():
             n_f = f_off + s_f * rng.standard_normal()
         if s_h > 0.0:
             n_h = s_h * rng.standard_normal()
+        x0, x1, x2, u_hold = start(h, p_aw, area, force_const, fpd, k_eff, lim, ff_const + ff_h * (h + n_h) + ff_p * (p_aw + n_pb),
+                                   a00, a01, a02, a10, a11, a12, a20, a21, a22, b00, b10, b20, c0, c1, c2)
+        delay[:] = u_hold
         for i in range(n):
             pa_m = p_aw + n_pa
             pb_m = p_aw + n_pb

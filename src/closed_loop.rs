@@ -91,6 +91,13 @@ impl Controller for AnyController {
             AnyController::Ideal => {}
         }
     }
+    fn settle(&mut self, u: f64) -> bool {
+        match self {
+            AnyController::Hinf(c) => c.settle(u),
+            AnyController::Pi(c) => c.settle(u),
+            AnyController::Ideal => false,
+        }
+    }
 }
 
 /// The feed-forward of the module doc, precomputed.
@@ -464,6 +471,27 @@ impl ControlStep {
         })
     }
 
+    /// Bumpless start: the actuator has been holding the plate at rest with
+    /// the duty `u` before this step, and the controller takes over from it.
+    /// Its state is placed where the loop at rest holds it
+    /// ([`Controller::settle`]) with the feed-forward of a plate at rest:
+    /// the measured-signal feed-forward for `meas` plus, with `hinf-2dof`,
+    /// the reference feed-forward for zero flows at h*(0) (the static force
+    /// of the model's spring). So the state plus the static feed-forward
+    /// give `u`; what the reference asks beyond rest at the first step (a
+    /// breath that starts at t = 0) is added on top, as at any step. Done
+    /// once, before the first step; false (nothing changed) in ideal mode,
+    /// after the first step, or for a controller whose state does not reach
+    /// the duty.
+    pub fn start_from(&mut self, meas: &Sensors, u: f64) -> bool {
+        if self.k != 0 || self.is_ideal() {
+            return false;
+        }
+        let h_ref = self.schedule.at(0);
+        let u_ref = self.ref_ff.as_ref().map_or(0.0, |f| f.duty((0.0, 0.0), h_ref, 0.0, 0.0).0);
+        self.controller.settle(u - self.ff.duty(meas) - u_ref)
+    }
+
     /// Play `player` from the current step on.
     pub fn set_scenario(&mut self, player: crate::scenario::Player) {
         self.scenario = Some(Box::new(player));
@@ -788,6 +816,9 @@ pub struct ClosedLoop {
     /// The on-line analysis is switched off ([`ClosedLoop::set_breath_analysis`]).
     #[serde(default)]
     breath_off: bool,
+    /// The bumpless start ([`ClosedLoop::start`]) is done.
+    #[serde(default)]
+    started: bool,
 }
 
 impl ClosedLoop {
@@ -813,6 +844,7 @@ impl ClosedLoop {
 ?,
             patient,
             breath_off: false,
+            started: false,
         })
     }
 
@@ -936,6 +968,12 @@ impl ClosedLoop {
     /// The sample of the current step for the true airway pressure `p_aw`
     /// (Pa), without advancing anything (for an FMU's outputs between steps).
     pub fn evaluate(&self, p_aw: f64) -> Sample {
+        if !self.started && self.ctrl.k == 0 {
+            // the first step's sample is the started loop's (once, before step 0)
+            let mut started = self.clone();
+            started.start(p_aw);
+            return started.evaluate(p_aw);
+        }
         let meas = self.measure(p_aw);
         let c = self.ctrl.evaluate(&meas);
         self.sample(p_aw, meas, &c)
@@ -944,6 +982,9 @@ impl ClosedLoop {
     /// Compute the current step's sample for `p_aw` (Pa) and advance to k+1.
     #[inline]
     pub fn step(&mut self, p_aw: f64) -> Sample {
+        if !self.started && self.ctrl.k == 0 {
+            self.start(p_aw);
+        }
         let meas = self.measure(p_aw);
         let c = self.ctrl.step(&meas);
         let s = self.sample(p_aw, meas, &c);
@@ -961,6 +1002,26 @@ impl ClosedLoop {
             self.rig.apply(c.u_demand, p_aw);
         }
         s
+    }
+
+    /// The start of a simulated run (before its first step, with that
+    /// step's true airway pressure `p_aw`, Pa): the plate rests at its start
+    /// height, held there by the actuator since before t = 0 — the rig's
+    /// delay line holds the holding duty ([`SimulatedRig::hold_at_rest`])
+    /// and the controller takes over from it ([`ControlStep::start_from`]).
+    /// So a run at rest starts at rest: no fall of the plate while the first
+    /// commands travel the delay line, no transient of a controller state
+    /// that starts at zero (which made a flow spike at t = 0 that could fire
+    /// a ventilator's flow trigger). The runtime does the same on its `sim`
+    /// backend; on hardware the coil is off before the run.
+    fn start(&mut self, p_aw: f64) {
+        self.started = true;
+        if self.ctrl.is_ideal() {
+            return;
+        }
+        let u = self.rig.hold_at_rest(p_aw);
+        let meas = self.measure(p_aw);
+        self.ctrl.start_from(&meas, u);
     }
 
     /// Run `n` steps at the constant airway pressure `p_aw` (Pa) and return

@@ -332,6 +332,14 @@ impl Rig {
         self.v = v;
     }
 
+    /// The duty that holds the plate at rest where it is under the bellow
+    /// pressure `p_bel` (Pa), without friction: the `u` of
+    /// `K u = k_eff h − p_bel A − F_const` (the inverse of
+    /// [`Rig::equilibrium`]; not saturated).
+    pub fn holding_duty(&self, p_bel: f64) -> f64 {
+        (self.k_eff * self.h - p_bel * self.params.plant.area - self.force_const) / self.force_per_duty
+    }
+
     /// The static equilibrium height (m) for duty `u` and pressure `p_bel`
     /// without friction and end stops: `k_eff h = K u + p A + F_const`.
     /// May lie outside the stroke (then the plate rests on a stop).

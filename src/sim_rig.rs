@@ -108,6 +108,18 @@ impl SimulatedRig {
         RigStep { u_applied, saturated }
     }
 
+    /// The rig has been holding the plate at rest before the first step:
+    /// the transport delay line is filled with the duty that holds it under
+    /// the airway pressure `p_aw` (Pa) ([`Rig::holding_duty`], saturated by
+    /// [`saturate_duty`]), which is returned. Without it the line starts at
+    /// zero duty and the plate falls for `delay_steps` steps (a coil that was
+    /// off before t = 0, as on hardware at power-on). The plate does not move.
+    pub fn hold_at_rest(&mut self, p_aw: f64) -> f64 {
+        let (u, _) = saturate_duty(self.rig.holding_duty(p_aw), self.rig.params().duty_limit);
+        self.delay.fill(u);
+        u
+    }
+
     /// Advance the sensor errors by one step without moving the plate (the
     /// ideal, mechanics-free mode of the closed loop).
     #[inline]
@@ -177,6 +189,46 @@ mod tests {
         assert!(s.saturated);
         assert!(SimulatedRig::new(RigParams { delay_steps: 10_001, ..RigParams::ideal() }, 1e-3, 0.0).is_err());
         assert!(SimulatedRig::new(RigParams { delay_steps: 10_000, ..RigParams::ideal() }, 1e-3, 0.0).is_ok());
+    }
+
+    /// A rig that has held its plate before the run ([`SimulatedRig::hold_at_rest`])
+    /// keeps it at rest through the delay line: the duty is the force balance
+    /// of the equation of motion (plant.rs module doc) at rest,
+    /// `K u = m g + k h0 − p A` (no virtual terms, no friction), and the
+    /// plate, given that duty on, does not move; with the line at zero (no
+    /// hold) it falls during the delay. With the virtual terms on, the plate
+    /// stays at rest too; a holding duty beyond the limit is saturated.
+    #[test]
+    fn a_plate_held_before_the_run_stays_at_rest() {
+        let params = RigParams { delay_steps: 3, virtual_enabled: false, friction: 0.0, noise_h: 0.0, noise_flow: 0.0, noise_p: 0.0, flow_offset: 0.0, ..RigParams::default() };
+        let (h0, p) = (0.0166, 500.0);
+        let pl = params.plant;
+        let expect = (pl.mass * params.gravity + pl.stiffness * h0 - p * pl.area) / pl.force_per_duty();
+        let mut rig = SimulatedRig::new(params, 1e-3, h0).unwrap();
+        let mut cold = rig.clone();
+        let u = rig.hold_at_rest(p);
+        assert!((u - expect).abs() < 1e-12 * expect.abs(), "{u} vs {expect}");
+        assert!(u > 0.0 && u < params.duty_limit, "the case holds within the limit");
+        for _ in 0..50 {
+            assert_eq!(rig.apply(u, p).u_applied, u);
+            assert!((rig.height() - h0).abs() < 1e-12 && rig.flow().abs() < 1e-15, "h {} flow {}", rig.height(), rig.flow());
+        }
+        for _ in 0..3 {
+            cold.apply(u, p);
+        }
+        assert!(cold.flow() < -1e-6, "a cold line lets the plate fall: {}", cold.flow());
+
+        let virt = RigParams { virtual_enabled: true, ..params };
+        let mut rig = SimulatedRig::new(virt, 1e-3, h0).unwrap();
+        let u = rig.hold_at_rest(p);
+        for _ in 0..50 {
+            rig.apply(u, p);
+        }
+        assert!((rig.height() - h0).abs() < 1e-12, "virtual terms: h {}", rig.height());
+
+        let weak = RigParams { duty_limit: 0.5 * expect, ..params };
+        let mut rig = SimulatedRig::new(weak, 1e-3, h0).unwrap();
+        assert_eq!(rig.hold_at_rest(p), weak.duty_limit);
     }
 
     #[test]

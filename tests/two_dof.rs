@@ -209,15 +209,17 @@ fn sampled_loop_is_stable_over_the_robustness_grid() {
 
 /// The paper's controller reproduces today's numbers unchanged (the values
 /// `scripts/main.sh` printed before the 2-DOF controller existed: flow RMSE
-/// 0.0302 L/s, compliance −4.29 %, peak delay 0.0134 s), and `hinf-2dof`
-/// meets the targets on the same rig and noise seed.
+/// 0.0302 L/s, compliance −4.29 %, peak delay 0.0134 s; since the bumpless
+/// start of 2026-12-17 — the plate no longer falls during the first delay
+/// step — the compliance estimate reads −4.31 %, the other two unchanged),
+/// and `hinf-2dof` meets the targets on the same rig and noise seed.
 #[test]
 fn paper_numbers_unchanged_and_2dof_meets_the_targets() {
     let p = experiment::lung_model_params();
     assert_eq!(p.control.kind, ControllerKind::Hinf, "the paper's experiment keeps the paper's controller");
     let m = run(&p, &mut |_, _| {}).unwrap().metrics;
     assert_eq!(format!("{:.4}", units::to_lps(m.flow_rmse)), "0.0302");
-    assert_eq!(format!("{:.2}", 100.0 * m.compliance_rel_error.unwrap()), "-4.29");
+    assert_eq!(format!("{:.2}", 100.0 * m.compliance_rel_error.unwrap()), "-4.31");
     assert_eq!(format!("{:.4}", m.peak_delay_mean.unwrap()), "0.0134");
     let mut q = p.clone();
     q.control.kind = ControllerKind::Hinf2dof;

@@ -155,7 +155,47 @@ impl Controller for DiscreteController {
     fn reset(&mut self) {
         self.x = [0.0; MAX_ORDER];
     }
+
+    /// The state of the loop at rest: a plate at rest has no flow error,
+    /// and a constant height error ε holds the state still where
+    /// `x = A x + B_h ε`, i.e. `x = w ε` with `w = (I − A)⁻¹ B_h` (the
+    /// height column of B). ε is chosen so that `C x = u`: `x = u·w/(C w)`.
+    /// With the paper's controller (slowest pole a lag of ≈ 80 s, no exact
+    /// integrator) ε is a few µm: the plate is taken over where it rests and
+    /// the state then moves by `B_h ε` per step. With an exact integrator
+    /// (`I − A` singular) `w = (I − A + δI)⁻¹ B_h` with δ = [`SETTLE_LEAK`]
+    /// points along the integrator's fixed direction (x = A x, ε → 0).
+    /// Allocation-free (a fixed-size LU, the block beyond the order the
+    /// identity): the runtime calls it in its control loop's first cycle.
+    /// False (nothing changed) for a static gain or when `C w` vanishes.
+    fn settle(&mut self, u: f64) -> bool {
+        let n = self.n;
+        if n == 0 || !u.is_finite() {
+            return false;
+        }
+        let m = |leak: f64| {
+            nalgebra::SMatrix::<f64, MAX_ORDER, MAX_ORDER>::from_fn(|i, j| {
+                let a = if i < n && j < n { self.a[i][j] } else { 0.0 };
+                f64::from(u8::from(i == j)) * (1.0 + leak) - a
+            })
+        };
+        let bh = nalgebra::SVector::<f64, MAX_ORDER>::from_fn(|i, _| if i < n { self.b[i][super::H] } else { 0.0 });
+        let Some(w) = m(0.0).lu().solve(&bh).or_else(|| m(SETTLE_LEAK).lu().solve(&bh)) else { return false };
+        let cw: f64 = (0..n).map(|i| self.c[i] * w[i]).sum();
+        let g = u / cw;
+        if !(cw != 0.0 && g.is_finite() && (0..n).all(|i| (w[i] * g).is_finite())) {
+            return false;
+        }
+        for i in 0..n {
+            self.x[i] = w[i] * g;
+        }
+        true
+    }
 }
+
+/// The leak δ that [`Controller::settle`] adds to a singular `I − A` (an
+/// exact integrator) to find its fixed direction.
+pub const SETTLE_LEAK: f64 = 1e-9;
 
 #[cfg(test)]
 mod tests {
@@ -192,6 +232,41 @@ mod tests {
                 assert!(k.state().iter().zip(&x).all(|(p, q)| (p - q).abs() < 1e-12));
             }
         }
+    }
+
+    /// `settle(u)`, by hand. (a) an integrator beside a lag,
+    /// A = [[1, 0.2], [0, 0.5]], C = [2, 1]: the fixed points x = A x have
+    /// x₂ = 0, so x = (u/2, 0), and the output stays u at zero error;
+    /// (b) two lags A = diag(0.9, 0.99), B_h = (1, 1), C = [1, 1]: the state
+    /// held still by a constant height error ε is (ε/0.1, ε/0.01), output
+    /// 110 ε = u, so x = (10, 100)·u/110, and with e = (ε, 0) it stays;
+    /// (c) no state or C = 0 reaches no output: refused, state unchanged.
+    #[test]
+    fn settle_holds_the_output_with_the_least_moving_state() {
+        let u = 0.077;
+        let mut k = DiscreteController::new(&[vec![1.0, 0.2], vec![0.0, 0.5]], &[[1.0, 0.0], [0.0, 1.0]], &[2.0, 1.0], [0.3, 0.4], 1e-3).unwrap();
+        assert!(k.settle(u));
+        assert!((k.state()[0] - u / 2.0).abs() < 1e-15 && k.state()[1].abs() < 1e-15, "{:?}", k.state());
+        for _ in 0..1000 {
+            assert!((k.output([0.0; 2]) - u).abs() < 1e-14);
+            k.update([0.0; 2]);
+        }
+        let mut k = DiscreteController::new(&[vec![0.9, 0.0], vec![0.0, 0.99]], &[[1.0, 0.5], [1.0, -2.0]], &[1.0, 1.0], [0.0; 2], 1e-3).unwrap();
+        assert!(k.settle(u));
+        let want = [10.0 * u / 110.0, 100.0 * u / 110.0];
+        assert!(k.state().iter().zip(want).all(|(x, w)| (x - w).abs() < 1e-14), "{:?} vs {want:?}", k.state());
+        assert!((k.output([0.0; 2]) - u).abs() < 1e-15);
+        let eps = u / 110.0;
+        for _ in 0..100 {
+            k.update([eps, 0.0]);
+        }
+        assert!(k.state().iter().zip(want).all(|(x, w)| (x - w).abs() < 1e-13), "held by ε: {:?}", k.state());
+        let mut g = DiscreteController::static_gain([1.0, 1.0], 1e-3);
+        assert!(!g.settle(u));
+        let mut z = DiscreteController::new(&[vec![1.0]], &[[1.0, 0.0]], &[0.0], [0.0; 2], 1e-3).unwrap();
+        assert!(!z.settle(u));
+        assert_eq!(z.state(), &[0.0]);
+        assert!(!k.settle(f64::NAN));
     }
 
     #[test]

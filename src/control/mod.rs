@@ -41,4 +41,11 @@ pub trait Controller {
     fn update(&mut self, e: [f64; 2]);
     /// Return the state to its initial value.
     fn reset(&mut self);
+    /// Bumpless start: place the state where the loop at rest holds it —
+    /// no flow error, a constant height error whose steady response is the
+    /// duty `u` (for a controller that integrates: zero error, a fixed
+    /// point) — the state of a controller that has been holding the actuator
+    /// at `u`. `false` (the state left as it is) when no state reaches the
+    /// output.
+    fn settle(&mut self, u: f64) -> bool;
 }

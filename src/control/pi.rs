@@ -36,6 +36,15 @@ impl Controller for PiController {
     fn reset(&mut self) {
         self.integral = 0.0;
     }
+    /// At zero flow error the output is `Ki·∫e`: the integral `u/Ki`.
+    fn settle(&mut self, u: f64) -> bool {
+        let integral = u / self.ki;
+        if !integral.is_finite() {
+            return false;
+        }
+        self.integral = integral;
+        true
+    }
 }
 
 #[cfg(test)]
@@ -50,5 +59,13 @@ mod tests {
         assert!((c.output([123.0, 0.0]) - 1.0).abs() < 1e-12); // 10 * 0.1
         c.reset();
         assert_eq!(c.output([0.0, 0.0]), 0.0);
+        // settled to hold 0.3 at zero flow error: Ki·∫e = 0.3, and it stays
+        // (the height error is ignored)
+        assert!(c.settle(0.3));
+        for _ in 0..10 {
+            assert!((c.output([7.0, 0.0]) - 0.3).abs() < 1e-15);
+            c.update([7.0, 0.0]);
+        }
+        assert!(!PiController::new(1.0, 0.0, 0.1).settle(0.3), "no integral: nothing holds the duty");
     }
 }

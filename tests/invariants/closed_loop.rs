@@ -407,3 +407,46 @@ fn retune_patient_applies_new_mechanics_to_a_library_patient() {
     let FlowReference::Patient(pr) = cl.control().reference() else { panic!() };
     assert_eq!(pr.patient.lungs().mechanics(), &want);
 }
+
+/// Catches: a simulated run at rest that does not start at rest (the
+/// bumpless start, `ClosedLoop::start`). Default rig without sensor noise,
+/// offset and friction (so any net force moves the plate), 3 steps of delay,
+/// a passive lung at the airway pressure it rests at: over the first second
+/// the true flow stays within 1e-3 L/s (0.06 L/min, 3 % of a 2 L/min
+/// trigger) and the plate within 20 µm of h0 (the paper's controller has no
+/// exact integrator: the loop's rest lies a few µm from h*, where the
+/// constant height error holds the state; the plate creeps there), for
+/// `hinf`, `hinf-2dof` and `pi`, and the first duty is the force balance
+/// at rest, `K u = m g + k h0 − F_virtual(h0) − p A` with
+/// `F_virtual(h) = −F_vt − k_vt (h − h_vt)` (plant.rs module doc; virtual
+/// terms on in this case). Without the start the delay
+/// line held zero duty and the plate fell (−0.05 L/s after one step on the
+/// paper rig), and the paper's controller, starting from a zero state, moved
+/// it by 0.08 L/s within 10 ms — enough for a ventilator's 2 L/min trigger.
+#[test]
+fn a_run_at_rest_starts_at_rest() {
+    for kind in [ControllerKind::Hinf, ControllerKind::Hinf2dof, ControllerKind::Pi] {
+        let mut p = Params::default();
+        p.control.kind = kind;
+        p.effort.enabled = false;
+        (p.rig.noise_h, p.rig.noise_flow, p.rig.noise_p, p.rig.flow_offset, p.rig.friction) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        p.rig.delay_steps = 3;
+        p.rig.virtual_enabled = true;
+        let mut cl = ClosedLoop::from_params(&p).unwrap();
+        let h0 = cl.rig().height();
+        let pa = p.sim.p_aw;
+        let pl = p.rig.plant;
+        let f_virtual = -p.rig.virtual_force - p.rig.virtual_spring * (h0 - p.rig.virtual_rest);
+        let hold = (pl.mass * p.rig.gravity + pl.stiffness * h0 - f_virtual - pa * pl.area) / pl.force_per_duty();
+        let first = cl.evaluate(pa);
+        assert!((first.u - hold).abs() < 1e-9, "{kind:?}: first duty {} vs the force balance {hold}", first.u);
+        let (mut worst_h, mut worst_q) = (0.0f64, 0.0f64);
+        for _ in 0..1000 {
+            let s = cl.step(pa);
+            worst_h = worst_h.max((s.h - h0).abs());
+            worst_q = worst_q.max(s.flow.abs());
+        }
+        eprintln!("{kind:?}: |h − h0| ≤ {worst_h:.3e} m, |flow| ≤ {worst_q:.3e} m³/s");
+        assert!(worst_h < 2e-5 && worst_q < 1e-6, "{kind:?}: |h − h0| ≤ {worst_h} m, |flow| ≤ {worst_q} m³/s");
+    }
+}

@@ -8,7 +8,12 @@
 //! every field of every row, so any change of any bit anywhere is caught and
 //! the sampled rows show where. `TESTLUNG_BLESS=1` rewrites the file; it was
 //! written once from the code before the foundation refactor (issue 9) and
-//! must not be re-blessed to make a refactor pass.
+//! must not be re-blessed to make a refactor pass. Re-blessed once since, for
+//! a change of behaviour: the bumpless start (2026-12-17: the simulated
+//! plate is held at rest before t = 0 — the delay line holds the holding
+//! duty and the controller takes over from it — where it used to fall during
+//! the first delay step; `ClosedLoop::start`); the FMU's and the runtime's
+//! paths reproduced the new file bit for bit without being touched.
 
 #![allow(dead_code)]
 

@@ -208,4 +208,13 @@ pub trait Backend {
     fn truth(&self) -> Option<Truth> {
         None
     }
+    /// A simulated rig that has been holding its plate at rest before the
+    /// run: called once, after the first `read` and before the first
+    /// `write`; makes the actuator hold the plate under this cycle's airway
+    /// pressure and returns that duty, which the controller takes over from
+    /// (bumpless start, `ControlStep::start_from`). None (the default): real
+    /// hardware, whose coil is off before the run.
+    fn hold_at_rest(&mut self) -> Option<f64> {
+        None
+    }
 }

@@ -362,6 +362,12 @@ pub fn run_loop<B: Backend + ?Sized>(
         if reason.is_none() {
             reason = sup.check_reading(&reading);
         }
+        if k == 0 && arming.is_none() && reason.is_none() {
+            // a simulated rig held its plate before the run: take over bumplessly
+            if let Some(u) = backend.hold_at_rest() {
+                ctrl.start_from(&reading.sensors, u);
+            }
+        }
         let c = match arming.as_mut() {
             Some(a) => {
                 let (h_ref, flow_ref) = a.reference(ts);

@@ -101,4 +101,10 @@ impl Backend for SimBackend {
     fn truth(&self) -> Option<Truth> {
         self.rig.as_ref().map(|r| Truth { h_m: r.height(), flow_m3ps: r.flow(), p_aw_pa: self.p_aw })
     }
+    /// The simulated plate rests at its start height held by the coil (as in
+    /// the core's `ClosedLoop`), under the airway pressure of the last read.
+    fn hold_at_rest(&mut self) -> Option<f64> {
+        let p_aw = self.p_aw;
+        self.rig.as_mut().map(|r| r.hold_at_rest(p_aw))
+    }
 }
