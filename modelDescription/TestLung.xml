@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{5a452244-dc79-aaa5-f5b9-87538795693a}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{28260571-3ab2-29a9-6829-b70ff4c68c9a}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
@@ -334,7 +334,7 @@
     <ScalarVariable name="monitor.volume_floor" valueReference="704" description="Absolute floor of the tidal-volume criterion: a cycle fails only if it misses by more than this too; a cycle whose reference excursion is below it is not scored" causality="parameter" variability="fixed">
       <Real unit="mL" min="0" max="1000" start="0.5"/>
     </ScalarVariable>
-    <ScalarVariable name="monitor.breath_segment" valueReference="702" description="Breath segmentation of the on-line analysis (breath_* outputs): flow (inspiratory flow; spontaneous breathing too) or pressure (the ventilator&apos;s pressure cycles); docs/ventilation.md" causality="parameter" variability="fixed">
+    <ScalarVariable name="monitor.breath_segment" valueReference="702" description="Breath segmentation of the on-line analysis (breath_* outputs): flow (inspiratory flow; spontaneous breathing too), pressure (the ventilator&apos;s pressure cycles) or phase (the in-process ventilator&apos;s own phase: simulate --ventilator only); docs/ventilation.md" causality="parameter" variability="fixed">
       <String start="flow"/>
     </ScalarVariable>
     <ScalarVariable name="plant.mass" valueReference="200" description="Design model: moving mass m" causality="parameter" variability="fixed">

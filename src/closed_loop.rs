@@ -260,6 +260,8 @@ impl Sample {
 pub enum ClosedLoopError {
     #[error(transparent)]
     Rig(#[from] RigError),
+    #[error("monitor.breath_segment = \"phase\" segments on the ventilator's own phase, which only the in-process ventilator declares (`testlung simulate --ventilator MODE`); allowed here: flow, pressure")]
+    PhaseNotDeclared,
     #[error("breath analysis: {0}")]
     Thresholds(#[from] ThresholdError),
     #[error(transparent)]
@@ -852,6 +854,17 @@ impl ClosedLoop {
     /// The volume the patient needs is checked first and, with
     /// `reference.placement = "auto"`, the plate placed for it ([`crate::sizing`]).
     pub fn from_params(params: &Params) -> Result<Self, ClosedLoopError> {
+        if params.monitor.breath_segment == crate::ventilation::SegmentOn::Phase {
+            return Err(ClosedLoopError::PhaseNotDeclared);
+        }
+        Self::from_params_declared(params)
+    }
+
+    /// [`ClosedLoop::from_params`] for a loop whose ventilator declares its
+    /// phase before every step ([`ClosedLoop::declare_ventilator_phase`]; the
+    /// coupled run, [`crate::ventilator::try_couple`]), so
+    /// `monitor.breath_segment = "phase"` is allowed.
+    pub fn from_params_declared(params: &Params) -> Result<Self, ClosedLoopError> {
         let p = crate::sizing::check_and_place(params)?;
         let mut cl = Self::new(&p, build_reference(&p)?, build_controller(&p)?)?;
         if !p.scenario.is_empty() {
@@ -859,6 +872,14 @@ impl ClosedLoop {
             cl.ctrl.set_scenario(crate::scenario::Player::new(sc, p.clone()));
         }
         Ok(cl)
+    }
+
+    /// The coupled ventilator's phase over the next step (true:
+    /// inspiration), for the on-line analysis' `monitor.breath_segment =
+    /// "phase"` (ignored by the other rules).
+    #[inline]
+    pub fn declare_ventilator_phase(&mut self, inspiration: bool) {
+        self.monitor.declare_phase(inspiration);
     }
 
     /// Step Ts, s.

@@ -501,16 +501,16 @@ pub static VARIABLES: &[Variable] = &[
     Variable {
         name: "monitor.breath_segment", vr: 702, causality: Causality::Parameter, variability: Variability::Fixed,
         unit: None, min: 0.0, max: 0.0,
-        description: "Breath segmentation of the on-line analysis (breath_* outputs): flow (inspiratory flow; spontaneous breathing too) or pressure (the ventilator's pressure cycles); docs/ventilation.md",
+        description: "Breath segmentation of the on-line analysis (breath_* outputs): flow (inspiratory flow; spontaneous breathing too), pressure (the ventilator's pressure cycles) or phase (the in-process ventilator's own phase: simulate --ventilator only); docs/ventilation.md",
         scope: Scope::All,
         access: Access::String {
             get: |p| p.monitor.breath_segment.name().to_string(),
             set: |p, v| {
                 p.monitor.breath_segment = SegmentOn::parse(v)
-                    .ok_or_else(|| UnknownName { what: "breath segmentation", value: v.to_string(), allowed: vec!["flow", "pressure"] })?;
+                    .ok_or_else(|| UnknownName { what: "breath segmentation", value: v.to_string(), allowed: vec!["flow", "pressure", "phase"] })?;
                 Ok(())
             },
-            choices: Some(|| vec!["flow", "pressure"]),
+            choices: Some(|| vec!["flow", "pressure", "phase"]),
         },
     },
     // ── nominal design model (fixed) ──────────────────────────────────────

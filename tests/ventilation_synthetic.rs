@@ -691,3 +691,46 @@ fn mandatory_breaths_at_the_set_rate_are_not_auto_triggers() {
     let bad = Thresholds { backup_rate: -1.0, ..known };
     assert!(analyze(&tr, &bad).unwrap_err().to_string().contains("backup_rate"));
 }
+
+/// The phase rule (docs/ventilation.md § Breaths): breaths are the declared
+/// inspirations exactly. A volume-controlled breath the patient pulls
+/// harder than the set flow: declared inspiration over [1.000, 1.300) s of
+/// every 3 s at 0.5 L/s, then the patient's own 0.3 L/s at PEEP until 1.5 s;
+/// the pressure is PEEP 5 hPa except 5.8 hPa over [1.1, 1.2) s (barely above
+/// PEEP + 0.5 hPa). Phase rule: t_start 1.000, t_insp_end 1.300, and Vt_insp
+/// the trapezoid over it, 0.5·0.299 + (0.5 + 0.3)/2·0.001 L = 149.9 mL. The
+/// pressure rule on the same samples sees 1.1 … 1.2 s only (≈ 50 mL).
+#[test]
+fn the_phase_rule_takes_the_ventilators_own_inspiration() {
+    use testlung::ventilation::SegmentOn;
+    let dt = 1e-3;
+    let sample = |k: usize| {
+        let t = k as f64 * dt;
+        let c = t % 3.0;
+        let insp = (1.0..1.3).contains(&(c + 1e-9)) && c < 1.3 - 1e-9;
+        let q = if insp { 0.5e-3 } else if (1.3..1.5).contains(&(c + 1e-9)) { 0.3e-3 } else if c > 1.5 && c < 2.5 { -0.2e-3 } else { 0.0 };
+        let p = if (1.1..1.2).contains(&(c + 1e-9)) && c < 1.2 - 1e-9 { 580.0 } else { 500.0 };
+        (VentSample { t, p_aw: p, flow: q, volume: None, p_mus: None, p_alv: None }, insp)
+    };
+    let run = |rule: SegmentOn| {
+        let mut an = Analyzer::new(Thresholds { segment_on: rule, ..Thresholds::default() }).unwrap();
+        let mut got = Vec::new();
+        for k in 0..9000 {
+            let (s, insp) = sample(k);
+            an.declare_phase(insp);
+            an.push(&s, &mut |b| got.push(b)).unwrap();
+        }
+        an.finish(&mut |b| got.push(b));
+        got
+    };
+    let phase = run(SegmentOn::Phase);
+    assert_eq!(phase.len(), 2, "two complete breaths in 9 s: {phase:?}");
+    for (i, b) in phase.iter().enumerate() {
+        let t0 = 1.0 + 3.0 * i as f64;
+        close(b.t_start, t0, 1e-9, "t_start");
+        close(b.t_insp_end, t0 + 0.3, 1e-9, "t_insp_end");
+        close(b.vt_insp * 1e6, 0.5 * 299.0 + 0.4, 1e-6, "Vt_insp mL");
+    }
+    let pressure = run(SegmentOn::Pressure);
+    assert!(pressure.iter().all(|b| b.vt_insp * 1e6 < 60.0), "the pressure rule sees the part above PEEP only: {pressure:?}");
+}

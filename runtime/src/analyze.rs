@@ -118,8 +118,13 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
         volume_unit: unit_arg("--volume-unit", &a.volume_unit, &VOLUME_UNITS)?,
     };
     let mut th = thresholds_from(&a.threshold)?;
-    th.segment_on =
-        SegmentOn::parse(&a.segment).ok_or_else(|| anyhow!("--segment {}: allowed values are flow, pressure", a.segment))?;
+    th.segment_on = match SegmentOn::parse(&a.segment) {
+        Some(SegmentOn::Phase) => bail!(
+            "--segment phase: the ventilator's own phase is known only to the in-process ventilator (`testlung simulate --ventilator MODE`); a recording has no phase column analyze reads; allowed values are flow, pressure"
+        ),
+        Some(s) => s,
+        None => bail!("--segment {}: allowed values are flow, pressure", a.segment),
+    };
     // an earlier run's results must not survive a run that fails
     for stale in ["breaths.csv", "summary.json"] {
         let f = a.out.join(stale);

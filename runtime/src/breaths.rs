@@ -75,6 +75,13 @@ impl Recorder {
         Ok(Self { an, sink, out: out.to_path_buf() })
     }
 
+    /// The ventilator's phase at the next sample (the coupled run;
+    /// `Analyzer::declare_phase`).
+    #[inline]
+    pub fn declare_phase(&mut self, inspiration: bool) {
+        self.an.declare_phase(inspiration);
+    }
+
     /// One sample (SI).
     #[inline]
     pub fn push(&mut self, s: &VentSample) -> Result<(), AnalysisError> {

@@ -3,7 +3,7 @@
 //! test lung ([`testlung::ventilator::couple`]), for fast studies. Writes the
 //! usual outputs of `simulate` (trace.csv, metrics.json, plots), the
 //! ventilator's events (`ventilator_events.csv`) and the breath analysis
-//! of [`crate::breaths`] with pressure segmentation (flow for CPAP; `monitor.breath_segment`;
+//! of [`crate::breaths`] segmented on the ventilator's own phase (flow for CPAP; `monitor.breath_segment`;
 //! breaths.csv, summary.json, the breath plots), and prints the per-breath
 //! table and the summary. Glue only.
 
@@ -64,12 +64,13 @@ pub fn settings(mode: &str, a: &CommonArgs) -> Result<(Params, VentParams)> {
         p.sim.p_aw = v.peep;
     }
     if !given.has("monitor.breath_segment") {
-        // the ventilator's cycles (double triggering is a ventilator cycle);
-        // CPAP has none (a constant pressure): the patient's breaths by flow
+        // the ventilator's cycles (double triggering is a ventilator cycle),
+        // as the ventilator itself declares them: its phase; CPAP has none (a
+        // constant pressure): the patient's breaths by flow
         p.monitor.breath_segment = if v.mode == testlung::ventilator::Mode::Cpap {
             testlung::ventilation::SegmentOn::Flow
         } else {
-            testlung::ventilation::SegmentOn::Pressure
+            testlung::ventilation::SegmentOn::Phase
         };
     }
     if !given.has("monitor.backup_rate") {
@@ -104,7 +105,7 @@ pub fn run_coupled(p: &Params, v: VentParams, out: &Path) -> Result<(RunSummary,
             p.sim.trace_every
         );
     }
-    let cl = ClosedLoop::from_params(p)?;
+    let cl = ClosedLoop::from_params_declared(p)?;
     Ventilator::new(v)?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory {}", out.display()))?;
     run_outputs::check_trace_fits(out, p, &cl)?;
@@ -115,6 +116,7 @@ pub fn run_coupled(p: &Params, v: VentParams, out: &Path) -> Result<(RunSummary,
         if let Some(e) = s.vent.event {
             events.push((s.sample.t, e));
         }
+        outputs.declare_phase(s.vent.phase == ventilator::Phase::Inspiration);
         outputs.push(&s.sample, b)
     })
     .map_err(|e| match e {

@@ -75,6 +75,13 @@ impl RunOutputs {
         })
     }
 
+    /// The coupled ventilator's phase at the next sample, for the breath
+    /// analysis' `monitor.breath_segment = "phase"`.
+    #[inline]
+    pub fn declare_phase(&mut self, inspiration: bool) {
+        self.recorder.declare_phase(inspiration);
+    }
+
     /// The next sample and the breath it completed.
     #[inline]
     pub fn push(&mut self, s: &Sample, b: Option<&BreathMetrics>) -> std::io::Result<()> {

@@ -230,7 +230,7 @@ pub fn check(plan: &Plan) -> Result<()> {
     match plan {
         Plan::Lung(p) => ClosedLoop::from_params(p).map(|_| ())?,
         Plan::Ventilated(p, v) => {
-            ClosedLoop::from_params(p)?;
+            ClosedLoop::from_params_declared(p)?;
             testlung::ventilator::Ventilator::new(*v)?;
         }
     }
@@ -268,6 +268,7 @@ pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
             let mut failed: Option<String> = None;
             let r = testlung::ventilator::stream_coupled(p, *v, &mut |s, _| {
                 let vs = ventilation::VentSample { volume: Some(s.sample.volume), ..testlung::ventilator::analysis_sample(&s.sample) };
+                an.declare_phase(s.vent.phase == testlung::ventilator::Phase::Inspiration);
                 if let Err(e) = an.push(&vs, &mut |_| {}) {
                     failed.get_or_insert_with(|| e.to_string());
                 }

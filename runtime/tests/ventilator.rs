@@ -101,3 +101,81 @@ fn cpap_breaths_are_the_patients_breaths() {
         assert!((c[col("vt_insp")] - 380.0).abs() < 20.0, "Vt {l}");
     }
 }
+
+/// VC-AC (vt 150 mL, 30 L/min) on `normal_adult` with its 8 hPa effort on the
+/// adult rig: the patient pulls more than the set flow, so the pressure
+/// barely rises above PEEP (PIP 5.9–7.5 hPa) and the pressure rule cut the
+/// breaths short (Vt_insp 90–114 mL, T_i 0.16–0.26 s: a ventilator that
+/// "under-delivers" by a third, which it does not). Segmented on the
+/// ventilator's own phase (the coupled run's default), every breath starts
+/// and cycles at the ventilator's events (ventilator_events.csv, to the
+/// step) and its Vt_insp is the set 150 mL within 2 mL (the ventilator cycles
+/// on its integral of the measured flow, the analysis integrates the same
+/// flow); `monitor.breath_segment = pressure` still gives the old, shorter
+/// breaths (so the check can fail).
+#[test]
+fn volume_control_breaths_are_the_ventilators_own() {
+    let run = |extra: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = testlung()
+            .args(["simulate", "--ventilator", "vcv", "--patient", "normal_adult", "--set", "rig.size=adult", "--duration", "12"])
+            .args(extra)
+            .arg("--out")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let ev: Vec<(f64, String)> = std::fs::read_to_string(dir.path().join("ventilator_events.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].parse().unwrap(), f[2].to_string())
+            })
+            .collect();
+        let text = std::fs::read_to_string(dir.path().join("breaths.csv")).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let col = |name: &str| header.iter().position(|h| h.split(" [").next() == Some(name)).unwrap();
+        let (ts, te, vt) = (col("t_start"), col("t_insp_end"), col("vt_insp"));
+        let rows: Vec<(f64, f64, f64)> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap_or(f64::NAN)).collect();
+                (f[ts], f[te], f[vt])
+            })
+            .collect();
+        (ev, rows)
+    };
+    let (ev, rows) = run(&[]);
+    let starts: Vec<f64> = ev.iter().filter(|(_, n)| n.ends_with("_start")).map(|(t, _)| *t).collect();
+    let offs: Vec<f64> = ev.iter().filter(|(_, n)| n == "cycle_off").map(|(t, _)| *t).collect();
+    assert!(rows.len() >= 5, "{rows:?}");
+    for (i, (t0, t1, v)) in rows.iter().enumerate() {
+        assert!((t0 - starts[i]).abs() < 0.5e-3, "breath {i} starts at {t0}, the ventilator at {}", starts[i]);
+        assert!((t1 - offs[i]).abs() < 0.5e-3, "breath {i} ends at {t1}, the ventilator cycled at {}", offs[i]);
+        assert!((v - 150.0).abs() < 2.0, "breath {i}: Vt_insp {v} mL, set 150");
+    }
+    let (_, by_pressure) = run(&["--set", "monitor.breath_segment=pressure"]);
+    assert!(by_pressure.iter().any(|(_, _, v)| *v < 130.0), "the pressure rule's breaths: {by_pressure:?}");
+}
+
+/// `monitor.breath_segment = phase` needs the in-process ventilator: without
+/// it `simulate` refuses it naming the key, and `analyze --segment phase` too.
+#[test]
+fn phase_segmentation_needs_the_ventilator() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = testlung()
+        .args(["simulate", "--duration", "1", "--set", "monitor.breath_segment=phase", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("monitor.breath_segment = \"phase\"") && err.contains("--ventilator"), "{err}");
+    let trace = dir.path().join("mini.csv");
+    std::fs::write(&trace, "t [s],p_aw [hPa],flow [L/s]\n0,5,0\n0.001,5,0\n").unwrap();
+    let out = testlung().args(["analyze", "--segment", "phase", "--trace"]).arg(&trace).arg("--out").arg(dir.path().join("a")).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--segment phase") && err.contains("allowed values are flow, pressure"), "{err}");
+}

@@ -406,6 +406,10 @@ pub struct Analyzer {
     v: f64,
     phase: Phase,
     t_last_insp_end: f64,
+    /// The ventilator's declared phase at the next sample (true:
+    /// inspiration), for [`SegmentOn::Phase`] ([`Analyzer::declare_phase`]).
+    #[serde(default)]
+    declared_insp: bool,
     /// Reference PEEP of pressure segmentation ([`ExpLevel`]), Pa.
     p_ref: f64,
     /// The time-weighted median of p_aw over the current expiration
@@ -466,6 +470,7 @@ impl Analyzer {
             v: 0.0,
             phase: Phase::Unarmed,
             t_last_insp_end: f64::NEG_INFINITY,
+            declared_insp: false,
             p_ref: 0.0,
             exp_level: ExpLevel::default(),
             // (set when the analyzer arms, before any breath can start)
@@ -499,6 +504,15 @@ impl Analyzer {
     /// The thresholds in use.
     pub fn thresholds(&self) -> &Thresholds {
         &self.th
+    }
+
+    /// The ventilator's own phase at the sample pushed next (true:
+    /// inspiration), which [`SegmentOn::Phase`] segments on; the producer
+    /// declares it before every sample (the coupled run's ventilator,
+    /// `ventilator::try_couple`). Ignored by the other rules.
+    #[inline]
+    pub fn declare_phase(&mut self, inspiration: bool) {
+        self.declared_insp = inspiration;
     }
 
     /// Process one sample. `out` receives every breath that became final.
@@ -776,14 +790,18 @@ impl Analyzer {
     #[inline(always)]
     fn breath_step(&mut self, t: f64, p: f64, q: f64, out: &mut impl FnMut(Breath)) {
         let th = &self.th;
-        let by_pressure = th.segment_on == SegmentOn::Pressure;
+        let rule = th.segment_on;
         // One branch per phase; each transition leaves the state exactly as
         // "transition, then this sample's peak and reference updates in the
         // new phase" would (those updates are no-ops on the transition sample
         // except the non-rising rule after the end of an inspiration).
         match self.phase {
             Phase::Exp => {
-                let rise = if by_pressure { p > self.p_ref + th.pressure_rise } else { q > th.flow_on };
+                let rise = match rule {
+                    SegmentOn::Flow => q > th.flow_on,
+                    SegmentOn::Pressure => p > self.p_ref + th.pressure_rise,
+                    SegmentOn::Phase => self.declared_insp,
+                };
                 if rise && t - self.t_last_insp_end >= th.min_exp_time {
                     self.start_breath(t, p, q, out);
                 } else {
@@ -795,7 +813,11 @@ impl Analyzer {
             }
             Phase::Insp => {
                 if let Some(o) = &mut self.open {
-                    let fall = if by_pressure { p <= self.p_ref + th.pressure_rise } else { q < -th.flow_off };
+                    let fall = match rule {
+                        SegmentOn::Flow => q < -th.flow_off,
+                        SegmentOn::Pressure => p <= self.p_ref + th.pressure_rise,
+                        SegmentOn::Phase => !self.declared_insp,
+                    };
                     if t - o.b.t_start >= th.min_insp_time && fall {
                         self.phase = Phase::Exp;
                         o.b.t_insp_end = t;
@@ -813,7 +835,8 @@ impl Analyzer {
                 }
             }
             Phase::Unarmed => {
-                if q <= 0.0 {
+                // armed in an expiration: the ventilator's own under the phase rule
+                if if rule == SegmentOn::Phase { !self.declared_insp } else { q <= 0.0 } {
                     self.phase = Phase::Exp;
                     self.p_ref = p;
                     self.exp_level.clear();

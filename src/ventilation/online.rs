@@ -172,6 +172,12 @@ impl BreathMonitor {
         self.stopped = r.is_err();
     }
 
+    /// The ventilator's phase at the next sample ([`Analyzer::declare_phase`]).
+    #[inline]
+    pub fn declare_phase(&mut self, inspiration: bool) {
+        self.analyzer.declare_phase(inspiration);
+    }
+
     /// [`Self::push`] for a closed loop's own samples, whose columns never
     /// change ([`Analyzer::push_values`]): the volume always, p_mus and the
     /// alveolar pressure when `patient` (else 0 in `s`).

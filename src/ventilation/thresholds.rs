@@ -14,6 +14,11 @@ pub enum SegmentOn {
     /// Airway pressure (the ventilator's cycles): starts when p_aw rises above
     /// the reference PEEP + pressure_rise, ends when it falls back to or below it.
     Pressure,
+    /// The ventilator's own declared phase (`Analyzer::declare_phase`):
+    /// inspiration from the first sample it declares inspiration to the
+    /// first it declares expiration. Needs a producer that knows it: the
+    /// coupled run of the in-process ventilator (`simulate --ventilator`).
+    Phase,
 }
 
 impl SegmentOn {
@@ -22,14 +27,16 @@ impl SegmentOn {
         match self {
             Self::Flow => "flow",
             Self::Pressure => "pressure",
+            Self::Phase => "phase",
         }
     }
 
-    /// Parse `flow` or `pressure`.
+    /// Parse `flow`, `pressure` or `phase`.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "flow" => Some(Self::Flow),
             "pressure" => Some(Self::Pressure),
+            "phase" => Some(Self::Phase),
             _ => None,
         }
     }

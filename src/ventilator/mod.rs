@@ -92,6 +92,7 @@ pub fn try_couple<E>(
     for _ in 0..n {
         let q = cl.evaluate(p_held).meas.flow_m3ps;
         let out = vent.step(q)?;
+        cl.declare_ventilator_phase(out.phase == Phase::Inspiration);
         let sample = cl.step(out.p_aw);
         p_held = out.p_aw;
         if let Err(e) = each(&CoupledStep { sample, vent: out }) {
@@ -126,7 +127,7 @@ pub fn stream_coupled<E: std::error::Error + 'static>(
     sink: &mut dyn FnMut(&CoupledStep, Option<&crate::metrics::BreathMetrics>) -> Result<(), E>,
 ) -> Result<crate::experiment::RunSummary, StreamCoupledError<E>> {
     use crate::metrics::{Accumulator, Breaths};
-    let mut cl = ClosedLoop::from_params(params)?;
+    let mut cl = ClosedLoop::from_params_declared(params)?;
     let mut v = Ventilator::new(vent).map_err(CoupleError::from)?;
     let n = (params.sim.duration / params.sim.ts).round() as u64;
     let setup = crate::experiment::metrics_setup(params);
