@@ -645,6 +645,59 @@ fn hinf_norm_with_feedthrough_and_a_tall_d_matches_a_frequency_search() {
     assert!((w1 - w_peak1).abs() <= 1e-3 * w_peak1, "G₁: peak frequency {w1} vs {w_peak1}");
 }
 
+/// The H∞ norm of a two-state 2×2 system with a resonance (poles −0.955 ±
+/// 6.909j) whose σ̄(D) = 0.280 exceeds σ̄(G) at ω = 0 and at |Re p| = 0.955 rad/s
+/// (0.212, 0.213), against an independent peak search: G(jω) = C adj(jωI − A) B
+/// / det(jωI − A) + D written out for 2 × 2, and σ̄ of a 2 × 2 matrix M from
+/// σ̄² = (‖M‖F² + √(‖M‖F⁴ − 4|det M|²))/2 (the larger root of the characteristic
+/// polynomial of MᴴM). The documented lower bound starts from the pole
+/// magnitude |p| = 6.97 rad/s, near the peak at 7.08 rad/s; started from σ̄(D)
+/// instead, the Hamiltonian at γ = (1 + 2 tol)·σ̄(D) has R = DᵀD − γ²I within
+/// 1e-10 of singular, its entries reach 1e10 and, in this generic (dense)
+/// system, its eigenvalues near the crossings come out real: the iteration
+/// ends at σ̄(D), far from the norm, at tol = 1e-10. (The matrices are a random
+/// system rounded to two decimals; structured ones — diagonal channels under
+/// rotations and a state transform — kept their crossings in a trial of 400.)
+/// Catches: the test frequency of a complex pole taken as |Re p| instead of |p|.
+#[test]
+fn hinf_norm_of_a_resonance_under_a_larger_feedthrough_matches_a_frequency_search() {
+    let (a, b, c, d) = ([-2.18, 5.84, -8.43, 0.27], [-0.02, -0.61, -0.31, -0.47], [-0.66, -0.74, 0.26, -0.88], [-0.09, 0.23, 0.2, 0.15]);
+    let m = |v: &[f64; 4]| DMatrix::from_row_slice(2, 2, v);
+    let g = StateSpace::new(m(&a), m(&b), m(&c), m(&d)).unwrap();
+    // row-major 2 × 2 complex products, written out
+    let mul = |x: [C64; 4], y: [C64; 4]| [x[0] * y[0] + x[1] * y[2], x[0] * y[1] + x[1] * y[3], x[2] * y[0] + x[3] * y[2], x[2] * y[1] + x[3] * y[3]];
+    let cx = |v: [f64; 4]| v.map(|r| C64::new(r, 0.0));
+    let resp = |w: f64| {
+        let s = C64::new(0.0, w);
+        // (sI − A)⁻¹ = adj/det, adj [p q; r t] = [t −q; −r p]
+        let (p, q, r, t) = (s - a[0], C64::new(-a[1], 0.0), C64::new(-a[2], 0.0), s - a[3]);
+        let det = p * t - q * r;
+        let inv = [t / det, -q / det, -r / det, p / det];
+        let g = mul(mul(cx(c), inv), cx(b));
+        [g[0] + d[0], g[1] + d[1], g[2] + d[2], g[3] + d[3]]
+    };
+    let sigma = |w: f64| {
+        let x = resp(w);
+        let f2: f64 = x.iter().map(|v| v.norm_sqr()).sum();
+        let dt = (x[0] * x[3] - x[1] * x[2]).norm_sqr();
+        ((f2 + (f2 * f2 - 4.0 * dt).max(0.0).sqrt()) / 2.0).sqrt()
+    };
+    let sigma_d = {
+        let f2: f64 = d.iter().map(|v| v * v).sum();
+        let dt = (d[0] * d[3] - d[1] * d[2]).powi(2);
+        ((f2 + (f2 * f2 - 4.0 * dt).sqrt()) / 2.0).sqrt()
+    };
+    let re_p = -(a[0] + a[3]) / 2.0; // −Re p of the complex pair (trace/2)
+    assert!(sigma_d > sigma(0.0) && sigma_d > sigma(re_p), "σ̄(D) {sigma_d}, σ̄(0) {}, σ̄(|Re p|) {}", sigma(0.0), sigma(re_p));
+    let (peak, w_peak) = peak_search(&sigma);
+    for tol in [1e-3, 1e-6, 1e-10] {
+        let (norm, w) = g.hinf_norm(tol).unwrap();
+        // the documented band [‖G‖∞/(1 + 2 tol), ‖G‖∞], with rounding
+        assert!(norm <= peak * (1.0 + 1e-9) && norm * (1.0 + 2.0 * tol) >= peak * (1.0 - 1e-9), "tol {tol}: {norm} at {w} vs {peak}");
+        assert!((w - w_peak).abs() <= 0.05 * w_peak, "tol {tol}: peak frequency {w} vs {w_peak}");
+    }
+}
+
 /// The maximum of `f` over ω ∈ [0.01, 1000] rad/s and where it is: a dense
 /// logarithmic grid, then golden-section refinement around its best point.
 fn peak_search(f: &dyn Fn(f64) -> f64) -> (f64, f64) {
