@@ -18,7 +18,9 @@ fn rc_square_wave_every_ventilator_metric() {
     let (v0, v1) = rc.v0_v1();
     let vt = v1 - v0;
     for with_volume in [true, false] {
-        let tr = rc.regular(-0.5, 30.0, dt, with_volume);
+        // to 30.05 s: the breath of 27 s ends when the next, at 30 s, has
+        // inspired `min_insp_volume` (the flow rule's confirmation)
+        let tr = rc.regular(-0.5, 30.05, dt, with_volume);
         let a = analyze(&tr, &Thresholds::default()).unwrap();
         assert_eq!(a.breaths.len(), 10, "breaths 0, 3, …, 27 s are complete");
         // Volume from the given column is exact; from the trapezoid it is off by
@@ -181,7 +183,8 @@ fn irregular_time_stamps() {
     let mut rng = Rng(0x9e3779b97f4a7c15);
     let mut ts = vec![-0.5];
     let mut t: f64 = -0.5;
-    while t < 30.0 {
+    // past 30 s: the breath at 30 s confirms the end of the one at 27 s
+    while t < 30.05 {
         let next = t + 1e-3 * (0.2 + 1.6 * rng.uniform());
         // insert the switch times exactly
         let period = rc.period();
@@ -325,8 +328,10 @@ fn online_outputs_have_the_known_answers() {
     close(c.cycling_delay, -0.5, 1e-9, "premature");
     close(g.cycling_delay, 0.6, 1e-9, "delayed");
     assert_eq!((d2.trigger_delay, f.trigger_delay, f.cycling_delay), (0.0, 0.0, 0.0), "not computable: 0");
-    // a breath becomes final at the next start (2nd breath: at 9.1 s, c's start)
-    close(seen[1].0, 9.1, 1e-9, "b is final when c starts");
+    // a breath becomes final when the next is confirmed (2nd breath: c
+    // starts at 9.1 s and, at 0.5 L/s, has inspired `min_insp_volume` = 0.5
+    // mL after one interval of 1 ms, or two when the running sum rounds below)
+    assert!(seen[1].0 >= 9.101 - 1e-9 && seen[1].0 <= 9.102 + 1e-9, "b is final when c is confirmed: {}", seen[1].0);
 }
 
 /// A double-triggered breath that starts after its effort's nadir and ends
@@ -349,7 +354,8 @@ fn a_breath_after_the_nadir_is_not_held_back() {
     assert_eq!(at.len(), 4);
     assert_eq!(summary.unresolved_cycling, 0);
     let (t, b) = at[1];
-    close(t, 3.1, 1e-9, "emitted at the next start");
+    // when the next breath (3.1 s, 0.5 L/s) has inspired 0.5 mL: 1 or 2 ms later
+    assert!(t >= 3.101 - 1e-9 && t <= 3.102 + 1e-9, "emitted when the next start is confirmed: {t}");
     close(b.cycling_delay.unwrap(), 2.0 - 1.5, 1e-9, "cycling delay");
     assert!(b.asynchrony.has(Asynchrony::DOUBLE_TRIGGER) && b.asynchrony.has(Asynchrony::DELAYED_CYCLE));
 }
@@ -733,4 +739,82 @@ fn the_phase_rule_takes_the_ventilators_own_inspiration() {
     }
     let pressure = run(SegmentOn::Pressure);
     assert!(pressure.iter().all(|b| b.vt_insp * 1e6 < 60.0), "the pressure rule sees the part above PEEP only: {pressure:?}");
+}
+
+/// Flow noise (σ 0.02 L/s at 1 kHz, a clinical flow sensor's order) on the
+/// RC square wave: the late expiration's flow (−0.016 L/s at 4τ) crosses
+/// `flow_on` on noise alone. A candidate inspiration that falls back to ≤ 0
+/// before inspiring `min_insp_volume` stays part of the expiration (docs §
+/// Breaths): the analysis finds the ten breaths, at the ventilator's starts,
+/// with the noise-free T_i and Vt; without the confirmation
+/// (`min_insp_volume = 0`) the noise adds breaths of no volume.
+#[test]
+fn flow_noise_makes_no_breaths() {
+    let rc = RcSquare::standard();
+    let (v0, v1) = rc.v0_v1();
+    let (mut phantoms, mut empty) = (0, 0);
+    for seed in 1u64..=8 {
+        let mut rng = Rng(0x2545f4914f6cdd1d ^ seed.wrapping_mul(0x9e3779b97f4a7c15));
+        let mut tr = rc.regular(-0.5, 30.05, 1e-3, false);
+        for s in tr.iter_mut() {
+            // Box–Muller from two uniforms in (0, 1]
+            let (u1, u2) = (1.0 - rng.uniform(), rng.uniform());
+            s.flow += 0.02 * LPS * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        }
+        let raw = analyze(&tr, &Thresholds { min_insp_volume: 0.0, ..Thresholds::default() }).unwrap();
+        phantoms += raw.breaths.len() as i64 - 10;
+        empty += raw.breaths.iter().filter(|b| b.vt_insp < 0.5e-6).count();
+        let a = analyze(&tr, &Thresholds::default()).unwrap();
+        assert_eq!(a.breaths.len(), 10, "seed {seed}: starts {:?}", a.breaths.iter().map(|b| b.t_start).collect::<Vec<_>>());
+        for (n, b) in a.breaths.iter().enumerate() {
+            close(b.t_start, 3.0 * n as f64, 1.5e-3, "t_start");
+            close(b.t_i, rc.t_i, 2.5e-3, "T_i");
+            // the noise integrated over the inspiration: σ 0.02 L/s · 1 ms · √1000 ≈ 0.6 mL
+            close(b.vt_insp, v1 - v0, 3e-6, "Vt_insp");
+            close(b.t_start + b.t_i + b.t_e, 3.0 * (n + 1) as f64, 1.5e-3, "the next start");
+        }
+        assert_eq!(a.summary.breaths, 10);
+    }
+    // seeds 1…8 without the confirmation: 3, 2, 0, 0, 2, 1, 0, 0 phantoms
+    assert!(phantoms >= 6 && empty as i64 >= phantoms, "without the confirmation: {phantoms} phantom breaths, {empty} with Vt_insp < 0.5 mL");
+}
+
+/// A flow blip during an ineffective effort (0.06 L/s for a few ms: 0.2–0.4
+/// mL, below `min_insp_volume`) is no breath and leaves the effort
+/// ineffective — also when the effort relaxes while the blip stands, and the
+/// breath around it keeps its expiration; without the confirmation the blip
+/// is a breath the effort triggered (whose inspiration, its flow never below
+/// −`flow_off`, runs into the next ventilator breath).
+#[test]
+fn a_flow_blip_in_an_ineffective_effort_is_no_breath() {
+    let sc = asynchrony_scenario();
+    // effort e: onset 17 s, nadir 17.5 s, relaxed (p_mus ≥ −0.1·|p_min|) at 17.95 s
+    for (t0, t1) in [(17.2, 17.203), (17.947, 17.953)] {
+        let mut tr = sc.samples();
+        let mut n = 0;
+        for s in tr.iter_mut() {
+            if s.t >= t0 - 1e-9 && s.t < t1 - 1e-9 {
+                s.flow = 0.06 * LPS;
+                n += 1;
+            }
+        }
+        // the blip's volume by the trapezoid, its neighbours at zero flow
+        let v_blip = 0.06 * LPS * n as f64 * 1e-3;
+        let clean = analyze(&sc.samples(), &Thresholds::default()).unwrap();
+        let a = analyze(&tr, &Thresholds::default()).unwrap();
+        assert_eq!(a.breaths.len(), 9, "blip at {t0}");
+        assert_eq!(a.summary.ineffective_efforts, 1, "blip at {t0}");
+        close(a.summary.asynchrony_index.unwrap(), 60.0, 1e-12, "asynchrony index");
+        // d2 (13.85 s) holds the ineffective effort and ends at f's start, as without the blip
+        let (d2, d2c) = (&a.breaths[4], &clean.breaths[4]);
+        assert_eq!(d2.ineffective_efforts, 1);
+        close(d2.t_e, d2c.t_e, 1e-12, "d2's expiration");
+        close(d2.vt_exp, d2c.vt_exp - v_blip, 1e-12, "d2's expiratory volume, net of the blip");
+        // the blip's pressure (PEEP) enters d2's mean pressure over the same time
+        close(d2.p_mean, d2c.p_mean, 1e-9, "d2's mean pressure");
+        let raw = analyze(&tr, &Thresholds { min_insp_volume: 0.0, ..Thresholds::default() }).unwrap();
+        // (its inspiration then lasts until f's expiratory flow, 21 s)
+        assert!(raw.breaths.iter().any(|b| (b.t_start - t0).abs() < 1e-9), "blip at {t0}, without the confirmation: a breath");
+        assert_eq!(raw.summary.ineffective_efforts, 0, "blip at {t0}, without the confirmation: the effort triggered it");
+    }
 }

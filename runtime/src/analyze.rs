@@ -57,11 +57,12 @@ pub struct AnalyzeArgs {
 type Key = (&'static str, Unit, fn(&mut Thresholds) -> &mut f64);
 
 /// The thresholds settable from the command line.
-fn threshold_keys() -> [Key; 13] {
+fn threshold_keys() -> [Key; 14] {
     [
         ("flow_on", units::L_PER_S, |t| &mut t.flow_on),
         ("flow_off", units::L_PER_S, |t| &mut t.flow_off),
         ("min_insp_time", units::SECOND, |t| &mut t.min_insp_time),
+        ("min_insp_volume", units::ML, |t| &mut t.min_insp_volume),
         ("min_exp_time", units::SECOND, |t| &mut t.min_exp_time),
         ("pressure_rise", units::HPA, |t| &mut t.pressure_rise),
         ("effort_onset", units::HPA, |t| &mut t.effort_onset),

@@ -22,7 +22,9 @@ fn write_trace(path: &Path, header: &str, flow_div: f64, p_div: f64, jitter: boo
     let mut rng = Rng(12345);
     let mut k = 0i64;
     let mut t = -0.5f64;
-    while t <= 12.0 + 1e-9 {
+    // to 12.05 s: the breath of 9 s ends when the one at 12 s has inspired
+    // `min_insp_volume` (the flow rule's confirmation)
+    while t <= 12.05 + 1e-9 {
         let x = rc.sample(t, false);
         s += &format!("{},{},{}\n", t, x.p_aw / p_div, x.flow / flow_div);
         k += 1;

@@ -425,6 +425,13 @@ pub struct Analyzer {
     #[serde(default)]
     recoil_now: f64,
     open: Option<Open>,
+    /// The flow rule's candidate: the open breath is a candidate inspiration
+    /// (not yet `min_insp_volume` inspired) and `held` the breath before it,
+    /// still open until the candidate is confirmed or merged back into it.
+    #[serde(default)]
+    candidate: bool,
+    #[serde(default)]
+    held: Option<Open>,
     next_index: u64,
     effort_state: EffortState,
     effort: Option<Effort>,
@@ -478,6 +485,8 @@ impl Analyzer {
             exp_recoil_last: 0.0,
             recoil_now: 0.0,
             open: None,
+            candidate: false,
+            held: None,
             next_index: 0,
             effort_state: EffortState::Rest,
             effort: None,
@@ -755,10 +764,12 @@ impl Analyzer {
                 o.b.asynchrony.0 |= Asynchrony::REVERSE_TRIGGER;
             }
         }
-        if let (Some(old), Some(o)) = (self.effort, &mut self.open) {
-            if o.effort_id == Some(old.id) {
-                // the open breath keeps its effort's final state
-                o.snapshot = Some(old);
+        if let Some(old) = self.effort {
+            for o in [&mut self.open, &mut self.held].into_iter().flatten() {
+                if o.effort_id == Some(old.id) {
+                    // the open (or held) breath keeps its effort's final state
+                    o.snapshot = Some(old);
+                }
             }
         }
         // an effort already in progress at the trace's first sample: its
@@ -789,6 +800,9 @@ impl Analyzer {
     /// The breath state machine on flow (docs § Breaths).
     #[inline(always)]
     fn breath_step(&mut self, t: f64, p: f64, q: f64, out: &mut impl FnMut(Breath)) {
+        if self.candidate && self.candidate_step(p, q, out) {
+            return;
+        }
         let th = &self.th;
         let rule = th.segment_on;
         // One branch per phase; each transition leaves the state exactly as
@@ -821,6 +835,11 @@ impl Analyzer {
                     if t - o.b.t_start >= th.min_insp_time && fall {
                         self.phase = Phase::Exp;
                         o.b.t_insp_end = t;
+                        // Thille's mean T_i counts every inspiration that
+                        // ended (a breath held behind a candidate is closed
+                        // only once the candidate is confirmed)
+                        self.ti_sum += t - o.b.t_start;
+                        self.ti_n += 1;
                         o.v_insp_end = self.v;
                         o.b.flow_exp_peak = q;
                         self.t_last_insp_end = t;
@@ -864,8 +883,16 @@ impl Analyzer {
         let te_before = self.open.map(|o| t - o.b.t_insp_end);
         let since_start = t - self.open.map_or(self.t0, |o| o.b.t_start);
         let previous = self.open.is_some();
+        // The flow rule holds the previous breath open until this one is
+        // confirmed (`candidate_step`); the other rules close it here.
+        let candidate = self.th.segment_on == SegmentOn::Flow;
         if let Some(o) = self.open.take() {
-            self.close_breath(o, t, out);
+            if candidate {
+                self.held = Some(o);
+            } else {
+                let v = self.v;
+                self.close_breath(o, t, v, out);
+            }
         }
         let mut b = Breath {
             index: self.next_index,
@@ -937,9 +964,84 @@ impl Analyzer {
         }
         self.phase = Phase::Insp;
         self.open = Some(Open { b, v_start: self.v, effort_id, snapshot, ..Open::default() });
+        if candidate {
+            self.candidate = true;
+            // the start sample belongs to the expiration if the candidate is
+            // merged back (its PEEP was taken above, without it)
+            self.non_rising(p);
+            self.candidate_step(p, q, out);
+        }
     }
 
-    fn close_breath(&mut self, o: Open, t_end: f64, out: &mut impl FnMut(Breath)) {
+    /// One sample of a candidate inspiration of the flow rule (docs §
+    /// Breaths): confirmed once the volume inspired since its start reaches
+    /// `min_insp_volume` (the held breath then closes at the candidate's
+    /// start), merged back into the held breath's expiration when the flow
+    /// falls to ≤ 0 before (returns true: the sample is then an expiratory
+    /// one, done).
+    #[cold]
+    #[inline(never)]
+    fn candidate_step(&mut self, p: f64, q: f64, out: &mut impl FnMut(Breath)) -> bool {
+        let Some(c) = self.open else {
+            self.candidate = false;
+            return false;
+        };
+        if self.v - c.v_start >= self.th.min_insp_volume {
+            self.candidate = false;
+            if let Some(h) = self.held.take() {
+                self.close_breath(h, c.b.t_start, c.v_start, out);
+            }
+            false
+        } else if q <= 0.0 {
+            self.merge_candidate(c, p, q);
+            true
+        } else {
+            // the expiration's PEEP candidate, should the candidate be merged back
+            self.non_rising(p);
+            false
+        }
+    }
+
+    /// The candidate `c` was noise: its samples become the held breath's
+    /// expiration (or, before the first breath, the expiration before it),
+    /// and what its start did is undone — its index, the effort's breath
+    /// count, and an onset inside it read as a reverse trigger.
+    #[cold]
+    fn merge_candidate(&mut self, c: Open, p: f64, q: f64) {
+        self.candidate = false;
+        self.next_index -= 1;
+        self.phase = Phase::Exp;
+        self.open = self.held.take().map(|mut h| {
+            h.int_p_dt += c.int_p_dt;
+            h.b.flow_exp_peak = h.b.flow_exp_peak.min(q);
+            h.b.ineffective_efforts += c.b.ineffective_efforts;
+            h
+        });
+        let relaxed = self.effort_state != EffortState::Active;
+        if let Some(e) = &mut self.effort {
+            let ineffective = |e: &Effort| e.breaths_started == 0 && !e.reverse && e.onset_in_exp && !e.partial;
+            let before = ineffective(e);
+            if c.effort_id == Some(e.id) {
+                e.breaths_started -= 1;
+            }
+            if e.onset >= c.b.t_start {
+                // its onset was in an expiration after all
+                e.reverse = false;
+                e.onset_in_exp = true;
+            }
+            // an effort that relaxed while the candidate stood is ineffective now
+            if relaxed && !before && ineffective(e) {
+                self.summary.ineffective_efforts += 1;
+                if let Some(o) = &mut self.open {
+                    o.b.ineffective_efforts += 1;
+                }
+            }
+        }
+        self.non_rising(p);
+    }
+
+    /// Close breath `o` at `t_end`, the running volume then `v_end`, m³.
+    fn close_breath(&mut self, o: Open, t_end: f64, v_end: f64, out: &mut impl FnMut(Breath)) {
         let mut b = o.b;
         b.t_end = t_end;
         b.t_i = b.t_insp_end - b.t_start;
@@ -948,7 +1050,7 @@ impl Analyzer {
         b.rate = 1.0 / t_tot;
         b.ie_ratio = b.t_i / b.t_e;
         b.vt_insp = o.v_insp_end - o.v_start;
-        b.vt_exp = o.v_insp_end - self.v;
+        b.vt_exp = o.v_insp_end - v_end;
         b.p_mean = o.int_p_dt / t_tot;
         b.ptp = o.int_p_dt_insp - b.peep * b.t_i;
         b.work_vent = o.int_p_dv_insp - b.peep * b.vt_insp;
@@ -959,8 +1061,6 @@ impl Analyzer {
                 b.asynchrony.0 |= Asynchrony::AUTO_TRIGGER;
             }
         }
-        self.ti_sum += b.t_i;
-        self.ti_n += 1;
         // Effort-derived fields known now: the effort as it stands if it is
         // still the current one (its pressure rise may come after the
         // breath started and after its nadir), else its last state (the
@@ -1006,7 +1106,7 @@ impl Analyzer {
                 x.effort_id = None;
             }
         }
-        if let Some(o) = &mut self.open {
+        for o in [&mut self.open, &mut self.held].into_iter().flatten() {
             if o.effort_id == Some(e.id) {
                 o.snapshot = Some(*e);
             }
@@ -1041,7 +1141,9 @@ impl Analyzer {
     }
 
     /// End of the trace: emit the queued breaths (an open breath is incomplete
-    /// and dropped) and return the summary.
+    /// and dropped, and so is a breath held behind a candidate that was
+    /// neither confirmed nor merged back: its end is not known) and return
+    /// the summary.
     pub fn finish(mut self, out: &mut impl FnMut(Breath)) -> Summary {
         while self.q_len > 0 {
             let x = self.pop_front();

@@ -55,6 +55,11 @@ pub struct Thresholds {
     pub flow_off: f64,
     /// Debounce: an inspiration lasts at least this long, s (default 0.02).
     pub min_insp_time: f64,
+    /// Flow rule: a candidate inspiration becomes a breath once it has
+    /// inspired this volume since its start, m³ (default 0.5 mL); one whose
+    /// flow falls to ≤ 0 before is noise and stays part of the expiration
+    /// (docs/ventilation.md § Breaths). 0: every candidate is a breath.
+    pub min_insp_volume: f64,
     /// Debounce: an expiration lasts at least this long before a new breath, s (default 0.02).
     pub min_exp_time: f64,
     /// Pressure rise of the ventilator, Pa (default 0.5 hPa): for the
@@ -94,6 +99,7 @@ impl Default for Thresholds {
             flow_on: 0.05e-3,
             flow_off: 0.05e-3,
             min_insp_time: 0.02,
+            min_insp_volume: 0.5e-6,
             min_exp_time: 0.02,
             pressure_rise: 50.0,
             effort_onset: 0.0,
@@ -137,6 +143,7 @@ impl Thresholds {
         check("flow_on", self.flow_on, L_PER_S, self.flow_on > 0.0, "0 < flow_on")?;
         check("flow_off", self.flow_off, L_PER_S, self.flow_off >= 0.0, "0 ≤ flow_off")?;
         check("min_insp_time", self.min_insp_time, SECOND, self.min_insp_time >= 0.0, "0 ≤ min_insp_time")?;
+        check("min_insp_volume", self.min_insp_volume, crate::units::ML, self.min_insp_volume >= 0.0, "0 ≤ min_insp_volume")?;
         check("min_exp_time", self.min_exp_time, SECOND, self.min_exp_time >= 0.0, "0 ≤ min_exp_time")?;
         check("pressure_rise", self.pressure_rise, HPA, self.pressure_rise > 0.0, "0 < pressure_rise")?;
         check("effort_onset", self.effort_onset, HPA, self.effort_onset >= 0.0, "0 ≤ effort_onset")?;

@@ -24,7 +24,7 @@ sys.path.insert(0, str(HERE / "ventilator"))
 from pressure_support import PressureSupport  # noqa: E402
 
 # Defaults of docs/ventilation.md § Thresholds, in the files' units.
-TH = dict(flow_on=0.05, flow_off=0.05, min_insp_time=0.02, min_exp_time=0.02, pressure_rise=0.5,
+TH = dict(flow_on=0.05, flow_off=0.05, min_insp_time=0.02, min_insp_volume=0.5e-3, min_exp_time=0.02, pressure_rise=0.5,
           effort_onset=0.0, nadir_fraction=0.02, relax_fraction=0.1, double_trigger_te_fraction=0.5,
           cycle_early=0.3, cycle_late=0.3, backup_rate=0.0, mandatory_tolerance=0.05)
 
@@ -53,9 +53,23 @@ def level_median(time, ptime):
     return None
 
 
-def segment(t, p, q, rule="flow", th=TH):
+def confirmed(k, q, V, th):
+    """The flow rule's candidate at sample k (docs § Breaths): True once the
+    volume inspired since k reaches min_insp_volume, False if the flow falls
+    to <= 0 first (checked in this order at each sample from k on), None if
+    the trace ends before either; and the sample that decided."""
+    for j in range(k, len(q)):
+        if V[j] - V[k] >= th["min_insp_volume"]:
+            return True, j
+        if q[j] <= 0:
+            return False, j
+    return None, len(q)
+
+
+def segment(t, p, q, rule="flow", th=TH, V=None):
     """Breath starts and inspiration ends (sample indices), and the arming sample."""
     n = len(t)
+    V = volume_of(t, q) if V is None else V
     nonpos = np.nonzero(q <= 0)[0]
     if len(nonpos) == 0:
         return [], [], None
@@ -67,7 +81,10 @@ def segment(t, p, q, rule="flow", th=TH):
     width = rise / 10.0
     p_ref = p[arm]
     time, ptime = {}, {}  # the current expiration's time and time·p per bin
+    skip = -1  # the flow rule: samples inside a rejected candidate
     for k in range(arm + 1, n):
+        if k < skip:
+            continue
         if not insp and rule == "pressure":
             b = int(np.floor(p[k - 1] / width))
             dt = t[k] - t[k - 1]
@@ -79,6 +96,11 @@ def segment(t, p, q, rule="flow", th=TH):
         if not insp:
             up = p[k] > p_ref + rise if rule == "pressure" else q[k] > th["flow_on"]
             if up and t[k] - t_last_end >= th["min_exp_time"]:
+                if rule == "flow":
+                    ok, j = confirmed(k, q, V, th)
+                    if not ok:  # noise: part of the expiration (or the trace ended first)
+                        skip = j
+                        continue
                 m = level_median(time, ptime)
                 if m is not None:
                     p_ref = max(m, p_ref - 0.5 * rise)
@@ -123,7 +145,7 @@ def efforts_of(t, p, pm, th=TH):
 def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
     """Per-breath records and counts, following docs/ventilation.md."""
     V = volume_of(t, q, v)
-    starts, ends, arm = segment(t, p, q, rule, th)
+    starts, ends, arm = segment(t, p, q, rule, th, V)
     nb = min(len(ends), len(starts) - 1)  # complete breaths
     effs = efforts_of(t, p, pm, th) if pm is not None else []
 
@@ -157,9 +179,11 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
                 if earlier:
                     b["flags"].add("double_trigger")
                 elif e["onset"] > 0:  # an effort in progress at sample 0 has no onset in the trace
+                    # searched while the effort is in progress (onset <= k < relaxed)
                     k0 = e["onset"]
-                    rise = np.nonzero(p[k0:] > e["baseline"] + th["pressure_rise"])[0]
-                    flow = np.nonzero(q[k0:] > th["flow_on"])[0]
+                    k1 = e["relax"] if e["relax"] is not None else len(t)
+                    rise = np.nonzero(p[k0:k1] > e["baseline"] + th["pressure_rise"])[0]
+                    flow = np.nonzero(q[k0:k1] > th["flow_on"])[0]
                     b["trigger_delay_pressure"] = t[k0 + rise[0]] - t[k0] if len(rise) else None
                     b["trigger_delay_flow"] = t[k0 + flow[0]] - t[k0] if len(flow) else None
                 if e["conf"] is not None:
@@ -479,3 +503,37 @@ def test_fmu_breath_outputs_are_the_breaths_of_analyze(tmp_path):
         n_async += code != 0
         n_ineff += int(num(r["ineffective_efforts"]))
         assert ai == pytest.approx(100.0 * (n_async + n_ineff) / (j + 1 + n_ineff), abs=1e-9)
+
+
+def test_noisy_flow_agrees_and_makes_no_phantom_breaths(tmp_path):
+    """Measurement noise on the flow (σ 0.02 L/s at 1 kHz, seeded) of the
+    synthetic pressure-support trace: the flow rule's candidates that fall
+    back to <= 0 before inspiring min_insp_volume are no breaths (docs §
+    Breaths). Both implementations agree breath by breath, with and without
+    p_mus; the noise would add breaths without the confirmation."""
+    t, p, q0, pm = numpy_psv()
+    q = q0 + 0.02 * np.random.default_rng(7).standard_normal(len(q0))
+    clean = reference(t, p, q0, pm=pm)
+    raw = reference(t, p, q, pm=pm, th=dict(TH, min_insp_volume=0.0))
+    ref = reference(t, p, q, pm=pm)
+    # the trace is what it was built to be: without the confirmation the
+    # noise makes breaths of no volume; with it, every breath has inspired
+    # at least min_insp_volume, and every breath of the noise-free trace is
+    # there (the unassisted inspirations after a premature cycle start at a
+    # small flow, which the noise moves by up to 20 ms; two weak efforts,
+    # ineffective without noise, draw 3-5 mL past flow_on with it)
+    phantoms = [b for b in raw[0] if b["vt_insp"] < TH["min_insp_volume"]]
+    assert len(phantoms) >= 5, len(phantoms)
+    assert all(b["vt_insp"] >= TH["min_insp_volume"] for b in ref[0])
+    starts = np.array([b["t_start"] for b in ref[0]])
+    for c in clean[0][1:]:  # the first: before the noisy trace arms
+        assert np.min(np.abs(starts - c["t_start"])) <= 0.03, c["t_start"]
+    assert len(ref[0]) <= len(clean[0]) + 2, (len(ref[0]), len(clean[0]))
+    path = tmp_path / "noisy.csv"
+    write_csv(path, ["time", "p_aw", "flow", "p_mus"], [t, p, q, pm])
+    compare(*run_analyze(path, tmp_path / "an"), ref, with_patient=True)
+    path2 = tmp_path / "noisy_nopmus.csv"
+    write_csv(path2, ["time", "p_aw", "flow"], [t, p, q])
+    compare(*run_analyze(path2, tmp_path / "an2"), reference(t, p, q), with_patient=False)
+    # and the old rule, asked for, is the old rule in both
+    compare(*run_analyze(path, tmp_path / "an3", "--threshold", "min_insp_volume=0"), raw, with_patient=True)
