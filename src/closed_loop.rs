@@ -41,7 +41,7 @@ use crate::reference::Replay;
 use crate::units;
 use crate::plant::{saturate_duty, RigError, Sensors, VirtualTerms};
 use crate::sim_rig::SimulatedRig;
-use crate::ventilation::{BreathMonitor, BreathOutputs, LoopSample, ThresholdError, Thresholds, VentSample};
+use crate::ventilation::{BreathMonitor, BreathOutputs, LoopSample, ThresholdError, VentSample};
 use crate::volume_follow::VolumeFollow;
 use crate::reference::{FlowReference, HeightSchedule, PatientReference};
 use crate::patient::{Continuity, Patient};
@@ -842,8 +842,7 @@ impl ClosedLoop {
             track_steps: (m.flow_error_time / params.sim.ts).round() as u64,
             track_bad: 0,
             volume: VolumeFollow::new(m.volume_error, m.volume_floor, params.sim.ts),
-            monitor: BreathMonitor::new(Thresholds { segment_on: m.breath_segment, backup_rate: m.backup_rate, ..Thresholds::default() })
-?,
+            monitor: BreathMonitor::new(m.thresholds())?,
             patient,
             breath_off: false,
             started: false,

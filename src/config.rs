@@ -369,7 +369,7 @@ pub fn preset_overrides(p: &Params, table: &toml::Table, given: &[String]) -> Ve
 
 /// Whether a preset writes the key (the patient's groups).
 fn preset_sets(name: &str) -> bool {
-    name.starts_with("lung.") || name.starts_with("effort.")
+    name.starts_with("lung.") || name.starts_with("effort.") || name.starts_with("monitor.breath_flow_")
 }
 
 /// ` [one of "a", "b"]` for a choice key, each word as the file writes it

@@ -797,6 +797,27 @@ pub struct MonitorParams {
     /// mandatory, not an auto-trigger (docs/ventilation.md § Asynchrony).
     #[serde(default)]
     pub backup_rate: f64,
+    /// The on-line analysis' flow rule (docs/ventilation.md § Breaths): a
+    /// candidate inspiration starts at a flow above this, m³/s. Default
+    /// 0.05 L/s; a patient preset sets its own ([`crate::patient::presets`]:
+    /// a preterm's whole inspiration stays below 0.05 L/s).
+    #[serde(default = "default_breath_flow")]
+    pub breath_flow_on: f64,
+    /// An inspiration ends at a flow below −this, m³/s. Default 0.05 L/s; a
+    /// preset sets its own.
+    #[serde(default = "default_breath_flow")]
+    pub breath_flow_off: f64,
+    /// A candidate inspiration is a breath once it has inspired this, m³.
+    /// Default 0.5 mL.
+    #[serde(default = "default_breath_min_volume")]
+    pub breath_min_volume: f64,
+}
+
+fn default_breath_flow() -> f64 {
+    crate::ventilation::Thresholds::default().flow_on
+}
+fn default_breath_min_volume() -> f64 {
+    crate::ventilation::Thresholds::default().min_insp_volume
 }
 
 fn default_volume_error() -> f64 {
@@ -804,6 +825,22 @@ fn default_volume_error() -> f64 {
 }
 fn default_volume_floor() -> f64 {
     0.5e-6
+}
+
+impl MonitorParams {
+    /// The on-line analysis' thresholds: the defaults with the run's
+    /// segmentation, the ventilator's mandatory rate and the flow rule's
+    /// keys (docs/ventilation.md § Thresholds).
+    pub fn thresholds(&self) -> crate::ventilation::Thresholds {
+        crate::ventilation::Thresholds {
+            segment_on: self.breath_segment,
+            backup_rate: self.backup_rate,
+            flow_on: self.breath_flow_on,
+            flow_off: self.breath_flow_off,
+            min_insp_volume: self.breath_min_volume,
+            ..crate::ventilation::Thresholds::default()
+        }
+    }
 }
 
 impl Default for MonitorParams {
@@ -815,6 +852,9 @@ impl Default for MonitorParams {
             volume_error: default_volume_error(),
             volume_floor: default_volume_floor(),
             backup_rate: 0.0,
+            breath_flow_on: default_breath_flow(),
+            breath_flow_off: crate::ventilation::Thresholds::default().flow_off,
+            breath_min_volume: default_breath_min_volume(),
         }
     }
 }

@@ -52,6 +52,12 @@ fn every_preset_runs_60_s_through_the_fmu() {
         // every preset breathes: about rate·60 s onsets, and a tidal excursion
         assert!(n[0] >= 5, "{}: {} onsets in 60 s", p.name, n[0]);
         assert!(vol.1 - vol.0 > 0.5 * p.vt_range_l.0, "{}: excursion {} L", p.name, vol.1 - vol.0);
+        // the on-line analysis sees a breath per effort at constant pressure
+        // (the preset's own flow thresholds: a preterm's peak flow, ≈ 0.04
+        // L/s, is below the default 0.05 L/s), the last ones not yet final
+        let mut b = [0i32];
+        i.get::<i32>(&[vr("breath_count")], &mut b);
+        assert!(b[0] >= n[0] - 3 && b[0] <= n[0], "{}: {} breaths for {} onsets", p.name, b[0], n[0]);
     }
 }
 

@@ -138,6 +138,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
         .with_context(|| format!("trace {}", a.trace.display()))?;
     let mut rec = Recorder::new(&a.out, th, a.plot_seconds)?;
     let mut gaps = Gaps::default();
+    let mut peak_flow = f64::NEG_INFINITY;
     loop {
         let s = match reader.next().with_context(|| format!("trace {}", a.trace.display())) {
             Ok(Some(s)) => s,
@@ -148,13 +149,29 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
             }
         };
         gaps.push(s.t);
+        peak_flow = peak_flow.max(s.flow);
         if let Err(e) = rec.push(&s) {
             rec.abort();
             bail!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1);
         }
     }
-    let notes = gaps.note().into_iter().collect();
+    let notes = gaps.note().into_iter().chain(small_flow(&th, peak_flow)).collect();
     Ok((rec.finish()?.summary, notes))
+}
+
+/// A note when the flow rule's thresholds are too large for the trace: its
+/// peak inspiratory flow below twice `flow_on` (a small patient's — a
+/// preterm's peak is ≈ 0.04 L/s — whose breaths the default 0.05 L/s misses).
+fn small_flow(th: &Thresholds, peak: f64) -> Option<String> {
+    (th.segment_on == SegmentOn::Flow && peak < 2.0 * th.flow_on).then(|| {
+        let l = |x: f64| format!("{:.3}", units::L_PER_S.from_si(x));
+        format!(
+            "the trace's peak inspiratory flow ({} L/s) is below twice flow_on ({} L/s): a small patient's breaths are missed or cut; \
+             set --threshold flow_on=… --threshold flow_off=… to about 10 % of that peak (docs/ventilation.md § Thresholds)",
+            l(peak.max(0.0)),
+            l(th.flow_on)
+        )
+    })
 }
 
 /// A gap in a recording: an interval longer than [`GAP_FACTOR`] times the
@@ -276,14 +293,14 @@ pub fn run(a: &AnalyzeArgs) -> Result<()> {
     if a.trace.extension().is_some_and(|e| e == "partial") {
         // a `testlung run` log left by a run that did not finish (killed,
         // crashed): its rows are complete, but it ends where the run ended
-        outp!(
+        out!(
             "note: {} is a PARTIAL log (the run did not finish); every row is complete, the last breath may be cut off",
             a.trace.display()
         );
     }
     outp!("{}", table(&s));
     for n in implausible(&s).into_iter().chain(notes) {
-        outp!("note: {n}");
+        out!("note: {n}");
     }
     out!("wrote {} and {}", a.out.join("breaths.csv").display(), a.out.join("summary.json").display());
     if s.breaths == 0 {

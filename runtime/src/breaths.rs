@@ -122,11 +122,10 @@ impl Recorder {
     }
 }
 
-/// The thresholds of a run: the defaults with the run's segmentation
-/// (`monitor.breath_segment`) and the ventilator's mandatory rate
-/// (`monitor.backup_rate`), as the on-line analysis uses them.
+/// The thresholds of a run, as the on-line analysis uses them
+/// ([`testlung::params::MonitorParams::thresholds`]).
 pub fn run_thresholds(p: &testlung::params::Params) -> Thresholds {
-    Thresholds { segment_on: p.monitor.breath_segment, backup_rate: p.monitor.backup_rate, ..Thresholds::default() }
+    p.monitor.thresholds()
 }
 
 /// Whether a run's samples carry a patient (p_mus, p_alv): not for a replay.

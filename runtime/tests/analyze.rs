@@ -455,3 +455,42 @@ fn analyze_patient(dir: &tempfile::TempDir, trace: &Path) -> PathBuf {
     assert!(stdout.contains("patient side: yes"), "{stdout}");
     out
 }
+
+/// A preterm's whole inspiration stays below the default flow thresholds
+/// (peak ≈ 0.04 L/s against flow_on 0.05 L/s). `simulate --patient preterm`
+/// analyzes with the preset's own (0.004 L/s): a breath per effort, none
+/// ineffective; `analyze` on the same trace with the defaults finds almost
+/// nothing and says why, and with the preset's thresholds finds what
+/// simulate found.
+#[test]
+fn a_preterm_is_analyzed_with_thresholds_for_its_flow() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    let o = Command::new(bin())
+        .args(["simulate", "--patient", "preterm", "--duration", "30", "--out", sim.to_str().unwrap()])
+        .output()
+        .unwrap();
+    // the paper rig misses the preterm's tidal volume (exit 2, issue 10's criterion); the outputs are written
+    assert!(sim.join("summary.json").exists(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(sim.join("summary.json")).unwrap()).unwrap();
+    let (breaths, efforts) = (summary["breaths"].as_u64().unwrap(), summary["efforts"].as_u64().unwrap());
+    let ineffective = summary["asynchrony"]["ineffective_efforts"].as_u64().unwrap();
+    // 60/min for 30 s; the first effort is in progress before the analysis arms
+    assert!(efforts >= 29 && breaths + 1 >= efforts && ineffective == 0, "{breaths} breaths, {efforts} efforts, {ineffective} ineffective");
+    assert_eq!(summary["asynchrony"]["events"].as_u64(), Some(0), "{summary}");
+    let trace = sim.join("trace.csv");
+    let (code, stdout, _) = run(&["--trace", trace.to_str().unwrap(), "--out", dir.path().join("a").to_str().unwrap()]);
+    assert!(stdout.contains("note: the trace's peak inspiratory flow") && stdout.contains("--threshold flow_on="), "{stdout}");
+    let few = std::fs::read_to_string(dir.path().join("a/summary.json")).ok();
+    let few_breaths = few.map(|t| serde_json::from_str::<serde_json::Value>(&t).unwrap()["breaths"].as_u64().unwrap()).unwrap_or(0);
+    assert!(few_breaths * 4 < breaths, "exit {code}: {few_breaths} breaths with the defaults");
+    let out = dir.path().join("b");
+    let (code, stdout, stderr) =
+        run(&["--trace", trace.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threshold", "flow_on=0.004", "--threshold", "flow_off=0.004"]);
+    assert_eq!(code, 0, "{stdout}\n{stderr}");
+    assert!(!stdout.contains("peak inspiratory flow"), "{stdout}");
+    let (_, ours) = read_breaths(&out);
+    let (_, sims) = read_breaths(&sim);
+    assert_eq!(ours.len(), sims.len());
+    same_rows(&ours, &sims, 1e-9, "analyze vs simulate's breaths.csv");
+}

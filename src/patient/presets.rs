@@ -27,6 +27,12 @@ pub struct Preset {
     pub source: &'static str,
     /// The virtual rig the preset needs (its `vt_range_l` upper end fits).
     pub rig: RigSize,
+    /// The on-line analysis' flow thresholds for this patient
+    /// (`monitor.breath_flow_on`, `monitor.breath_flow_off`), L/s, where the
+    /// default (0.05 L/s, `ventilation::Thresholds`) is too large: ≈ 10 % of
+    /// its peak inspiratory flow at CPAP 5 hPa (a preterm's peak is 0.038
+    /// L/s: with 0.05 its breaths are not seen). None: the default.
+    pub breath_flow_l_s: Option<f64>,
     build: fn() -> PatientConfig,
 }
 
@@ -55,6 +61,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: f64::NAN,
         source: "Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing, §II-E",
         rig: RigSize::Paper,
+        breath_flow_l_s: None,
         build: PatientConfig::paper,
     },
     Preset {
@@ -64,6 +71,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "ISO 80601-2-12 test-lung set C 50 mL/hPa / R 5 hPa·s/L (via the project's lead list, standard not read)",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig { mechanics: one(5.0, 0.05), effort: effort(PaperContinuous, 8.0, 15.0, 1.2, 1.6) },
     },
     Preset {
@@ -73,6 +81,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "rates and R range of Arnal et al. 2013/2018 as quoted by the Pulse engine validation (not verified)",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig { mechanics: one(10.0, 0.04), effort: effort(PaperContinuous, 7.0, 17.0, 1.0, 1.4) },
     },
     Preset {
@@ -82,6 +91,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "as ards_mild (not verified)",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig { mechanics: one(12.0, 0.03), effort: effort(PaperContinuous, 9.0, 20.0, 0.9, 1.2) },
     },
     Preset {
@@ -91,6 +101,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "sigmoid of Venegas, Harris, Simon 1998 (form only; parameters illustrative, not a fit); rate as ards_mild",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig {
             mechanics: Mechanics {
                 airway: Airway::linear(units::HPA_S_PER_L.to_si(15.0)),
@@ -106,6 +117,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "R 17–26 (with tube), C 46–61 mL/cmH2O, 12–15/min of Arnal et al. as quoted by Pulse (not verified); Rohrer form",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig {
             mechanics: Mechanics {
                 airway: Airway { insp: Rohrer::from_clinical(8.0, 4.0), exp: Rohrer::from_clinical(14.0, 8.0) },
@@ -121,6 +133,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "representative values (no source verified); profile named as in Chen et al. 2023, Eur J Med Res (bench profiles)",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig { mechanics: one(6.0, 0.025), effort: effort(PaperContinuous, 9.5, 22.0, 0.9, 1.3) },
     },
     Preset {
@@ -130,6 +143,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "representative values (no source verified)",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig { mechanics: one(8.0, 0.035), effort: effort(PaperContinuous, 9.0, 18.0, 1.1, 1.5) },
     },
     Preset {
@@ -139,6 +153,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 9.9,
         source: "Thorax, infant lung function table (second test at 55.9 weeks: Crs 145.5 mL/kPa, Raw 2.33 kPa·s/L, 30/min); authors not verified",
         rig: RigSize::Paper,
+        breath_flow_l_s: Some(0.02),
         build: || PatientConfig { mechanics: one(23.3, 0.01455), effort: effort(HalfSine, 7.0, 30.0, 0.8, 1.2) },
     },
     Preset {
@@ -148,6 +163,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 3.5,
         source: "Crs 3.17 mL/cmH2O in full-term newborns (Compliance of the total respiratory system in healthy preterm and full-term newborns, abstract); Rint 3.78 kPa·s/L (Fuchs et al. 2011, Eur Respir J 37:1208, abstract)",
         rig: RigSize::Paper,
+        breath_flow_l_s: Some(0.01),
         build: || PatientConfig { mechanics: one(38.0, 0.00323), effort: effort(HalfSine, 8.0, 45.0, 0.5, 0.8) },
     },
     Preset {
@@ -157,6 +173,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 1.0,
         source: "Crs-max 0.7 mL/cmH2O/kg in neonates with RDS (Pediatr Res, deflation P-V study, abstract; authors not verified); R representative",
         rig: RigSize::Paper,
+        breath_flow_l_s: Some(0.004),
         build: || PatientConfig { mechanics: one(60.0, 0.0007), effort: effort(HalfSine, 8.0, 60.0, 0.35, 0.6) },
     },
     Preset {
@@ -166,6 +183,7 @@ pub const PRESETS: &[Preset] = &[
         weight_kg: 70.0,
         source: "two-compartment bench model as used for asynchrony studies (Thille et al. 2009, lead list, not verified); values illustrative",
         rig: RigSize::Adult,
+        breath_flow_l_s: None,
         build: || PatientConfig {
             mechanics: Mechanics {
                 airway: Airway::linear(units::HPA_S_PER_L.to_si(5.0)),

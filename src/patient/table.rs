@@ -96,12 +96,18 @@ pub fn is_paper(cfg: &PatientConfig) -> bool {
         && e.apnea.is_none()
 }
 
-/// Write the preset `name` into `p` (lung, effort and patient fields; the
-/// other sections are untouched). The error lists the presets.
+/// Write the preset `name` into `p` (lung, effort and patient fields, and
+/// the breath analysis' flow thresholds `monitor.breath_flow_on`/`_off`;
+/// the other sections are untouched). The error lists the presets.
 pub fn apply_preset(p: &mut Params, name: &str) -> Result<(), PatientError> {
     let preset = presets::find(name)?;
     apply_config(p, &preset.config())?;
     p.patient.preset = preset.name.to_string();
+    // the breath analysis sized for the patient's flow
+    let th = crate::ventilation::Thresholds::default();
+    let flow = |f: f64| preset.breath_flow_l_s.map_or(f, |x| crate::units::L_PER_S.to_si(x));
+    p.monitor.breath_flow_on = flow(th.flow_on);
+    p.monitor.breath_flow_off = flow(th.flow_off);
     Ok(())
 }
 

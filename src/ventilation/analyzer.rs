@@ -923,19 +923,9 @@ impl Analyzer {
             let active = self.effort_state == EffortState::Active;
             match (&mut self.effort, active) {
                 (Some(e), true) => {
-                    if e.onset > self.t_last_insp_end {
-                        // PEEP before the trigger dip: the last sample at rest.
-                        b.peep = e.baseline;
-                        ipeep = e.baseline_recoil - e.baseline;
-                    }
-                    if e.breaths_started > 0 {
-                        b.asynchrony.0 |= Asynchrony::DOUBLE_TRIGGER;
-                    }
-                    e.breaths_started += 1;
-                    b.triggered = Some(true);
-                    b.effort_onset = (!e.partial).then_some(e.onset);
-                    effort_id = Some(e.id);
-                    snapshot = e.nadir_confirmed.then_some(*e);
+                    let (id, snap, ip) = trigger_by(e, &mut b, self.t_last_insp_end);
+                    (effort_id, snapshot) = (id, snap);
+                    ipeep = ip.unwrap_or(ipeep);
                 }
                 _ => {
                     b.triggered = Some(false);
@@ -988,6 +978,9 @@ impl Analyzer {
         };
         if self.v - c.v_start >= self.th.min_insp_volume {
             self.candidate = false;
+            if c.effort_id.is_none() && self.effort_state == EffortState::Active {
+                self.trigger_confirmed(c);
+            }
             if let Some(h) = self.held.take() {
                 self.close_breath(h, c.b.t_start, c.v_start, out);
             }
@@ -1000,6 +993,30 @@ impl Analyzer {
             self.non_rising(p);
             false
         }
+    }
+
+    /// An effort whose onset came inside the untriggered candidate `c`, and
+    /// is still in progress when `c` is confirmed, triggers it (docs §
+    /// Efforts): the candidate started on the flow a sample or a few before
+    /// the onset — noise, or a rig that leads by a step — and is a breath
+    /// because of the effort. Undoes the reverse trigger its onset was read
+    /// as.
+    #[cold]
+    fn trigger_confirmed(&mut self, mut c: Open) {
+        let Some(e) = &mut self.effort else { return };
+        if e.onset < c.b.t_start {
+            return;
+        }
+        e.reverse = false;
+        e.onset_in_exp = true;
+        c.b.asynchrony.0 &= !Asynchrony::REVERSE_TRIGGER;
+        c.b.mandatory = None;
+        let (id, snap, ip) = trigger_by(e, &mut c.b, self.t_last_insp_end);
+        (c.effort_id, c.snapshot) = (id, snap);
+        if let (Some(ip), true) = (ip, self.has_p_alv) {
+            c.b.peep_intrinsic = Some(ip);
+        }
+        self.open = Some(c);
     }
 
     /// The candidate `c` was noise: its samples become the held breath's
@@ -1169,6 +1186,28 @@ impl Analyzer {
         s.cycling_delay_mean = self.m_cyc.get();
         s
     }
+}
+
+/// Breath `b` is triggered by effort `e` (docs § Efforts): its PEEP is the
+/// pressure before the trigger dip when the onset came after the previous
+/// inspiration, a second breath of the effort is a double trigger, the
+/// effort counts it. Returns the effort's id, its state when its nadir is
+/// already confirmed (the breath keeps it), and the intrinsic PEEP at the
+/// baseline sample when the PEEP is taken there.
+fn trigger_by(e: &mut Effort, b: &mut Breath, t_last_insp_end: f64) -> (Option<u64>, Option<Effort>, Option<f64>) {
+    let mut ipeep = None;
+    if e.onset > t_last_insp_end {
+        // PEEP before the trigger dip: the last sample at rest.
+        b.peep = e.baseline;
+        ipeep = Some(e.baseline_recoil - e.baseline);
+    }
+    if e.breaths_started > 0 {
+        b.asynchrony.0 |= Asynchrony::DOUBLE_TRIGGER;
+    }
+    e.breaths_started += 1;
+    b.triggered = Some(true);
+    b.effort_onset = (!e.partial).then_some(e.onset);
+    (Some(e.id), e.nadir_confirmed.then_some(*e), ipeep)
 }
 
 /// Copy the effort's trigger and neural-timing results into a breath it

@@ -67,12 +67,14 @@ def confirmed(k, q, V, th):
 
 
 def segment(t, p, q, rule="flow", th=TH, V=None):
-    """Breath starts and inspiration ends (sample indices), and the arming sample."""
+    """Breath starts and inspiration ends (sample indices), the arming sample,
+    and the sample each start was confirmed at (the flow rule; else the start)."""
     n = len(t)
     V = volume_of(t, q) if V is None else V
+    confirm = []
     nonpos = np.nonzero(q <= 0)[0]
     if len(nonpos) == 0:
-        return [], [], None
+        return [], [], None, []
     arm = int(nonpos[0])
     starts, ends = [], []
     insp = False
@@ -96,11 +98,13 @@ def segment(t, p, q, rule="flow", th=TH, V=None):
         if not insp:
             up = p[k] > p_ref + rise if rule == "pressure" else q[k] > th["flow_on"]
             if up and t[k] - t_last_end >= th["min_exp_time"]:
+                j = k
                 if rule == "flow":
                     ok, j = confirmed(k, q, V, th)
                     if not ok:  # noise: part of the expiration (or the trace ended first)
                         skip = j
                         continue
+                confirm.append(j)
                 m = level_median(time, ptime)
                 if m is not None:
                     p_ref = max(m, p_ref - 0.5 * rise)
@@ -114,7 +118,7 @@ def segment(t, p, q, rule="flow", th=TH, V=None):
                 insp = False
                 t_last_end = t[k]
                 time, ptime = {}, {}
-    return starts, ends, arm
+    return starts, ends, arm, confirm
 
 
 def efforts_of(t, p, pm, th=TH):
@@ -145,7 +149,7 @@ def efforts_of(t, p, pm, th=TH):
 def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
     """Per-breath records and counts, following docs/ventilation.md."""
     V = volume_of(t, q, v)
-    starts, ends, arm = segment(t, p, q, rule, th, V)
+    starts, ends, arm, confirm = segment(t, p, q, rule, th, V)
     nb = min(len(ends), len(starts) - 1)  # complete breaths
     effs = efforts_of(t, p, pm, th) if pm is not None else []
 
@@ -159,6 +163,11 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
     trig_of = []
     for i, s in enumerate(starts):
         e = next((x for x in effs if in_progress(x, s)), None)
+        if e is None:
+            # an effort whose onset came after the start and that is still in
+            # progress when the breath is confirmed triggers it (docs § Efforts)
+            j = confirm[i]
+            e = next((x for x in effs if s < x["onset"] <= j and in_progress(x, j)), None)
         trig_of.append(e)
     for i in range(nb):
         s, ie, nxt = starts[i], ends[i], starts[i + 1]
@@ -215,9 +224,9 @@ def reference(t, p, q, pm=None, v=None, rule="flow", th=TH):
     ineffective = 0
     for x in effs:
         k = x["onset"]
-        starts_in = [s for s in starts if in_progress(x, s)]
+        triggers = any(e is x for e in trig_of)
         insp_before = k > 0 and phase_insp_at(k - 1)
-        if x["relax"] is not None and not starts_in and not insp_before and k > 0:
+        if x["relax"] is not None and not triggers and not insp_before and k > 0:
             ineffective += 1
     counts = {f: sum(f in b["flags"] for b in breaths) for f in
               ["double_trigger", "auto_trigger", "premature_cycle", "delayed_cycle", "reverse_trigger"]}
