@@ -818,3 +818,31 @@ fn a_flow_blip_in_an_ineffective_effort_is_no_breath() {
         assert_eq!(raw.summary.ineffective_efforts, 0, "blip at {t0}, without the confirmation: the effort triggered it");
     }
 }
+
+/// A breath whose flow starts one sample before its effort's onset (the
+/// candidate starts at 5.1 s, the first p_mus < 0 is at 5.101 s) is
+/// triggered by that effort once confirmed, not a reverse trigger: the
+/// effort is in progress at the confirming sample (docs § Efforts). Without
+/// the confirmation (the candidate a breath at once) it reads as reverse.
+#[test]
+fn an_onset_inside_the_candidate_triggers_the_breath() {
+    let sc = Scenario {
+        breaths: vec![vb(1.1, 2.1), vb(5.1, 6.1), vb(9.1, 10.1)],
+        efforts: vec![Effort::new(1.0, 1.0, 1.0), Effort::new(5.1, 1.0, 1.0), Effort::new(9.0, 1.0, 1.0)],
+        t_end: 12.0,
+        dt: 1e-3,
+    };
+    let a = analyze(&sc.samples(), &Thresholds::default()).unwrap();
+    assert_eq!(a.breaths.len(), 2);
+    let b = &a.breaths[1];
+    close(b.t_start, 5.1, 1e-9, "start");
+    assert_eq!(b.triggered, Some(true));
+    assert!(!b.asynchrony.has(Asynchrony::REVERSE_TRIGGER), "{:?}", b.asynchrony.names());
+    close(b.effort_onset.unwrap(), 5.101, 1e-9, "effort onset");
+    close(b.trigger_delay_flow.unwrap(), 0.0, 1e-9, "trigger delay to flow");
+    // the nadir at onset + t_n = 6.1 s, where the ventilator cycles
+    close(b.cycling_delay.unwrap(), 0.0, 1e-9, "cycling delay");
+    assert_eq!((a.summary.reverse_triggers, a.summary.ineffective_efforts, a.summary.auto_triggers), (0, 0, 0));
+    let raw = analyze(&sc.samples(), &Thresholds { min_insp_volume: 0.0, ..Thresholds::default() }).unwrap();
+    assert!(raw.breaths[1].asynchrony.has(Asynchrony::REVERSE_TRIGGER) && raw.breaths[1].triggered == Some(false));
+}

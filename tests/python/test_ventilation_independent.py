@@ -546,3 +546,33 @@ def test_noisy_flow_agrees_and_makes_no_phantom_breaths(tmp_path):
     compare(*run_analyze(path2, tmp_path / "an2"), reference(t, p, q), with_patient=False)
     # and the old rule, asked for, is the old rule in both
     compare(*run_analyze(path, tmp_path / "an3", "--threshold", "min_insp_volume=0"), raw, with_patient=True)
+
+
+def test_an_onset_inside_the_candidate_triggers_the_breath(tmp_path):
+    """Breaths at 1.1, 5.1 and 9.1 s (15 hPa, 0.5 L/s for 1 s, then -0.3 L/s
+    for 80 ms); efforts (p_mus a 5 hPa triangle, 1 s down, 1 s up) whose first
+    negative samples are 1.001, 5.101 and 9.001 s: the breath at 5.1 s starts
+    a sample before its effort and is triggered by it once confirmed (docs §
+    Efforts), not a reverse trigger. Both implementations agree, with the
+    confirmation and without it (then a reverse trigger)."""
+    dt = 1e-3
+    t = np.arange(int(round(12.0 / dt)) + 1) * dt
+    p = np.full(len(t), 5.0)
+    q = np.zeros(len(t))
+    pm = np.zeros(len(t))
+    for s in [1.1, 5.1, 9.1]:
+        on = (t >= s - 1e-9) & (t < s + 1.0 - 1e-9)
+        p[on], q[on] = 15.0, 0.5
+        q[(t >= s + 1.0 - 1e-9) & (t < s + 1.08 - 1e-9)] = -0.3
+    for o in [1.0, 5.1, 9.0]:
+        x = t - o
+        pm += np.where((x > 1e-9) & (x <= 1.0 + 1e-9), -5.0 * x, 0.0)
+        pm += np.where((x > 1.0 + 1e-9) & (x < 2.0 - 1e-9), -5.0 * (2.0 - x), 0.0)
+    path = tmp_path / "onset.csv"
+    write_csv(path, ["time", "p_aw", "flow", "p_mus"], [t, p, q, pm])
+    ref = reference(t, p, q, pm=pm)
+    assert len(ref[0]) == 2 and not ref[0][1]["flags"], ref[0]
+    compare(*run_analyze(path, tmp_path / "an"), ref, with_patient=True)
+    raw = reference(t, p, q, pm=pm, th=dict(TH, min_insp_volume=0.0))
+    assert "reverse_trigger" in raw[0][1]["flags"], raw[0][1]
+    compare(*run_analyze(path, tmp_path / "an0", "--threshold", "min_insp_volume=0"), raw, with_patient=True)
