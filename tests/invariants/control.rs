@@ -213,6 +213,14 @@ fn margins_of_a_third_order_loop() {
     assert!((wc - wc_want).abs() < 1e-9, "{wc} vs {wc_want}");
     let phase_want = -3.0 * wc_want.atan().to_degrees();
     assert!((phase - phase_want).abs() < 1e-6 && (pm - (180.0 + phase_want)).abs() < 1e-6, "{pm} {phase}");
+    // the same loop with its frequency scaled by 1/4, L(s) = 4/(4s + 1)³:
+    // crossovers below 1 rad/s, at the scaled frequencies (catches a
+    // bisection whose stop test `b/a − 1 < tol` reads `b·a − 1`: it ends at
+    // once when a·b < 1, a grid step away)
+    let slow = margins(|w: f64| Ok(C64::new(4.0, 0.0) / (C64::new(1.0, 4.0 * w)).powi(3)), 0.01, 100.0, 400).unwrap();
+    assert_eq!((slow.gain_crossovers.len(), slow.phase_crossovers.len()), (1, 1), "{slow:?}");
+    assert!((slow.phase_crossovers[0].0 - 3f64.sqrt() / 4.0).abs() < 1e-9, "{slow:?}");
+    assert!((slow.gain_crossovers[0].0 - wc_want / 4.0).abs() < 1e-9, "{slow:?}");
     // a loop that never reaches |L| = 1 or −180° has no crossover
     let small = margins(|w: f64| Ok(C64::new(0.5, 0.0) / C64::new(1.0, w)), 0.01, 100.0, 100).unwrap();
     assert!(small.gain_crossovers.is_empty() && small.phase_crossovers.is_empty());
