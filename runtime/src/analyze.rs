@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use anyhow::{anyhow, bail, Context, Result};
 use testlung::units::{self, Unit};
 use testlung::ventilation::edge::{self, FLOW_UNITS, PRESSURE_UNITS, VOLUME_UNITS};
-use testlung::ventilation::trace::{ColumnMap, TraceOptions, TraceReader};
+use testlung::ventilation::trace::{ColumnMap, TraceOptions, TraceReader, PHASE};
 use testlung::ventilation::{SegmentOn, Summary, Thresholds};
 
 use crate::breaths::Recorder;
@@ -22,7 +22,7 @@ pub struct AnalyzeArgs {
     /// The trace (CSV with a header row).
     #[arg(long, value_name = "FILE")]
     pub trace: PathBuf,
-    /// Column mapping role=header name, roles t, p_aw, flow, volume, p_mus, p_alv
+    /// Column mapping role=header name, roles t, p_aw, flow, volume, p_mus, p_alv, phase
     /// (default: t or time, p_aw, flow, volume, p_mus, p_alv).
     #[arg(long, value_name = "t=…,flow=…,p_aw=…")]
     pub columns: Option<String>,
@@ -38,8 +38,8 @@ pub struct AnalyzeArgs {
     /// Unit of the volume column: L or mL (default: the header's `[unit]`, else L).
     #[arg(long, value_name = "UNIT")]
     pub volume_unit: Option<String>,
-    /// Breath segmentation: `flow` (inspiratory flow; any trace) or `pressure` (the ventilator's pressure cycles).
-    #[arg(long, value_name = "flow|pressure", default_value = "flow")]
+    /// Breath segmentation: `flow` (inspiratory flow; any trace), `pressure` (the ventilator's pressure cycles) or `phase` (the ventilator's own phase, from the column `--columns phase=NAME`: 1 inspiration, 0 expiration).
+    #[arg(long, value_name = "flow|pressure|phase", default_value = "flow")]
     pub segment: String,
     /// Override an analysis threshold, e.g. --threshold cycle_late=0.2 (repeatable; units as in docs/ventilation.md).
     #[arg(long = "threshold", value_name = "KEY=VALUE")]
@@ -119,12 +119,13 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
         volume_unit: unit_arg("--volume-unit", &a.volume_unit, &VOLUME_UNITS)?,
     };
     let mut th = thresholds_from(&a.threshold)?;
+    let has_phase = opts.columns.names[PHASE].is_some();
     th.segment_on = match SegmentOn::parse(&a.segment) {
-        Some(SegmentOn::Phase) => bail!(
-            "--segment phase: the ventilator's own phase is known only to the in-process ventilator (`testlung simulate --ventilator MODE`); a recording has no phase column analyze reads; allowed values are flow, pressure"
+        Some(SegmentOn::Phase) if !has_phase => bail!(
+            "--segment phase segments on the ventilator's own phase: name its column with --columns phase=NAME (1 inspiration, 0 expiration); without one, allowed values are flow, pressure"
         ),
         Some(s) => s,
-        None => bail!("--segment {}: allowed values are flow, pressure", a.segment),
+        None => bail!("--segment {}: allowed values are flow, pressure, phase (with --columns phase=NAME)", a.segment),
     };
     // an earlier run's results must not survive a run that fails
     for stale in ["breaths.csv", "summary.json"] {
@@ -150,6 +151,9 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
         };
         gaps.push(s.t);
         peak_flow = peak_flow.max(s.flow);
+        if let Some(inspiration) = reader.phase() {
+            rec.declare_phase(inspiration);
+        }
         if let Err(e) = rec.push(&s) {
             rec.abort();
             bail!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1);

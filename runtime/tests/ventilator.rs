@@ -177,5 +177,71 @@ fn phase_segmentation_needs_the_ventilator() {
     std::fs::write(&trace, "t [s],p_aw [hPa],flow [L/s]\n0,5,0\n0.001,5,0\n").unwrap();
     let out = testlung().args(["analyze", "--segment", "phase", "--trace"]).arg(&trace).arg("--out").arg(dir.path().join("a")).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("--segment phase") && err.contains("allowed values are flow, pressure"), "{err}");
+    assert!(!out.status.success() && err.contains("--segment phase") && err.contains("--columns phase=NAME"), "{err}");
+}
+
+/// A recording with the ventilator's phase as a column (1 inspiration, 0
+/// expiration) — here simulate's VC-AC trace with the phase rebuilt from its
+/// ventilator_events.csv: `analyze --segment phase --columns phase=…` finds
+/// the breaths the in-process run found with the ventilator's declared phase,
+/// cell for cell.
+#[test]
+fn analyze_segments_on_a_recorded_phase_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    let out = testlung()
+        .args(["simulate", "--ventilator", "vcv", "--patient", "normal_adult", "--set", "rig.size=adult", "--duration", "12", "--out"])
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // the phase at each tick: inspiration from a breath start's tick up to a cycle-off's
+    let events: Vec<(f64, bool)> = std::fs::read_to_string(sim.join("ventilator_events.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let t: f64 = f[0].parse().unwrap();
+            if f[2].ends_with("_start") {
+                Some((t, true))
+            } else {
+                (f[2] == "cycle_off").then_some((t, false))
+            }
+        })
+        .collect();
+    let text = std::fs::read_to_string(sim.join("trace.csv")).unwrap();
+    let mut lines = text.lines();
+    let mut with_phase = format!("{},vent_phase [1]\n", lines.next().unwrap());
+    for l in lines {
+        let t: f64 = l.split(',').next().unwrap().parse().unwrap();
+        let insp = events.iter().rev().find(|(te, _)| *te <= t + 1e-9).is_some_and(|e| e.1);
+        with_phase += &format!("{l},{}\n", insp as u8);
+    }
+    let trace = dir.path().join("with_phase.csv");
+    std::fs::write(&trace, with_phase).unwrap();
+    let an = dir.path().join("an");
+    let out = testlung()
+        .args(["analyze", "--segment", "phase", "--columns", "phase=vent_phase", "--threshold", "backup_rate=15", "--trace"])
+        .arg(&trace)
+        .arg("--out")
+        .arg(&an)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let ours = std::fs::read_to_string(an.join("breaths.csv")).unwrap();
+    let theirs = std::fs::read_to_string(sim.join("breaths.csv")).unwrap();
+    assert!(ours.lines().count() >= 6, "{ours}");
+    // the same breaths; the numbers to the decimals trace.csv keeps (the
+    // in-process run analyzed the unrounded samples)
+    assert_eq!(ours.lines().count(), theirs.lines().count(), "{ours}\n{theirs}");
+    assert_eq!(ours.lines().next(), theirs.lines().next());
+    for (a, b) in ours.lines().zip(theirs.lines()).skip(1) {
+        for (x, y) in a.split(',').zip(b.split(',')) {
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(x), Ok(y)) => assert!((x - y).abs() <= 1e-9 * y.abs().max(1e-3), "{x} vs {y}\n{a}\n{b}"),
+                _ => assert_eq!(x, y, "{a}\n{b}"),
+            }
+        }
+    }
 }

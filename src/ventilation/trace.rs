@@ -6,7 +6,9 @@
 //!
 //! Column roles and their default header names: `t` ← `t` or `time`,
 //! `p_aw` ← `p_aw`, `flow` ← `flow`, optional `volume` ← `volume`, `p_mus` ←
-//! `p_mus`, `p_alv` ← `p_alv` or `p_alv_1`. A header cell's name is its text before ` [`.
+//! `p_mus`, `p_alv` ← `p_alv` or `p_alv_1`, and `phase` (the ventilator's own
+//! phase: 1 inspiration, 0 expiration; only by `--columns phase=NAME`).
+//! A header cell's name is its text before ` [`.
 //! Units: an explicit option (flow/pressure) wins, else the header's
 //! `[unit]`, else L/s, hPa, L; time in s (or ms: `[ms]`, `--time-unit ms`).
 //! Unit symbols are matched without regard to case, spaces or `₂`, with
@@ -21,13 +23,16 @@ use super::analyzer::VentSample;
 use super::edge::{self, FLOW_UNITS, PRESSURE_UNITS, VOLUME_UNITS};
 
 /// The roles a column can play, in the order of [`ColumnMap::names`].
-pub const ROLES: [&str; 6] = ["t", "p_aw", "flow", "volume", "p_mus", "p_alv"];
+pub const ROLES: [&str; 7] = ["t", "p_aw", "flow", "volume", "p_mus", "p_alv", "phase"];
+
+/// The index of the `phase` role in [`ROLES`].
+pub const PHASE: usize = 6;
 
 /// Which header name plays which role (`None`: the default names).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ColumnMap {
     /// Per role in [`ROLES`] order: the header name given by the user.
-    pub names: [Option<String>; 6],
+    pub names: [Option<String>; 7],
 }
 
 impl ColumnMap {
@@ -98,12 +103,14 @@ pub struct TraceReader<R: Read> {
     /// 1-based number of the line in `line`.
     line_no: u64,
     /// Column index and SI factor per role (None: absent).
-    cols: [Option<(usize, f64)>; 6],
+    cols: [Option<(usize, f64)>; 7],
     /// Per column index up to the last mapped one: the role it plays.
     role_of: Vec<Option<usize>>,
-    names: [String; 6],
+    names: [String; 7],
     t_prev: f64,
     rows: u64,
+    /// The `phase` column of the last row: inspiration (> 0.5) or not.
+    phase: Option<bool>,
 }
 
 fn split_header(cell: &str) -> (&str, Option<&str>) {
@@ -168,8 +175,8 @@ impl<R: Read> TraceReader<R> {
             head.iter().map(|c| split_header(c)).map(|(n, u)| (n.to_string(), u.map(str::to_string))).collect();
         let available = cells.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ");
         let find = |name: &str| cells.iter().position(|(n, _)| n == name);
-        let mut cols = [None; 6];
-        let mut names: [String; 6] = Default::default();
+        let mut cols = [None; 7];
+        let mut names: [String; 7] = Default::default();
         for (i, role) in ROLES.iter().enumerate() {
             let required = i < 3;
             let idx = match &opts.columns.names[i] {
@@ -184,6 +191,8 @@ impl<R: Read> TraceReader<R> {
                     let defaults: &[&str] = match i {
                         0 => &["t", "time"],
                         5 => &["p_alv", "p_alv_1"],
+                        // a phase column is named, never guessed
+                        PHASE => &[],
                         _ => std::slice::from_ref(role),
                     };
                     let hit = defaults.iter().find_map(|d| find(d));
@@ -202,6 +211,12 @@ impl<R: Read> TraceReader<R> {
                 return Err(TraceError::SharedColumn { column: cells[idx].0.clone(), first: ROLES[other], second: role });
             }
             let (name, header_unit) = &cells[idx];
+            if i == PHASE {
+                // a code (1 inspiration, 0 expiration): no unit
+                cols[i] = Some((idx, 1.0));
+                names[i] = name.clone();
+                continue;
+            }
             let (list, explicit, default): (&[Unit], Option<Unit>, Unit) = match i {
                 0 => (&edge::TIME_UNITS, opts.time_unit, units::SECOND),
                 2 => (&FLOW_UNITS, opts.flow_unit, units::L_PER_S),
@@ -227,12 +242,18 @@ impl<R: Read> TraceReader<R> {
                 role_of[*idx] = Some(role);
             }
         }
-        Ok(Self { rdr, line, line_no: 1, cols, role_of, names, t_prev: f64::NEG_INFINITY, rows: 0 })
+        Ok(Self { rdr, line, line_no: 1, cols, role_of, names, t_prev: f64::NEG_INFINITY, rows: 0, phase: None })
     }
 
     /// Whether a role's column is present (by [`ROLES`] index).
     pub fn has(&self, role: usize) -> bool {
         self.cols[role].is_some()
+    }
+
+    /// The ventilator's phase at the row [`Self::next`] returned last (the
+    /// `phase` column: a value > 0.5 is inspiration), None without the column.
+    pub fn phase(&self) -> Option<bool> {
+        self.phase
     }
 
     /// Data rows read so far.
@@ -258,7 +279,7 @@ impl<R: Read> TraceReader<R> {
             }
         }
         let line_no = self.line_no;
-        let mut v = [0.0f64; 6];
+        let mut v = [0.0f64; 7];
         let mut seen = 0usize;
         let mut bad: Option<(usize, Vec<u8>)> = None;
         let row = chomp(&self.line);
@@ -293,7 +314,7 @@ impl<R: Read> TraceReader<R> {
         if bad.is_none() && seen < cols.iter().flatten().count() {
             // a short row: the first mapped column it lacks
             let present = row.split(|&b| b == b',').count();
-            let role = (0..6).find(|&r| cols[r].is_some_and(|c| c.0 >= present)).unwrap_or(0);
+            let role = (0..ROLES.len()).find(|&r| cols[r].is_some_and(|c| c.0 >= present)).unwrap_or(0);
             bad = Some((role, Vec::new()));
         }
         if let Some((role, cell)) = bad {
@@ -309,6 +330,7 @@ impl<R: Read> TraceReader<R> {
         }
         self.t_prev = v[0];
         self.rows += 1;
+        self.phase = self.cols[PHASE].map(|_| v[PHASE] > 0.5);
         let opt = |i: usize| self.cols[i].map(|_| v[i]);
         Ok(Some(VentSample { t: v[0], p_aw: v[1], flow: v[2], volume: opt(3), p_mus: opt(4), p_alv: opt(5) }))
     }
