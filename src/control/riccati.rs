@@ -440,6 +440,16 @@ mod tests {
         // Singular operator: eigenvalues ±1.
         let a = m(2, 2, &[1.0, 0.0, 0.0, -1.0]);
         assert!(matches!(lyap(&a, &DMatrix::identity(2, 2)), Err(RiccatiError::SingularLyapunov)));
+        // Numerically singular at every scale: the smallest λᵢ + λⱼ (2λ₂ =
+        // −1e-14·s) is below 1e-13 of the largest |λ| (s), for s from 1e-3 to
+        // 1e3 — the test is relative, so scaling A does not change the verdict;
+        // a little further from singular (−1e-12·s) it solves at every scale.
+        for s in [1e-3, 1.0, 1e3] {
+            let near = m(2, 2, &[-s, 0.0, 0.0, -0.5e-14 * s]);
+            assert!(matches!(lyap(&near, &DMatrix::identity(2, 2)), Err(RiccatiError::SingularLyapunov)), "s = {s}");
+            let fine = m(2, 2, &[-s, 0.0, 0.0, -0.5e-12 * s]);
+            assert!(lyap(&fine, &DMatrix::identity(2, 2)).is_ok(), "s = {s}");
+        }
     }
 
     /// The sign function of ill-conditioned similarities H = T D T⁻¹
