@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{78ada31a-6275-ebaf-f845-9e80de9ac6ac}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="TestLung" guid="{42185653-66aa-bf74-dac2-477567548319}" description="Mechatronic test lung with spontaneous breathing (bellow + voice coil actuator, H-infinity loop-shaping flow control) after Lohse et al., Robust Flow Control in a Mechatronic Test Lung with Spontaneous Breathing; equation numbers in the variable descriptions are that paper&apos;s: airway pressure in, test-lung flow out" author="testlung contributors" version="0.1.0" license="MIT OR Apache-2.0" generationTool="testlung-fmu 0.1.0 (fmu/src/fmi2/description.rs)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="TestLung" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="hPa">
@@ -208,7 +208,7 @@
     <ScalarVariable name="breath_triggered" valueReference="36" description="Last final breath: an effort was in progress at its start (patient-triggered)" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <ScalarVariable name="patient" valueReference="90" description="Patient preset (docs/patients.md); setting it rewrites every lung.* and effort.* key, later keys override" causality="parameter" variability="fixed">
+    <ScalarVariable name="patient" valueReference="90" description="Patient preset (docs/patients.md); setting it rewrites every lung.* and effort.* key and the breath analysis&apos; monitor.breath_flow_on/_off (sized for its flow), later keys override" causality="parameter" variability="fixed">
       <String start="paper"/>
     </ScalarVariable>
     <ScalarVariable name="scenario" valueReference="91" description="Scenario file (TOML timeline of parameter changes, docs/patients.md §9); absolute, or relative to the FMU resources / the config file" causality="parameter" variability="fixed">

@@ -367,8 +367,9 @@ pub fn preset_overrides(p: &Params, table: &toml::Table, given: &[String]) -> Ve
         .collect()
 }
 
-/// Whether a preset writes the key (the patient's groups).
-fn preset_sets(name: &str) -> bool {
+/// Whether a preset writes the key (the patient's groups, and the breath
+/// analysis' flow thresholds it sizes for the patient).
+pub fn preset_sets(name: &str) -> bool {
     name.starts_with("lung.") || name.starts_with("effort.") || name.starts_with("monitor.breath_flow_")
 }
 

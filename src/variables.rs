@@ -424,7 +424,7 @@ pub static VARIABLES: &[Variable] = &[
     Variable {
         name: "patient", vr: 90, causality: Causality::Parameter, variability: Variability::Fixed,
         unit: None, min: 0.0, max: 0.0,
-        description: "Patient preset (docs/patients.md); setting it rewrites every lung.* and effort.* key, later keys override",
+        description: "Patient preset (docs/patients.md); setting it rewrites every lung.* and effort.* key and the breath analysis' monitor.breath_flow_on/_off (sized for its flow), later keys override",
         scope: Scope::All,
         access: Access::String {
             get: |p| p.patient.preset.clone(),

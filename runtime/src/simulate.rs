@@ -130,7 +130,7 @@ pub fn refuse_unused(p: &Params, base: &Params, given: &Given) -> Result<()> {
         if let Some(g) = given.last(cause) {
             return format!("from {}", g.from);
         }
-        if let (Some(g), true) = (preset, cause.starts_with("lung.") || cause.starts_with("effort.")) {
+        if let (Some(g), true) = (preset, config::preset_sets(cause)) {
             return match g.command_line {
                 true => format!("from {}", g.from),
                 false => format!("from patient = {:?} in {}", p.patient.preset, g.from),
@@ -215,23 +215,23 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
         let before = p.clone();
         let key = config::set_override(p, s).map_err(|e| anyhow::anyhow!("--set {s}: {e}"))?;
         if key == "patient" {
-            // the preset rewrote every lung.* and effort.* key: a value given before it is gone
+            // the preset rewrote every key it sets: a value given before it is gone
             let text = key_text;
             let lost: Vec<String> = given
                 .0
                 .iter()
-                .filter(|g| g.key.starts_with("lung.") || g.key.starts_with("effort."))
+                .filter(|g| config::preset_sets(&g.key))
                 .filter(|g| g.command_line || text(&g.key, &before) != text(&g.key, &base))
                 .map(|g| format!("{} ({})", g.key, g.from))
                 .collect();
             if !lost.is_empty() {
                 bail!(
-                    "--set {s}: the preset rewrites every lung.* and effort.* key, so {} given before it would have no effect; \
+                    "--set {s}: the preset rewrites every lung.* and effort.* key and monitor.breath_flow_on/_off, so {} given before it would have no effect; \
                      give the preset first (--patient NAME, or --set patient=NAME before the keys that change it)",
                     lost.join(", ")
                 );
             }
-            given.0.retain(|g| !(g.key.starts_with("lung.") || g.key.starts_with("effort.")));
+            given.0.retain(|g| !config::preset_sets(&g.key));
         }
         given.0.push(GivenKey { key: key.to_string(), from: format!("--set {}", s.trim()), command_line: true });
     }

@@ -112,7 +112,13 @@ fn keys_without_effect_are_named_with_their_cause() {
     // a preset set after a key rewrites it: the key would be lost
     let (code, _, err) = run(&["simulate", "--duration", "0.3", "--set", "lung.compliance=0.02", "--set", "patient=copd"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--set patient=copd: the preset rewrites every lung.* and effort.* key, so lung.compliance (--set lung.compliance=0.02) given before it would have no effect"), "{err}");
+    assert!(err.contains("--set patient=copd: the preset rewrites every lung.* and effort.* key and monitor.breath_flow_on/_off, so lung.compliance (--set lung.compliance=0.02) given before it would have no effect"), "{err}");
+    // and the breath analysis' flow thresholds it sizes for the patient
+    let (code, _, err) = run(&["simulate", "--duration", "0.3", "--set", "monitor.breath_flow_on=0.01", "--set", "patient=preterm"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("monitor.breath_flow_on (--set monitor.breath_flow_on=0.01) given before it would have no effect"), "{err}");
+    let (_, _, err) = run(&["simulate", "--duration", "0.3", "--set", "patient=preterm", "--set", "monitor.breath_flow_on=0.01"]);
+    assert!(!err.contains("no effect"), "a key after the preset overrides it: {err}");
     // a replayed reference runs no lung model: a preset is refused too
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("r.csv");
