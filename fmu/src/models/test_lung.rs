@@ -336,7 +336,7 @@ impl TestLung {
         let origin = |cause: &str| -> String {
             if set(cause) {
                 "set by the master".into()
-            } else if set("patient") && (cause.starts_with("lung.") || cause.starts_with("effort.")) {
+            } else if set("patient") && testlung::config::preset_sets(cause) {
                 format!("from patient = \"{}\"", self.params.patient.preset)
             } else {
                 "the start value".into()
