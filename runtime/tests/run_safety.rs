@@ -102,7 +102,9 @@ fn every_terminating_signal_is_a_safe_stop() {
 #[test]
 fn sigkill_leaves_a_partial_log_of_complete_rows() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut child, _log) = start_run(dir.path(), 2000);
+    // about SIGKILL: a late wake-up on a loaded machine (a deadline stop
+    // within the 2 s, which renames the log) must not pre-empt it
+    let (mut child, _log) = start_run_with(dir.path(), 2000, "deadline_late = 2000\n");
     unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
     let _ = child.wait();
     let p = partials(dir.path());
