@@ -273,6 +273,23 @@ fn normalise(h: &str) -> String {
 mod tests {
     use super::*;
 
+    /// A recording that starts at 10 s (1 kHz, 10.000 … 19.999 s) covers up
+    /// to 20 s: the mean interval is (last − first)/(n − 1) = 1 ms, so a
+    /// window may end at 20 s (+ half a sample) and not beyond; the same at
+    /// its start. (Catches a sample interval computed from last + first,
+    /// which equals it only for data starting at 0.)
+    #[test]
+    fn a_recording_that_does_not_start_at_zero_covers_its_own_span() {
+        let n = 10_000;
+        let t: Vec<f64> = (0..n).map(|i| 10.0 + i as f64 * 1e-3).collect();
+        let r = Recording { t, p_bel: vec![500.0; n], h: vec![0.02; n], u: None };
+        assert_eq!(r.window_indices(&Window::new(15.0, 20.0)).unwrap().1, n);
+        assert!(r.window_indices(&Window::new(15.0, 20.0004)).is_ok());
+        assert!(r.window_indices(&Window::new(15.0, 20.002)).is_err());
+        assert!(r.window_indices(&Window::new(9.9996, 12.0)).is_ok());
+        assert!(r.window_indices(&Window::new(9.998, 12.0)).is_err());
+    }
+
     /// `read_csv_path` reads the file's samples (as `read_csv` reads the
     /// same text), in SI; a missing file is an I/O error naming it.
     #[test]
