@@ -312,3 +312,21 @@ fn a_library_patient_is_learned_only_when_its_breaths_repeat() {
     let (_, _, f) = run(&["effort.cv_rate=10"], ControllerKind::Hinf2dof);
     assert_eq!(e, f, "and the run is hinf-2dof's");
 }
+
+/// A patient retune that changes nothing (a master restating its start
+/// values, a scenario event at the current value) keeps what was learned; a
+/// real change (the compliance) forgets it.
+#[test]
+fn a_retune_to_the_same_patient_keeps_the_learning() {
+    let mut p = params(ControllerKind::Hinf2dofLearn);
+    let mut cl = ClosedLoop::from_params(&p).unwrap();
+    let mut clean = clean_lung(&p);
+    per_breath_true_rmse(&mut cl, 3, &|_| p.sim.p_aw, &mut clean);
+    let learned = |cl: &ClosedLoop| cl.control().learning().map(|l| (l.forgotten, l.learned_duty().iter().any(|x| *x != 0.0))).unwrap();
+    assert_eq!(learned(&cl), (0, true));
+    cl.retune_patient(&p).unwrap();
+    assert_eq!(learned(&cl), (0, true), "the same patient: nothing forgotten");
+    p.lung.compliance *= 1.2;
+    cl.retune_patient(&p).unwrap();
+    assert_eq!(learned(&cl), (1, false), "a compliance change forgets");
+}
