@@ -122,12 +122,6 @@ impl Recorder {
     }
 }
 
-/// The thresholds of a run, as the on-line analysis uses them
-/// ([`testlung::params::MonitorParams::thresholds`]).
-pub fn run_thresholds(p: &testlung::params::Params) -> Thresholds {
-    p.monitor.thresholds()
-}
-
 /// Whether a run's samples carry a patient (p_mus, p_alv): not for a replay.
 pub fn has_patient(p: &testlung::params::Params) -> bool {
     p.reference.source != FlowSource::Replay
@@ -137,7 +131,7 @@ pub fn has_patient(p: &testlung::params::Params) -> bool {
 /// samples, one at a time: what `testlung analyze` writes for its trace.csv.
 pub fn write_run<'a>(out: &Path, params: &testlung::params::Params, samples: impl IntoIterator<Item = &'a Sample>) -> Result<Recorded> {
     let patient = has_patient(params);
-    let mut rec = Recorder::new(out, run_thresholds(params), WINDOW_SECONDS)?;
+    let mut rec = Recorder::new(out, params.monitor.thresholds(), WINDOW_SECONDS)?;
     for s in samples {
         if let Err(e) = rec.push(&s.analysed(patient)) {
             rec.abort();
@@ -156,7 +150,7 @@ pub fn write_result(out: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
 /// [`write_run`] wrote to summary.json, as the core's type).
 pub fn summary_of(r: &RunResult) -> Result<Summary> {
     let patient = has_patient(&r.params);
-    let mut an = Analyzer::new(run_thresholds(&r.params))?;
+    let mut an = Analyzer::new(r.params.monitor.thresholds())?;
     for s in &r.trace {
         an.push(&s.analysed(patient), &mut |_| {}).map_err(|e| anyhow!("breath analysis of the run: {e}"))?;
     }

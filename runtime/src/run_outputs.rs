@@ -69,7 +69,7 @@ impl RunOutputs {
             trace,
             breaths: ScratchBreaths::create(&out.join("metrics.json"))?,
             plots: RunPlots::new(params, t0, n, params.sim.ts),
-            recorder: Recorder::new(out, breaths::run_thresholds(params), breaths::WINDOW_SECONDS)?,
+            recorder: Recorder::new(out, params.monitor.thresholds(), breaths::WINDOW_SECONDS)?,
             patient: breaths::has_patient(params),
             breaths_stopped: None,
         })

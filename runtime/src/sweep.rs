@@ -263,7 +263,7 @@ pub fn execute(plan: &Plan, trace: Option<&Path>) -> Result<RunSummary> {
         Plan::Ventilated(p, v) => {
             // as `simulate --ventilator` analyses its trace.csv: with the test lung's volume column
             // and the thresholds of the run's monitor keys (set from the ventilator by couple::settings)
-            let th = crate::breaths::run_thresholds(p);
+            let th = p.monitor.thresholds();
             let mut an = Analyzer::new(th).map_err(|e| anyhow!("breath analysis: {e}"))?;
             let mut failed: Option<String> = None;
             let r = testlung::ventilator::stream_coupled(p, *v, &mut |s, _| {
