@@ -202,8 +202,16 @@ pub fn sign_function(h: &DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
         }
         last_change = change;
     }
-    // Quadratic convergence stalls at rounding level for badly conditioned
-    // problems; accept if Z² ≈ I (refinement follows anyway).
+    accept_unconverged(z)
+}
+
+/// The last iterate of a sign iteration that used up its steps: accepted if
+/// it is a sign matrix to 1e-6 (`‖Z² − I‖_F / √n < 1e-6`; quadratic
+/// convergence stalls at rounding level for badly conditioned problems, and
+/// the Riccati refinement follows anyway), refused naming the residual
+/// otherwise.
+fn accept_unconverged(z: DMatrix<f64>) -> Result<DMatrix<f64>, RiccatiError> {
+    let n = z.nrows();
     let e = (&z * &z - DMatrix::<f64>::identity(n, n)).norm() / (n as f64).sqrt();
     if e < 1e-6 {
         Ok(z)
@@ -487,6 +495,27 @@ mod tests {
             }
         }
         assert!(ok >= 40 && refused >= 1, "{ok} solved, {refused} refused");
+    }
+
+    /// An iterate that used up its steps is kept only if it squares to I:
+    /// a sign matrix T·diag(±1)·T⁻¹ (cond T = 1e3, Z² = I to ≈1e-13) is
+    /// accepted as it is; a matrix with eigenvalues ±1.01 (Z² − I = 0.0201·I,
+    /// far above 1e-6) and one with a single eigenvalue 1 + 2e-6 are refused,
+    /// naming the residual.
+    #[test]
+    fn an_unconverged_iterate_is_kept_only_if_it_squares_to_the_identity() {
+        let t = m(3, 3, &[1.0, 2.0, 0.0, 0.0, 1.0, 3.0, 1e-3, 0.0, 1.0]);
+        let ti = t.clone().try_inverse().unwrap();
+        let sign = &t * DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[1.0, -1.0, 1.0])) * &ti;
+        let sq = (&sign * &sign - DMatrix::<f64>::identity(3, 3)).norm();
+        assert!(sq < 1e-9, "test matrix: ‖Z² − I‖ = {sq:e}");
+        let kept = accept_unconverged(sign.clone()).expect("a sign matrix is accepted");
+        assert_eq!(kept, sign);
+        for d in [[1.01, -1.01, 1.01], [1.0, -1.0, 1.0 + 2e-6]] {
+            let z = &t * DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&d)) * &ti;
+            let e = accept_unconverged(z).unwrap_err().to_string();
+            assert!(e.contains("did not converge (‖Z²−I‖"), "{d:?}: {e}");
+        }
     }
 
 
