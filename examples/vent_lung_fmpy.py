@@ -6,11 +6,15 @@ output ``p_aw`` (hPa) can take the place of ``Ventilator.fmu``. The master
 runs, at each communication point t_k: read TestLung.flow, set
 Ventilator.flow, read Ventilator.p_aw, set TestLung.p_aw, record, step both
 (the order of ``testlung simulate --ventilator``; with a 1 ms step the two
-runs agree bit for bit). The trace goes to ``OUT/fmpy_trace.csv`` (time s,
-p_aw hPa, flow L/s, volume L, p_mus hPa), and ``testlung analyze
---segment pressure`` on it writes ``OUT/breaths.csv`` and ``OUT/summary.json``;
-the table printed here is read from those files, i.e. it is the product's
-analysis, not a separate one.
+runs agree bit for bit). A ventilator with an Integer output ``phase`` (1
+inspiration, 0 expiration; Ventilator.fmu has it) is also connected to
+TestLung.ventilator_phase, which the FMU's on-line analysis segments on with
+``monitor.breath_segment = "phase"``. The trace goes to
+``OUT/fmpy_trace.csv`` (time s, p_aw hPa, flow L/s, volume L, p_mus hPa, and
+phase when connected), and ``testlung analyze`` on it (``--segment phase``
+on that column, else ``--segment pressure``) writes ``OUT/breaths.csv`` and
+``OUT/summary.json``; the table printed here is read from those files, i.e.
+it is the product's analysis, not a separate one.
 
     python3 examples/vent_lung_fmpy.py --stop 30 --step 0.001 \\
         --vent-set mode=psv --vent-set p_support=15 --out out/vent_lung
@@ -64,6 +68,13 @@ class Fmu:
     def get(self, *names):
         return self.fmu.getReal([self.vr(n) for n in names])
 
+    def get_int(self, name):
+        return self.fmu.getInteger([self.vr(name)])[0]
+
+    def has(self, name, causality, ty):
+        v = self.var.get(name)
+        return v is not None and v.causality == causality and v.type == ty
+
     def init(self, params):
         self.fmu.setupExperiment(startTime=0.0)
         self.fmu.enterInitializationMode()
@@ -90,13 +101,16 @@ def assignments(items):
     return out
 
 
-def couple(ventilator, lung, stop, step, vent_params=None, lung_params=None):
-    """Run the pair; returns the rows (t, p_aw, flow, volume, p_mus)."""
+def couple(ventilator, lung, stop, step, vent_params=None, lung_params=None, outputs=()):
+    """Run the pair; returns the rows (t, p_aw, flow, volume, p_mus, phase),
+    phase the ventilator's (1 inspiration, 0 expiration) when it has that
+    output, else None; then the lung's Real `outputs` named, in order."""
     vent = Fmu(ventilator, "ventilator")
     tl = Fmu(lung, "lung")
     try:
         vent.init(vent_params or {})
         tl.init(lung_params or {})
+        phase = vent.has("phase", "output", "Integer") and tl.has("ventilator_phase", "input", "Integer")
         n = int(round(stop / step))
         rows = []
         for k in range(n):
@@ -105,8 +119,12 @@ def couple(ventilator, lung, stop, step, vent_params=None, lung_params=None):
             vent.set("flow", q)
             (p,) = vent.get("p_aw")
             tl.set("p_aw", p)
-            _, vol, p_mus = tl.get("flow", "volume", "p_mus")
-            rows.append((t, p, q, vol, p_mus))
+            ph = None
+            if phase:
+                ph = vent.get_int("phase")
+                tl.fmu.setInteger([tl.vr("ventilator_phase")], [ph])
+            _, vol, p_mus, *more = tl.get("flow", "volume", "p_mus", *outputs)
+            rows.append((t, p, q, vol, p_mus, ph, *more))
             vent.step(t, step)
             tl.step(t, step)
         return rows
@@ -118,9 +136,10 @@ def couple(ventilator, lung, stop, step, vent_params=None, lung_params=None):
 def write_trace(rows, path):
     with open(path, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["time", "p_aw", "flow", "volume", "p_mus"])
+        phase = bool(rows) and rows[0][5] is not None
+        w.writerow(["time", "p_aw", "flow", "volume", "p_mus"] + (["phase"] if phase else []))
         for r in rows:
-            w.writerow([repr(x) for x in r])
+            w.writerow([repr(x) for x in r[:5]] + ([str(r[5])] if phase else []))
 
 
 def testlung_bin():
@@ -173,7 +192,8 @@ def main():
     rows = couple(a.ventilator, a.lung, a.stop, a.step, assignments(a.vent_set), assignments(a.lung_set))
     trace = out / "fmpy_trace.csv"
     write_trace(rows, trace)
-    r = subprocess.run([testlung_bin(), "analyze", "--trace", str(trace), "--segment", "pressure", "--out", str(out)],
+    seg = ["--segment", "phase", "--columns", "phase=phase"] if rows and rows[0][5] is not None else ["--segment", "pressure"]
+    r = subprocess.run([testlung_bin(), "analyze", "--trace", str(trace), *seg, "--out", str(out)],
                        capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit(r.stderr)

@@ -2,9 +2,11 @@
 """Pack examples/vent_lung.ssp: an SSP 1.0 system of Ventilator.fmu and TestLung.fmu.
 
 SystemStructure.ssd (written here) declares the two components with their
-ports in the FMUs' units and the two connections Ventilator.p_aw →
-TestLung.p_aw (hPa) and TestLung.flow → Ventilator.flow (L/s); the FMUs are
-copied into resources/. Standard library only.
+ports in the FMUs' units and the three connections Ventilator.p_aw →
+TestLung.p_aw (hPa), TestLung.flow → Ventilator.flow (L/s) and
+Ventilator.phase → TestLung.ventilator_phase (Integer, 1 inspiration, for
+the lung's on-line analysis with monitor.breath_segment = "phase"); the FMUs
+are copied into resources/. Standard library only.
 
     python3 scripts/make_ssp.py [--fmu-dir target/fmu] [--out examples/vent_lung.ssp]
 """
@@ -25,11 +27,13 @@ SSD = """<?xml version="1.0" encoding="UTF-8"?>
         <ssd:Connectors>
           <ssd:Connector name="flow" kind="input"><ssc:Real unit="L/s"/></ssd:Connector>
           <ssd:Connector name="p_aw" kind="output"><ssc:Real unit="hPa"/></ssd:Connector>
+          <ssd:Connector name="phase" kind="output"><ssc:Integer/></ssd:Connector>
         </ssd:Connectors>
       </ssd:Component>
       <ssd:Component name="TestLung" type="application/x-fmu-sharedlibrary" source="resources/TestLung.fmu">
         <ssd:Connectors>
           <ssd:Connector name="p_aw" kind="input"><ssc:Real unit="hPa"/></ssd:Connector>
+          <ssd:Connector name="ventilator_phase" kind="input"><ssc:Integer/></ssd:Connector>
           <ssd:Connector name="flow" kind="output"><ssc:Real unit="L/s"/></ssd:Connector>
           <ssd:Connector name="volume" kind="output"><ssc:Real unit="L"/></ssd:Connector>
           <ssd:Connector name="p_mus" kind="output"><ssc:Real unit="hPa"/></ssd:Connector>
@@ -39,6 +43,7 @@ SSD = """<?xml version="1.0" encoding="UTF-8"?>
     <ssd:Connections>
       <ssd:Connection startElement="Ventilator" startConnector="p_aw" endElement="TestLung" endConnector="p_aw"/>
       <ssd:Connection startElement="TestLung" startConnector="flow" endElement="Ventilator" endConnector="flow"/>
+      <ssd:Connection startElement="Ventilator" startConnector="phase" endElement="TestLung" endConnector="ventilator_phase"/>
     </ssd:Connections>
   </ssd:System>
   <ssd:Units>

@@ -230,9 +230,9 @@ pub fn set_value(p: &mut Params, full: &str, v: &toml::Value) -> Result<(), KeyE
                 None => Err(want("a string")),
             },
         },
-        Access::Input { .. } | Access::Output { .. } | Access::OutputBool { .. } | Access::OutputInt { .. } => Err(KeyError::NotConfigurable {
+        Access::Input { .. } | Access::InputInt { .. } | Access::Output { .. } | Access::OutputBool { .. } | Access::OutputInt { .. } => Err(KeyError::NotConfigurable {
             key: full.into(),
-            what: if matches!(var.access, Access::Input { .. }) { "input" } else { "output" },
+            what: if matches!(var.access, Access::Input { .. } | Access::InputInt { .. }) { "input" } else { "output" },
         }),
     }
 }

@@ -109,6 +109,9 @@ pub enum Access {
     String { get: fn(&Params) -> String, set: fn(&mut Params, &str) -> Result<(), UnknownName>, choices: Option<fn() -> Vec<&'static str>> },
     /// The FMU input (its start value is read from `Params`).
     Input { get: fn(&Params) -> f64 },
+    /// An Integer FMU input of the model's own state, not of `Params`
+    /// (start value `start`).
+    InputInt { start: i64 },
     /// A Real output read from (and, for reading logs back, written to) the
     /// sample of a step (SI).
     Output { get: fn(&Sample) -> f64, set: fn(&mut Sample, f64) },
@@ -150,7 +153,7 @@ impl Variable {
     pub fn var_type(&self) -> VarType {
         match self.access {
             Access::Real { .. } | Access::Input { .. } | Access::Output { .. } => VarType::Real,
-            Access::Integer { .. } | Access::OutputInt { .. } => VarType::Integer,
+            Access::Integer { .. } | Access::OutputInt { .. } | Access::InputInt { .. } => VarType::Integer,
             Access::Boolean { .. } | Access::OutputBool { .. } => VarType::Boolean,
             Access::String { .. } => VarType::String,
         }
@@ -372,6 +375,12 @@ pub static VARIABLES: &[Variable] = &[
         unit: Some(units::HPA), min: -100.0, max: 200.0,
         description: "Airway pressure at the test-lung entrance (from the ventilator)",
         scope: Scope::All, access: Access::Input { get: |p| p.sim.p_aw },
+    },
+    Variable {
+        name: "ventilator_phase", vr: 41, causality: Causality::Input, variability: Variability::Discrete,
+        unit: None, min: 0.0, max: 1.0,
+        description: "The ventilator's phase over the coming communication step, 1 inspiration, 0 expiration (Ventilator.fmu: `phase`): what the on-line breath analysis segments on with monitor.breath_segment = \"phase\", which needs it set before every fmi2DoStep; no output depends on it at the same instant, and the other rules ignore it",
+        scope: Scope::FmuOnly, access: Access::InputInt { start: 0 },
     },
     // ── outputs ───────────────────────────────────────────────────────────
     output!("flow", 1, units::L_PER_S, "Measured airway flow of the test lung, positive into the lung", meas.flow_m3ps),
@@ -666,6 +675,7 @@ pub fn markdown() -> String {
     );
     for v in VARIABLES {
         let kind = match (v.causality, v.var_type()) {
+            (Causality::Input, VarType::Integer) => "input (Integer)",
             (Causality::Input, _) => "input",
             (Causality::Output, VarType::Boolean) => "output (Boolean)",
             (Causality::Output, VarType::Integer) => "output (Integer)",
@@ -678,12 +688,13 @@ pub fn markdown() -> String {
         let start = match v.access {
             Access::Real { get, .. } | Access::Input { get } => v.unit.map(|u| u.fmt_si(get(&p))).unwrap_or_else(|| fmt_edge(get(&p))),
             Access::Integer { get, .. } => get(&p).to_string(),
+            Access::InputInt { start } => start.to_string(),
             Access::Boolean { get, .. } => get(&p).to_string(),
             Access::String { get, .. } => format!("`{}`", get(&p)),
             _ => String::new(),
         };
         let range = match v.access {
-            Access::Real { .. } | Access::Integer { .. } | Access::Input { .. } => format!("{} … {}", fmt_edge(v.min), fmt_edge(v.max)),
+            Access::Real { .. } | Access::Integer { .. } | Access::Input { .. } | Access::InputInt { .. } => format!("{} … {}", fmt_edge(v.min), fmt_edge(v.max)),
             _ => String::new(),
         };
         let var = match v.variability {

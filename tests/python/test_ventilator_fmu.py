@@ -57,6 +57,15 @@ def test_ports_match_testlung():
                 assert x.unit and x.min is not None and x.max is not None, x.name
 
 
+def _column(path, name):
+    """One numeric column of breaths.csv (header names carry their unit)."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    i = [h.split(" [")[0] for h in rows[0]].index(name)
+    return np.array([float(r[i]) for r in rows[1:]])
+
+
 def _events(rows_p, peep=5.0):
     p = np.array(rows_p)
     return int(np.sum(np.diff((p > peep + 0.5).astype(int)) == 1))
@@ -67,7 +76,7 @@ def test_pair_runs_in_fmpy(step):
     # the paper's controller (pinned; the default hinf-2dof double-triggers more on the default
     # patient, whose breaths exceed the stroke: README, "Two-degree-of-freedom control")
     rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 20.0, step, lung_params={"control.kind": "hinf"})
-    t, p, q, vol, p_mus = (np.array(c) for c in zip(*rows))
+    t, p, q, vol, p_mus = (np.array(c) for c in list(zip(*rows))[:5])
     assert len(t) == int(round(20.0 / step))
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(vol))
     # PSV defaults: PEEP 5, support 15 hPa; 5 efforts in 20 s (15/min) trigger breaths
@@ -100,7 +109,7 @@ def test_in_process_ventilator_agrees_with_the_two_fmu_run(tmp_path):
     assert r.returncode == 2 and "the test lung could not follow its reference" in r.stderr, r.stderr
     assert "(outputs written)" in r.stderr and "end stop" in r.stdout, r.stderr
     tr = read_trace(tmp_path / "trace.csv")
-    t, p, q, vol, p_mus = (np.array(c) for c in zip(*rows))
+    t, p, q, vol, p_mus = (np.array(c) for c in list(zip(*rows))[:5])
     assert len(tr["t"]) == len(t)
     np.testing.assert_allclose(np.array(tr["t"]), t, rtol=0, atol=1e-9)
     for name, a, tol in (("p_aw", p, 0.0), ("p_mus", p_mus, 0.0), ("flow", q, 1e-12), ("volume", vol, 1e-12)):
@@ -109,6 +118,54 @@ def test_in_process_ventilator_agrees_with_the_two_fmu_run(tmp_path):
         assert bad.size == 0, f"{name} first differs at t = {t[bad[0]]}: fmpy {a[bad[0]]!r}, in-process {b[bad[0]]!r}"
     assert _events(p) >= 10
     assert "double triggers" in r.stdout
+
+
+VCV_LUNG = {"rig.size": "adult", "patient": "normal_adult", "monitor.breath_segment": "phase",
+            "monitor.backup_rate": 12, "reference.vt_set": 0.15, "reference.p_aw_max": 60}
+
+
+def test_phase_connected_in_fmpy_segments_volume_control_breaths(tmp_path):
+    """Ventilator.phase → TestLung.ventilator_phase in fmpy: the lung FMU's own
+    on-line analysis (breath_vt_insp, read at every communication point) and
+    `testlung analyze --segment phase` on the recorded phase column (the
+    example's analysis) both see VC-AC breaths of the set 150 mL; the pressure
+    rule, on the same trace, cuts some of them short."""
+    rows = vent_lung_fmpy.couple(vent_fmu(), fmu_path(), 30.0, 1e-3, vent_params={"mode": "vcv"},
+                                 lung_params=VCV_LUNG, outputs=("breath_vt_insp",))
+    phase = np.array([r[5] for r in rows])
+    assert set(np.unique(phase)) == {0, 1}
+    vt = np.array([r[6] for r in rows])
+    shown = vt[np.nonzero(np.diff(vt))[0] + 1]
+    assert len(shown) >= 10, shown
+    assert np.all(np.abs(shown - 150.0) < 2.0), shown
+    trace = tmp_path / "fmpy_trace.csv"
+    vent_lung_fmpy.write_trace(rows, trace)
+    for seg, out in ((["--segment", "phase", "--columns", "phase=phase"], tmp_path / "phase"),
+                     (["--segment", "pressure"], tmp_path / "pressure")):
+        r = subprocess.run([str(cli_path()), "analyze", "--trace", str(trace), *seg, "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+    by_phase = _column(tmp_path / "phase" / "breaths.csv", "vt_insp")
+    by_pressure = _column(tmp_path / "pressure" / "breaths.csv", "vt_insp")
+    assert len(by_phase) >= 10
+    assert np.all(np.abs(by_phase - 150.0) < 2.0), by_phase
+    # the CLI's breaths are the FMU's own, in order (the CLI writes mL to 0.1 µL... at the file's decimals)
+    n = min(len(by_phase), len(shown))
+    np.testing.assert_allclose(by_phase[:n], shown[:n], atol=1e-3)
+    assert np.min(by_pressure) < 130.0, by_pressure
+
+
+def test_the_phase_rule_without_the_phase_input_fails_the_first_step():
+    """A master that asks for phase segmentation but never sets the phase gets
+    fmi2Error at the first doStep (not breaths of nothing)."""
+    from fmpy.fmi1 import FMICallException
+    lung = vent_lung_fmpy.Fmu(fmu_path(), "lung")
+    try:
+        lung.init({"monitor.breath_segment": "phase"})
+        with pytest.raises(FMICallException):
+            lung.step(0.0, 1e-3)
+    finally:
+        lung.fmu.freeInstance()
 
 
 def test_ssp_runs_in_simulate_ssp(tmp_path):

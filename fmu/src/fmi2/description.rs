@@ -326,7 +326,9 @@ fn render<M: Model>(guid: &str) -> Res<String> {
     end(&mut w, "ModelVariables")?;
 
     // ModelStructure: indices are 1-based positions in ModelVariables.
-    let inputs: Vec<usize> = vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Input).map(|(i, _)| i + 1).collect();
+    // the inputs the feed-through outputs depend on (a delayed input acts from the next step)
+    let inputs: Vec<usize> =
+        vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Input && !v.delayed).map(|(i, _)| i + 1).collect();
     let params: Vec<usize> =
         vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Parameter).map(|(i, _)| i + 1).collect();
     let join = |xs: &[usize]| xs.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ");

@@ -66,6 +66,10 @@ pub struct Variable<M: 'static> {
     /// For outputs: depends on the inputs at the same instant (direct
     /// feed-through, declared in `ModelStructure`).
     pub feedthrough: bool,
+    /// For inputs: acts from the next step on only, so no output depends on
+    /// it at the same instant (left out of the feed-through outputs'
+    /// dependencies in `ModelStructure`).
+    pub delayed: bool,
     /// The model's own index passed to the accessors (e.g. a position in another table).
     pub key: usize,
     pub access: Access<M>,
@@ -90,6 +94,7 @@ impl<M> Variable<M> {
             min: f64::NEG_INFINITY,
             max: f64::INFINITY,
             feedthrough: false,
+            delayed: false,
             key: 0,
             access,
         }
@@ -156,6 +161,11 @@ impl<M> Variable<M> {
     }
     pub const fn feedthrough(mut self) -> Self {
         self.feedthrough = true;
+        self
+    }
+    /// An input no output depends on at the same instant ([`Variable::delayed`]).
+    pub const fn delayed(mut self) -> Self {
+        self.delayed = true;
         self
     }
     pub const fn key(mut self, key: usize) -> Self {

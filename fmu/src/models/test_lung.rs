@@ -34,6 +34,7 @@ use serde::{Deserialize, Serialize};
 use testlung::closed_loop::{ClosedLoop, Sample};
 use testlung::params::Params;
 use testlung::units;
+use testlung::ventilation::SegmentOn;
 use testlung::variables::{self as core, Scope, VARIABLES};
 
 use crate::fmi2::{
@@ -47,6 +48,10 @@ use crate::fmi2::{
 /// pressures are `p_aw` plus noise.
 pub const DIRECT_FEEDTHROUGH: &[&str] =
     &["flow_ref", "u", "u_demand", "saturated", "p_aw_meas", "p_bel", "lung_flow_1", "lung_flow_2", "tracking_ok"];
+
+/// Inputs no output depends on at the same instant: the ventilator's phase
+/// is declared to the on-line analysis for the next step.
+pub const DELAYED_INPUTS: &[&str] = &["ventilator_phase"];
 
 /// The test lung: staged parameters, the closed loop once built, the input.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -96,6 +101,10 @@ pub struct TestLung {
     volume_seen: u64,
     #[serde(default)]
     volume_missed_error: f64,
+    /// The input `ventilator_phase` (true: inspiration) once the master set
+    /// it; `None` before (what `monitor.breath_segment = "phase"` refuses).
+    #[serde(default)]
+    vent_phase: Option<bool>,
 }
 
 /// A parameter value as set by the master (replayed on a group-key set).
@@ -149,6 +158,19 @@ fn get_input(m: &TestLung, k: usize) -> Result<f64, ModelError> {
 fn set_input(m: &mut TestLung, k: usize, x: f64) -> Result<(), ModelError> {
     m.p_aw = entry(k).to_si(x);
     m.sample.clear();
+    Ok(())
+}
+/// `ventilator_phase` (the layer has checked the range 0 … 1). No output of
+/// the current tick depends on it (it is declared before the next step), so
+/// the cached sample stays.
+fn get_input_int(m: &TestLung, k: usize) -> Result<i32, ModelError> {
+    match entry(k).access {
+        core::Access::InputInt { start } => Ok(m.vent_phase.map_or(start as i32, i32::from)),
+        _ => Err(wrong_kind(k)),
+    }
+}
+fn set_input_int(m: &mut TestLung, _k: usize, x: i32) -> Result<(), ModelError> {
+    m.vent_phase = Some(x == 1);
     Ok(())
 }
 #[inline]
@@ -218,6 +240,7 @@ pub fn variables() -> Vec<Variable<TestLung>> {
             let access = match v.access {
                 core::Access::Real { .. } => Access::Real { get: get_param, set: Some(set_param) },
                 core::Access::Input { .. } => Access::Real { get: get_input, set: Some(set_input) },
+                core::Access::InputInt { .. } => Access::Integer { get: get_input_int, set: Some(set_input_int) },
                 core::Access::Output { .. } => Access::Real { get: get_output, set: None },
                 core::Access::OutputBool { .. } => Access::Boolean { get: get_output_bool, set: None },
                 core::Access::Integer { .. } => Access::Integer { get: get_integer, set: Some(set_integer) },
@@ -235,6 +258,7 @@ pub fn variables() -> Vec<Variable<TestLung>> {
                 min: v.min,
                 max: v.max,
                 feedthrough: DIRECT_FEEDTHROUGH.contains(&v.name),
+                delayed: DELAYED_INPUTS.contains(&v.name),
                 key: k,
                 access,
             }
@@ -365,7 +389,9 @@ impl TestLung {
             return Ok(());
         }
         let p = self.resolved(env);
-        let lp = ClosedLoop::from_params(&p).map_err(|e| ModelError::Failed(e.to_string()))?;
+        // the phase rule segments on the input `ventilator_phase`, declared before every step
+        let lp = if p.monitor.breath_segment == SegmentOn::Phase { ClosedLoop::from_params_declared(&p) } else { ClosedLoop::from_params(&p) }
+            .map_err(|e| ModelError::Failed(e.to_string()))?;
         env.event(format!("closed loop built ({} controller)", p.control.kind.name()));
         self.lp = Some(lp);
         self.breath_shown = 0;
@@ -440,7 +466,9 @@ have none (they are the rig's state), so coupling with a ventilator forms no alg
 <code>breath_pip</code>, <code>breath_peep</code>, <code>breath_t_i</code>, <code>breath_trigger_delay</code>, \
 <code>breath_cycling_delay</code>, <code>breath_asynchrony</code> (bit set: 1 double trigger, 2 auto-trigger, 4 premature \
 cycling, 8 delayed cycling, 16 reverse trigger), <code>breath_asynchrony_index</code> and <code>breath_triggered</code> are the \
-on-line breath analysis of the FMU's own p_aw, flow, volume and p_mus (segmentation <code>monitor.breath_segment</code>): the \
+on-line breath analysis of the FMU's own p_aw, flow, volume and p_mus (segmentation <code>monitor.breath_segment</code>; \
+with <code>\"phase\"</code> on the Integer input <code>ventilator_phase</code>, the coupled ventilator's phase, 1 inspiration, \
+which must then be set before every fmi2DoStep): the \
 values of the last breath made final, updated when the next breath starts (a triggered breath also waits for its effort's \
 p_mus nadir; breaths made final at the same step, e.g. a double-triggering ventilator's, are shown one per communication \
 step, so <code>breath_count</code> rises by one at a time and none is skipped); 0 where not computable. They equal that \
@@ -573,6 +601,7 @@ impl Model for TestLung {
             breath_shown: 0,
             volume_seen: 0,
             volume_missed_error: 0.0,
+            vent_phase: None,
         })
     }
 
@@ -595,6 +624,10 @@ impl Model for TestLung {
         let mut k = lp.step_index();
         let mut finite = true;
         let mut ev = 0u8;
+        if let Some(insp) = self.vent_phase {
+            // held over the communication step; the other rules ignore it
+            lp.declare_ventilator_phase(insp);
+        }
         while k < k_end {
             let s = lp.step(p_now);
             finite &= s.meas.h_m.is_finite() & s.meas.flow_m3ps.is_finite() & s.u.is_finite();
@@ -640,6 +673,14 @@ impl Model for TestLung {
     /// whole batch is discarded, the last consistent set stays, a warning
     /// names every key involved and the step goes on (fmi2Warning).
     fn before_step(&mut self, env: &mut Env) -> Result<bool, ModelError> {
+        if self.vent_phase.is_none() && self.params.monitor.breath_segment == SegmentOn::Phase {
+            return Err(ModelError::Failed(
+                "monitor.breath_segment = \"phase\" segments breaths on the input ventilator_phase, which was never set: \
+connect the ventilator's phase output to it (Ventilator.fmu: phase; 1 inspiration, 0 expiration) and set it before every \
+fmi2DoStep, or choose monitor.breath_segment = \"flow\" or \"pressure\""
+                    .into(),
+            ));
+        }
         if !self.pending {
             return Ok(false);
         }
