@@ -31,8 +31,9 @@ baseline), `--set` adds a key to every configuration but the ideal one (e.g. `--
 `--breaths` also prints the per-breath added delays (ms, in breath order).
 
 `--controller KIND` closes the loop with that controller in every configuration but the first (default `hinf`,
-the paper's; `hinf-2dof` with its default keys, which match the default rig: 1 step preview, 2 N friction
-compensation, docs/control-2dof.md).
+the paper's; `hinf-2dof` with its default keys on the default rig, 1 step preview and 2 N friction
+compensation, and on the `--ideal-rig` configurations the keys `--ideal-rig` matches to the rig, its delay
+and friction after the `--set`s: docs/control-2dof.md).
 """
 
 import argparse

@@ -41,7 +41,10 @@ pub struct CommonArgs {
     /// Override one parameter, e.g. --set rig.friction=0 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Use the ideal rig (no gravity, friction, noise or delay).
+    /// Use the ideal rig (no gravity, friction, noise or delay); the 2-DOF
+    /// controller's preview and friction compensation (control.ff_lead,
+    /// control.friction_comp) follow the rig (rig.delay_steps, rig.friction
+    /// after --set) unless given.
     #[arg(long)]
     pub ideal_rig: bool,
     /// Patient preset (docs/patients.md; `testlung config` lists the keys it
@@ -234,6 +237,27 @@ pub fn apply_common(p: &mut Params, a: &CommonArgs) -> Result<Given> {
             given.0.retain(|g| !config::preset_sets(&g.key));
         }
         given.0.push(GivenKey { key: key.to_string(), from: format!("--set {}", s.trim()), command_line: true });
+    }
+    if a.ideal_rig {
+        // the 2-DOF's knowledge of the rig (the delay it previews, the friction
+        // it compensates) describes the ideal rig, not the default one, unless
+        // given; a `--set rig.…` effect on top of it is known to it as well
+        if !given.has("control.ff_lead") {
+            let max = testlung::variables::by_name("control.ff_lead").map_or(0.0, |v| v.max);
+            if p.rig.delay_steps as f64 > max {
+                bail!(
+                    "--ideal-rig with rig.delay_steps = {}: the 2-DOF preview control.ff_lead follows the rig's delay but allows 0 … {} steps; \
+                     give --set control.ff_lead=N (0 … {}) explicitly",
+                    p.rig.delay_steps,
+                    units::fmt_edge(max),
+                    units::fmt_edge(max)
+                );
+            }
+            p.control.ff_lead = p.rig.delay_steps;
+        }
+        if !given.has("control.friction_comp") {
+            p.control.friction_comp = p.rig.friction;
+        }
     }
     if let Some(k) = &a.controller {
         p.control.kind = ControllerKind::parse(k).map_err(|e| anyhow::anyhow!("--controller: {e}"))?;

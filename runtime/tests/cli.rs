@@ -245,3 +245,40 @@ fn a_failed_identification_run_is_an_error_without_params() {
     assert!(report.join("report.md").exists() && report.join("fit.json").exists());
     assert!(!report.join("params.toml").exists());
 }
+
+/// `--ideal-rig` describes the rig to the 2-DOF controller too: its preview
+/// and friction compensation follow the rig (no delay, no friction), unless
+/// given. Measured on 10 s of the default patient: matched ≈ 0.0025 L/s; the
+/// default rig's keys (1 step, 2 N) given explicitly, on the command line or
+/// in a configuration file, are kept and track ≈ 5× worse on the ideal rig.
+#[test]
+fn the_ideal_rig_matches_the_two_dof_keys_unless_given() {
+    let rmse = |extra: &[&str], config: Option<&str>| -> f64 {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut cmd = testlung();
+        cmd.args(["simulate", "--ideal-rig", "--controller", "hinf-2dof", "--duration", "10", "--out"]).arg(dir.path().join("out"));
+        if let Some(toml) = config {
+            let cfg = dir.path().join("c.toml");
+            std::fs::write(&cfg, toml).expect("write");
+            cmd.arg("--config").arg(&cfg);
+        }
+        let out = cmd.args(extra).output().expect("spawn");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/metrics.json")).unwrap()).unwrap();
+        m["flow_rmse_lps"].as_f64().unwrap()
+    };
+    let matched = rmse(&[], None);
+    assert!(matched < 0.004, "ideal rig, matched keys: {matched} L/s");
+    let given = rmse(&["--set", "control.ff_lead=1", "--set", "control.friction_comp=2"], None);
+    assert!(given > 3.0 * matched, "given keys {given} vs matched {matched} L/s");
+    let from_file = rmse(&[], Some("[control]\nff_lead = 1\nfriction_comp = 2\n"));
+    assert_eq!(from_file, given, "keys from a configuration file are kept as from --set");
+    // a delay the preview cannot follow is refused, naming the key and its range
+    let out = testlung()
+        .args(["simulate", "--ideal-rig", "--set", "rig.delay_steps=500", "--duration", "1", "--out"])
+        .arg(tempfile::tempdir().unwrap().path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("control.ff_lead") && err.contains("0 … 100"), "{err}");
+}
