@@ -66,8 +66,10 @@ pub fn validate_lung(p: &LungParams) -> Result<(), ParamError> {
     Ok(())
 }
 
-/// Check the effort timing: f_mus > 0, T_i > 0, T_e > 0, T_i + T_e ≤ 1/f_mus,
-/// and at least two steps per breath at step `ts`.
+/// Check the effort timing: f_mus > 0, T_i > 0, T_e > 0, T_i + T_e ≤ 1/f_mus
+/// (to 1e-12 relative: `T_i + T_e ≤ (1/f_mus)·(1 + 1e-12)`, so a sum that
+/// equals the period up to the rounding of 1/f passes), and at least two
+/// steps per breath at step `ts`.
 pub fn validate_effort(e: &EffortParams, ts: f64) -> Result<(), ParamError> {
     let err = |name, value: f64, unit, allowed: String| Err(ParamError { name, value, unit, allowed });
     if !(e.amplitude.is_finite() && e.amplitude >= 0.0) {

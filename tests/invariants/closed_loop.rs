@@ -450,3 +450,28 @@ fn a_run_at_rest_starts_at_rest() {
         assert!(worst_h < 2e-5 && worst_q < 1e-6, "{kind:?}: |h − h0| ≤ {worst_h} m, |flow| ≤ {worst_q} m³/s");
     }
 }
+
+/// `Controller::reset` returns the state to its initial value (trait doc):
+/// the H∞ controller, driven for 50 steps (its output then differs from a
+/// fresh one's) and reset, answers an error sequence exactly as a freshly
+/// built controller does. (The PI's reset is checked in invariants/control.rs.)
+#[test]
+fn a_reset_hinf_controller_answers_as_a_fresh_one() {
+    use testlung::control::Controller;
+    let mut p = Params::default();
+    p.control.kind = ControllerKind::Hinf;
+    let AnyController::Hinf(fresh) = testlung::closed_loop::build_controller(&p).unwrap() else { panic!("H∞ expected") };
+    let mut c = fresh.clone();
+    for k in 0..50 {
+        c.update([1e-3 * (k as f64 * 0.3).sin(), 0.02 * (k as f64 * 0.1).cos()]);
+    }
+    assert_ne!(c.output([0.0, 0.0]), fresh.output([0.0, 0.0]), "the driven state reaches the output");
+    c.reset();
+    let mut f = fresh.clone();
+    for k in 0..100 {
+        let e = [1e-3 * (k as f64 * 0.7).cos(), 0.01 * (k as f64 * 0.2).sin()];
+        assert_eq!(c.output(e), f.output(e), "step {k}");
+        c.update(e);
+        f.update(e);
+    }
+}

@@ -266,6 +266,17 @@ fn lung_and_effort_validation_bounds() {
     assert!(validate_effort(&e, ts).is_ok());
     let long = EffortParams { t_exp: 2.5 + 1e-9, ..e };
     assert!(validate_effort(&long, ts).unwrap_err().to_string().contains("T_i + T_e"));
+    // the rounding tolerance of the doc, T_i + T_e ≤ (1/f)(1 + 1e-12): a sum
+    // exactly at it passes, the next double above it does not (1 + (edge − 1)
+    // is exact here: edge ≈ 4 is a multiple of ulp(3))
+    let edge = 4.0 * (1.0 + 1e-12);
+    let at = EffortParams { t_insp: 1.0, t_exp: edge - 1.0, ..e };
+    assert_eq!(at.t_insp + at.t_exp, edge);
+    assert!(validate_effort(&at, ts).is_ok());
+    let next = f64::from_bits(edge.to_bits() + 1);
+    let above = EffortParams { t_exp: next - 1.0, ..at };
+    assert_eq!(above.t_insp + above.t_exp, next);
+    assert!(validate_effort(&above, ts).unwrap_err().to_string().contains("T_i + T_e"));
     // p̂ = 0 is a valid (absent) effort, a negative one is not
     assert!(validate_effort(&EffortParams { amplitude: 0.0, ..e }, ts).is_ok());
     for (bad, key) in [
