@@ -102,9 +102,10 @@ fn unit_arg(flag: &str, value: &Option<String>, list: &[Unit]) -> Result<Option<
     }
 }
 
-/// Run the analysis; returns the summary (the CLI prints it) and notes on
-/// the recording (gaps).
-pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
+/// Run the analysis; returns the summary (the CLI prints it), notes on
+/// the recording (gaps, thresholds, a noisy p_mus) and whether p_mus looked
+/// too noisy for the patient side ([`PmusExcursions`]).
+pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
     if !(a.plot_seconds >= 0.0 && a.plot_seconds.is_finite() && a.plot_seconds <= 3600.0) {
         bail!("--plot-seconds {} is out of range: allowed 0 ≤ S ≤ 3600", a.plot_seconds);
     }
@@ -139,6 +140,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
         .with_context(|| format!("trace {}", a.trace.display()))?;
     let mut rec = Recorder::new(&a.out, th, a.plot_seconds)?;
     let mut gaps = Gaps::default();
+    let mut excursions = PmusExcursions { onset: th.effort_onset, ..PmusExcursions::default() };
     let mut peak_flow = f64::NEG_INFINITY;
     loop {
         let s = match reader.next().with_context(|| format!("trace {}", a.trace.display())) {
@@ -151,6 +153,9 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
         };
         gaps.push(s.t);
         peak_flow = peak_flow.max(s.flow);
+        if let Some(pm) = s.p_mus {
+            excursions.push(pm);
+        }
         if let Some(inspiration) = reader.phase() {
             rec.declare_phase(inspiration);
         }
@@ -159,8 +164,73 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>)> {
             bail!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1);
         }
     }
-    let notes = gaps.note().into_iter().chain(small_flow(&th, peak_flow)).collect();
-    Ok((rec.finish()?.summary, notes))
+    let summary = rec.finish()?.summary;
+    let noisy = excursions.note(&summary);
+    let noisy_pmus = noisy.is_some();
+    let notes = gaps.note().into_iter().chain(small_flow(&th, peak_flow)).chain(noisy).collect();
+    Ok((summary, notes, noisy_pmus))
+}
+
+/// Depth below which an excursion of p_mus under −effort_onset counts as
+/// shallow for [`PmusExcursions`], Pa (0.5 hPa: 5 % of the presets' efforts
+/// of 7 … 13 hPa, far above a clean recording's rounding).
+const SHALLOW_PMUS: f64 = 50.0;
+
+/// The excursions of p_mus below −`effort_onset` (where the effort rules
+/// start an effort, docs/ventilation.md § Efforts) and how deep each went.
+/// A clean p_mus makes one deep excursion per effort; noise at rest makes
+/// many shallow ones, each of which the rules take for an effort (σ 0.1 hPa
+/// on a 60 s trace of 15 efforts: 4531 efforts, 4512 ineffective). Said,
+/// so that a noisy p_mus is not read as an asynchronous patient.
+#[derive(Default)]
+struct PmusExcursions {
+    onset: f64,
+    inside: bool,
+    depth: f64,
+    shallow: u64,
+    deep: u64,
+}
+
+impl PmusExcursions {
+    fn push(&mut self, pmus: f64) {
+        if !pmus.is_finite() {
+            return;
+        }
+        if pmus < -self.onset {
+            self.depth = if self.inside { self.depth.max(-pmus) } else { -pmus };
+            self.inside = true;
+        } else if self.inside {
+            self.close();
+        }
+    }
+    fn close(&mut self) {
+        self.inside = false;
+        if self.depth < SHALLOW_PMUS {
+            self.shallow += 1;
+        } else {
+            self.deep += 1;
+        }
+    }
+    /// The note, when shallow excursions are at least 10 and outnumber the deep ones.
+    fn note(&mut self, s: &Summary) -> Option<String> {
+        if self.inside {
+            self.close();
+        }
+        (self.shallow >= 10 && self.shallow > self.deep).then(|| {
+            format!(
+                "p_mus looks noisy: it went below -effort_onset ({} hPa) {} times, {} of them never deeper than {} hPa; the effort rules start an \
+                 effort at each (efforts {}, ineffective {}), so the patient-side metrics (efforts, trigger delays, cycling, the asynchrony index) \
+                 are not reliable on this p_mus. Low-pass it without phase shift before the analysis; a larger --threshold effort_onset=… \
+                 ignores the noise but delays every onset by the time p_mus takes to reach it (docs/ventilation.md § Efforts)",
+                units::fmt_edge(units::to_hpa(self.onset)),
+                self.shallow + self.deep,
+                self.shallow,
+                units::fmt_edge(units::to_hpa(SHALLOW_PMUS)),
+                s.efforts,
+                s.ineffective_efforts
+            )
+        })
+    }
 }
 
 /// A note when the flow rule's thresholds are too large for the trace: its
@@ -247,6 +317,11 @@ impl Gaps {
 
 /// The printed summary table (clinical units; `n/a` where not computable).
 pub fn table(s: &Summary) -> String {
+    table_noted(s, false)
+}
+
+/// [`table`], saying the patient side is unreliable when p_mus looked noisy.
+fn table_noted(s: &Summary, noisy_pmus: bool) -> String {
     let f = |x: Option<f64>, u: Unit, prec: usize| match x {
         Some(v) => format!("{:.*}", prec, u.from_si(v)),
         None => "n/a".into(),
@@ -284,7 +359,11 @@ pub fn table(s: &Summary) -> String {
     t += &format!(
         "computable            ventilator side: {}; patient side: {}; volume: {}; intrinsic PEEP: {}\n",
         if s.breaths > 0 { "yes" } else { "no breaths" },
-        if s.has_p_mus { "yes" } else { "no (no p_mus column)" },
+        match (s.has_p_mus, noisy_pmus) {
+            (false, _) => "no (no p_mus column)",
+            (true, false) => "yes",
+            (true, true) => "not reliable (p_mus looks noisy: see the note)",
+        },
         if s.has_volume { "volume column" } else { "integrated flow" },
         if s.has_p_alv { "yes" } else { "no (no p_alv column)" },
     );
@@ -293,7 +372,7 @@ pub fn table(s: &Summary) -> String {
 
 /// The subcommand.
 pub fn run(a: &AnalyzeArgs) -> Result<()> {
-    let (s, notes) = analyze_file(a)?;
+    let (s, notes, noisy_pmus) = analyze_file(a)?;
     if a.trace.extension().is_some_and(|e| e == "partial") {
         // a `testlung run` log left by a run that did not finish (killed,
         // crashed): its rows are complete, but it ends where the run ended
@@ -302,7 +381,7 @@ pub fn run(a: &AnalyzeArgs) -> Result<()> {
             a.trace.display()
         );
     }
-    outp!("{}", table(&s));
+    outp!("{}", table_noted(&s, noisy_pmus));
     for n in implausible(&s).into_iter().chain(notes) {
         out!("note: {n}");
     }

@@ -494,3 +494,71 @@ fn a_preterm_is_analyzed_with_thresholds_for_its_flow() {
     assert_eq!(ours.len(), sims.len());
     same_rows(&ours, &sims, 1e-9, "analyze vs simulate's breaths.csv");
 }
+
+/// A noisy p_mus is said, not read as an asynchronous patient: the effort
+/// rules take every dip below −effort_onset (0) for an onset, so Gaussian
+/// noise of σ 0.1 hPa on the 60 s paper trace's p_mus (15 efforts) makes
+/// thousands of "ineffective efforts". `analyze` notes it (the counts, the
+/// 0.5 hPa depth) and calls the patient side not reliable. The clean trace,
+/// at 1 kHz and decimated to 100 Hz, and every preset's clean trace (other
+/// shapes: half-sine, continuous paper), have no such note.
+#[test]
+fn a_noisy_p_mus_is_said_and_a_clean_one_is_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = |args: &[&str], name: &str| -> PathBuf {
+        let out = dir.path().join(name);
+        let o = Command::new(bin()).arg("simulate").args(args).args(["--duration", "60", "--out", out.to_str().unwrap()]).output().unwrap();
+        assert!(out.join("trace.csv").exists(), "{}", String::from_utf8_lossy(&o.stderr));
+        out.join("trace.csv")
+    };
+    let clean = sim(&[], "paper");
+    let text = std::fs::read_to_string(&clean).unwrap();
+    let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let ip = head.iter().position(|h| h.starts_with("p_mus")).unwrap();
+    // Box–Muller on the support's seeded uniform generator
+    let mut rng = Rng(7);
+    let mut normal = || (-2.0 * (1.0 - rng.uniform()).ln()).sqrt() * (2.0 * std::f64::consts::PI * rng.uniform()).cos();
+    let (mut noisy, mut decimated) = (String::new(), String::new());
+    for (i, line) in text.lines().enumerate() {
+        if i == 0 {
+            noisy += line;
+            decimated += line;
+        } else {
+            let mut f: Vec<String> = line.split(',').map(str::to_string).collect();
+            if i % 10 == 1 {
+                decimated += &f.join(",");
+                decimated.push('\n');
+            }
+            f[ip] = format!("{}", f[ip].parse::<f64>().unwrap() + 0.1 * normal());
+            noisy += &f.join(",");
+        }
+        noisy.push('\n');
+        if i == 0 {
+            decimated.push('\n');
+        }
+    }
+    let write = |name: &str, s: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, s).unwrap();
+        p
+    };
+    let analyze = |trace: &Path, name: &str| -> String {
+        let out = dir.path().join(name);
+        let (code, stdout, stderr) = run(&["--trace", trace.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 0, "{stdout}\n{stderr}");
+        stdout
+    };
+    let n = analyze(&write("noisy.csv", &noisy), "an");
+    assert!(n.contains("note: p_mus looks noisy") && n.contains("patient side: not reliable"), "{n}");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("an/summary.json")).unwrap()).unwrap();
+    assert!(summary["efforts"].as_u64().unwrap() > 1000, "{summary}");
+    for (trace, name) in [(clean.clone(), "ac"), (write("dec.csv", &decimated), "ad")] {
+        let c = analyze(&trace, name);
+        assert!(!c.contains("p_mus looks noisy") && c.contains("patient side: yes"), "{name}: {c}");
+    }
+    for p in ["normal_adult", "neonate_term", "preterm", "copd"] {
+        let t = sim(&["--patient", p, "--set", "rig.size=adult"], p);
+        let c = analyze(&t, &format!("a_{p}"));
+        assert!(!c.contains("p_mus looks noisy"), "{p}: {c}");
+    }
+}
