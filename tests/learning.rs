@@ -159,6 +159,13 @@ fn the_check_refuses_a_gain_beyond_its_condition() {
     let f_lo = 1.0 / (testlung::control::learning::MAX_PERIOD_STEPS as f64 * p.sim.ts);
     let f_nyq = 0.5 / p.sim.ts;
     assert!(c.at_hz >= f_lo * (1.0 - 1e-9) && c.at_hz <= f_nyq * (1.0 + 1e-9), "worst at {} Hz, band {f_lo} … {f_nyq} Hz", c.at_hz);
+    // …and is one of the checked points, reported in Hz: f = θ/(2π·Ts)
+    let theta = 2.0 * std::f64::consts::PI * c.at_hz * p.sim.ts;
+    assert!(
+        testlung::control::learning::check_grid().any(|g| (g - theta).abs() <= 1e-12 * g),
+        "worst at {} Hz, θ = {theta} rad/step is no point of the grid",
+        c.at_hz
+    );
     p.control.learn_gain = 1.05 * g_max;
     let e = check(&p.plant, &p.control, &k).unwrap_err();
     let LearningError::Diverges { rho, .. } = e else { panic!("{e}") };
