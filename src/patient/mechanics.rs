@@ -494,17 +494,23 @@ impl Lungs {
         self.v
     }
     /// Elastic recoil P_el,i (Pa) now.
+    #[inline]
     pub fn recoil(&self) -> Result<[f64; 2], PatientError> {
         self.recoil_at(self.v)
     }
-    /// Elastic recoil at volumes `v` (error names the compartment).
+    /// Elastic recoil at volumes `v` (error names the compartment). The
+    /// linear compliances inline; the sigmoid's branch is out of line.
     #[inline]
     fn recoil_at(&self, v: [f64; 2]) -> Result<[f64; 2], PatientError> {
-        let mut p = [0.0; 2];
         let co = &self.coef;
         if co.all_linear_c {
             return Ok([(v[0] - self.v0[0]) * co.inv_c[0], (v[1] - self.v0[1]) * co.inv_c[1]]);
         }
+        self.recoil_nonlinear(v)
+    }
+    #[inline(never)]
+    fn recoil_nonlinear(&self, v: [f64; 2]) -> Result<[f64; 2], PatientError> {
+        let mut p = [0.0; 2];
         for (i, c) in self.mech.compartments.iter().enumerate() {
             let x = v[i] - self.v0[i];
             p[i] = match c.compliance.try_pressure(x) {
@@ -577,7 +583,7 @@ impl Lungs {
     }
 
     /// [`Lungs::increment`] given the recoils now, `pel` = [`Lungs::recoil`].
-    #[inline]
+    #[inline(always)]
     pub fn increment_at(&self, p_aw: f64, w: &BreathWave, t0: f64, fast: Option<&StepEffort>, pel: [f64; 2]) -> Result<([f64; 2], usize), PatientError> {
         let h = self.h;
         let mut used = 0;

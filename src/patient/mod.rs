@@ -142,7 +142,7 @@ impl Patient {
     /// Advance one step with the airway pressure `p_aw` (Pa) held over it.
     /// On error (a sigmoid compartment pushed past its asymptote) the state
     /// is left as it was before the call.
-    #[inline]
+    #[inline(always)]
     pub fn step(&mut self, p_aw: f64) -> Result<PatientOutput, PatientError> {
         let (out, dv, ms) = self.evaluate(p_aw)?;
         self.lungs.apply(dv, ms);
@@ -195,6 +195,7 @@ impl Patient {
     }
 
     #[inline]
+    #[inline(always)]
     fn evaluate(&self, p_aw: f64) -> Result<(PatientOutput, [f64; 2], usize), PatientError> {
         let s = self.effort.sample();
         let v = self.lungs.volumes();
