@@ -6,13 +6,14 @@
 //! summary table. Glue only.
 
 use std::fs::File;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context, Result};
 use testlung::units::{self, Unit};
 use testlung::ventilation::edge::{self, FLOW_UNITS, PRESSURE_UNITS, VOLUME_UNITS};
 use testlung::ventilation::trace::{ColumnMap, TraceOptions, TraceReader, PHASE};
-use testlung::ventilation::{SegmentOn, Summary, Thresholds};
+use testlung::ventilation::gate::{self, PmusGate};
+use testlung::ventilation::{SegmentOn, Summary, Thresholds, VentSample};
 
 use crate::breaths::Recorder;
 
@@ -44,6 +45,10 @@ pub struct AnalyzeArgs {
     /// Override an analysis threshold, e.g. --threshold cycle_late=0.2 (repeatable; units as in docs/ventilation.md).
     #[arg(long = "threshold", value_name = "KEY=VALUE")]
     pub threshold: Vec<String>,
+    /// For a noisy p_mus: an excursion below -effort_onset is an effort only if it goes deeper than
+    /// this, hPa (others are noise and read as rest); 0 = off (docs/ventilation.md § Efforts).
+    #[arg(long, allow_negative_numbers = true, value_name = "HPA", default_value_t = 0.0)]
+    pub effort_min_depth: f64,
     /// Plot the first S seconds of the trace (p_aw, flow, volume, p_mus, breath and effort markers) to
     /// `breaths_window.{svg,png}`; 0: no plot. Only this window is kept in memory.
     #[arg(long, allow_negative_numbers = true, value_name = "S", default_value_t = 30.0)]
@@ -57,7 +62,7 @@ pub struct AnalyzeArgs {
 type Key = (&'static str, Unit, fn(&mut Thresholds) -> &mut f64);
 
 /// The thresholds settable from the command line.
-fn threshold_keys() -> [Key; 14] {
+fn threshold_keys() -> [Key; 15] {
     [
         ("flow_on", units::L_PER_S, |t| &mut t.flow_on),
         ("flow_off", units::L_PER_S, |t| &mut t.flow_off),
@@ -67,6 +72,7 @@ fn threshold_keys() -> [Key; 14] {
         ("pressure_rise", units::HPA, |t| &mut t.pressure_rise),
         ("effort_onset", units::HPA, |t| &mut t.effort_onset),
         ("nadir_fraction", units::ONE, |t| &mut t.nadir_fraction),
+        ("nadir_rise", units::HPA, |t| &mut t.nadir_rise),
         ("relax_fraction", units::ONE, |t| &mut t.relax_fraction),
         ("double_trigger_te_fraction", units::ONE, |t| &mut t.double_trigger_te_fraction),
         ("cycle_early", units::SECOND, |t| &mut t.cycle_early),
@@ -120,6 +126,22 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
         volume_unit: unit_arg("--volume-unit", &a.volume_unit, &VOLUME_UNITS)?,
     };
     let mut th = thresholds_from(&a.threshold)?;
+    let depth = units::HPA.to_si(a.effort_min_depth);
+    if !(a.effort_min_depth >= 0.0 && a.effort_min_depth <= 100.0) {
+        bail!("--effort-min-depth {} is out of range: allowed 0 (off) … 100 hPa", a.effort_min_depth);
+    }
+    let mut gate = if depth > 0.0 {
+        if depth <= th.effort_onset {
+            bail!(
+                "--effort-min-depth {} hPa must be deeper than effort_onset ({} hPa), or 0 (off)",
+                units::fmt_edge(a.effort_min_depth),
+                units::fmt_edge(units::to_hpa(th.effort_onset))
+            );
+        }
+        Some(PmusGate::new(th.effort_onset, depth, gate::MAX_HOLD).map_err(|e| anyhow::anyhow!(e))?)
+    } else {
+        None
+    };
     let has_phase = opts.columns.names[PHASE].is_some();
     th.segment_on = match SegmentOn::parse(&a.segment) {
         Some(SegmentOn::Phase) if !has_phase => bail!(
@@ -153,15 +175,22 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
         };
         gaps.push(s.t);
         peak_flow = peak_flow.max(s.flow);
-        if let Some(pm) = s.p_mus {
-            excursions.push(pm);
-        }
-        if let Some(inspiration) = reader.phase() {
-            rec.declare_phase(inspiration);
-        }
-        if let Err(e) = rec.push(&s) {
+        let tag = (reader.rows() + 1, reader.phase());
+        let mut feed = |x: &VentSample, tag: Tag| feed_one(&mut rec, &mut excursions, &a.trace, x, tag);
+        let fed = match &mut gate {
+            Some(g) => g.push(s, tag, &mut feed),
+            None => feed(&s, tag),
+        };
+        if let Err(e) = fed {
             rec.abort();
-            bail!("trace {}, line {}: {e}", a.trace.display(), reader.rows() + 1);
+            return Err(e);
+        }
+    }
+    if let Some(g) = &mut gate {
+        let mut feed = |x: &VentSample, tag: Tag| feed_one(&mut rec, &mut excursions, &a.trace, x, tag);
+        if let Err(e) = g.finish(&mut feed) {
+            rec.abort();
+            return Err(e);
         }
     }
     let summary = rec.finish()?.summary;
@@ -169,6 +198,22 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
     let noisy_pmus = noisy.is_some();
     let notes = gaps.note().into_iter().chain(small_flow(&th, peak_flow)).chain(noisy).collect();
     Ok((summary, notes, noisy_pmus))
+}
+
+/// What a sample of the file carries to the analysis besides its values:
+/// its line (for errors) and the recorded ventilator phase (if any).
+type Tag = (u64, Option<bool>);
+
+/// One sample (after the p_mus gate, if any) into the analysis: its phase
+/// declared first, its p_mus counted by the excursions; an error names the line.
+fn feed_one(rec: &mut Recorder, ex: &mut PmusExcursions, trace: &Path, x: &VentSample, (line, phase): Tag) -> Result<()> {
+    if let Some(pm) = x.p_mus {
+        ex.push(pm);
+    }
+    if let Some(inspiration) = phase {
+        rec.declare_phase(inspiration);
+    }
+    rec.push(x).map_err(|e| anyhow!("trace {}, line {line}: {e}", trace.display()))
 }
 
 /// Depth below which an excursion of p_mus under −effort_onset counts as
@@ -182,6 +227,9 @@ const SHALLOW_PMUS: f64 = 50.0;
 /// many shallow ones, each of which the rules take for an effort (σ 0.1 hPa
 /// on a 60 s trace of 15 efforts: 4531 efforts, 4512 ineffective). Said,
 /// so that a noisy p_mus is not read as an asynchronous patient.
+/// The noise's σ is estimated from the second differences of p_mus near
+/// rest (|p_mus| < [`SHALLOW_PMUS`] at three samples in a row), where a
+/// smooth p_mus has next to none: E|Δ²| = √6·√(2/π)·σ ≈ 1.954 σ for white noise.
 #[derive(Default)]
 struct PmusExcursions {
     onset: f64,
@@ -189,6 +237,10 @@ struct PmusExcursions {
     depth: f64,
     shallow: u64,
     deep: u64,
+    last: [f64; 2],
+    n_last: u8,
+    sum_d2: f64,
+    n_d2: u64,
 }
 
 impl PmusExcursions {
@@ -196,6 +248,13 @@ impl PmusExcursions {
         if !pmus.is_finite() {
             return;
         }
+        let near_rest = |x: f64| x.abs() < SHALLOW_PMUS;
+        if self.n_last == 2 && near_rest(pmus) && near_rest(self.last[0]) && near_rest(self.last[1]) {
+            self.sum_d2 += (pmus - 2.0 * self.last[1] + self.last[0]).abs();
+            self.n_d2 += 1;
+        }
+        self.last = [self.last[1], pmus];
+        self.n_last = (self.n_last + 1).min(2);
         if pmus < -self.onset {
             self.depth = if self.inside { self.depth.max(-pmus) } else { -pmus };
             self.inside = true;
@@ -211,23 +270,39 @@ impl PmusExcursions {
             self.deep += 1;
         }
     }
+    /// σ of the noise near rest, Pa (0 without such samples).
+    fn sigma(&self) -> f64 {
+        if self.n_d2 == 0 {
+            0.0
+        } else {
+            self.sum_d2 / self.n_d2 as f64 / (6.0f64.sqrt() * (2.0 / std::f64::consts::PI).sqrt())
+        }
+    }
+    /// The suggested depth and nadir rise, hPa: 10 σ rounded up to 0.1 hPa.
+    fn suggestion(&self) -> String {
+        units::fmt_edge((100.0 * units::to_hpa(self.sigma())).ceil().max(1.0) / 10.0)
+    }
     /// The note, when shallow excursions are at least 10 and outnumber the deep ones.
     fn note(&mut self, s: &Summary) -> Option<String> {
         if self.inside {
             self.close();
         }
         (self.shallow >= 10 && self.shallow > self.deep).then(|| {
+            let d = self.suggestion();
             format!(
                 "p_mus looks noisy: it went below -effort_onset ({} hPa) {} times, {} of them never deeper than {} hPa; the effort rules start an \
                  effort at each (efforts {}, ineffective {}), so the patient-side metrics (efforts, trigger delays, cycling, the asynchrony index) \
-                 are not reliable on this p_mus. Low-pass it without phase shift before the analysis; a larger --threshold effort_onset=… \
-                 ignores the noise but delays every onset by the time p_mus takes to reach it (docs/ventilation.md § Efforts)",
+                 are not reliable on this p_mus. Its noise near rest is σ ≈ {} hPa (from its second differences): run again with \
+                 --effort-min-depth {d} --threshold nadir_rise={d} (about 10 σ: an excursion is an effort only if it goes deeper, \
+                 and a nadir needs that rise), or low-pass p_mus without phase shift first; a larger --threshold effort_onset=… \
+                 instead delays every onset by the time p_mus takes to reach it (docs/ventilation.md § Efforts)",
                 units::fmt_edge(units::to_hpa(self.onset)),
                 self.shallow + self.deep,
                 self.shallow,
                 units::fmt_edge(units::to_hpa(SHALLOW_PMUS)),
                 s.efforts,
-                s.ineffective_efforts
+                s.ineffective_efforts,
+                units::fmt_sig(units::to_hpa(self.sigma()), 2),
             )
         })
     }

@@ -511,8 +511,18 @@ fn a_noisy_p_mus_is_said_and_a_clean_one_is_not() {
         assert!(out.join("trace.csv").exists(), "{}", String::from_utf8_lossy(&o.stderr));
         out.join("trace.csv")
     };
-    let clean = sim(&[], "paper");
-    let text = std::fs::read_to_string(&clean).unwrap();
+    let full = sim(&[], "paper");
+    // from t = 3 s on, at rest between two efforts (the first starts at t = 0:
+    // with noise on its first sample it would be in progress at the start, not counted)
+    let text: String = std::fs::read_to_string(&full)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .filter(|(i, l)| *i == 0 || l.split(',').next().and_then(|t| t.parse::<f64>().ok()).is_some_and(|t| t >= 3.0))
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    let clean = dir.path().join("clean.csv");
+    std::fs::write(&clean, &text).unwrap();
     let head: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let ip = head.iter().position(|h| h.starts_with("p_mus")).unwrap();
     // Box–Muller on the support's seeded uniform generator
@@ -548,10 +558,49 @@ fn a_noisy_p_mus_is_said_and_a_clean_one_is_not() {
         assert_eq!(code, 0, "{stdout}\n{stderr}");
         stdout
     };
-    let n = analyze(&write("noisy.csv", &noisy), "an");
+    let noisy_trace = write("noisy.csv", &noisy);
+    let n = analyze(&noisy_trace, "an");
     assert!(n.contains("note: p_mus looks noisy") && n.contains("patient side: not reliable"), "{n}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("an/summary.json")).unwrap()).unwrap();
-    assert!(summary["efforts"].as_u64().unwrap() > 1000, "{summary}");
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(name).join("summary.json")).unwrap()).unwrap()
+    };
+    assert!(read("an")["efforts"].as_u64().unwrap() > 1000, "{}", read("an"));
+    // the note estimates the noise (σ 0.1 hPa, to 10 %) and gives the recipe at about 10 σ
+    let sigma: f64 = n.split("σ ≈ ").nth(1).and_then(|r| r.split(' ').next()).and_then(|x| x.parse().ok()).unwrap();
+    assert!((sigma - 0.1).abs() < 0.01, "σ {sigma}: {n}");
+    assert!(n.contains("--effort-min-depth 1 --threshold nadir_rise=1"), "{n}");
+    // the recipe: the clean trace's efforts, none ineffective, no asynchrony, its trigger delay to 1 ms
+    let out = dir.path().join("ag");
+    let (code, g, err) = run(&[
+        "--trace", noisy_trace.to_str().unwrap(), "--out", out.to_str().unwrap(),
+        "--effort-min-depth", "1", "--threshold", "nadir_rise=1",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!g.contains("p_mus looks noisy") && g.contains("patient side: yes"), "{g}");
+    let _ = analyze(&clean, "ac0");
+    let (gs, cs) = (read("ag"), read("ac0"));
+    assert_eq!(gs["efforts"], cs["efforts"], "gated {gs}\nclean {cs}");
+    assert_eq!(gs["asynchrony"]["ineffective_efforts"], 0, "{gs}");
+    assert_eq!(gs["asynchrony"]["index_percent"].as_f64(), Some(0.0), "{gs}");
+    let td = |v: &serde_json::Value| v["means"]["trigger_delay_flow_s"].as_f64().unwrap_or(f64::NAN);
+    assert!((td(&gs) - td(&cs)).abs() < 1e-3, "trigger delay to flow {} vs {} s", td(&gs), td(&cs));
+    // without nadir_rise the noise confirms each nadir early: every breath reads as a delayed cycle
+    let out2 = dir.path().join("ag2");
+    let (code, _, err) = run(&["--trace", noisy_trace.to_str().unwrap(), "--out", out2.to_str().unwrap(), "--effort-min-depth", "1"]);
+    assert_eq!(code, 0, "{err}");
+    let g2 = read("ag2");
+    assert_eq!(g2["efforts"], cs["efforts"], "{g2}");
+    assert!(g2["asynchrony"]["delayed_cycles"].as_u64().unwrap() >= 5, "{g2}");
+    // bad depths are refused, naming the option and its range
+    for bad in ["-1", "200", "nan"] {
+        let (code, _, err) = run(&["--trace", noisy_trace.to_str().unwrap(), "--out", out.to_str().unwrap(), "--effort-min-depth", bad]);
+        assert!(code != 0 && err.contains("--effort-min-depth") && err.contains("100 hPa"), "{bad}: {err}");
+    }
+    let (code, _, err) = run(&[
+        "--trace", noisy_trace.to_str().unwrap(), "--out", out.to_str().unwrap(),
+        "--effort-min-depth", "0.2", "--threshold", "effort_onset=0.3",
+    ]);
+    assert!(code != 0 && err.contains("deeper than effort_onset"), "{err}");
     for (trace, name) in [(clean.clone(), "ac"), (write("dec.csv", &decimated), "ad")] {
         let c = analyze(&trace, name);
         assert!(!c.contains("p_mus looks noisy") && c.contains("patient side: yes"), "{name}: {c}");

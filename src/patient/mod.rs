@@ -194,7 +194,6 @@ impl Patient {
         self.evaluate(p_aw).map(|x| x.0)
     }
 
-    #[inline]
     #[inline(always)]
     fn evaluate(&self, p_aw: f64) -> Result<(PatientOutput, [f64; 2], usize), PatientError> {
         let s = self.effort.sample();

@@ -715,7 +715,7 @@ impl Analyzer {
                     if pmus < e.p_min {
                         e.p_min = pmus;
                         e.t_min = t;
-                    } else if pmus > e.p_min + th.nadir_fraction * e.p_min.abs() {
+                    } else if pmus > e.p_min + (th.nadir_fraction * e.p_min.abs()).max(th.nadir_rise) {
                         e.nadir_confirmed = true;
                         confirmed = true;
                     }

@@ -19,6 +19,7 @@
 
 mod analyzer;
 pub mod edge;
+pub mod gate;
 pub mod online;
 mod thresholds;
 pub mod trace;

@@ -69,8 +69,13 @@ pub struct Thresholds {
     /// Effort onset: p_mus below −effort_onset, Pa (default 0: the first negative sample).
     pub effort_onset: f64,
     /// Nadir of p_mus (end of neural inspiration) confirmed once p_mus has
-    /// risen above p_min + nadir_fraction·|p_min|, fraction (default 0.02).
+    /// risen above p_min + max(nadir_fraction·|p_min|, nadir_rise), fraction (default 0.02).
     pub nadir_fraction: f64,
+    /// The absolute part of that rise, Pa (default 0): on a noisy p_mus,
+    /// above the noise, so that a noise uptick during the descent does not
+    /// confirm the nadir early (docs/ventilation.md § Efforts).
+    #[serde(default)]
+    pub nadir_rise: f64,
     /// Effort relaxed once p_mus ≥ −relax_fraction·|p_min|, fraction (default 0.1).
     pub relax_fraction: f64,
     /// Double triggering without p_mus (Thille et al. 2006): the expiratory
@@ -104,6 +109,7 @@ impl Default for Thresholds {
             pressure_rise: 50.0,
             effort_onset: 0.0,
             nadir_fraction: 0.02,
+            nadir_rise: 0.0,
             relax_fraction: 0.1,
             double_trigger_te_fraction: 0.5,
             cycle_early: 0.3,
@@ -150,6 +156,7 @@ impl Thresholds {
         let frac = |x: f64| x > 0.0 && x < 1.0;
         check("nadir_fraction", self.nadir_fraction, ONE, frac(self.nadir_fraction), "0 < nadir_fraction < 1")?;
         check("relax_fraction", self.relax_fraction, ONE, frac(self.relax_fraction), "0 < relax_fraction < 1")?;
+        check("nadir_rise", self.nadir_rise, HPA, self.nadir_rise >= 0.0 && self.nadir_rise.is_finite(), "0 ≤ nadir_rise, finite")?;
         check(
             "double_trigger_te_fraction",
             self.double_trigger_te_fraction,
