@@ -136,13 +136,33 @@ def efforts_of(t, p, pm, th=TH):
             if cur["conf"] is None:
                 if pm[k] < cur["pmin"]:
                     cur["pmin"], cur["kmin"] = pm[k], k
-                elif pm[k] > cur["pmin"] + th["nadir_fraction"] * abs(cur["pmin"]):
+                elif pm[k] > cur["pmin"] + max(th["nadir_fraction"] * abs(cur["pmin"]), th.get("nadir_rise", 0.0)):
                     cur["conf"] = k
             if cur["conf"] is not None and pm[k] >= -th["relax_fraction"] * abs(cur["pmin"]):
                 cur["relax"] = k
                 state = "rest" if pm[k] >= -th["effort_onset"] else "relaxed"
         elif pm[k] >= -th["effort_onset"]:
             state = "rest"
+    return out
+
+
+def gated(pm, onset, depth, max_hold=10_000):
+    """The p_mus gate of docs/ventilation.md (§ Limits, "The effort rules assume
+    a clean p_mus"): each run of samples below -onset that never goes below
+    -depth (and is at most max_hold samples long) is raised to -onset."""
+    out = np.array(pm, float)
+    below = out < -onset
+    k = 0
+    while k < len(out):
+        if not below[k]:
+            k += 1
+            continue
+        j = k
+        while j < len(out) and below[j]:
+            j += 1
+        if out[k:j].min() >= -depth and j - k <= max_hold:
+            out[k:j] = -onset
+        k = j
     return out
 
 
@@ -576,3 +596,29 @@ def test_an_onset_inside_the_candidate_triggers_the_breath(tmp_path):
     raw = reference(t, p, q, pm=pm, th=dict(TH, min_insp_volume=0.0))
     assert "reverse_trigger" in raw[0][1]["flags"], raw[0][1]
     compare(*run_analyze(path, tmp_path / "an0", "--threshold", "min_insp_volume=0"), raw, with_patient=True)
+
+
+def test_a_gated_noisy_p_mus_agrees(tmp_path):
+    """Noise on p_mus (σ 0.1 hPa at 1 kHz, seeded) of the synthetic
+    pressure-support trace, analysed with the gate and the nadir's absolute
+    rise (`--effort-min-depth 1 --threshold nadir_rise=1`, the remedy analyze
+    suggests): both implementations agree breath by breath, the gate here
+    being the document's rule applied to the whole array; and the efforts are
+    those of the noise-free trace deeper than the gate's 1 hPa, where without
+    the gate the noise makes hundreds."""
+    t, p, q, pm0 = numpy_psv()
+    pm = pm0 + 0.1 * np.random.default_rng(11).standard_normal(len(pm0))
+    th = dict(TH, nadir_rise=1.0)
+    ref = reference(t, p, q, pm=gated(pm, 0.0, 1.0), th=th)
+    clean = reference(t, p, q, pm=pm0)
+    path = tmp_path / "noisy_pmus.csv"
+    write_csv(path, ["time", "p_aw", "flow", "p_mus"], [t, p, q, pm])
+    recs, summary = run_analyze(path, tmp_path / "an", "--effort-min-depth", "1", "--threshold", "nadir_rise=1")
+    compare(recs, summary, ref, with_patient=True)
+    # the trace's ten efforts of 6 hPa are found; its five weak ones of 0.4 hPa
+    # (4 σ of this noise) are shallower than the gate's depth and read as rest
+    deep = [x for x in efforts_of(t, p, pm0) if x["onset"] > 0 and x["pmin"] < -1.0]
+    assert len(deep) == 10 and clean[3] == 15
+    assert summary["efforts"] == len(deep), (summary["efforts"], len(deep))
+    _, raw = run_analyze(path, tmp_path / "raw")
+    assert raw["efforts"] > 10 * summary["efforts"], raw["efforts"]
