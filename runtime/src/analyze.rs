@@ -24,7 +24,7 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "FILE")]
     pub trace: PathBuf,
     /// Column mapping role=header name, roles t, p_aw, flow, volume, p_mus, p_alv, phase
-    /// (default: t or time, p_aw, flow, volume, p_mus, p_alv).
+    /// (default: t or time, p_aw, flow, volume, p_mus, p_alv); an empty name (volume=) leaves an optional role out.
     #[arg(long, value_name = "t=…,flow=…,p_aw=…")]
     pub columns: Option<String>,
     /// Unit of the time column: s or ms (default: the header's `[unit]`, else s).
@@ -163,6 +163,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
     let mut rec = Recorder::new(&a.out, th, a.plot_seconds)?;
     let mut gaps = Gaps::default();
     let mut excursions = PmusExcursions { onset: th.effort_onset, ..PmusExcursions::default() };
+    let mut steps = VolumeSteps::default();
     let mut peak_flow = f64::NEG_INFINITY;
     loop {
         let s = match reader.next().with_context(|| format!("trace {}", a.trace.display())) {
@@ -174,6 +175,7 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
             }
         };
         gaps.push(s.t);
+        steps.push(&s);
         peak_flow = peak_flow.max(s.flow);
         let tag = (reader.rows() + 1, reader.phase());
         let mut feed = |x: &VentSample, tag: Tag| feed_one(&mut rec, &mut excursions, &a.trace, x, tag);
@@ -196,8 +198,53 @@ pub fn analyze_file(a: &AnalyzeArgs) -> Result<(Summary, Vec<String>, bool)> {
     let summary = rec.finish()?.summary;
     let noisy = excursions.note(&summary);
     let noisy_pmus = noisy.is_some();
-    let notes = gaps.note().into_iter().chain(small_flow(&th, peak_flow)).chain(noisy).collect();
+    let notes = gaps.note().into_iter().chain(small_flow(&th, peak_flow)).chain(noisy).chain(steps.note()).collect();
     Ok((summary, notes, noisy_pmus))
+}
+
+/// A step of the volume column the flow does not explain: more than
+/// [`VOLUME_STEP`] and more than half the flow's own volume over the sample
+/// interval apart from it, |ΔV − ½(q_k + q_k−1)·Δt| (an export that resets
+/// its volume at each breath start, or a column that is not this flow's
+/// volume). Breath volumes from such a column hide a leak (Vt_exp equals
+/// Vt_insp by construction when each breath starts from 0): said, with the
+/// way out.
+const VOLUME_STEP: f64 = 10e-6;
+
+#[derive(Default)]
+struct VolumeSteps {
+    prev: Option<(f64, f64, f64)>,
+    count: u64,
+    largest: (f64, f64),
+}
+
+impl VolumeSteps {
+    fn push(&mut self, s: &VentSample) {
+        let Some(v) = s.volume else { return };
+        if let Some((t0, q0, v0)) = self.prev {
+            let by_flow = 0.5 * (s.flow + q0) * (s.t - t0);
+            let miss = (v - v0 - by_flow).abs();
+            if miss > VOLUME_STEP && miss > 0.5 * by_flow.abs() {
+                self.count += 1;
+                if miss > self.largest.0 {
+                    self.largest = (miss, s.t);
+                }
+            }
+        }
+        self.prev = Some((s.t, s.flow, v));
+    }
+    fn note(&self) -> Option<String> {
+        (self.count >= 2).then(|| {
+            format!(
+                "the volume column steps {} times by more than the flow explains (the largest {} mL at t = {} s): an export that resets \
+                 its volume at each breath start gives Vt_exp = Vt_insp and hides a leak; analyse without it (--columns volume= leaves it \
+                 out: the flow is integrated) to see what the flow says",
+                self.count,
+                units::fmt_sig(1e6 * self.largest.0, 3),
+                units::fmt_sig(self.largest.1, 6)
+            )
+        })
+    }
 }
 
 /// What a sample of the file carries to the analysis besides its values:

@@ -611,3 +611,69 @@ fn a_noisy_p_mus_is_said_and_a_clean_one_is_not() {
         assert!(!c.contains("p_mus looks noisy"), "{p}: {c}");
     }
 }
+
+/// An export whose volume column restarts at 0 at each breath start hides a
+/// leak (Vt_exp = Vt_insp by construction): `analyze` notes the steps the
+/// flow does not explain and `--columns volume=` leaves the column out, so
+/// the integrated flow shows the leak. The trace: the paper's 60 s run with
+/// 10 % of each expiration lost (the negative flow scaled by 0.9) and its
+/// volume integrated from that flow, reset at the breath starts its clean
+/// analysis found.
+#[test]
+fn a_volume_column_that_resets_at_each_breath_is_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim");
+    let o = Command::new(bin()).args(["simulate", "--duration", "60", "--out", sim.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (head, rows) = read_breaths(&sim);
+    let starts: Vec<f64> = rows.iter().map(|r| r[col(&head, "t_start")].unwrap()).collect();
+    let text = std::fs::read_to_string(sim.join("trace.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| h.split(" [").next() == Some(name)).unwrap();
+    let (it, iq, iv) = (at("t"), at("flow"), at("volume"));
+    let mut out = String::from(text.lines().next().unwrap());
+    out.push('\n');
+    let (mut v, mut prev, mut next) = (0.0, None::<(f64, f64)>, 0);
+    for line in text.lines().skip(1) {
+        let mut f: Vec<String> = line.split(',').map(str::to_string).collect();
+        let t: f64 = f[it].parse().unwrap();
+        let q0: f64 = f[iq].parse().unwrap();
+        let q = if q0 > 0.0 { q0 } else { 0.9 * q0 };
+        if let Some((tp, qp)) = prev {
+            v += 0.5 * (q + qp) * (t - tp);
+        }
+        if next < starts.len() && t >= starts[next] - 1e-9 {
+            v = 0.0;
+            next += 1;
+        }
+        prev = Some((t, q));
+        f[iq] = format!("{q}");
+        f[iv] = format!("{v}");
+        out += &f.join(",");
+        out.push('\n');
+    }
+    let trace = dir.path().join("reset.csv");
+    std::fs::write(&trace, out).unwrap();
+    let vt = |out: &Path| -> (f64, f64) {
+        let (h, r) = read_breaths(out);
+        let mean = |c: usize| r.iter().map(|x| x[c].unwrap()).sum::<f64>() / r.len() as f64;
+        (mean(col(&h, "vt_insp")), mean(col(&h, "vt_exp")))
+    };
+    let a = dir.path().join("a");
+    let (code, stdout, stderr) = run(&["--trace", trace.to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("note: the volume column steps") && stdout.contains("--columns volume="), "{stdout}");
+    let (vi, ve) = vt(&a);
+    assert!((vi - ve).abs() < 0.02 * vi, "with the resetting column the leak is hidden: {vi} / {ve} mL");
+    let b = dir.path().join("b");
+    let (code, stdout, stderr) = run(&["--trace", trace.to_str().unwrap(), "--columns", "volume=", "--out", b.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("volume: integrated flow") && !stdout.contains("volume column steps"), "{stdout}");
+    let (vi2, ve2) = vt(&b);
+    assert!(ve2 < 0.95 * vi2 && (vi2 - vi).abs() < 0.01 * vi, "the integrated flow shows the leak: {vi2} / {ve2} mL");
+    // the simulation's own trace has no such steps; a required role cannot be left out
+    let (_, stdout, _) = run(&["--trace", sim.join("trace.csv").to_str().unwrap(), "--out", dir.path().join("c").to_str().unwrap()]);
+    assert!(!stdout.contains("volume column steps"), "{stdout}");
+    let (code, _, stderr) = run(&["--trace", trace.to_str().unwrap(), "--columns", "flow=", "--out", b.to_str().unwrap()]);
+    assert!(code != 0 && stderr.contains("`flow` is required"), "{stderr}");
+}

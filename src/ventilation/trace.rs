@@ -36,7 +36,9 @@ pub struct ColumnMap {
 }
 
 impl ColumnMap {
-    /// Parse `t=time,flow=Flow,p_aw=Paw` (roles from [`ROLES`]).
+    /// Parse `t=time,flow=Flow,p_aw=Paw` (roles from [`ROLES`]); an empty
+    /// name (`volume=`) leaves an optional role out even when the header has
+    /// a column of its default name (the flow is then integrated).
     pub fn parse(spec: &str) -> Result<Self, TraceError> {
         let mut m = Self::default();
         for part in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -50,6 +52,12 @@ impl ColumnMap {
             })?;
             if m.names[i].is_some() {
                 return Err(TraceError::BadMapping { item: part.to_string(), reason: format!("role `{}` is given twice", ROLES[i]) });
+            }
+            if name.trim().is_empty() && i < 3 {
+                return Err(TraceError::BadMapping {
+                    item: part.to_string(),
+                    reason: format!("role `{}` is required and cannot be left out", ROLES[i]),
+                });
             }
             m.names[i] = Some(name.trim().to_string());
         }
@@ -180,6 +188,8 @@ impl<R: Read> TraceReader<R> {
         for (i, role) in ROLES.iter().enumerate() {
             let required = i < 3;
             let idx = match &opts.columns.names[i] {
+                // left out (`role=`): not read
+                Some(n) if n.is_empty() => None,
                 Some(n) => Some(find(n).ok_or_else(|| TraceError::MissingColumn {
                     role,
                     name: n.clone(),
