@@ -267,6 +267,12 @@ mod tests {
         assert!(!z.settle(u));
         assert_eq!(z.state(), &[0.0]);
         assert!(!k.settle(f64::NAN));
+        // (d) holding a duty of 0 is the loop at rest: the state goes to 0
+        // (the driven state of (b) is not kept), and the output stays 0
+        assert!(k.state().iter().any(|x| *x != 0.0));
+        assert!(k.settle(0.0));
+        assert_eq!(k.state(), &[0.0, 0.0]);
+        assert_eq!(k.output([0.0; 2]), 0.0);
     }
 
     #[test]
