@@ -516,6 +516,14 @@ mod tests {
             let e = accept_unconverged(z).unwrap_err().to_string();
             assert!(e.contains("did not converge (‖Z²−I‖"), "{d:?}: {e}");
         }
+        // the bound is on ‖Z² − I‖_F/√n: with n = 3, a Frobenius residual of
+        // 1.5e-6 (0.87e-6 after the √3) is kept, one of 2e-6 (1.15e-6) is not
+        let diag = |r: f64| DMatrix::from_diagonal(&nalgebra::DVector::from_row_slice(&[1.0, -1.0, (1.0 + r).sqrt()]));
+        let fro = |z: &DMatrix<f64>| (z * z - DMatrix::<f64>::identity(3, 3)).norm();
+        let (keep, drop) = (diag(1.5e-6), diag(2e-6));
+        assert!((fro(&keep) - 1.5e-6).abs() < 1e-12 && (fro(&drop) - 2e-6).abs() < 1e-12);
+        assert!(accept_unconverged(keep).is_ok());
+        assert!(accept_unconverged(drop).is_err());
     }
 
 
