@@ -352,7 +352,11 @@ fn udp_run_of_lost_frames_stops() {
 fn sigterm_stops_safely_with_exit_0_and_a_complete_log() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("sig.csv");
-    let mut child = testlung(&format!("run --backend sim --duration 60 --no-plots --log {}", log.display()))
+    // about SIGTERM: a late wake-up on a loaded machine (a deadline stop,
+    // exit 1, before the signal) must not pre-empt it (as run_safety.rs)
+    let cfg = dir.path().join("rig.toml");
+    std::fs::write(&cfg, "[runtime]\ndeadline_late = 2000\n").unwrap();
+    let mut child = testlung(&format!("run --backend sim --duration 60 --no-plots --config {} --log {}", cfg.display(), log.display()))
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
